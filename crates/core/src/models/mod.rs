@@ -1,0 +1,18 @@
+//! Motion and sensor models: the maths. Estimators in [`crate::filter`] are generic over them.
+
+pub mod bicycle;
+pub mod ca;
+pub mod ctrv;
+pub mod cv;
+pub mod motion;
+pub mod sensor;
+
+pub use bicycle::KinematicBicycle;
+pub use ca::ConstantAcceleration;
+pub use ctrv::Ctrv;
+pub use cv::ConstantVelocity;
+pub use motion::{LinearMotionModel, MotionModel};
+pub use sensor::{
+    Bearing, LinearSensorModel, PoseLayout, PositionSensor, RangeBearing, RangeBearingRate,
+    SensorModel,
+};
