@@ -9,6 +9,7 @@
 //! - [`gaussian`]: estimates, innovations (residual, S, NIS).
 //! - [`models`]: motion models (CV, CA, CTRV, kinematic bicycle) and sensor models.
 //! - [`filter`]: KF, EKF and UKF as stateless functions over the model traits.
+//! - [`stream`]: the sensor-frame stream type shared by simulator, logs and live nodes.
 //! - [`assoc`]: chi-square gates, nearest neighbour, GNN, JPDA.
 //!
 //! ```
@@ -36,6 +37,7 @@ pub mod frames;
 pub mod gaussian;
 pub mod geo;
 pub mod models;
+pub mod stream;
 pub mod time;
 
 pub use error::FilterError;
