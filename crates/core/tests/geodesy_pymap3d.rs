@@ -1,12 +1,15 @@
 //! Cross-check of WGS84 <-> ECEF <-> ENU against pymap3d 3.2.0 (fixture copied from
-//! `shared/fixtures/pymap3d/wgs84_enu.csv`; see `tests/data/README.md`).
+//! `shared/fixtures/pymap3d/wgs84_enu.csv`; see the workspace `tests/data/README.md`).
 
 use infraloc_core::frames::{Enu, Point3};
 use infraloc_core::geo::{Geodetic, LocalTangentPlane};
 
 #[test]
 fn every_row_matches_pymap3d_to_1mm_and_1e9_deg() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/wgs84_enu.csv");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tests/data/pymap3d/wgs84_enu.csv"
+    );
     let mut rdr = csv::Reader::from_path(path).expect("fixture present");
     let mut rows = 0;
     let (mut max_enu, mut max_ecef, mut max_deg, mut max_h) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);

@@ -1,0 +1,143 @@
+//! `infraloc bench`: short benchmarks a user runs on their own machine, and the workloads the
+//! criterion benches (`cargo bench -p infraloc`) measure — the same code for both.
+//!
+//! Every figure is a median over batches measured in this run; nothing is hard-coded.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use infraloc_core::filter::{ekf, kf, ukf::Ukf};
+use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
+use infraloc_core::models::{ConstantVelocity, KinematicBicycle, PositionSensor};
+
+/// A constant-velocity KF predict + update workload (state 4, measurement 2).
+#[derive(Debug, Clone)]
+pub struct KfCvStep {
+    model: ConstantVelocity,
+    sensor: PositionSensor,
+    est: Gaussian<4>,
+    k: u64,
+}
+
+impl Default for KfCvStep {
+    fn default() -> Self {
+        Self {
+            model: ConstantVelocity::new(1.0),
+            sensor: PositionSensor::new(0, 2, Matrix::<2, 2>::identity() * 0.25),
+            est: Gaussian {
+                mean: Vector::<4>::zeros(),
+                cov: Matrix::<4, 4>::identity(),
+            },
+            k: 0,
+        }
+    }
+}
+
+impl KfCvStep {
+    /// One predict (dt = 0.1 s) + update with a synthetic measurement.
+    #[inline]
+    pub fn step(&mut self) {
+        self.k += 1;
+        let t = self.k as f64 * 0.1;
+        let z = Vector::<2>::new(
+            10.0 * t + (self.k % 7) as f64 * 0.1,
+            5.0 * t - (self.k % 5) as f64 * 0.1,
+        );
+        let pred = kf::predict(&self.model, &self.est, &Vector::<0>::zeros(), 0.1);
+        if let Ok(pred) = pred
+            && let Ok(up) = kf::update(&self.sensor, &pred, black_box(&z))
+        {
+            self.est = up.posterior;
+        }
+    }
+}
+
+/// A kinematic-bicycle predict + position update workload, EKF or UKF.
+#[derive(Debug, Clone)]
+pub struct BicycleStep {
+    model: KinematicBicycle,
+    sensor: PositionSensor,
+    est: Gaussian<4>,
+    ukf: Option<Ukf>,
+    k: u64,
+}
+
+impl BicycleStep {
+    /// The EKF variant.
+    pub fn ekf() -> Self {
+        Self::new(None)
+    }
+    /// The UKF variant (default sigma-point parameters).
+    pub fn ukf() -> Self {
+        Self::new(Some(Ukf::default()))
+    }
+    fn new(ukf: Option<Ukf>) -> Self {
+        Self {
+            model: KinematicBicycle::new(1.4, 1.4, 0.5, 0.02).with_q_floor([1e-6; 4]),
+            sensor: PositionSensor::new(0, 1, Matrix::<2, 2>::identity() * 0.25),
+            est: Gaussian {
+                mean: Vector::<4>::new(0.0, 0.0, 10.0, 0.0),
+                cov: Matrix::<4, 4>::from_diagonal(&Vector::<4>::new(1.0, 1.0, 4.0, 0.1)),
+            },
+            ukf,
+            k: 0,
+        }
+    }
+
+    /// One predict (dt = 0.1 s, gentle steering) + position update.
+    #[inline]
+    pub fn step(&mut self) {
+        self.k += 1;
+        let u = Vector::<2>::new(0.1, 0.02 * ((self.k % 20) as f64 - 10.0) / 10.0);
+        let z = Vector::<2>::new(self.est.mean[0] + 0.3, self.est.mean[1] - 0.2);
+        let next = match &self.ukf {
+            None => ekf::predict(&self.model, &self.est, black_box(&u), 0.1)
+                .and_then(|p| ekf::update(&self.sensor, &p, black_box(&z))),
+            Some(f) => f
+                .predict(&self.model, &self.est, black_box(&u), 0.1)
+                .and_then(|p| f.update(&self.sensor, &p, black_box(&z))),
+        };
+        if let Ok(up) = next {
+            self.est = up.posterior;
+        }
+    }
+}
+
+/// Median time per call of `f`, in nanoseconds: `batches` batches of `per_batch` calls each
+/// after a warm-up batch.
+pub fn median_ns(batches: usize, per_batch: usize, mut f: impl FnMut()) -> f64 {
+    for _ in 0..per_batch {
+        f();
+    }
+    let mut samples: Vec<f64> = (0..batches.max(1))
+        .map(|_| {
+            let t0 = Instant::now();
+            for _ in 0..per_batch {
+                f();
+            }
+            t0.elapsed().as_nanos() as f64 / per_batch as f64
+        })
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
+}
+
+/// Runs the short benchmarks and returns one JSON object (see the README for the keys).
+///
+/// `quick` shrinks every batch (for tests); figures are then noisier.
+pub fn run(quick: bool) -> serde_json::Value {
+    let (batches, per) = if quick { (5, 200) } else { (31, 20_000) };
+    let mut kfw = KfCvStep::default();
+    let kf_ns = median_ns(batches, per, || kfw.step());
+    let mut ew = BicycleStep::ekf();
+    let ekf_ns = median_ns(batches, per, || ew.step());
+    let mut uw = BicycleStep::ukf();
+    let ukf_ns = median_ns(batches, per / 4, || uw.step());
+    serde_json::json!({
+        "kf_cv_step_ns": kf_ns,
+        "ekf_bicycle_step_ns": ekf_ns,
+        "ukf_bicycle_step_ns": ukf_ns,
+        "batches": batches,
+        "calls_per_batch": per,
+    })
+}

@@ -1,0 +1,253 @@
+//! Replays a FilterPy fixture (CSV of measurements, inputs and FilterPy's posteriors + JSON of
+//! parameters) through infraloc's own filter and reports the largest differences.
+//!
+//! Two kinds of fixture are understood, recognised from the JSON's `state` list:
+//! - `["x", "vx", "y", "vy"]`: linear constant-velocity KF. Uses `dt`, `q` (acceleration
+//!   variance of `Q_discrete_white_noise`), `R`, `x0_hat`, `P0`; columns `t, z_x, z_y`,
+//!   `est_*`, `p00..p33`.
+//! - `["x", "y", "v", "psi"]` with `input: ["a", "delta"]`: kinematic-bicycle EKF. Uses `dt`,
+//!   `lf`, `lr`, `sa`, `sd`, `R`, `x0_hat`, `P0`; columns `t, a_cmd, delta_cmd, z_x, z_y`,
+//!   `est_*`, `p00..p33`. Row k's input drives the predict that precedes update(z_k).
+//!
+//! The step of row k is `t_k - t_{k-1}` (with `t_0 = t_1 - dt`), so fixtures with other step
+//! sizes, seeds or noise values replay as well.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use infraloc_core::angle::wrap_angle;
+use infraloc_core::filter::{ekf, kf};
+use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
+use infraloc_core::models::{ConstantVelocity, KinematicBicycle, PositionSensor};
+use serde::Serialize;
+use serde_json::Value;
+
+/// The outcome of a replay.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct CrosscheckReport {
+    /// Rows replayed.
+    pub rows: usize,
+    /// Largest |infraloc - FilterPy| over every state component and row (angles wrapped).
+    pub max_abs_state_diff: f64,
+    /// Largest |infraloc - FilterPy| over every covariance entry and row.
+    pub max_abs_cov_diff: f64,
+}
+
+/// Which filter a fixture exercises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FixtureKind {
+    /// Linear constant-velocity KF.
+    KfCv,
+    /// Kinematic-bicycle EKF.
+    EkfBicycle,
+}
+
+fn num(json: &Value, key: &str) -> Result<f64> {
+    json.get(key)
+        .and_then(Value::as_f64)
+        .with_context(|| format!("JSON key `{key}` missing or not a number"))
+}
+
+fn vector<const N: usize>(json: &Value, key: &str) -> Result<Vector<N>> {
+    let arr = json
+        .get(key)
+        .and_then(Value::as_array)
+        .with_context(|| format!("JSON key `{key}` missing or not an array"))?;
+    if arr.len() != N {
+        bail!("JSON key `{key}` has {} entries, expected {N}", arr.len());
+    }
+    let mut v = Vector::<N>::zeros();
+    for (i, e) in arr.iter().enumerate() {
+        v[i] = e
+            .as_f64()
+            .with_context(|| format!("`{key}[{i}]` is not a number"))?;
+    }
+    Ok(v)
+}
+
+fn matrix<const R: usize, const C: usize>(json: &Value, key: &str) -> Result<Matrix<R, C>> {
+    let rows = json
+        .get(key)
+        .and_then(Value::as_array)
+        .with_context(|| format!("JSON key `{key}` missing or not an array"))?;
+    if rows.len() != R {
+        bail!("JSON key `{key}` has {} rows, expected {R}", rows.len());
+    }
+    let mut m = Matrix::<R, C>::zeros();
+    for (i, row) in rows.iter().enumerate() {
+        let row = row
+            .as_array()
+            .with_context(|| format!("`{key}[{i}]` is not an array"))?;
+        if row.len() != C {
+            bail!("`{key}[{i}]` has {} entries, expected {C}", row.len());
+        }
+        for (j, e) in row.iter().enumerate() {
+            m[(i, j)] = e
+                .as_f64()
+                .with_context(|| format!("`{key}[{i}][{j}]` is not a number"))?;
+        }
+    }
+    Ok(m)
+}
+
+/// Tells the fixture kind from its parameter JSON.
+pub fn fixture_kind(json: &Value) -> Result<FixtureKind> {
+    let state: Vec<&str> = json
+        .get("state")
+        .and_then(Value::as_array)
+        .context("JSON key `state` missing")?
+        .iter()
+        .filter_map(Value::as_str)
+        .collect();
+    match state.as_slice() {
+        ["x", "vx", "y", "vy"] => Ok(FixtureKind::KfCv),
+        ["x", "y", "v", "psi"] => Ok(FixtureKind::EkfBicycle),
+        other => bail!(
+            "unknown fixture state layout {other:?} (expected [x, vx, y, vy] or [x, y, v, psi])"
+        ),
+    }
+}
+
+/// One CSV row as named columns.
+struct Row<'a> {
+    cols: &'a HashMap<String, usize>,
+    rec: csv::StringRecord,
+    line: u64,
+}
+
+impl Row<'_> {
+    fn get(&self, name: &str) -> Result<f64> {
+        let idx = *self
+            .cols
+            .get(name)
+            .with_context(|| format!("CSV column `{name}` missing"))?;
+        let s = self
+            .rec
+            .get(idx)
+            .with_context(|| format!("line {}: column `{name}` missing", self.line))?;
+        let v: f64 = s.trim().parse().with_context(|| {
+            format!(
+                "line {}: column `{name}` = {s:?} is not a number",
+                self.line
+            )
+        })?;
+        if !v.is_finite() {
+            bail!("line {}: column `{name}` is not finite", self.line);
+        }
+        Ok(v)
+    }
+
+    fn state<const N: usize>(&self, names: &[&str]) -> Result<Vector<N>> {
+        let mut v = Vector::<N>::zeros();
+        for (i, n) in names.iter().enumerate() {
+            v[i] = self.get(&format!("est_{n}"))?;
+        }
+        Ok(v)
+    }
+
+    fn cov<const N: usize>(&self) -> Result<Matrix<N, N>> {
+        let mut m = Matrix::<N, N>::zeros();
+        for i in 0..N {
+            for j in 0..N {
+                m[(i, j)] = self.get(&format!("p{i}{j}"))?;
+            }
+        }
+        Ok(m)
+    }
+}
+
+/// Replays the fixture `csv_path` with parameters `json_path`.
+///
+/// ```no_run
+/// let r = infraloc::crosscheck::run("tests/data/filterpy/kf_cv_seed42.csv".as_ref(),
+///                                   "tests/data/filterpy/kf_cv_seed42.csv.json".as_ref()).unwrap();
+/// assert!(r.max_abs_state_diff < 1e-6);
+/// ```
+pub fn run(csv_path: &Path, json_path: &Path) -> Result<CrosscheckReport> {
+    let text = std::fs::read_to_string(json_path)
+        .with_context(|| format!("reading {}", json_path.display()))?;
+    let json: Value =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", json_path.display()))?;
+    let kind = fixture_kind(&json).with_context(|| format!("in {}", json_path.display()))?;
+    let mut rdr = csv::Reader::from_path(csv_path)
+        .with_context(|| format!("opening {}", csv_path.display()))?;
+    let cols: HashMap<String, usize> = rdr
+        .headers()?
+        .iter()
+        .enumerate()
+        .map(|(i, h)| (h.trim().to_string(), i))
+        .collect();
+    let dt = num(&json, "dt")?;
+    let r = matrix::<2, 2>(&json, "R")?;
+    let sensor_cv = PositionSensor::new(0, 2, r);
+    let sensor_bike = PositionSensor::new(0, 1, r);
+    let mut report = CrosscheckReport {
+        rows: 0,
+        max_abs_state_diff: 0.0,
+        max_abs_cov_diff: 0.0,
+    };
+    let mut t_prev: Option<f64> = None;
+    let p0 = matrix::<4, 4>(&json, "P0")?;
+    let x0 = vector::<4>(&json, "x0_hat")?;
+    let mut est = Gaussian::new(x0, p0).context("x0_hat / P0")?;
+    let cv = ConstantVelocity::new(if kind == FixtureKind::KfCv {
+        num(&json, "q")?
+    } else {
+        0.0
+    });
+    let bike = if kind == FixtureKind::EkfBicycle {
+        KinematicBicycle::new(
+            num(&json, "lf")?,
+            num(&json, "lr")?,
+            num(&json, "sa")?,
+            num(&json, "sd")?,
+        )
+    } else {
+        KinematicBicycle::new(1.0, 1.0, 0.0, 0.0)
+    };
+    for (i, rec) in rdr.records().enumerate() {
+        let line = i as u64 + 2;
+        let rec = rec.with_context(|| format!("{}: line {line}", csv_path.display()))?;
+        let row = Row {
+            cols: &cols,
+            rec,
+            line,
+        };
+        let t = row.get("t")?;
+        let step = t - t_prev.unwrap_or(t - dt);
+        t_prev = Some(t);
+        let z = Vector::<2>::new(row.get("z_x")?, row.get("z_y")?);
+        let ctx = || format!("{}: line {line}", csv_path.display());
+        let (names, angle): (&[&str], Option<usize>) = match kind {
+            FixtureKind::KfCv => {
+                let pred = kf::predict(&cv, &est, &Vector::<0>::zeros(), step).with_context(ctx)?;
+                est = kf::update(&sensor_cv, &pred, &z)
+                    .with_context(ctx)?
+                    .posterior;
+                (&["x", "vx", "y", "vy"], None)
+            }
+            FixtureKind::EkfBicycle => {
+                let u = Vector::<2>::new(row.get("a_cmd")?, row.get("delta_cmd")?);
+                let pred = ekf::predict(&bike, &est, &u, step).with_context(ctx)?;
+                est = ekf::update(&sensor_bike, &pred, &z)
+                    .with_context(ctx)?
+                    .posterior;
+                (&["x", "y", "v", "psi"], Some(3))
+            }
+        };
+        let mut d = est.mean - row.state::<4>(names)?;
+        if let Some(a) = angle {
+            d[a] = wrap_angle(d[a]);
+        }
+        report.max_abs_state_diff = report.max_abs_state_diff.max(d.amax());
+        report.max_abs_cov_diff = report
+            .max_abs_cov_diff
+            .max((est.cov - row.cov::<4>()?).amax());
+        report.rows += 1;
+    }
+    if report.rows == 0 {
+        bail!("{} holds no rows", csv_path.display());
+    }
+    Ok(report)
+}

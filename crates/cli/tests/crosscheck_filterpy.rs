@@ -1,0 +1,46 @@
+//! infraloc's KF and EKF reproduce FilterPy 2.0.0 on the shipped fixtures (copied from
+//! `shared/fixtures/filterpy/`, provenance in `tests/data/README.md`).
+
+use std::path::PathBuf;
+
+fn data(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/data/filterpy")
+        .join(name)
+}
+
+#[test]
+fn kf_cv_matches_filterpy() {
+    let r = infraloc::crosscheck::run(&data("kf_cv_seed42.csv"), &data("kf_cv_seed42.csv.json"))
+        .unwrap();
+    assert_eq!(r.rows, 2000);
+    assert!(r.max_abs_state_diff < 1e-6, "{r:?}");
+    assert!(r.max_abs_cov_diff < 1e-6, "{r:?}");
+}
+
+#[test]
+fn ekf_bicycle_matches_filterpy() {
+    let r = infraloc::crosscheck::run(
+        &data("ekf_bicycle_seed42.csv"),
+        &data("ekf_bicycle_seed42.csv.json"),
+    )
+    .unwrap();
+    assert_eq!(r.rows, 2000);
+    assert!(r.max_abs_state_diff < 1e-6, "{r:?}");
+    assert!(r.max_abs_cov_diff < 1e-6, "{r:?}");
+}
+
+#[test]
+fn malformed_fixture_is_a_clear_error() {
+    let dir = std::env::temp_dir().join(format!("infraloc-xc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("bad.csv");
+    std::fs::write(&csv, "k,t,z_x,z_y\n1,0.1,abc,0\n").unwrap();
+    let err = infraloc::crosscheck::run(&csv, &data("kf_cv_seed42.csv.json")).unwrap_err();
+    let msg = format!("{err:#}");
+    assert!(msg.contains("line 2") && msg.contains("z_x"), "{msg}");
+    let json = dir.join("bad.json");
+    std::fs::write(&json, r#"{"state": ["a", "b"]}"#).unwrap();
+    let err = infraloc::crosscheck::run(&csv, &json).unwrap_err();
+    assert!(format!("{err:#}").contains("unknown fixture state layout"));
+}
