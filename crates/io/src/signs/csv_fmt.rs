@@ -28,10 +28,7 @@ pub(crate) fn parse(path: &Path, text: &str) -> Result<Vec<(String, SignRecord)>
         .from_reader(text.as_bytes());
 
     let header_err = |m: String| signs_error(path, "line 1 (header)", m);
-    let headers = reader
-        .headers()
-        .map_err(|e| csv_error(path, &e))?
-        .clone();
+    let headers = reader.headers().map_err(|e| csv_error(path, &e))?.clone();
     if headers.is_empty() || headers.iter().all(str::is_empty) {
         return Err(header_err(format!(
             "missing header row; expected the columns {}",
@@ -67,9 +64,7 @@ pub(crate) fn parse(path: &Path, text: &str) -> Result<Vec<(String, SignRecord)>
         let line = row.position().map_or(0, |p| p.line());
         let base = format!("line {line}");
         let cell = |c: usize| -> Option<&str> {
-            index[c]
-                .and_then(|i| row.get(i))
-                .filter(|s| !s.is_empty())
+            index[c].and_then(|i| row.get(i)).filter(|s| !s.is_empty())
         };
         let id = cell(0).map(str::to_owned);
         let location = locate(&base, id.as_deref());
@@ -87,9 +82,8 @@ fn parse_row<'a>(
     let number = |c: usize| -> Result<Option<f64>, String> {
         cell(c)
             .map(|s| {
-                s.parse::<f64>().map_err(|_| {
-                    format!("field `{}`: must be a number, got {s:?}", COLUMNS[c])
-                })
+                s.parse::<f64>()
+                    .map_err(|_| format!("field `{}`: must be a number, got {s:?}", COLUMNS[c]))
             })
             .transpose()
     };

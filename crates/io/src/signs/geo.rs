@@ -50,7 +50,7 @@ impl EnuFrame {
 
     /// ENU coordinates (east, north, up in m) of a geodetic point: the ECEF
     /// offset from the origin rotated into the local frame.
-    pub(crate) fn to_enu(&self, lat_deg: f64, lon_deg: f64, height_m: f64) -> [f64; 3] {
+    pub(crate) fn enu_of(&self, lat_deg: f64, lon_deg: f64, height_m: f64) -> [f64; 3] {
         let p = geodetic_to_ecef(lat_deg, lon_deg, height_m);
         let dx = p[0] - self.origin_ecef[0];
         let dy = p[1] - self.origin_ecef[1];
@@ -102,7 +102,7 @@ mod tests {
         // Reference from PROJ 9.1: `cct +proj=pipeline +step +proj=cart +ellps=WGS84
         // +step +proj=topocentric +ellps=WGS84 +lat_0=30.6 +lon_0=-96.3 +h_0=50`.
         let frame = EnuFrame::new(30.6, -96.3, 50.0);
-        let p = frame.to_enu(30.6185, -96.3365, 100.0);
+        let p = frame.enu_of(30.6185, -96.3365, 100.0);
         let expected = [-3_499.760_416, 2_051.561_016, 48.709_367];
         for k in 0..3 {
             assert!(close(p[k], expected[k], 1e-5), "{p:?} vs {expected:?}");
@@ -113,11 +113,11 @@ mod tests {
     fn enu_small_offsets_follow_radii_of_curvature() {
         let (lat, lon, h) = (30.6185, -96.3365, 100.0);
         let frame = EnuFrame::new(lat, lon, h);
-        let origin = frame.to_enu(lat, lon, h);
+        let origin = frame.enu_of(lat, lon, h);
         assert!(origin.iter().all(|c| c.abs() < 1e-9), "{origin:?}");
 
         // Straight up.
-        let up = frame.to_enu(lat, lon, h + 10.0);
+        let up = frame.enu_of(lat, lon, h + 10.0);
         assert!(close(up[0], 0.0, 1e-9) && close(up[1], 0.0, 1e-9) && close(up[2], 10.0, 1e-9));
 
         let sin_lat = lat.to_radians().sin();
@@ -127,13 +127,13 @@ mod tests {
 
         // A micro-degree east: east = (N + h) cos(lat) dlon.
         let dlon = 1e-6_f64;
-        let e = frame.to_enu(lat, lon + dlon, h);
+        let e = frame.enu_of(lat, lon + dlon, h);
         let expected_e = (n_radius + h) * lat.to_radians().cos() * dlon.to_radians();
         assert!(close(e[0], expected_e, 1e-6), "{} vs {expected_e}", e[0]);
         assert!(close(e[1], 0.0, 1e-6) && close(e[2], 0.0, 1e-6));
 
         // A micro-degree north: north = (M + h) dlat.
-        let n = frame.to_enu(lat + dlon, lon, h);
+        let n = frame.enu_of(lat + dlon, lon, h);
         let expected_n = (m_radius + h) * dlon.to_radians();
         assert!(close(n[1], expected_n, 1e-6), "{} vs {expected_n}", n[1]);
         assert!(close(n[0], 0.0, 1e-6) && close(n[2], 0.0, 1e-6));

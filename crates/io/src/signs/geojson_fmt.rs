@@ -61,9 +61,7 @@ pub(crate) fn parse(path: &Path, text: &str) -> Result<Vec<(String, SignRecord)>
         let location = locate(&base, id.as_deref());
         let raw = parse_feature(props, feature.geometry.as_ref().map(|g| &g.value), id)
             .map_err(|m| signs_error(path, &location, m))?;
-        let record = raw
-            .finish()
-            .map_err(|m| signs_error(path, &location, m))?;
+        let record = raw.finish().map_err(|m| signs_error(path, &location, m))?;
         out.push((location, record));
     }
     Ok(out)
@@ -147,16 +145,16 @@ fn parse_feature(
         (None, h) => h,
     };
     if height_m.is_none() {
-        return Err("missing field `height_m`: give the ellipsoidal height (m) as the third \
+        return Err(
+            "missing field `height_m`: give the ellipsoidal height (m) as the third \
                     coordinate or as the `height_m` property"
-            .to_owned());
+                .to_owned(),
+        );
     }
 
     let facing = match (props.get("facing"), number(props, "facing_deg")?) {
         (Some(v), Some(_)) if !v.is_null() => {
-            return Err(
-                "fields `facing` and `facing_deg`: give only one of them".to_owned(),
-            );
+            return Err("fields `facing` and `facing_deg`: give only one of them".to_owned());
         }
         (_, Some(deg)) => Some(Facing::from_yaw_deg(deg)),
         (None | Some(JsonValue::Null), None) => None,

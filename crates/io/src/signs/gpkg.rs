@@ -384,10 +384,48 @@ pub(crate) fn read(path: &Path) -> Result<Vec<(String, SignRecord)>, IoError> {
         ));
     }
 
+    // Which attribute columns exist (a layer edited in GIS software may have
+    // lost an optional one, or gained others, which are ignored).
+    let columns: Vec<String> = conn
+        .prepare(&format!("PRAGMA table_info(\"{LAYER}\")"))
+        .and_then(|mut st| {
+            st.query_map([], |r| r.get::<_, String>(1))?
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .map_err(sql_err)?;
+    let has = |c: &str| columns.iter().any(|x| x.eq_ignore_ascii_case(c));
+    for required in ["id", "code_width_m", "code_height_m"] {
+        if !has(required) {
+            return Err(signs_error(
+                path,
+                &format!("layer `{LAYER}`"),
+                format!("missing column `{required}`"),
+            ));
+        }
+    }
+    if !has("facing") && !has("facing_deg") {
+        return Err(signs_error(
+            path,
+            &format!("layer `{LAYER}`"),
+            "missing columns `facing` and `facing_deg` (at least one is needed)",
+        ));
+    }
+    let optional = |c: &str| {
+        if has(c) {
+            format!("\"{c}\"")
+        } else {
+            "NULL".to_owned()
+        }
+    };
+    // `rowid` is the feature table's INTEGER PRIMARY KEY (`fid`), whatever its name.
     let sql = format!(
-        "SELECT fid, \"{}\", id, code_width_m, code_height_m, facing, facing_deg, sign_type, \
-         retroreflector FROM \"{LAYER}\" ORDER BY fid",
-        geom_col.replace('"', "\"\"")
+        "SELECT rowid, \"{}\", id, code_width_m, code_height_m, {}, {}, {}, {} \
+         FROM \"{LAYER}\" ORDER BY rowid",
+        geom_col.replace('"', "\"\""),
+        optional("facing"),
+        optional("facing_deg"),
+        optional("sign_type"),
+        optional("retroreflector"),
     );
     let mut stmt = conn.prepare(&sql).map_err(sql_err)?;
     let mut rows = stmt.query([]).map_err(sql_err)?;
@@ -415,9 +453,7 @@ fn read_row(row: &rusqlite::Row<'_>, id: Option<String>) -> Result<RawSign, Stri
             Value::Null => Ok(None),
             Value::Real(v) => Ok(Some(v)),
             Value::Integer(v) => Ok(Some(v as f64)),
-            other => Err(format!(
-                "field `{name}`: must be a number, got {other:?}"
-            )),
+            other => Err(format!("field `{name}`: must be a number, got {other:?}")),
         }
     };
     let text = |i: usize, name: &str| -> Result<Option<String>, String> {
@@ -510,7 +546,11 @@ mod tests {
         assert!(decode_point(b"XX\0\x01\xe6\x10\0\0").is_err());
         let mut line = encode_point_z(0.0, 0.0, 0.0);
         line[9] = 2; // LineString
-        assert!(decode_point(&line).unwrap_err().contains("expected a Point"));
+        assert!(
+            decode_point(&line)
+                .unwrap_err()
+                .contains("expected a Point")
+        );
         let truncated = &encode_point_z(0.0, 0.0, 0.0)[..20];
         assert!(decode_point(truncated).is_err());
         let mut other_srs = encode_point_z(0.0, 0.0, 0.0);

@@ -666,7 +666,8 @@ impl SignDatabase {
                         &location,
                         format!(
                             "field `id`: duplicate id {:?}, already used by {}",
-                            record.id, locations[*first.get()]
+                            record.id,
+                            locations[*first.get()]
                         ),
                     ));
                 }
@@ -695,7 +696,7 @@ impl SignDatabase {
             Some(frame) => records
                 .iter()
                 .map(|r| {
-                    let [east_m, north_m, up_m] = frame.to_enu(r.lat_deg, r.lon_deg, r.height_m);
+                    let [east_m, north_m, up_m] = frame.enu_of(r.lat_deg, r.lon_deg, r.height_m);
                     Enu {
                         east_m,
                         north_m,
@@ -705,7 +706,10 @@ impl SignDatabase {
                 .collect(),
             None => Vec::new(),
         };
-        let grid = GridIndex::new(options.grid_cell_m, enu.iter().map(|p| (p.east_m, p.north_m)));
+        let grid = GridIndex::new(
+            options.grid_cell_m,
+            enu.iter().map(|p| (p.east_m, p.north_m)),
+        );
         Ok(Self {
             records,
             enu,
@@ -801,7 +805,7 @@ impl SignDatabase {
     /// ```
     pub fn to_enu(&self, lat_deg: f64, lon_deg: f64, height_m: f64) -> Option<Enu> {
         self.frame.map(|f| {
-            let [east_m, north_m, up_m] = f.to_enu(lat_deg, lon_deg, height_m);
+            let [east_m, north_m, up_m] = f.enu_of(lat_deg, lon_deg, height_m);
             Enu {
                 east_m,
                 north_m,
