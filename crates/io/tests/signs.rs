@@ -359,6 +359,17 @@ fn geojson_height_from_property_and_feature_id_member() {
 }
 
 #[test]
+fn byte_order_marks_are_accepted() {
+    let csv = format!("\u{feff}{CSV_HEADER}a1,30.6,-96.3,100,0.3,0.3,0,,\n");
+    assert_eq!(SignDatabase::from_csv_str(&csv).unwrap().len(), 1);
+    let json = format!(
+        "\u{feff}{}",
+        collection(&[feature("[-96.3, 30.6, 100]", GOOD_PROPS)])
+    );
+    assert_eq!(SignDatabase::from_geojson_str(&json).unwrap().len(), 1);
+}
+
+#[test]
 fn csv_columns_in_any_order_with_comments() {
     let text = "# surveyed 2024\n\
                 facing, ID ,lon_deg,lat_deg,code_height_m,code_width_m,height_m\n\
@@ -913,14 +924,17 @@ fn readers_never_panic_on_truncated_input() {
 fn gpkg_passes_gdal_validator_when_available() {
     // GDAL's validate_gpkg.py (Debian: python3-gdal, pulled in by gdal-bin).
     let module = "osgeo_utils.samples.validate_gpkg";
-    let available = std::process::Command::new("python3")
-        .args(["-c", &format!("import {module}")])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !available {
+    // The Python on PATH may not be the one GDAL's bindings were installed for.
+    let python = ["python3", "/usr/bin/python3"].into_iter().find(|py| {
+        std::process::Command::new(py)
+            .args(["-c", &format!("import {module}")])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    });
+    let Some(python) = python else {
         println!("note: GDAL's validate_gpkg.py is not importable; skipping the validation");
         return;
-    }
+    };
     let dir = tempfile::tempdir().unwrap();
     for (name, db) in [
         ("signs.gpkg", SignDatabase::new(varied_records()).unwrap()),
@@ -928,7 +942,7 @@ fn gpkg_passes_gdal_validator_when_available() {
     ] {
         let out = dir.path().join(name);
         db.write_gpkg(&out).unwrap();
-        let output = std::process::Command::new("python3")
+        let output = std::process::Command::new(python)
             .args(["-m", module, "--extra", "--warning-as-error"])
             .arg(&out)
             .output()

@@ -21,6 +21,8 @@ const N_REQUIRED: usize = 7;
 
 /// Parses CSV text with a header row into located records.
 pub(crate) fn parse(path: &Path, text: &str) -> Result<Vec<(String, SignRecord)>, IoError> {
+    // Spreadsheet programs like to start UTF-8 CSV files with a byte-order mark.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(true)
         .trim(csv::Trim::All)
