@@ -124,6 +124,21 @@ fn example_csv_equals_example_geojson() {
 // ---------------------------------------------------------------- lookups & queries
 
 #[test]
+fn database_is_shareable_across_threads() {
+    fn assert_send_sync<T: Send + Sync>() {}
+    assert_send_sync::<SignDatabase>();
+    assert_send_sync::<IoError>();
+}
+
+#[test]
+fn facing_serde_uses_radians() {
+    let json = serde_json::to_string(&Facing::from_yaw_deg(90.0)).unwrap();
+    assert_eq!(json, r#"{"kind":"yaw","yaw_rad":1.5707963267948966}"#);
+    let back: Facing = serde_json::from_str(r#"{"kind":"perpendicular_to_road"}"#).unwrap();
+    assert_eq!(back, Facing::PerpendicularToRoad);
+}
+
+#[test]
 fn get_normalises_the_query() {
     let db = SignDatabase::from_path(example("passive_straight.csv")).unwrap();
     assert_eq!(db.get("c0de05").unwrap().id, "c0de05");

@@ -172,6 +172,9 @@ pub const DEFAULT_GRID_CELL_M: f64 = 50.0;
 ///
 /// SI inside: the yaw is stored in radians, counter-clockwise from East in the
 /// local ENU frame, normalised to (-π, π]. Files read and write degrees.
+///
+/// With serde it is `{"kind": "yaw", "yaw_rad": 1.5707963267948966}` or
+/// `{"kind": "perpendicular_to_road"}` (radians: serde sees the SI value).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Facing {
@@ -542,6 +545,17 @@ impl SignDatabase {
     }
 
     /// Like [`SignDatabase::from_path`], with explicit options.
+    ///
+    /// ```
+    /// use infraloc_io::signs::{Origin, SignDatabase, SignDatabaseOptions};
+    ///
+    /// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/signs/passive_straight.csv");
+    /// let options = SignDatabaseOptions { origin: Origin::FirstSign, ..Default::default() };
+    /// let db = SignDatabase::from_path_with_options(path, &options)?;
+    /// let first = db.enu("c0de01").unwrap();
+    /// assert!(first.east_m.abs() < 1e-9 && first.north_m.abs() < 1e-9);
+    /// # Ok::<(), infraloc_io::IoError>(())
+    /// ```
     pub fn from_path_with_options(
         path: impl AsRef<Path>,
         options: &SignDatabaseOptions,
@@ -742,6 +756,15 @@ impl SignDatabase {
     }
 
     /// Iterates over the records with their local ENU positions, in file order.
+    ///
+    /// ```
+    /// use infraloc_io::signs::SignDatabase;
+    /// let db = SignDatabase::from_path(concat!(env!("CARGO_MANIFEST_DIR"),
+    ///     "/../../examples/signs/passive_straight.csv"))?;
+    /// let easts: Vec<f64> = db.iter_enu().map(|(_, p)| p.east_m).collect();
+    /// assert!(easts.windows(2).all(|w| (w[1] - w[0] - 42.0).abs() < 1e-3));
+    /// # Ok::<(), infraloc_io::IoError>(())
+    /// ```
     pub fn iter_enu(&self) -> impl Iterator<Item = (&SignRecord, Enu)> + '_ {
         self.records.iter().zip(self.enu.iter().copied())
     }
@@ -767,7 +790,17 @@ impl SignDatabase {
         self.index_of(id).map(|i| &self.records[i])
     }
 
-    /// The local ENU position of the sign with this id.
+    /// The local ENU position of the sign with this id (normalised like
+    /// [`SignDatabase::get`]).
+    ///
+    /// ```
+    /// use infraloc_io::signs::SignDatabase;
+    /// let db = SignDatabase::from_path(concat!(env!("CARGO_MANIFEST_DIR"),
+    ///     "/../../examples/signs/passive_straight.csv"))?;
+    /// let (a, b) = (db.enu("c0de01").unwrap(), db.enu("c0de02").unwrap());
+    /// assert!((b.horizontal_distance_to(a.east_m, a.north_m) - 42.0).abs() < 1e-3);
+    /// # Ok::<(), infraloc_io::IoError>(())
+    /// ```
     pub fn enu(&self, id: &str) -> Option<Enu> {
         self.index_of(id).map(|i| self.enu[i])
     }
@@ -901,6 +934,17 @@ impl SignDatabase {
 
     /// Like [`SignDatabase::nearby`], for a WGS84 query point (projected at
     /// the origin's height).
+    ///
+    /// ```
+    /// use infraloc_io::signs::SignDatabase;
+    /// let db = SignDatabase::from_path(concat!(env!("CARGO_MANIFEST_DIR"),
+    ///     "/../../examples/signs/passive_straight.csv"))?;
+    /// let hits = db.nearby_geodetic(30.6185, -96.3365, 100.0);
+    /// let ids: Vec<&str> = hits.iter().map(|h| h.record.id.as_str()).collect();
+    /// assert_eq!(ids, ["c0de01", "c0de02"]);
+    /// assert!((hits[0].distance_m - 42.0_f64.hypot(7.5)).abs() < 1e-2);
+    /// # Ok::<(), infraloc_io::IoError>(())
+    /// ```
     pub fn nearby_geodetic(&self, lat_deg: f64, lon_deg: f64, radius_m: f64) -> Vec<SignHit<'_>> {
         let Some(origin) = self.origin else {
             return Vec::new();
