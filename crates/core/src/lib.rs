@@ -1,1 +1,4 @@
+#![deny(missing_docs)]
 //! core
+
+pub mod assoc;
