@@ -1,1 +1,72 @@
-fn main(){}
+//! Benchmarks of the data-association solvers.
+//!
+//! Run with `cargo bench -p infraloc-core --bench assignment`
+//! (add `-- --quick` for a fast pass).
+
+use std::hint::black_box;
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use infraloc_core::assoc::bench_support::{random_cost_matrix, random_scene};
+use infraloc_core::assoc::{Assigner, Assignment, Gate, greedy_nearest_neighbour};
+
+/// Unassigned cost making every feasible pair of `random_cost_matrix`
+/// (costs in [0, 30)) eligible: the hard, dense case.
+const DENSE_UNASSIGNED: f64 = 15.0;
+
+fn gnn_dense(c: &mut Criterion) {
+    let mut group = c.benchmark_group("gnn_dense");
+    for &n in &[10usize, 100, 1000] {
+        if n >= 1000 {
+            group.sample_size(10);
+        }
+        let cost = random_cost_matrix(n, n, 0xA55E_55ED + n as u64);
+        let mut solver = Assigner::new();
+        let mut out = Assignment::default();
+        group.bench_with_input(BenchmarkId::from_parameter(n), &cost, |b, cost| {
+            b.iter(|| {
+                solver
+                    .solve_into(black_box(cost), DENSE_UNASSIGNED, &mut out)
+                    .expect("valid problem");
+                black_box(out.total_cost)
+            })
+        });
+    }
+    group.finish();
+}
+
+fn gnn_scene(c: &mut Criterion) {
+    let gate = Gate::new(2, 0.99).expect("valid gate");
+    let mut group = c.benchmark_group("gnn_scene");
+    for &n in &[10usize, 100, 1000] {
+        let cost = random_scene(n, n + n / 10, 7 + n as u64);
+        let mut solver = Assigner::new();
+        let mut out = Assignment::default();
+        group.bench_with_input(BenchmarkId::from_parameter(n), &cost, |b, cost| {
+            b.iter(|| {
+                solver
+                    .solve_into(black_box(cost), gate.threshold() / 2.0, &mut out)
+                    .expect("valid problem");
+                black_box(out.total_cost)
+            })
+        });
+    }
+    group.finish();
+}
+
+fn greedy_dense(c: &mut Criterion) {
+    let gate = Gate::with_threshold(2, 30.0).expect("valid gate");
+    let mut group = c.benchmark_group("greedy_nn_dense");
+    for &n in &[10usize, 100, 1000] {
+        if n >= 1000 {
+            group.sample_size(10);
+        }
+        let cost = random_cost_matrix(n, n, 0xA55E_55ED + n as u64);
+        group.bench_with_input(BenchmarkId::from_parameter(n), &cost, |b, cost| {
+            b.iter(|| black_box(greedy_nearest_neighbour(black_box(cost), &gate).total_cost))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, gnn_dense, gnn_scene, greedy_dense);
+criterion_main!(benches);
