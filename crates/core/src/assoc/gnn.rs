@@ -240,7 +240,7 @@ impl Assigner {
     }
 
     fn build_edges(&mut self, cost: &CostMatrix, bound: f64) {
-        let (n, m) = cost.shape();
+        let n = cost.rows();
         self.row_start.clear();
         self.edge_col.clear();
         self.edge_w.clear();
@@ -256,8 +256,6 @@ impl Assigner {
             }
             self.row_start.push(self.edge_col.len());
         }
-        debug_assert_eq!(self.row_start.len(), n + 1);
-        let _ = m;
     }
 
     fn prepare(&mut self, n: usize, m: usize) {
@@ -349,18 +347,15 @@ impl Assigner {
 
         // Augment along the alternating path.
         let mut j = sink_col;
-        let mut walk = true;
         if sink_col == NONE {
+            // Row `best_dummy_row` ends up unassigned (on its dummy); its old
+            // column, if any, is handed down the path.
             let r = best_dummy_row;
-            let old = self.col4row[r];
+            j = self.col4row[r];
             self.col4row[r] = NONE;
-            if r == cur {
-                walk = false;
-            } else {
-                j = old;
-            }
         }
-        while walk {
+        // `j == NONE` here only when `cur` itself stays unassigned.
+        while j != NONE {
             let r = self.path[j];
             self.row4col[j] = r;
             let prev = self.col4row[r];
@@ -538,12 +533,22 @@ mod tests {
     #[test]
     fn classic_three_by_three() {
         // Rows: workers, cols: jobs (all 3! permutations checked by hand).
-        let c = cm(3, 3, &[25.0, 40.0, 35.0, 40.0, 60.0, 35.0, 20.0, 40.0, 25.0]);
+        let c = cm(
+            3,
+            3,
+            &[25.0, 40.0, 35.0, 40.0, 60.0, 35.0, 20.0, 40.0, 25.0],
+        );
         let a = gnn_assign(&c, INF).unwrap();
         // Optimal: (0,1)=40, (1,2)=35, (2,0)=20 -> 95.
         assert_eq!(a.row_to_col, vec![Some(1), Some(2), Some(0)]);
         assert_eq!(a.total_cost, 95.0);
-        let c = cm(3, 3, &[1500.0, 4000.0, 4500.0, 2000.0, 6000.0, 3500.0, 2000.0, 4000.0, 2500.0]);
+        let c = cm(
+            3,
+            3,
+            &[
+                1500.0, 4000.0, 4500.0, 2000.0, 6000.0, 3500.0, 2000.0, 4000.0, 2500.0,
+            ],
+        );
         let a = gnn_assign(&c, INF).unwrap();
         // (1,0,2): 4000 + 2000 + 2500.
         assert_eq!(a.total_cost, 8500.0);
@@ -624,13 +629,138 @@ mod tests {
     fn solver_reuse_gives_same_answers() {
         let mut s = Assigner::new();
         let mut out = Assignment::default();
-        for (k, (n, m)) in [(30, 40), (40, 30), (5, 5), (50, 50), (0, 3)].into_iter().enumerate() {
+        for (k, (n, m)) in [(30, 40), (40, 30), (5, 5), (50, 50), (0, 3)]
+            .into_iter()
+            .enumerate()
+        {
             let c = random_cost_matrix(n, m, k as u64);
             s.solve_into(&c, 12.0, &mut out).unwrap();
             let fresh = gnn_assign(&c, 12.0).unwrap();
             assert_eq!(out, fresh);
             check_consistent(&c, &out, 12.0);
         }
+    }
+
+    /// Independent reference: textbook O(N³) Hungarian (potentials + Dijkstra
+    /// on columns) on the explicit square `(n+m) x (n+m)` dummy
+    /// formulation `[[C, diag(c_u)], [diag(c_u), 0]]`, with `+∞` replaced by
+    /// a large finite cost. Returns the optimal objective.
+    fn reference_objective(c: &CostMatrix, cu: f64) -> f64 {
+        let (n, m) = c.shape();
+        let size = n + m;
+        let big = 1e9;
+        let a = |i: usize, j: usize| -> f64 {
+            match (i < n, j < m) {
+                (true, true) => {
+                    let v = c[(i, j)];
+                    if v.is_finite() { v } else { big }
+                }
+                (true, false) => {
+                    if j - m == i {
+                        cu
+                    } else {
+                        big
+                    }
+                }
+                (false, true) => {
+                    if i - n == j {
+                        cu
+                    } else {
+                        big
+                    }
+                }
+                (false, false) => 0.0,
+            }
+        };
+        // 1-based e-maxx formulation.
+        let mut u = vec![0.0; size + 1];
+        let mut v = vec![0.0; size + 1];
+        let mut p = vec![0usize; size + 1];
+        let mut way = vec![0usize; size + 1];
+        for i in 1..=size {
+            p[0] = i;
+            let mut j0 = 0;
+            let mut minv = vec![f64::INFINITY; size + 1];
+            let mut used = vec![false; size + 1];
+            loop {
+                used[j0] = true;
+                let i0 = p[j0];
+                let mut delta = f64::INFINITY;
+                let mut j1 = 0;
+                for j in 1..=size {
+                    if !used[j] {
+                        let cur = a(i0 - 1, j - 1) - u[i0] - v[j];
+                        if cur < minv[j] {
+                            minv[j] = cur;
+                            way[j] = j0;
+                        }
+                        if minv[j] < delta {
+                            delta = minv[j];
+                            j1 = j;
+                        }
+                    }
+                }
+                for j in 0..=size {
+                    if used[j] {
+                        u[p[j]] += delta;
+                        v[j] -= delta;
+                    } else {
+                        minv[j] -= delta;
+                    }
+                }
+                j0 = j1;
+                if p[j0] == 0 {
+                    break;
+                }
+            }
+            loop {
+                let j1 = way[j0];
+                p[j0] = p[j1];
+                j0 = j1;
+                if j0 == 0 {
+                    break;
+                }
+            }
+        }
+        (1..=size).map(|j| a(p[j] - 1, j - 1)).sum()
+    }
+
+    #[test]
+    fn matches_reference_hungarian_on_medium_problems() {
+        use crate::assoc::bench_support::random_scene;
+        let mut seed = 0;
+        for (n, m) in [(25, 35), (35, 25), (40, 40), (1, 30), (30, 1)] {
+            for cu in [0.5, 3.0, 8.0, 15.0, 40.0] {
+                seed += 1;
+                for c in [random_cost_matrix(n, m, seed), random_scene(n, m, seed)] {
+                    let a = gnn_assign(&c, cu).unwrap();
+                    check_consistent(&c, &a, cu);
+                    let r = reference_objective(&c, cu);
+                    assert!(
+                        (a.objective(cu) - r).abs() < 1e-9,
+                        "{n}x{m} cu={cu}: {} vs reference {r}",
+                        a.objective(cu)
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn infinite_unassigned_cost_maximises_cardinality() {
+        // Feasible rectangular problems: every row (or column) gets assigned.
+        for (n, m) in [(10, 15), (15, 10)] {
+            let c = CostMatrix::from_fn(n, m, |i, j| ((i * 7 + j * 3) % 11) as f64).unwrap();
+            let a = gnn_assign(&c, INF).unwrap();
+            assert_eq!(a.assigned_count(), n.min(m));
+            // Same as a huge finite penalty.
+            let b = gnn_assign(&c, 1e6).unwrap();
+            assert_eq!(a.total_cost, b.total_cost);
+        }
+        // Cardinality beats cost: (0,0)+(1,1) = 100 + 100 beats (0,1) = 1 alone.
+        let c = cm(2, 2, &[100.0, 1.0, INF, 100.0]);
+        let a = gnn_assign(&c, INF).unwrap();
+        assert_eq!(a.row_to_col, vec![Some(0), Some(1)]);
     }
 
     #[test]

@@ -364,8 +364,8 @@ impl Jpda {
     ///
     /// # Errors
     /// [`AssocError::ShapeMismatch`] if the `ln det S` input does not match
-    /// `d2`; [`AssocError::InvalidEntry`] if a needed `ln det S` is not
-    /// finite.
+    /// `d2`; [`AssocError::InvalidEntry`] for a negative `d²` or if a needed
+    /// `ln det S` is not finite.
     ///
     /// # Example
     /// ```rust
@@ -410,6 +410,13 @@ impl Jpda {
         let mut edges = Vec::new();
         for i in 0..n {
             for (j, &d) in d2.row(i).iter().enumerate() {
+                if d < 0.0 {
+                    return Err(AssocError::InvalidEntry {
+                        row: i,
+                        col: j,
+                        value: d,
+                    });
+                }
                 if !gate.accepts(d) {
                     continue;
                 }
@@ -448,7 +455,7 @@ impl Jpda {
         let mut cluster_of_root = vec![usize::MAX; n + m];
         let mut clusters: Vec<JpdaCluster> = Vec::new();
         let mut local = vec![0usize; n + m];
-        for i in 0..n {
+        for (i, local_i) in local.iter_mut().enumerate().take(n) {
             let r = uf.find(i);
             if cluster_of_root[r] == usize::MAX {
                 cluster_of_root[r] = clusters.len();
@@ -459,7 +466,7 @@ impl Jpda {
                 });
             }
             let c = &mut clusters[cluster_of_root[r]];
-            local[i] = c.tracks.len();
+            *local_i = c.tracks.len();
             c.tracks.push(i);
         }
         let mut has_edge = vec![false; m];
@@ -572,7 +579,10 @@ impl UnionFind {
 
 fn exact_fits(nt: usize, nm: usize, max_states: usize) -> bool {
     let (p, q) = if nt >= nm { (nt, nm) } else { (nm, nt) };
-    q <= 30 && (1usize << q).checked_mul(p).is_some_and(|s| s <= max_states)
+    q <= 30
+        && (1usize << q)
+            .checked_mul(p)
+            .is_some_and(|s| s <= max_states)
 }
 
 // ---------------------------------------------------------------------------
@@ -678,7 +688,11 @@ fn exact_dp<S: Semiring>(nt: usize, nm: usize, edges: &[Edge]) -> Option<Cluster
     let mut adj: Vec<Vec<(usize, f64, usize)>> = vec![Vec::new(); p];
     let mut smax = vec![0.0_f64; p];
     for (k, e) in edges.iter().enumerate() {
-        let (a, b) = if outer_is_tracks { (e.t, e.m) } else { (e.m, e.t) };
+        let (a, b) = if outer_is_tracks {
+            (e.t, e.m)
+        } else {
+            (e.m, e.t)
+        };
         adj[a].push((b, e.l, k));
         smax[a] = smax[a].max(e.l);
     }
@@ -887,13 +901,18 @@ fn bp_cluster(
             edge_p[k] = psi[k] * nu[k] / total;
         }
     }
-    (ClusterSolution { edge: edge_p, none }, iterations, converged)
+    (
+        ClusterSolution { edge: edge_p, none },
+        iterations,
+        converged,
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::assoc::bench_support::SplitMix64;
+    use proptest::prelude::{Just, Strategy, prop_assert, prop_oneof};
 
     fn params() -> JpdaParams {
         JpdaParams::new(0.9, 0.99, 0.01).unwrap()
@@ -908,7 +927,12 @@ mod tests {
         for i in 0..r.tracks() {
             let s: f64 = r.beta_none(i).unwrap() + r.beta_row(i).unwrap().iter().sum::<f64>();
             assert!((s - 1.0).abs() < 1e-12, "track {i}: sum {s}");
-            assert!(r.beta_row(i).unwrap().iter().all(|&b| (0.0..=1.0).contains(&b)));
+            assert!(
+                r.beta_row(i)
+                    .unwrap()
+                    .iter()
+                    .all(|&b| (0.0..=1.0).contains(&b))
+            );
         }
         for j in 0..r.measurements() {
             let c = r.clutter_probability(j).unwrap();
@@ -955,7 +979,15 @@ mod tests {
             choice[i] = None;
         }
         let mut out = (beta.clone(), none.clone(), 0.0);
-        rec(0, p, g, &mut vec![false; m], &mut vec![None; n], 1.0, &mut out);
+        rec(
+            0,
+            p,
+            g,
+            &mut vec![false; m],
+            &mut vec![None; n],
+            1.0,
+            &mut out,
+        );
         total += out.2;
         for (b, x) in beta.iter_mut().zip(&out.0) {
             *b = x / total;
@@ -1021,15 +1053,44 @@ mod tests {
     fn exact_matches_enumeration_both_orientations() {
         let p = params();
         let jpda = Jpda::new(p).unwrap();
-        for (seed, (n, m)) in [(3, 4), (4, 3), (5, 5), (2, 6), (6, 2), (4, 4), (1, 1)].into_iter().enumerate() {
+        for (seed, (n, m)) in [(3, 4), (4, 3), (5, 5), (2, 6), (6, 2), (4, 4), (1, 1)]
+            .into_iter()
+            .enumerate()
+        {
             let g = random_likelihoods(n, m, 0.7, seed as u64);
             let r = jpda.solve_likelihoods(&g).unwrap();
             let (beta, none) = brute(&p, &g);
             for (a, b) in r.beta_matrix().iter().zip(&beta) {
                 assert!((a - b).abs() < 1e-12, "{n}x{m}: {a} vs {b}");
             }
-            for i in 0..n {
-                assert!((r.beta_none(i).unwrap() - none[i]).abs() < 1e-12);
+            for (i, expected) in none.iter().enumerate() {
+                assert!((r.beta_none(i).unwrap() - expected).abs() < 1e-12);
+            }
+            assert_rows_sum_to_one(&r);
+        }
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(200))]
+        #[test]
+        fn exact_matches_enumeration_random(
+            (n, m, g) in (0usize..=4, 0usize..=5).prop_flat_map(|(n, m)| {
+                (Just(n), Just(m), proptest::collection::vec(
+                    prop_oneof![1 => Just(0.0), 2 => 1e-3f64..0.3], n * m))
+            }),
+            pd in 0.5f64..=1.0,
+            pg in 0.9f64..0.999,
+            lambda in 1e-3f64..1.0,
+        ) {
+            let p = JpdaParams::new(pd, pg, lambda).unwrap();
+            let g = CostMatrix::new(n, m, g).unwrap();
+            let r = Jpda::new(p).unwrap().solve_likelihoods(&g).unwrap();
+            let (beta, none) = brute(&p, &g);
+            for (a, b) in r.beta_matrix().iter().zip(&beta) {
+                prop_assert!((a - b).abs() < 1e-12, "{} vs {}", a, b);
+            }
+            for (i, expected) in none.iter().enumerate() {
+                prop_assert!((r.beta_none(i).unwrap() - expected).abs() < 1e-12);
             }
             assert_rows_sum_to_one(&r);
         }
@@ -1066,7 +1127,9 @@ mod tests {
             for (li, &gi) in ts.iter().enumerate() {
                 assert!((whole.beta_none(gi).unwrap() - part.beta_none(li).unwrap()).abs() < 1e-12);
                 for (lj, &gj) in ms.iter().enumerate() {
-                    assert!((whole.beta(gi, gj).unwrap() - part.beta(li, lj).unwrap()).abs() < 1e-12);
+                    assert!(
+                        (whole.beta(gi, gj).unwrap() - part.beta(li, lj).unwrap()).abs() < 1e-12
+                    );
                 }
             }
         }
@@ -1074,7 +1137,12 @@ mod tests {
         assert_eq!(whole.beta_none(7), Some(1.0));
         assert_eq!(whole.clutter_probability(7), Some(1.0));
         assert!(whole.clusters().len() >= 3);
-        assert!(whole.clusters().iter().any(|c| c.tracks == vec![7] && c.measurements.is_empty()));
+        assert!(
+            whole
+                .clusters()
+                .iter()
+                .any(|c| c.tracks == vec![7] && c.measurements.is_empty())
+        );
         assert_rows_sum_to_one(&whole);
     }
 
@@ -1086,7 +1154,7 @@ mod tests {
             max_exact_states: 0,
             ..Default::default()
         });
-        let mut worst = 0.0_f64;
+        let (mut worst, mut sum, mut count) = (0.0_f64, 0.0, 0usize);
         for seed in 0..5 {
             let g = random_likelihoods(8, 9, 0.4, 100 + seed);
             let re = exact.solve_likelihoods(&g).unwrap();
@@ -1094,14 +1162,63 @@ mod tests {
             assert_rows_sum_to_one(&ra);
             for c in ra.clusters() {
                 if !c.measurements.is_empty() {
-                    assert!(matches!(c.method, JpdaMethod::BeliefPropagation { converged: true, .. }));
+                    assert!(matches!(
+                        c.method,
+                        JpdaMethod::BeliefPropagation {
+                            converged: true,
+                            ..
+                        }
+                    ));
                 }
             }
             for (a, b) in ra.beta_matrix().iter().zip(re.beta_matrix()) {
                 worst = worst.max((a - b).abs());
+                if *b > 0.0 {
+                    sum += (a - b).abs();
+                    count += 1;
+                }
             }
         }
+        let mean = sum / count as f64;
+        // Heavily conflicting clusters (observed: max 0.042, mean 0.0093).
         assert!(worst < 0.05, "BP max abs error {worst}");
+        assert!(mean < 0.015, "BP mean abs error {mean}");
+    }
+
+    #[test]
+    fn belief_propagation_is_exact_on_trees() {
+        // A path t0-m0, t0-m1, t1-m1, t1-m2, t2-m2, t2-m3 has no loops.
+        let p = params();
+        let g = CostMatrix::from_row_slice(
+            3,
+            4,
+            &[
+                0.05, 0.1, 0.0, 0.0, 0.0, 0.08, 0.02, 0.0, 0.0, 0.0, 0.15, 0.01,
+            ],
+        )
+        .unwrap();
+        let exact = Jpda::new(p).unwrap().solve_likelihoods(&g).unwrap();
+        let bp = Jpda::new(p)
+            .unwrap()
+            .with_options(JpdaOptions {
+                max_exact_states: 0,
+                ..Default::default()
+            })
+            .solve_likelihoods(&g)
+            .unwrap();
+        assert!(matches!(
+            bp.clusters()[0].method,
+            JpdaMethod::BeliefPropagation {
+                converged: true,
+                ..
+            }
+        ));
+        for (a, b) in bp.beta_matrix().iter().zip(exact.beta_matrix()) {
+            assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+        }
+        for i in 0..3 {
+            assert!((bp.beta_none(i).unwrap() - exact.beta_none(i).unwrap()).abs() < 1e-9);
+        }
     }
 
     #[test]
@@ -1112,7 +1229,10 @@ mod tests {
         let g = random_likelihoods(40, 40, 1.0, 5);
         let r = jpda.solve_likelihoods(&g).unwrap();
         assert_eq!(r.clusters().len(), 1);
-        assert!(matches!(r.clusters()[0].method, JpdaMethod::BeliefPropagation { .. }));
+        assert!(matches!(
+            r.clusters()[0].method,
+            JpdaMethod::BeliefPropagation { .. }
+        ));
         assert_rows_sum_to_one(&r);
         // Wide but shallow cluster stays exact: 200 tracks sharing 6 measurements.
         let g = random_likelihoods(200, 6, 1.0, 6);
@@ -1143,15 +1263,21 @@ mod tests {
         let gate = Gate::new(2, 0.99).unwrap();
         let p = JpdaParams::new(0.8, gate.probability(), 0.02).unwrap();
         let jpda = Jpda::new(p).unwrap();
-        let d2 = CostMatrix::from_row_slice(2, 3, &[0.5, 3.0, 20.0, 4.0, f64::INFINITY, 1.0]).unwrap();
+        let d2 =
+            CostMatrix::from_row_slice(2, 3, &[0.5, 3.0, 20.0, 4.0, f64::INFINITY, 1.0]).unwrap();
         let ln_det = [0.3, 1.1];
-        let r = jpda.solve_mahalanobis(&d2, LnDetS::PerTrack(&ln_det), &gate).unwrap();
+        let r = jpda
+            .solve_mahalanobis(&d2, LnDetS::PerTrack(&ln_det), &gate)
+            .unwrap();
         let per_entry = CostMatrix::from_fn(2, 3, |i, _| ln_det[i]).unwrap();
-        let r2 = jpda.solve_mahalanobis(&d2, LnDetS::PerEntry(&per_entry), &gate).unwrap();
+        let r2 = jpda
+            .solve_mahalanobis(&d2, LnDetS::PerEntry(&per_entry), &gate)
+            .unwrap();
         let g = CostMatrix::from_fn(2, 3, |i, j| {
             let d = d2[(i, j)];
             if gate.accepts(d) {
-                (-0.5 * d).exp() / (std::f64::consts::TAU * std::f64::consts::TAU * ln_det[i].exp()).sqrt()
+                (-0.5 * d).exp()
+                    / (std::f64::consts::TAU * std::f64::consts::TAU * ln_det[i].exp()).sqrt()
             } else {
                 0.0
             }
@@ -1160,7 +1286,10 @@ mod tests {
         let r3 = jpda.solve_likelihoods(&g).unwrap();
         for k in 0..6 {
             let (a, b, c) = (r.beta_matrix()[k], r2.beta_matrix()[k], r3.beta_matrix()[k]);
-            assert!((a - b).abs() < 1e-14 && (a - c).abs() < 1e-12, "{a} {b} {c}");
+            assert!(
+                (a - b).abs() < 1e-14 && (a - c).abs() < 1e-12,
+                "{a} {b} {c}"
+            );
         }
         assert_eq!(r.beta(0, 2), Some(0.0));
     }
@@ -1180,7 +1309,10 @@ mod tests {
         assert!(Jpda::new(bad).is_err());
         let jpda = Jpda::new(params()).unwrap();
         let g = CostMatrix::from_row_slice(1, 2, &[0.1, -0.1]).unwrap();
-        assert!(matches!(jpda.solve_likelihoods(&g), Err(AssocError::InvalidEntry { row: 0, col: 1, .. })));
+        assert!(matches!(
+            jpda.solve_likelihoods(&g),
+            Err(AssocError::InvalidEntry { row: 0, col: 1, .. })
+        ));
         let g = CostMatrix::from_row_slice(1, 1, &[f64::INFINITY]).unwrap();
         assert!(jpda.solve_likelihoods(&g).is_err());
         let gate = Gate::new(2, 0.99).unwrap();
@@ -1189,8 +1321,18 @@ mod tests {
             jpda.solve_mahalanobis(&d2, LnDetS::PerTrack(&[0.0]), &gate),
             Err(AssocError::ShapeMismatch { .. })
         ));
-        assert!(jpda.solve_mahalanobis(&d2, LnDetS::PerTrack(&[0.0, f64::NAN]), &gate).is_err());
-        let empty = jpda.solve_likelihoods(&CostMatrix::filled(0, 3, 0.0).unwrap()).unwrap();
+        assert!(
+            jpda.solve_mahalanobis(&d2, LnDetS::PerTrack(&[0.0, f64::NAN]), &gate)
+                .is_err()
+        );
+        let neg = CostMatrix::from_row_slice(1, 1, &[-1.0]).unwrap();
+        assert!(matches!(
+            jpda.solve_mahalanobis(&neg, LnDetS::PerTrack(&[0.0]), &gate),
+            Err(AssocError::InvalidEntry { .. })
+        ));
+        let empty = jpda
+            .solve_likelihoods(&CostMatrix::filled(0, 3, 0.0).unwrap())
+            .unwrap();
         assert_eq!(empty.tracks(), 0);
         assert_eq!(empty.clutter_probability(2), Some(1.0));
         assert_eq!(empty.beta(0, 0), None);

@@ -101,10 +101,16 @@ impl CostMatrix {
         if rows.checked_mul(cols) != Some(len) {
             return Err(AssocError::LengthMismatch { rows, cols, len });
         }
-        if cols > 0 {
-            for (k, &v) in data.iter().enumerate() {
-                check_entry(k / cols, k % cols, v)?;
-            }
+        if let Some(k) = data
+            .iter()
+            .position(|v| v.is_nan() || *v == f64::NEG_INFINITY)
+        {
+            // `cols > 0` because the buffer is non-empty.
+            return Err(AssocError::InvalidEntry {
+                row: k / cols.max(1),
+                col: k % cols.max(1),
+                value: data[k],
+            });
         }
         Ok(Self { rows, cols, data })
     }
@@ -140,9 +146,9 @@ impl CostMatrix {
     /// # Ok::<(), infraloc_core::assoc::AssocError>(())
     /// ```
     pub fn filled(rows: usize, cols: usize, value: f64) -> Result<Self, AssocError> {
-        let len = rows
-            .checked_mul(cols)
-            .ok_or(AssocError::LengthMismatch { rows, cols, len: 0 })?;
+        let len =
+            rows.checked_mul(cols)
+                .ok_or(AssocError::LengthMismatch { rows, cols, len: 0 })?;
         if len > 0 {
             check_entry(0, 0, value)?;
         }
@@ -162,7 +168,7 @@ impl CostMatrix {
     /// ```rust
     /// use infraloc_core::assoc::CostMatrix;
     /// // Squared distance between 1-D track and measurement positions (σ = 1).
-    /// let tracks = [0.0, 10.0];
+    /// let tracks = [0.0_f64, 10.0];
     /// let meas = [0.5, 9.0, 20.0];
     /// let c = CostMatrix::from_fn(2, 3, |i, j| (tracks[i] - meas[j]).powi(2))?;
     /// assert_eq!(c[(1, 1)], 1.0);
@@ -173,9 +179,9 @@ impl CostMatrix {
         cols: usize,
         mut f: impl FnMut(usize, usize) -> f64,
     ) -> Result<Self, AssocError> {
-        let len = rows
-            .checked_mul(cols)
-            .ok_or(AssocError::LengthMismatch { rows, cols, len: 0 })?;
+        let len =
+            rows.checked_mul(cols)
+                .ok_or(AssocError::LengthMismatch { rows, cols, len: 0 })?;
         let mut data = Vec::with_capacity(len);
         for i in 0..rows {
             for j in 0..cols {
@@ -359,7 +365,10 @@ mod tests {
         assert!(CostMatrix::filled(2, 2, f64::NEG_INFINITY).is_err());
         assert!(CostMatrix::filled(0, 2, f64::NAN).is_ok());
         let mut c = CostMatrix::filled(2, 3, 1.0).unwrap();
-        assert!(matches!(c.set(2, 0, 1.0), Err(AssocError::OutOfBounds { .. })));
+        assert!(matches!(
+            c.set(2, 0, 1.0),
+            Err(AssocError::OutOfBounds { .. })
+        ));
         assert_eq!(c.get(0, 3), None);
         c.set(1, 2, 5.0).unwrap();
         let t = c.transpose();

@@ -122,10 +122,17 @@ mod tests {
     #[test]
     fn nn_shares_measurements_and_respects_gate() {
         let gate = Gate::with_threshold(2, 5.0).unwrap();
-        let c = CostMatrix::from_row_slice(3, 3, &[3.0, 1.0, 2.0, 1.0, 1.0, INF, 5.0, 6.0, INF]).unwrap();
+        let c = CostMatrix::from_row_slice(3, 3, &[3.0, 1.0, 2.0, 1.0, 1.0, INF, 5.0, 6.0, INF])
+            .unwrap();
         // Row 1: tie between 0 and 1 -> smaller index. Row 2: 5.0 accepted (<=).
-        assert_eq!(nearest_neighbour(&c, &gate), vec![Some(1), Some(0), Some(0)]);
-        assert_eq!(nearest_track_per_measurement(&c, &gate), vec![Some(1), Some(0), Some(0)]);
+        assert_eq!(
+            nearest_neighbour(&c, &gate),
+            vec![Some(1), Some(0), Some(0)]
+        );
+        assert_eq!(
+            nearest_track_per_measurement(&c, &gate),
+            vec![Some(1), Some(0), Some(0)]
+        );
         let empty = CostMatrix::filled(0, 4, 0.0).unwrap();
         assert!(nearest_neighbour(&empty, &gate).is_empty());
         assert_eq!(nearest_track_per_measurement(&empty, &gate), vec![None; 4]);
