@@ -7,7 +7,9 @@ use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use infraloc_core::assoc::bench_support::{random_cost_matrix, random_scene};
-use infraloc_core::assoc::{Assigner, Assignment, Gate, greedy_nearest_neighbour};
+use infraloc_core::assoc::{
+    Assigner, Assignment, Gate, Jpda, JpdaParams, LnDetS, greedy_nearest_neighbour,
+};
 
 /// Unassigned cost making every feasible pair of `random_cost_matrix`
 /// (costs in [0, 30)) eligible: the hard, dense case.
@@ -68,5 +70,26 @@ fn greedy_dense(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, gnn_dense, gnn_scene, greedy_dense);
+fn jpda_scene(c: &mut Criterion) {
+    let gate = Gate::new(2, 0.99).expect("valid gate");
+    // ~10 % clutter over ~100 m² per track -> λ ≈ 1e-3 per m².
+    let params = JpdaParams::new(0.9, gate.probability(), 1e-3).expect("valid params");
+    let jpda = Jpda::new(params).expect("valid params");
+    let mut group = c.benchmark_group("jpda_scene");
+    for &n in &[10usize, 100, 1000] {
+        let d2 = random_scene(n, n + n / 10, 7 + n as u64);
+        let ln_det = vec![4.0_f64.ln(); n]; // S = 2 I m²
+        group.bench_with_input(BenchmarkId::from_parameter(n), &d2, |b, d2| {
+            b.iter(|| {
+                let r = jpda
+                    .solve_mahalanobis(black_box(d2), LnDetS::PerTrack(&ln_det), &gate)
+                    .expect("valid problem");
+                black_box(r.beta_none(0))
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, gnn_dense, gnn_scene, greedy_dense, jpda_scene);
 criterion_main!(benches);
