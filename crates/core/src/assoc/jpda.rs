@@ -243,8 +243,10 @@ impl JpdaResult {
     }
 }
 
-/// Per-entry or per-track log-determinants `ln det S` of the innovation
-/// covariances, for [`Jpda::solve_mahalanobis`].
+/// Per-entry or per-track log-determinants of the innovation covariances,
+/// for [`Jpda::solve_mahalanobis`]: either `ln det S` or `ln det(2πS)`
+/// (the latter is what `Innovation::ln_det_2pi_s` of the filter module
+/// returns).
 #[derive(Debug, Clone, Copy)]
 pub enum LnDetS<'a> {
     /// One `ln det S_i` per track (the usual case: `S` depends on the track
@@ -252,6 +254,10 @@ pub enum LnDetS<'a> {
     PerTrack(&'a [f64]),
     /// One `ln det S_ij` per pair, same shape as the distance matrix.
     PerEntry(&'a CostMatrix),
+    /// One `ln det(2π S_i)` per track. Length must equal the number of rows.
+    PerTrack2Pi(&'a [f64]),
+    /// One `ln det(2π S_ij)` per pair, same shape as the distance matrix.
+    PerEntry2Pi(&'a CostMatrix),
 }
 
 /// JPDA solver: model parameters plus algorithmic options.
@@ -360,7 +366,8 @@ impl Jpda {
     /// log-determinants of the innovation covariances; a pair takes part iff
     /// `gate.accepts(d²_ij)`. The likelihood is
     /// `ln g_ij = −d²_ij/2 − (n/2) ln 2π − ½ ln det S_ij` with
-    /// `n = gate.dof()`, evaluated in log space (no underflow).
+    /// `n = gate.dof()` (or `−d²_ij/2 − ½ ln det(2π S_ij)` for the `…2Pi`
+    /// variants of [`LnDetS`]), evaluated in log space (no underflow).
     ///
     /// # Errors
     /// [`AssocError::ShapeMismatch`] if the `ln det S` input does not match
@@ -387,7 +394,7 @@ impl Jpda {
     ) -> Result<JpdaResult, AssocError> {
         let (n, m) = d2.shape();
         match ln_det_s {
-            LnDetS::PerTrack(v) if v.len() != n => {
+            LnDetS::PerTrack(v) | LnDetS::PerTrack2Pi(v) if v.len() != n => {
                 return Err(AssocError::ShapeMismatch {
                     expected_rows: n,
                     expected_cols: 1,
@@ -395,7 +402,7 @@ impl Jpda {
                     cols: 1,
                 });
             }
-            LnDetS::PerEntry(s) if s.shape() != (n, m) => {
+            LnDetS::PerEntry(s) | LnDetS::PerEntry2Pi(s) if s.shape() != (n, m) => {
                 return Err(AssocError::ShapeMismatch {
                     expected_rows: n,
                     expected_cols: m,
@@ -405,8 +412,9 @@ impl Jpda {
             }
             _ => {}
         }
-        let offset =
-            self.params.log_offset() - 0.5 * gate.dof() as f64 * std::f64::consts::TAU.ln();
+        // ½ n ln 2π, added for the variants that give ln det S only.
+        let half_n_ln_2pi = 0.5 * gate.dof() as f64 * std::f64::consts::TAU.ln();
+        let offset = self.params.log_offset();
         let mut edges = Vec::new();
         for i in 0..n {
             for (j, &d) in d2.row(i).iter().enumerate() {
@@ -420,9 +428,12 @@ impl Jpda {
                 if !gate.accepts(d) {
                     continue;
                 }
-                let ld = match ln_det_s {
-                    LnDetS::PerTrack(v) => v[i],
-                    LnDetS::PerEntry(s) => s.as_slice()[i * m + j],
+                // `ld` is ln det S or ln det(2πS); `extra` makes it the latter.
+                let (ld, extra) = match ln_det_s {
+                    LnDetS::PerTrack(v) => (v[i], half_n_ln_2pi),
+                    LnDetS::PerEntry(s) => (s.as_slice()[i * m + j], half_n_ln_2pi),
+                    LnDetS::PerTrack2Pi(v) => (v[i], 0.0),
+                    LnDetS::PerEntry2Pi(s) => (s.as_slice()[i * m + j], 0.0),
                 };
                 if !ld.is_finite() {
                     return Err(AssocError::InvalidEntry {
@@ -434,7 +445,7 @@ impl Jpda {
                 edges.push(Edge {
                     t: i,
                     m: j,
-                    l: offset - 0.5 * d - 0.5 * ld,
+                    l: offset - extra - 0.5 * d - 0.5 * ld,
                 });
             }
         }
@@ -1284,6 +1295,22 @@ mod tests {
         })
         .unwrap();
         let r3 = jpda.solve_likelihoods(&g).unwrap();
+        let ln_det_2pi: Vec<f64> = ln_det
+            .iter()
+            .map(|l| l + 2.0 * std::f64::consts::TAU.ln())
+            .collect();
+        let r4 = jpda
+            .solve_mahalanobis(&d2, LnDetS::PerTrack2Pi(&ln_det_2pi), &gate)
+            .unwrap();
+        let per_entry_2pi = CostMatrix::from_fn(2, 3, |i, _| ln_det_2pi[i]).unwrap();
+        let r5 = jpda
+            .solve_mahalanobis(&d2, LnDetS::PerEntry2Pi(&per_entry_2pi), &gate)
+            .unwrap();
+        for k in 0..6 {
+            let a = r.beta_matrix()[k];
+            assert!((a - r4.beta_matrix()[k]).abs() < 1e-14);
+            assert!((a - r5.beta_matrix()[k]).abs() < 1e-14);
+        }
         for k in 0..6 {
             let (a, b, c) = (r.beta_matrix()[k], r2.beta_matrix()[k], r3.beta_matrix()[k]);
             assert!(
