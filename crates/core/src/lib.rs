@@ -31,6 +31,7 @@
 #![deny(missing_docs)]
 
 pub mod angle;
+pub mod assoc;
 pub mod error;
 pub mod filter;
 pub mod frames;
