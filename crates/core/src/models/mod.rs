@@ -14,5 +14,5 @@ pub use cv::ConstantVelocity;
 pub use motion::{LinearMotionModel, MotionModel};
 pub use sensor::{
     Bearing, LinearSensorModel, PoseLayout, PositionSensor, RangeBearing, RangeBearingRate,
-    SensorModel,
+    ScalarSensor, SensorModel,
 };

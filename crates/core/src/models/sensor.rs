@@ -312,3 +312,39 @@ impl<const N: usize> SensorModel<N, 3> for RangeBearingRate {
         self.cov
     }
 }
+
+/// Direct observation of one state component (e.g. wheel speed of the speed state).
+///
+/// ```
+/// use infraloc_core::models::{ScalarSensor, SensorModel};
+/// use infraloc_core::gaussian::Vector;
+/// let speed = ScalarSensor { index: 2, var: 0.01 };
+/// assert_eq!(SensorModel::<4, 1>::measure(&speed, &Vector::<4>::new(0.0, 0.0, 7.0, 0.0))[0], 7.0);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScalarSensor {
+    /// Index of the observed state component.
+    pub index: usize,
+    /// Measurement variance, in the component's units squared.
+    pub var: f64,
+}
+
+impl<const N: usize> SensorModel<N, 1> for ScalarSensor {
+    fn measure(&self, x: &Vector<N>) -> Vector<1> {
+        Vector::<1>::new(x[self.index])
+    }
+    fn jacobian(&self, _x: &Vector<N>) -> Matrix<1, N> {
+        self.matrix()
+    }
+    fn noise_covariance(&self, _x: &Vector<N>) -> Matrix<1, 1> {
+        Matrix::<1, 1>::new(self.var)
+    }
+}
+
+impl<const N: usize> LinearSensorModel<N, 1> for ScalarSensor {
+    fn matrix(&self) -> Matrix<1, N> {
+        let mut h = Matrix::<1, N>::zeros();
+        h[(0, self.index)] = 1.0;
+        h
+    }
+}

@@ -1,0 +1,504 @@
+//! Configuration of the passive localizer: plain serde data, unknown keys rejected, validated
+//! once by [`LocalizerConfig::validate`]. Every key is documented in
+//! `examples/config/passive.toml`; units are in the key names.
+
+use serde::{Deserialize, Serialize};
+
+/// Which estimator runs the bicycle model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum FilterKind {
+    /// Extended Kalman filter (default).
+    #[default]
+    Ekf,
+    /// Unscented Kalman filter.
+    Ukf,
+}
+
+/// Where the heading change between sign fixes comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum YawSource {
+    /// The CAN steering-wheel angle through the steering ratio (the thesis' bicycle input).
+    #[default]
+    Steering,
+    /// The IMU yaw rate, turned into the equivalent road-wheel angle by inverting the bicycle
+    /// model (robust to steering offsets; the gyro bias is estimated while standing still).
+    Gyro,
+}
+
+/// A sensor mount on the body (ISO 8855: x forward, y left, z up; yaw CCW), metres / degrees.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct MountConfig {
+    /// Forward offset from the centre of mass, m.
+    pub x_m: f64,
+    /// Leftward offset from the centre of mass, m (negative: right side).
+    pub y_m: f64,
+    /// Height above the centre of mass, m.
+    #[serde(default)]
+    pub z_m: f64,
+    /// Boresight yaw relative to the body x axis, degrees CCW.
+    #[serde(default)]
+    pub yaw_deg: f64,
+}
+
+/// Vehicle geometry.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleConfig {
+    /// Centre of mass to front axle, m.
+    pub lf_m: f64,
+    /// Centre of mass to rear axle, m.
+    pub lr_m: f64,
+    /// Steering-wheel angle / road-wheel angle.
+    pub steering_ratio: f64,
+}
+
+/// Filter tuning.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FilterConfig {
+    /// EKF or UKF.
+    pub kind: FilterKind,
+    /// Heading source between fixes.
+    pub yaw_source: YawSource,
+    /// Input noise on the longitudinal acceleration, m/s^2 (1 sigma).
+    pub sigma_accel_mps2: f64,
+    /// Input noise on the road-wheel angle, degrees (1 sigma).
+    pub sigma_steering_deg: f64,
+    /// Additive Q floor per second, `[x m^2, y m^2, v (m/s)^2, yaw rad^2]`.
+    pub q_floor: [f64; 4],
+    /// Longest single prediction step, s (longer gaps are split).
+    pub max_step_s: f64,
+    /// Reorder window for late measurements, s.
+    pub reorder_window_s: f64,
+    /// Estimate output rate, Hz.
+    pub output_rate_hz: f64,
+    /// Gate probability for sign measurements (chi-square).
+    pub gate_probability: f64,
+    /// Consecutive gated-out sign fixes after which the filter re-initialises its position
+    /// from the sign observation.
+    pub reinit_after_rejections: u32,
+    /// A sensor silent for longer than this is reported, s.
+    pub silence_warning_s: f64,
+}
+
+impl Default for FilterConfig {
+    fn default() -> Self {
+        Self {
+            kind: FilterKind::Ekf,
+            yaw_source: YawSource::Steering,
+            sigma_accel_mps2: 0.5,
+            sigma_steering_deg: 0.3,
+            q_floor: [1e-4, 1e-4, 1e-4, 1e-6],
+            max_step_s: 0.05,
+            reorder_window_s: 0.2,
+            output_rate_hz: 10.0,
+            gate_probability: 0.999,
+            reinit_after_rejections: 3,
+            silence_warning_s: 10.0,
+        }
+    }
+}
+
+/// The coarse prior the localizer starts from (e.g. the last GNSS fix before the outage).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PriorConfig {
+    /// Latitude, degrees (WGS84).
+    pub lat_deg: f64,
+    /// Longitude, degrees (WGS84).
+    pub lon_deg: f64,
+    /// Yaw, degrees CCW from East (not a compass heading).
+    pub yaw_deg: f64,
+    /// Speed, m/s.
+    #[serde(default)]
+    pub speed_mps: f64,
+    /// Horizontal position sigma, m.
+    pub sigma_pos_m: f64,
+    /// Yaw sigma, degrees.
+    pub sigma_yaw_deg: f64,
+    /// Speed sigma, m/s.
+    #[serde(default = "default_sigma_speed")]
+    pub sigma_speed_mps: f64,
+}
+
+fn default_sigma_speed() -> f64 {
+    1.0
+}
+
+/// The IR sign camera.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SignCameraConfig {
+    /// Mount on the body.
+    pub mount: MountConfig,
+    /// Image width, px.
+    pub image_width_px: f64,
+    /// Image height, px.
+    pub image_height_px: f64,
+    /// Horizontal field of view, degrees (gives fx = W / 2 / tan(fov / 2) when `fx_px` is 0).
+    pub hfov_deg: f64,
+    /// Focal length in pixels; 0 = derive from `hfov_deg`.
+    #[serde(default)]
+    pub fx_px: f64,
+    /// Principal point u, px; 0 = image centre.
+    #[serde(default)]
+    pub cx_px: f64,
+    /// Box-edge noise, px (1 sigma).
+    pub sigma_px: f64,
+    /// Boxes closer than this to the image border are dropped (cut boxes lie), px.
+    #[serde(default = "default_border")]
+    pub border_margin_px: f64,
+    /// Uncertainty of the sign's facing direction, degrees (foreshortening model error).
+    #[serde(default = "default_normal_sigma")]
+    pub sign_normal_sigma_deg: f64,
+    /// Thesis method only: constant position sigma of a camera fix, m.
+    #[serde(default = "default_thesis_camera_sigma")]
+    pub thesis_sigma_m: f64,
+}
+
+fn default_border() -> f64 {
+    2.0
+}
+fn default_normal_sigma() -> f64 {
+    3.0
+}
+fn default_thesis_camera_sigma() -> f64 {
+    0.5
+}
+
+impl SignCameraConfig {
+    /// Focal length, px.
+    pub fn fx(&self) -> f64 {
+        if self.fx_px > 0.0 {
+            self.fx_px
+        } else {
+            0.5 * self.image_width_px / (0.5 * self.hfov_deg.to_radians()).tan()
+        }
+    }
+    /// Principal point u, px.
+    pub fn cx(&self) -> f64 {
+        if self.cx_px > 0.0 {
+            self.cx_px
+        } else {
+            0.5 * self.image_width_px
+        }
+    }
+}
+
+/// The mmWave radar.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RadarConfig {
+    /// Mount on the body.
+    pub mount: MountConfig,
+    /// Full azimuth field of view, degrees.
+    pub fov_deg: f64,
+    /// Maximum range, m.
+    pub max_range_m: f64,
+    /// Range noise, m (1 sigma).
+    pub sigma_range_m: f64,
+    /// Azimuth noise, degrees (1 sigma).
+    pub sigma_azimuth_deg: f64,
+    /// Radial-velocity noise, m/s (1 sigma).
+    pub sigma_range_rate_mps: f64,
+    /// DBSCAN neighbourhood radius for raw points, m.
+    #[serde(default = "default_eps")]
+    pub dbscan_eps_m: f64,
+    /// DBSCAN core-point threshold.
+    #[serde(default = "default_min_points")]
+    pub dbscan_min_points: usize,
+    /// Stationarity gate: |rdot - rdot_stationary| below this many sigmas.
+    #[serde(default = "default_stationary_gate")]
+    pub stationary_gate_sigma: f64,
+    /// A camera detection of a sign within this many seconds confirms its radar association.
+    #[serde(default = "default_confirm")]
+    pub camera_confirm_window_s: f64,
+    /// Thesis method only: velocity-filter threshold |rdot + v|, m/s.
+    #[serde(default = "default_thesis_vel")]
+    pub thesis_velocity_threshold_mps: f64,
+    /// Thesis method only: constant position sigma of a radar fix, m.
+    #[serde(default = "default_thesis_radar_sigma")]
+    pub thesis_sigma_m: f64,
+}
+
+fn default_eps() -> f64 {
+    1.0
+}
+fn default_min_points() -> usize {
+    1
+}
+fn default_stationary_gate() -> f64 {
+    3.0
+}
+fn default_confirm() -> f64 {
+    0.5
+}
+fn default_thesis_vel() -> f64 {
+    0.5
+}
+fn default_thesis_radar_sigma() -> f64 {
+    0.2
+}
+
+/// CAN bus signals.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CanConfig {
+    /// Wheel-speed noise, m/s (1 sigma).
+    pub sigma_speed_mps: f64,
+    /// Relative wheel-speed scale uncertainty (e.g. 0.01 = 1 %), added in quadrature.
+    #[serde(default)]
+    pub speed_scale_sigma: f64,
+}
+
+/// The IMU.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImuConfig {
+    /// Use the forward accelerometer as the acceleration input.
+    #[serde(default)]
+    pub use_accel: bool,
+    /// Gyro noise, rad/s (1 sigma).
+    pub sigma_gyro_radps: f64,
+}
+
+/// Everything the passive localizer needs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LocalizerConfig {
+    /// Vehicle geometry.
+    pub vehicle: VehicleConfig,
+    /// Filter tuning.
+    #[serde(default)]
+    pub filter: FilterConfig,
+    /// Starting prior.
+    pub prior: PriorConfig,
+    /// Sign camera (omit to run without).
+    pub sign_camera: Option<SignCameraConfig>,
+    /// Radar (omit to run without).
+    pub radar: Option<RadarConfig>,
+    /// CAN signals.
+    pub can: CanConfig,
+    /// IMU (omit to run without).
+    pub imu: Option<ImuConfig>,
+}
+
+/// A configuration value that fails validation: which key and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("config key `{key}`: {message}")]
+pub struct ConfigError {
+    /// Dotted key path, e.g. `radar.sigma_range_m`.
+    pub key: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+fn positive(key: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError {
+            key: key.into(),
+            message: format!("must be a finite number > 0, got {v}"),
+        })
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError {
+            key: key.into(),
+            message: format!("must be a finite number >= 0, got {v}"),
+        })
+    }
+}
+
+fn finite(key: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(ConfigError {
+            key: key.into(),
+            message: format!("must be finite, got {v}"),
+        })
+    }
+}
+
+fn mount(prefix: &str, m: &MountConfig) -> Result<(), ConfigError> {
+    finite(&format!("{prefix}.mount.x_m"), m.x_m)?;
+    finite(&format!("{prefix}.mount.y_m"), m.y_m)?;
+    finite(&format!("{prefix}.mount.z_m"), m.z_m)?;
+    finite(&format!("{prefix}.mount.yaw_deg"), m.yaw_deg)
+}
+
+impl LocalizerConfig {
+    /// Checks every value once; the first problem is returned naming its key.
+    ///
+    /// ```
+    /// let mut cfg = infraloc_core::passive::config::LocalizerConfig::example();
+    /// assert!(cfg.validate().is_ok());
+    /// cfg.vehicle.lr_m = -1.0;
+    /// assert_eq!(cfg.validate().unwrap_err().key, "vehicle.lr_m");
+    /// ```
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("vehicle.lf_m", self.vehicle.lf_m)?;
+        positive("vehicle.lr_m", self.vehicle.lr_m)?;
+        positive("vehicle.steering_ratio", self.vehicle.steering_ratio)?;
+        let f = &self.filter;
+        non_negative("filter.sigma_accel_mps2", f.sigma_accel_mps2)?;
+        non_negative("filter.sigma_steering_deg", f.sigma_steering_deg)?;
+        for (i, q) in f.q_floor.iter().enumerate() {
+            non_negative(&format!("filter.q_floor[{i}]"), *q)?;
+        }
+        positive("filter.max_step_s", f.max_step_s)?;
+        non_negative("filter.reorder_window_s", f.reorder_window_s)?;
+        positive("filter.output_rate_hz", f.output_rate_hz)?;
+        if !(f.gate_probability > 0.0 && f.gate_probability < 1.0) {
+            return Err(ConfigError {
+                key: "filter.gate_probability".into(),
+                message: format!("must be in (0, 1), got {}", f.gate_probability),
+            });
+        }
+        positive("filter.silence_warning_s", f.silence_warning_s)?;
+        let p = &self.prior;
+        if !(p.lat_deg.is_finite() && (-90.0..=90.0).contains(&p.lat_deg)) {
+            return Err(ConfigError {
+                key: "prior.lat_deg".into(),
+                message: format!("must be in [-90, 90], got {}", p.lat_deg),
+            });
+        }
+        if !(p.lon_deg.is_finite() && (-180.0..=180.0).contains(&p.lon_deg)) {
+            return Err(ConfigError {
+                key: "prior.lon_deg".into(),
+                message: format!("must be in [-180, 180], got {}", p.lon_deg),
+            });
+        }
+        finite("prior.yaw_deg", p.yaw_deg)?;
+        finite("prior.speed_mps", p.speed_mps)?;
+        positive("prior.sigma_pos_m", p.sigma_pos_m)?;
+        positive("prior.sigma_yaw_deg", p.sigma_yaw_deg)?;
+        positive("prior.sigma_speed_mps", p.sigma_speed_mps)?;
+        if let Some(c) = &self.sign_camera {
+            mount("sign_camera", &c.mount)?;
+            positive("sign_camera.image_width_px", c.image_width_px)?;
+            positive("sign_camera.image_height_px", c.image_height_px)?;
+            if !(c.hfov_deg > 0.0 && c.hfov_deg < 180.0) {
+                return Err(ConfigError {
+                    key: "sign_camera.hfov_deg".into(),
+                    message: format!("must be in (0, 180), got {}", c.hfov_deg),
+                });
+            }
+            non_negative("sign_camera.fx_px", c.fx_px)?;
+            non_negative("sign_camera.cx_px", c.cx_px)?;
+            positive("sign_camera.sigma_px", c.sigma_px)?;
+            non_negative("sign_camera.border_margin_px", c.border_margin_px)?;
+            non_negative("sign_camera.sign_normal_sigma_deg", c.sign_normal_sigma_deg)?;
+            positive("sign_camera.thesis_sigma_m", c.thesis_sigma_m)?;
+        }
+        if let Some(r) = &self.radar {
+            mount("radar", &r.mount)?;
+            if !(r.fov_deg > 0.0 && r.fov_deg <= 360.0) {
+                return Err(ConfigError {
+                    key: "radar.fov_deg".into(),
+                    message: format!("must be in (0, 360], got {}", r.fov_deg),
+                });
+            }
+            positive("radar.max_range_m", r.max_range_m)?;
+            positive("radar.sigma_range_m", r.sigma_range_m)?;
+            positive("radar.sigma_azimuth_deg", r.sigma_azimuth_deg)?;
+            positive("radar.sigma_range_rate_mps", r.sigma_range_rate_mps)?;
+            positive("radar.dbscan_eps_m", r.dbscan_eps_m)?;
+            if r.dbscan_min_points == 0 {
+                return Err(ConfigError {
+                    key: "radar.dbscan_min_points".into(),
+                    message: "must be >= 1".into(),
+                });
+            }
+            positive("radar.stationary_gate_sigma", r.stationary_gate_sigma)?;
+            non_negative("radar.camera_confirm_window_s", r.camera_confirm_window_s)?;
+            positive(
+                "radar.thesis_velocity_threshold_mps",
+                r.thesis_velocity_threshold_mps,
+            )?;
+            positive("radar.thesis_sigma_m", r.thesis_sigma_m)?;
+        }
+        positive("can.sigma_speed_mps", self.can.sigma_speed_mps)?;
+        non_negative("can.speed_scale_sigma", self.can.speed_scale_sigma)?;
+        if let Some(i) = &self.imu {
+            positive("imu.sigma_gyro_radps", i.sigma_gyro_radps)?;
+        }
+        Ok(())
+    }
+
+    /// A complete example configuration (the values of `examples/config/passive.toml`: a
+    /// Lincoln MKZ-like car with the sensors on the front right of the roof).
+    pub fn example() -> Self {
+        let roof = MountConfig {
+            x_m: 1.2,
+            y_m: -0.5,
+            z_m: 0.9,
+            yaw_deg: 0.0,
+        };
+        LocalizerConfig {
+            vehicle: VehicleConfig {
+                lf_m: 1.2,
+                lr_m: 1.65,
+                steering_ratio: 14.8,
+            },
+            filter: FilterConfig::default(),
+            prior: PriorConfig {
+                lat_deg: 30.6185,
+                lon_deg: -96.3365,
+                yaw_deg: 0.0,
+                speed_mps: 0.0,
+                sigma_pos_m: 5.0,
+                sigma_yaw_deg: 5.0,
+                sigma_speed_mps: 0.5,
+            },
+            sign_camera: Some(SignCameraConfig {
+                mount: roof,
+                image_width_px: 1280.0,
+                image_height_px: 1024.0,
+                hfov_deg: 60.0,
+                fx_px: 0.0,
+                cx_px: 0.0,
+                sigma_px: 1.0,
+                border_margin_px: 2.0,
+                sign_normal_sigma_deg: 3.0,
+                thesis_sigma_m: 0.5,
+            }),
+            radar: Some(RadarConfig {
+                mount: MountConfig {
+                    x_m: 1.25,
+                    y_m: -0.6,
+                    z_m: 0.85,
+                    yaw_deg: 0.0,
+                },
+                fov_deg: 120.0,
+                max_range_m: 80.0,
+                sigma_range_m: 0.1,
+                sigma_azimuth_deg: 1.0,
+                sigma_range_rate_mps: 0.1,
+                dbscan_eps_m: 1.0,
+                dbscan_min_points: 1,
+                stationary_gate_sigma: 3.0,
+                camera_confirm_window_s: 0.5,
+                thesis_velocity_threshold_mps: 0.5,
+                thesis_sigma_m: 0.2,
+            }),
+            can: CanConfig {
+                sigma_speed_mps: 0.05,
+                speed_scale_sigma: 0.01,
+            },
+            imu: Some(ImuConfig {
+                use_accel: false,
+                sigma_gyro_radps: 0.01,
+            }),
+        }
+    }
+}

@@ -1,0 +1,192 @@
+//! Sensor front-ends: turning raw sign-camera boxes and radar returns into measurements.
+
+use crate::angle::wrap_angle;
+use crate::frames::BodyFromSensor;
+use crate::gaussian::Matrix;
+use crate::passive::config::{MountConfig, SignCameraConfig};
+use crate::passive::dbscan::dbscan;
+use crate::stream::{PixelBox, RadarPoint, SignLandmark};
+
+/// The body-from-sensor transform of a configured mount (horizontal part).
+pub fn mount_pose(m: &MountConfig) -> BodyFromSensor {
+    BodyFromSensor::new(m.x_m, m.y_m, m.yaw_deg.to_radians())
+}
+
+/// Why a sign-camera box was not turned into a measurement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BoxReject {
+    /// NaN / infinite edges or non-positive width or height.
+    Invalid,
+    /// Closer than the configured margin to the image border: the code may be cut.
+    AtBorder,
+}
+
+/// Checks a sign-camera box.
+pub fn check_box(b: &PixelBox, cam: &SignCameraConfig) -> Result<(), BoxReject> {
+    if !b.is_valid() {
+        return Err(BoxReject::Invalid);
+    }
+    let m = cam.border_margin_px;
+    if b.u_min < m
+        || b.v_min < m
+        || b.u_max > cam.image_width_px - m
+        || b.v_max > cam.image_height_px - m
+    {
+        return Err(BoxReject::AtBorder);
+    }
+    Ok(())
+}
+
+/// A sign-camera detection as a bearing + width-range measurement of a known sign
+/// (DESIGN.md 3), in the camera's sensor frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraFix {
+    /// Range from the camera to the code centre, m.
+    pub range_m: f64,
+    /// Bearing, rad, left positive from the boresight.
+    pub bearing_rad: f64,
+    /// Covariance of `[range, bearing]`.
+    pub cov: Matrix<2, 2>,
+}
+
+/// Builds the infraloc camera measurement of `sign` from box `b`.
+///
+/// - Bearing from the pinhole model: `theta = atan2(cx - u_centre, fx)`, sigma
+///   `(sigma_px / sqrt 2) cos^2(theta) / fx`.
+/// - Range from the box width with foreshortening: a code of width `w` whose normal makes the
+///   angle `alpha` with the line of sight spans `w |cos alpha|` across it and projects to
+///   `w_p = fx w |cos alpha| / (d cos^2 theta)` pixels, so `d = fx w |cos alpha| / (w_p cos^2 theta)`.
+///   Sigma: `d * sqrt(2) sigma_px / w_p` (so it grows as `d^2 sigma_px / (fx w)`) plus the facing
+///   uncertainty `d tan(alpha) sigma_normal`.
+///
+/// `los_yaw` is the predicted ENU direction from the camera to the sign and `vehicle_yaw` the
+/// predicted yaw (used when the sign's facing is "perpendicular to the road": it then faces the
+/// oncoming vehicle).
+pub fn camera_fix(
+    b: &PixelBox,
+    sign: &SignLandmark,
+    cam: &SignCameraConfig,
+    los_yaw: f64,
+    vehicle_yaw: f64,
+) -> CameraFix {
+    let fx = cam.fx();
+    let (uc, _) = b.center();
+    let wp = b.width();
+    let theta = (cam.cx() - uc).atan2(fx);
+    let c2 = theta.cos().powi(2);
+    let normal = sign
+        .normal_yaw_rad
+        .unwrap_or(vehicle_yaw + core::f64::consts::PI);
+    let alpha = wrap_angle(normal - (los_yaw + core::f64::consts::PI));
+    let cos_a = alpha.cos().abs().max(0.1);
+    let range = fx * sign.code_width_m * cos_a / (wp * c2);
+    let sigma_theta = cam.sigma_px / core::f64::consts::SQRT_2 * c2 / fx;
+    let sigma_range_px = range * core::f64::consts::SQRT_2 * cam.sigma_px / wp;
+    let sigma_range_facing =
+        range * alpha.sin().abs() / cos_a * cam.sign_normal_sigma_deg.to_radians();
+    let var_r = sigma_range_px.powi(2) + sigma_range_facing.powi(2);
+    CameraFix {
+        range_m: range,
+        bearing_rad: theta,
+        cov: Matrix::<2, 2>::new(var_r, 0.0, 0.0, sigma_theta.powi(2)),
+    }
+}
+
+/// The thesis' camera range and bearing, as printed: `d = f w / w_p` (eq. 3.1, no
+/// foreshortening) and the linear field-of-view bearing `FOV (P_centre / P_image - 1/2)`
+/// (eq. 3.3), returned left positive (the thesis measures it to the right).
+pub fn thesis_camera_range_bearing(
+    b: &PixelBox,
+    sign: &SignLandmark,
+    cam: &SignCameraConfig,
+) -> (f64, f64) {
+    let (uc, _) = b.center();
+    let d = cam.fx() * sign.code_width_m / b.width();
+    let theta_right = cam.hfov_deg.to_radians() * (uc / cam.image_width_px - 0.5);
+    (d, -theta_right)
+}
+
+/// A radar detection after clustering: the centroid of its points.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RadarCluster {
+    /// Range, m.
+    pub range_m: f64,
+    /// Azimuth, rad, left positive from boresight.
+    pub azimuth_rad: f64,
+    /// Mean radial velocity, m/s.
+    pub range_rate_mps: f64,
+    /// Strongest SNR, dB.
+    pub snr_db: f64,
+    /// Points in the cluster.
+    pub points: usize,
+}
+
+impl From<&RadarPoint> for RadarCluster {
+    fn from(p: &RadarPoint) -> Self {
+        RadarCluster {
+            range_m: p.range_m,
+            azimuth_rad: p.azimuth_rad,
+            range_rate_mps: p.range_rate_mps,
+            snr_db: p.snr_db,
+            points: 1,
+        }
+    }
+}
+
+/// Whether every field of a radar point is finite and the range positive.
+pub fn radar_point_is_valid(p: &RadarPoint) -> bool {
+    p.range_m.is_finite()
+        && p.range_m > 0.0
+        && p.azimuth_rad.is_finite()
+        && p.range_rate_mps.is_finite()
+        && p.snr_db.is_finite()
+}
+
+/// Clusters raw radar points (sensor-frame Cartesian, DBSCAN) into centroids. Points must be
+/// valid ([`radar_point_is_valid`]).
+///
+/// ```
+/// use infraloc_core::passive::frontend::cluster_points;
+/// use infraloc_core::stream::RadarPoint;
+/// let p = |r: f64, az: f64| RadarPoint { range_m: r, azimuth_rad: az, range_rate_mps: -5.0, snr_db: 20.0 };
+/// let c = cluster_points(&[p(30.0, 0.2), p(30.1, 0.2), p(60.0, -0.3)], 1.0, 1);
+/// assert_eq!(c.len(), 2);
+/// assert_eq!(c[0].points, 2);
+/// ```
+pub fn cluster_points(points: &[RadarPoint], eps_m: f64, min_points: usize) -> Vec<RadarCluster> {
+    let xy: Vec<[f64; 2]> = points
+        .iter()
+        .map(|p| {
+            [
+                p.range_m * p.azimuth_rad.cos(),
+                p.range_m * p.azimuth_rad.sin(),
+            ]
+        })
+        .collect();
+    let labels = dbscan(&xy, eps_m, min_points);
+    let n_clusters = labels.iter().flatten().max().map_or(0, |m| m + 1);
+    let mut acc = vec![([0.0f64; 2], 0.0f64, f64::NEG_INFINITY, 0usize); n_clusters];
+    for ((label, p), q) in labels.iter().zip(points).zip(&xy) {
+        if let Some(c) = label {
+            let a = &mut acc[*c];
+            a.0[0] += q[0];
+            a.0[1] += q[1];
+            a.1 += p.range_rate_mps;
+            a.2 = a.2.max(p.snr_db);
+            a.3 += 1;
+        }
+    }
+    acc.into_iter()
+        .filter(|a| a.3 > 0)
+        .map(|(s, rr, snr, n)| {
+            let (x, y) = (s[0] / n as f64, s[1] / n as f64);
+            RadarCluster {
+                range_m: (x * x + y * y).sqrt(),
+                azimuth_rad: y.atan2(x),
+                range_rate_mps: rr / n as f64,
+                snr_db: snr,
+                points: n,
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,764 @@
+//! The passive localizer: a kinematic-bicycle EKF/UKF fed by a time-ordered frame stream.
+
+use std::collections::{BTreeMap, HashMap};
+
+use crate::angle::wrap_angle;
+use crate::assoc::{CostMatrix, chi2_quantile, gnn_assign};
+use crate::error::FilterError;
+use crate::filter::{ekf, ukf::Ukf};
+use crate::frames::{BodyFromSensor, Point2};
+use crate::gaussian::{Gaussian, Innovation, Matrix, Vector};
+use crate::geo::{Geodetic, LocalTangentPlane};
+use crate::models::bicycle::{self, KinematicBicycle};
+use crate::models::{
+    PoseLayout, PositionSensor, RangeBearing, RangeBearingRate, ScalarSensor, SensorModel,
+};
+use crate::passive::config::{FilterKind, LocalizerConfig, YawSource};
+use crate::passive::frontend::{
+    BoxReject, RadarCluster, camera_fix, check_box, cluster_points, mount_pose,
+    radar_point_is_valid, thesis_camera_range_bearing,
+};
+use crate::passive::map::SignMap;
+use crate::reorder::ReorderBuffer;
+use crate::stream::{FrameData, RadarPoint, SensorFrame, SensorId, SignDetection};
+use crate::time::{Duration, Timestamp};
+
+/// Which localization method runs.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// The thesis' method as printed (baseline).
+    Thesis,
+    /// infraloc's own method (default).
+    #[default]
+    Infraloc,
+}
+
+impl Method {
+    /// Lower-case name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Thesis => "thesis",
+            Method::Infraloc => "infraloc",
+        }
+    }
+}
+
+/// One output estimate: the bicycle state `[x, y, v, psi]` (ENU m, m/s, rad CCW from East) and
+/// its covariance at `stamp`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseEstimate {
+    /// Time, ns.
+    pub stamp: Timestamp,
+    /// State estimate.
+    pub state: Gaussian<4>,
+}
+
+/// Counters of everything the localizer saw, used, rejected or recovered from.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct LocalizerStats {
+    /// Frames pushed.
+    pub frames_in: u64,
+    /// Frames processed in timestamp order.
+    pub frames_processed: u64,
+    /// Frames older than the reorder window allows (dropped, counted).
+    pub late_frames: u64,
+    /// Frames with NaN / infinite fields (dropped).
+    pub invalid_frames: u64,
+    /// Radar points with NaN / infinite fields or non-positive range (dropped).
+    pub invalid_radar_points: u64,
+    /// Sign detections whose id is not in the map, by id.
+    pub unknown_sign_ids: BTreeMap<String, u64>,
+    /// Sign-camera boxes with NaN edges or zero width / height.
+    pub invalid_boxes: u64,
+    /// Sign-camera boxes at the image border (cut, unreliable).
+    pub border_boxes: u64,
+    /// Camera measurements fused.
+    pub camera_fixes: u64,
+    /// Camera measurements rejected by the gate.
+    pub camera_gated: u64,
+    /// Radar clusters seen.
+    pub radar_clusters: u64,
+    /// Radar clusters rejected as moving (velocity filter).
+    pub radar_moving: u64,
+    /// Radar measurements fused.
+    pub radar_fixes: u64,
+    /// Stationary radar clusters not associated with any sign.
+    pub radar_unassociated: u64,
+    /// Re-initialisations from sign observations.
+    pub reinitialisations: u64,
+    /// Measurements skipped because the filter reported a numerical error.
+    pub filter_errors: u64,
+    /// GNSS frames ignored (the localizer runs GPS-denied).
+    pub gnss_ignored: u64,
+    /// Silences longer than the configured warning: (sensor, from s, to s).
+    pub silences: Vec<(String, f64, f64)>,
+}
+
+/// Why the localizer could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum LocalizerError {
+    /// A configuration value is invalid.
+    #[error(transparent)]
+    Config(#[from] crate::passive::config::ConfigError),
+    /// The sign map holds no signs.
+    #[error("the sign map holds no signs: nothing to localize against")]
+    EmptyMap,
+    /// The prior is not a valid Gaussian.
+    #[error("prior: {0}")]
+    Prior(FilterError),
+}
+
+/// The passive localizer. Push frames in arrival order; estimates come out at the configured
+/// rate, in time order.
+///
+/// ```
+/// use infraloc_core::geo::{Geodetic, LocalTangentPlane};
+/// use infraloc_core::passive::{Localizer, LocalizerConfig, Method, SignMap};
+/// use infraloc_core::stream::{FrameData, SensorFrame, SensorId, SignLandmark, WheelSpeed};
+/// use infraloc_core::time::Timestamp;
+/// let cfg = LocalizerConfig::example();
+/// let ltp = LocalTangentPlane::new(Geodetic::from_degrees(cfg.prior.lat_deg, cfg.prior.lon_deg, 100.0).unwrap());
+/// let sign = SignLandmark { id: "c0de01".into(), position_enu_m: [42.0, -7.5, 1.4], code_width_m: 0.374,
+///     code_height_m: 0.374, normal_yaw_rad: None, retroreflector: false };
+/// let mut loc = Localizer::new(cfg, SignMap::new(vec![sign]).unwrap(), &ltp, Method::Infraloc).unwrap();
+/// let mut out = Vec::new();
+/// for k in 0..100 {
+///     let f = SensorFrame { stamp: Timestamp::from_nanos(k * 10_000_000), sensor: SensorId::new("can"),
+///                           data: FrameData::WheelSpeed(WheelSpeed { speed_mps: 0.0 }) };
+///     out.extend(loc.push(f));
+/// }
+/// out.extend(loc.finish());
+/// assert!(out.len() >= 9); // 10 Hz over ~1 s
+/// ```
+pub struct Localizer {
+    cfg: LocalizerConfig,
+    method: Method,
+    map: SignMap,
+    ltp: LocalTangentPlane,
+    bike: KinematicBicycle,
+    ukf: Ukf,
+    est: Gaussian<4>,
+    t: Option<Timestamp>,
+    /// Held input `[a, delta]`.
+    u: Vector<2>,
+    reorder: ReorderBuffer<SensorFrame>,
+    next_output: Option<Timestamp>,
+    output_period: Duration,
+    stats: LocalizerStats,
+    last_seen: HashMap<SensorId, Timestamp>,
+    camera_seen: Vec<Option<Timestamp>>,
+    /// Thesis method: recent camera observations (time, sign index, range, bearing).
+    recent_camera: Vec<(Timestamp, usize, f64, f64)>,
+    rejections: u32,
+    gyro_bias: (f64, u64),
+    last_wheel_speed: f64,
+    gate1: f64,
+    gate2: f64,
+    gate3: f64,
+}
+
+const LAYOUT: PoseLayout = PoseLayout::BICYCLE;
+
+impl Localizer {
+    /// A localizer for `map` (ENU about `ltp`) running `method`. The configuration is validated
+    /// here, once.
+    pub fn new(
+        cfg: LocalizerConfig,
+        map: SignMap,
+        ltp: &LocalTangentPlane,
+        method: Method,
+    ) -> Result<Self, LocalizerError> {
+        cfg.validate()?;
+        if map.is_empty() {
+            return Err(LocalizerError::EmptyMap);
+        }
+        let f = &cfg.filter;
+        let bike = KinematicBicycle::new(
+            cfg.vehicle.lf_m,
+            cfg.vehicle.lr_m,
+            f.sigma_accel_mps2,
+            f.sigma_steering_deg.to_radians(),
+        )
+        .with_q_floor(f.q_floor);
+        let p = &cfg.prior;
+        let prior_geo = Geodetic::from_degrees(p.lat_deg, p.lon_deg, ltp.origin().height_m)
+            .map_err(|e| {
+                LocalizerError::Config(crate::passive::config::ConfigError {
+                    key: "prior".into(),
+                    message: e.to_string(),
+                })
+            })?;
+        let enu = ltp.enu_from_geodetic(&prior_geo);
+        let mean = Vector::<4>::new(
+            enu.x(),
+            enu.y(),
+            p.speed_mps,
+            wrap_angle(p.yaw_deg.to_radians()),
+        );
+        let cov = Matrix::<4, 4>::from_diagonal(&Vector::<4>::new(
+            p.sigma_pos_m.powi(2),
+            p.sigma_pos_m.powi(2),
+            p.sigma_speed_mps.powi(2),
+            p.sigma_yaw_deg.to_radians().powi(2),
+        ));
+        let est = Gaussian::new(mean, cov).map_err(LocalizerError::Prior)?;
+        let q = |dof| chi2_quantile(f.gate_probability, dof).unwrap_or(f64::INFINITY);
+        Ok(Self {
+            reorder: ReorderBuffer::new(Duration::from_secs_f64(f.reorder_window_s)),
+            output_period: Duration::from_secs_f64(1.0 / f.output_rate_hz),
+            gate1: q(1),
+            gate2: q(2),
+            gate3: q(3),
+            camera_seen: vec![None; map.len()],
+            cfg,
+            method,
+            map,
+            ltp: *ltp,
+            bike,
+            ukf: Ukf::default(),
+            est,
+            t: None,
+            u: Vector::<2>::zeros(),
+            next_output: None,
+            stats: LocalizerStats::default(),
+            last_seen: HashMap::new(),
+            recent_camera: Vec::new(),
+            rejections: 0,
+            gyro_bias: (0.0, 0),
+            last_wheel_speed: f64::NAN,
+        })
+    }
+
+    /// The tangent plane the estimates are expressed in.
+    pub fn tangent_plane(&self) -> &LocalTangentPlane {
+        &self.ltp
+    }
+
+    /// The current estimate (at the time of the last processed frame).
+    pub fn estimate(&self) -> &Gaussian<4> {
+        &self.est
+    }
+
+    /// What the localizer counted so far.
+    pub fn stats(&self) -> &LocalizerStats {
+        &self.stats
+    }
+
+    /// Adds a frame (arrival order) and returns the estimates that became due.
+    pub fn push(&mut self, frame: SensorFrame) -> Vec<PoseEstimate> {
+        self.stats.frames_in += 1;
+        let mut out = Vec::new();
+        if let Err((stamp, f)) = self.reorder.push(frame.stamp, frame) {
+            self.stats.late_frames += 1;
+            tracing_warn(&format!(
+                "late frame from {} at {stamp} dropped (older than the reorder window)",
+                f.sensor
+            ));
+        }
+        while let Some((_, f)) = self.reorder.pop_ready() {
+            self.process(f, &mut out);
+        }
+        out
+    }
+
+    /// Processes everything still held (end of the stream) and returns the last estimates.
+    pub fn finish(&mut self) -> Vec<PoseEstimate> {
+        let mut out = Vec::new();
+        while let Some((_, f)) = self.reorder.pop() {
+            self.process(f, &mut out);
+        }
+        if let Some(t) = self.t {
+            let ids: Vec<SensorId> = self.last_seen.keys().cloned().collect();
+            for id in ids {
+                self.note_silence(&id, t, false);
+            }
+        }
+        out
+    }
+
+    /// Runs a whole stream: every estimate, in order.
+    pub fn run(&mut self, frames: impl IntoIterator<Item = SensorFrame>) -> Vec<PoseEstimate> {
+        let mut out = Vec::new();
+        for f in frames {
+            out.extend(self.push(f));
+        }
+        out.extend(self.finish());
+        out
+    }
+
+    fn note_silence(&mut self, id: &SensorId, now: Timestamp, update: bool) {
+        if let Some(prev) = self.last_seen.get(id).copied() {
+            let gap = now.secs_since(prev);
+            if gap > self.cfg.filter.silence_warning_s {
+                self.stats
+                    .silences
+                    .push((id.to_string(), prev.as_secs_f64(), now.as_secs_f64()));
+                tracing_warn(&format!(
+                    "sensor {id} silent for {gap:.1} s (from {prev} to {now})"
+                ));
+            }
+        }
+        if update {
+            self.last_seen.insert(id.clone(), now);
+        }
+    }
+
+    fn process(&mut self, f: SensorFrame, out: &mut Vec<PoseEstimate>) {
+        self.stats.frames_processed += 1;
+        let ts = f.stamp;
+        if self.t.is_none() {
+            self.t = Some(ts);
+            self.next_output = Some(ts);
+        }
+        self.note_silence(&f.sensor, ts, true);
+        // Emit the estimates due up to this frame, then predict to its stamp.
+        while let Some(next) = self.next_output.filter(|n| *n <= ts) {
+            self.predict_to(next);
+            out.push(PoseEstimate {
+                stamp: next,
+                state: self.est,
+            });
+            self.next_output = Some(next + self.output_period);
+        }
+        self.predict_to(ts);
+        match &f.data {
+            FrameData::WheelSpeed(w) => self.on_wheel_speed(w.speed_mps),
+            FrameData::Steering(s) => {
+                if !s.steering_wheel_angle_rad.is_finite() {
+                    self.stats.invalid_frames += 1;
+                } else if self.cfg.filter.yaw_source == YawSource::Steering {
+                    self.u[bicycle::DELTA] =
+                        s.steering_wheel_angle_rad / self.cfg.vehicle.steering_ratio;
+                }
+            }
+            FrameData::Imu(imu) => self.on_imu(imu.accel_mps2, imu.gyro_radps),
+            FrameData::SignDetections(dets) => self.on_sign_detections(ts, dets),
+            FrameData::RadarPoints(points) => self.on_radar_points(ts, points),
+            FrameData::RadarObjects(objs) => {
+                let pts: Vec<RadarPoint> = objs.iter().map(|o| o.point).collect();
+                let valid: Vec<RadarPoint> = pts.into_iter().filter(radar_point_is_valid).collect();
+                self.stats.invalid_radar_points += (objs.len() - valid.len()) as u64;
+                let clusters: Vec<RadarCluster> = valid.iter().map(RadarCluster::from).collect();
+                self.on_radar_clusters(ts, &clusters);
+            }
+            FrameData::Gnss(_) => self.stats.gnss_ignored += 1,
+            _ => {}
+        }
+    }
+
+    fn predict_to(&mut self, t: Timestamp) {
+        let Some(t0) = self.t else {
+            self.t = Some(t);
+            return;
+        };
+        let total = t.secs_since(t0);
+        if total <= 0.0 {
+            return;
+        }
+        let steps = (total / self.cfg.filter.max_step_s).ceil().max(1.0) as usize;
+        let dt = total / steps as f64;
+        for _ in 0..steps {
+            let next = match self.cfg.filter.kind {
+                FilterKind::Ekf => ekf::predict(&self.bike, &self.est, &self.u, dt),
+                FilterKind::Ukf => self.ukf.predict(&self.bike, &self.est, &self.u, dt),
+            };
+            match next {
+                Ok(g) => self.est = g,
+                Err(_) => {
+                    self.stats.filter_errors += 1;
+                    break;
+                }
+            }
+        }
+        self.t = Some(t);
+    }
+
+    /// An update gated at `gate` (squared Mahalanobis distance): `Ok(Some(innovation))` when
+    /// fused, `Ok(None)` when gated out.
+    fn update<const M: usize, S: SensorModel<4, M>>(
+        &mut self,
+        s: &S,
+        z: &Vector<M>,
+        gate: f64,
+    ) -> Option<Innovation<M>> {
+        let r = match self.cfg.filter.kind {
+            FilterKind::Ekf => ekf::update(s, &self.est, z),
+            FilterKind::Ukf => self.ukf.update(s, &self.est, z),
+        };
+        match r {
+            Ok(up) if up.innovation.nis <= gate => {
+                self.est = up.posterior;
+                self.est.wrap_angles(&[bicycle::PSI]);
+                Some(up.innovation)
+            }
+            Ok(_) => None,
+            Err(_) => {
+                self.stats.filter_errors += 1;
+                None
+            }
+        }
+    }
+
+    fn on_wheel_speed(&mut self, v: f64) {
+        if !v.is_finite() {
+            self.stats.invalid_frames += 1;
+            return;
+        }
+        self.last_wheel_speed = v;
+        let c = &self.cfg.can;
+        let var = c.sigma_speed_mps.powi(2) + (c.speed_scale_sigma * v).powi(2);
+        let s = ScalarSensor {
+            index: bicycle::V,
+            var,
+        };
+        // A wheel-speed glitch is gated out rather than fused.
+        let _ = self.update(&s, &Vector::<1>::new(v), self.gate1.max(25.0));
+    }
+
+    fn on_imu(&mut self, accel: [f64; 3], gyro: [f64; 3]) {
+        if !accel.iter().chain(gyro.iter()).all(|v| v.is_finite()) {
+            self.stats.invalid_frames += 1;
+            return;
+        }
+        let standing = self.last_wheel_speed.abs() < 0.05 && self.est.mean[bicycle::V].abs() < 0.1;
+        if standing {
+            let (mean, n) = self.gyro_bias;
+            let n1 = n + 1;
+            self.gyro_bias = (mean + (gyro[2] - mean) / n1 as f64, n1);
+        }
+        if let Some(imu) = &self.cfg.imu {
+            if imu.use_accel {
+                self.u[bicycle::A] = accel[0];
+            }
+            if self.cfg.filter.yaw_source == YawSource::Gyro {
+                let rate = if standing {
+                    0.0
+                } else {
+                    gyro[2] - self.gyro_bias.0
+                };
+                self.u[bicycle::DELTA] = self
+                    .bike
+                    .steering_for_yaw_rate(self.est.mean[bicycle::V], rate);
+            }
+        }
+    }
+
+    /// Predicted ENU position of a sensor at `mount`.
+    fn sensor_position(&self, mount: &BodyFromSensor) -> (f64, f64, f64) {
+        let m = &self.est.mean;
+        let (s, c) = m[bicycle::PSI].sin_cos();
+        let (lx, ly) = (mount.translation.x, mount.translation.y);
+        (
+            m[bicycle::X] + c * lx - s * ly,
+            m[bicycle::Y] + s * lx + c * ly,
+            m[bicycle::PSI] + mount.yaw,
+        )
+    }
+
+    fn on_sign_detections(&mut self, ts: Timestamp, dets: &[SignDetection]) {
+        let Some(cam) = self.cfg.sign_camera else {
+            return;
+        };
+        let mount = mount_pose(&cam.mount);
+        for d in dets {
+            match check_box(&d.bbox, &cam) {
+                Err(BoxReject::Invalid) => {
+                    self.stats.invalid_boxes += 1;
+                    continue;
+                }
+                Err(BoxReject::AtBorder) => {
+                    self.stats.border_boxes += 1;
+                    continue;
+                }
+                Ok(()) => {}
+            }
+            let Some(idx) = self.map.index_of(&d.code_id) else {
+                *self
+                    .stats
+                    .unknown_sign_ids
+                    .entry(d.code_id.trim().to_ascii_lowercase())
+                    .or_insert(0) += 1;
+                continue;
+            };
+            self.camera_seen[idx] = Some(ts);
+            let sign = self.map.signs()[idx].clone();
+            let landmark = Point2::new(sign.position_enu_m[0], sign.position_enu_m[1]);
+            let (cx, cy, cam_yaw) = self.sensor_position(&mount);
+            let (range, bearing, fused) = match self.method {
+                Method::Infraloc => {
+                    let los = (landmark.y() - cy).atan2(landmark.x() - cx);
+                    let fix = camera_fix(&d.bbox, &sign, &cam, los, self.est.mean[bicycle::PSI]);
+                    let model = RangeBearing {
+                        layout: LAYOUT,
+                        mount,
+                        landmark,
+                        cov: fix.cov,
+                    };
+                    let z = Vector::<2>::new(fix.range_m, fix.bearing_rad);
+                    (
+                        fix.range_m,
+                        fix.bearing_rad,
+                        self.update(&model, &z, self.gate2).is_some(),
+                    )
+                }
+                Method::Thesis => {
+                    let (range, bearing) = thesis_camera_range_bearing(&d.bbox, &sign, &cam);
+                    self.recent_camera.push((ts, idx, range, bearing));
+                    let z = self.thesis_position_fix(&landmark, range, bearing + cam_yaw, &mount);
+                    let s = PositionSensor::new(
+                        bicycle::X,
+                        bicycle::Y,
+                        Matrix::<2, 2>::identity() * cam.thesis_sigma_m.powi(2),
+                    );
+                    (range, bearing, self.update(&s, &z, self.gate2).is_some())
+                }
+            };
+            if fused {
+                self.stats.camera_fixes += 1;
+                self.rejections = 0;
+            } else {
+                self.stats.camera_gated += 1;
+                self.rejections += 1;
+                if self.rejections >= self.cfg.filter.reinit_after_rejections {
+                    self.reinitialise(&landmark, range, bearing + cam_yaw, &mount);
+                }
+            }
+        }
+    }
+
+    /// Vehicle (centre-of-mass) position implied by seeing `landmark` at `range` along the ENU
+    /// direction `psi_hat + mount yaw + bearing` (`world_bearing`), from a sensor at `mount`:
+    /// the thesis' eq. 3.2 in ENU form, `X = X_s - d cos(.)`, `Y = Y_s - d sin(.)`, then the
+    /// lever arm removed.
+    fn thesis_position_fix(
+        &self,
+        landmark: &Point2<crate::frames::Enu>,
+        range: f64,
+        world_bearing: f64,
+        mount: &BodyFromSensor,
+    ) -> Vector<2> {
+        let sx = landmark.x() - range * world_bearing.cos();
+        let sy = landmark.y() - range * world_bearing.sin();
+        let (s, c) = self.est.mean[bicycle::PSI].sin_cos();
+        let (lx, ly) = (mount.translation.x, mount.translation.y);
+        Vector::<2>::new(sx - (c * lx - s * ly), sy - (s * lx + c * ly))
+    }
+
+    fn reinitialise(
+        &mut self,
+        landmark: &Point2<crate::frames::Enu>,
+        range: f64,
+        world_bearing: f64,
+        mount: &BodyFromSensor,
+    ) {
+        let z = self.thesis_position_fix(landmark, range, world_bearing, mount);
+        let var_yaw = self.est.cov[(bicycle::PSI, bicycle::PSI)];
+        let var_pos = (0.05 * range).powi(2) + range * range * var_yaw + 1.0;
+        self.est.mean[bicycle::X] = z[0];
+        self.est.mean[bicycle::Y] = z[1];
+        let mut cov = Matrix::<4, 4>::zeros();
+        cov[(0, 0)] = var_pos;
+        cov[(1, 1)] = var_pos;
+        cov[(2, 2)] = self.est.cov[(2, 2)];
+        cov[(3, 3)] = var_yaw;
+        self.est.cov = cov;
+        self.rejections = 0;
+        self.stats.reinitialisations += 1;
+        tracing_warn(&format!(
+            "sign fixes disagree with the estimate: re-initialised at ({:.1}, {:.1}) m",
+            z[0], z[1]
+        ));
+    }
+
+    fn on_radar_points(&mut self, ts: Timestamp, points: &[RadarPoint]) {
+        let Some(radar) = self.cfg.radar else { return };
+        let valid: Vec<RadarPoint> = points
+            .iter()
+            .copied()
+            .filter(radar_point_is_valid)
+            .collect();
+        self.stats.invalid_radar_points += (points.len() - valid.len()) as u64;
+        let clusters = cluster_points(&valid, radar.dbscan_eps_m, radar.dbscan_min_points);
+        self.on_radar_clusters(ts, &clusters);
+    }
+
+    fn on_radar_clusters(&mut self, ts: Timestamp, clusters: &[RadarCluster]) {
+        let Some(radar) = self.cfg.radar else { return };
+        self.stats.radar_clusters += clusters.len() as u64;
+        match self.method {
+            Method::Infraloc => self.radar_infraloc(ts, clusters),
+            Method::Thesis => self.radar_thesis(ts, clusters, &radar),
+        }
+    }
+
+    fn radar_infraloc(&mut self, ts: Timestamp, clusters: &[RadarCluster]) {
+        let Some(radar) = self.cfg.radar else { return };
+        let mount = mount_pose(&radar.mount);
+        let v = self.est.mean[bicycle::V];
+        let var_v = self.est.cov[(bicycle::V, bicycle::V)];
+        let sig_az = radar.sigma_azimuth_deg.to_radians();
+        // Velocity filter: a stationary reflector at azimuth az has rdot = -v cos(az + mount yaw).
+        let stationary: Vec<&RadarCluster> = clusters
+            .iter()
+            .filter(|c| {
+                let a = c.azimuth_rad + mount.yaw;
+                let expected = -v * a.cos();
+                let var = radar.sigma_range_rate_mps.powi(2)
+                    + a.cos().powi(2) * var_v
+                    + (v * a.sin() * sig_az).powi(2);
+                let keep =
+                    (c.range_rate_mps - expected).abs() <= radar.stationary_gate_sigma * var.sqrt();
+                if !keep {
+                    self.stats.radar_moving += 1;
+                }
+                keep
+            })
+            .collect();
+        if stationary.is_empty() {
+            return;
+        }
+        // Map-aided association: signs predicted inside the radar's field of view and range.
+        let (rx, ry, ryaw) = self.sensor_position(&mount);
+        let half_fov = 0.5 * radar.fov_deg.to_radians() + 3.0 * sig_az;
+        let candidates: Vec<usize> = self
+            .map
+            .within(rx, ry, radar.max_range_m + 5.0)
+            .filter(|(_, s)| {
+                let b =
+                    wrap_angle((s.position_enu_m[1] - ry).atan2(s.position_enu_m[0] - rx) - ryaw);
+                b.abs() <= half_fov
+            })
+            .map(|(i, _)| i)
+            .collect();
+        if candidates.is_empty() {
+            self.stats.radar_unassociated += stationary.len() as u64;
+            return;
+        }
+        let cov = Matrix::<3, 3>::from_diagonal(&Vector::<3>::new(
+            radar.sigma_range_m.powi(2),
+            sig_az.powi(2),
+            radar.sigma_range_rate_mps.powi(2),
+        ));
+        let window = radar.camera_confirm_window_s;
+        let model = |i: usize, map: &SignMap| {
+            let p = map.signs()[i].position_enu_m;
+            RangeBearingRate {
+                layout: LAYOUT,
+                mount,
+                landmark: Point2::new(p[0], p[1]),
+                cov,
+            }
+        };
+        let z_of = |c: &RadarCluster| Vector::<3>::new(c.range_m, c.azimuth_rad, c.range_rate_mps);
+        let gate = self.gate3;
+        let costs = CostMatrix::from_fn(candidates.len(), stationary.len(), |i, j| {
+            let m = model(candidates[i], &self.map);
+            match ekf::innovation(&m, &self.est, &z_of(stationary[j])) {
+                Ok(inn) if inn.nis <= gate => {
+                    // A sign the camera saw recently is the likelier source.
+                    let confirmed =
+                        self.camera_seen[candidates[i]].is_some_and(|t| ts.secs_since(t) <= window);
+                    inn.nis + if confirmed { 0.0 } else { 2.0 }
+                }
+                _ => f64::INFINITY,
+            }
+        });
+        let Ok(costs) = costs else {
+            self.stats.filter_errors += 1;
+            return;
+        };
+        let Ok(assignment) = gnn_assign(&costs, 0.5 * (gate + 2.0)) else {
+            self.stats.filter_errors += 1;
+            return;
+        };
+        let pairs: Vec<(usize, usize)> = assignment.pairs().collect();
+        self.stats.radar_unassociated += (stationary.len() - pairs.len()) as u64;
+        for (i, j) in pairs {
+            let m = model(candidates[i], &self.map);
+            if self.update(&m, &z_of(stationary[j]), gate).is_some() {
+                self.stats.radar_fixes += 1;
+            }
+        }
+    }
+
+    fn radar_thesis(
+        &mut self,
+        ts: Timestamp,
+        clusters: &[RadarCluster],
+        radar: &crate::passive::config::RadarConfig,
+    ) {
+        let mount = mount_pose(&radar.mount);
+        let v = self.est.mean[bicycle::V];
+        // Velocity filter as printed: stationary objects have "exact velocities negative of the
+        // vehicle", |rdot + v| < threshold (no cos(azimuth) term).
+        let stationary: Vec<&RadarCluster> = clusters
+            .iter()
+            .filter(|c| {
+                let keep = (c.range_rate_mps + v).abs() < radar.thesis_velocity_threshold_mps;
+                if !keep {
+                    self.stats.radar_moving += 1;
+                }
+                keep
+            })
+            .collect();
+        let window = radar.camera_confirm_window_s;
+        self.recent_camera
+            .retain(|(t, ..)| ts.secs_since(*t) <= window);
+        if stationary.is_empty() || self.recent_camera.is_empty() {
+            self.stats.radar_unassociated += stationary.len() as u64;
+            return;
+        }
+        // Nearest neighbour of each camera observation among the radar objects (Mahalanobis with
+        // fixed spreads: 2 m in range, 3 degrees in bearing), gated at chi2(2).
+        let (sr, sb) = (2.0f64, 3.0f64.to_radians());
+        let observations: Vec<(usize, f64, f64)> = self
+            .recent_camera
+            .iter()
+            .map(|(_, i, r, b)| (*i, *r, *b))
+            .collect();
+        let mut used = 0u64;
+        let (_, _, ryaw) = self.sensor_position(&mount);
+        for (idx, r_cam, b_cam) in observations {
+            let best = stationary
+                .iter()
+                .map(|c| {
+                    let d2 = ((c.range_m - r_cam) / sr).powi(2)
+                        + (wrap_angle(c.azimuth_rad - b_cam) / sb).powi(2);
+                    (d2, *c)
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            if let Some((d2, c)) = best
+                && d2 <= self.gate2
+            {
+                let p = self.map.signs()[idx].position_enu_m;
+                let z = self.thesis_position_fix(
+                    &Point2::new(p[0], p[1]),
+                    c.range_m,
+                    c.azimuth_rad + ryaw,
+                    &mount,
+                );
+                let s = PositionSensor::new(
+                    bicycle::X,
+                    bicycle::Y,
+                    Matrix::<2, 2>::identity() * radar.thesis_sigma_m.powi(2),
+                );
+                if self.update(&s, &z, self.gate2).is_some() {
+                    self.stats.radar_fixes += 1;
+                    used += 1;
+                }
+            }
+        }
+        // Each camera observation is used once per radar frame; keep them for the next one.
+        let _ = used;
+    }
+}
+
+/// Emits a warning through `tracing` (a no-op unless the binary installed a subscriber: the core
+/// itself does no I/O).
+fn tracing_warn(msg: &str) {
+    tracing::warn!("{msg}");
+}
