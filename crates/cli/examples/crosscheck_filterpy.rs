@@ -23,15 +23,8 @@ fn main() -> ExitCode {
             if !pass {
                 eprintln!("difference above {TOLERANCE}");
             }
-            println!(
-                "{}",
-                serde_json::to_string(&report).expect("report serialises")
-            );
-            if pass {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::FAILURE
-            }
+            println!("{}", serde_json::to_string(&report).expect("report serialises"));
+            if pass { ExitCode::SUCCESS } else { ExitCode::FAILURE }
         }
         Err(e) => {
             eprintln!("error: {e:#}");

@@ -6,6 +6,8 @@
 use std::hint::black_box;
 use std::time::Instant;
 
+use infraloc_core::assoc::Assigner;
+use infraloc_core::assoc::bench_support::random_cost_matrix;
 use infraloc_core::filter::{ekf, kf, ukf::Ukf};
 use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
 use infraloc_core::models::{ConstantVelocity, KinematicBicycle, PositionSensor};
@@ -24,10 +26,7 @@ impl Default for KfCvStep {
         Self {
             model: ConstantVelocity::new(1.0),
             sensor: PositionSensor::new(0, 2, Matrix::<2, 2>::identity() * 0.25),
-            est: Gaussian {
-                mean: Vector::<4>::zeros(),
-                cov: Matrix::<4, 4>::identity(),
-            },
+            est: Gaussian { mean: Vector::<4>::zeros(), cov: Matrix::<4, 4>::identity() },
             k: 0,
         }
     }
@@ -103,6 +102,11 @@ impl BicycleStep {
     }
 }
 
+/// The unassigned cost of the GNN benchmark: every feasible pair of `random_cost_matrix`
+/// (costs in [0, 30), about 75 % feasible) is eligible, the dense hard case the criterion bench
+/// `gnn_dense` measures too.
+pub const GNN_UNASSIGNED_COST: f64 = 15.0;
+
 /// Median time per call of `f`, in nanoseconds: `batches` batches of `per_batch` calls each
 /// after a warm-up batch.
 pub fn median_ns(batches: usize, per_batch: usize, mut f: impl FnMut()) -> f64 {
@@ -133,7 +137,24 @@ pub fn run(quick: bool) -> serde_json::Value {
     let ekf_ns = median_ns(batches, per, || ew.step());
     let mut uw = BicycleStep::ukf();
     let ukf_ns = median_ns(batches, per / 4, || uw.step());
+    let mut gnn = serde_json::Map::new();
+    for n in [10usize, 100, 1000] {
+        let cost = random_cost_matrix(n, n, 42 + n as u64);
+        let mut assigner = Assigner::new();
+        let (b, p) = match (quick, n) {
+            (true, 1000) => (1, 1),
+            (true, _) => (3, 5),
+            (false, 1000) => (5, 1),
+            (false, 100) => (11, 20),
+            (false, _) => (31, 2000),
+        };
+        let ns = median_ns(b, p, || {
+            let _ = black_box(assigner.solve(black_box(&cost), GNN_UNASSIGNED_COST));
+        });
+        gnn.insert(n.to_string(), serde_json::json!(ns / 1000.0));
+    }
     serde_json::json!({
+        "gnn_assign_us": gnn,
         "kf_cv_step_ns": kf_ns,
         "ekf_bicycle_step_ns": ekf_ns,
         "ukf_bicycle_step_ns": ukf_ns,

@@ -59,9 +59,7 @@ fn vector<const N: usize>(json: &Value, key: &str) -> Result<Vector<N>> {
     }
     let mut v = Vector::<N>::zeros();
     for (i, e) in arr.iter().enumerate() {
-        v[i] = e
-            .as_f64()
-            .with_context(|| format!("`{key}[{i}]` is not a number"))?;
+        v[i] = e.as_f64().with_context(|| format!("`{key}[{i}]` is not a number"))?;
     }
     Ok(v)
 }
@@ -76,16 +74,12 @@ fn matrix<const R: usize, const C: usize>(json: &Value, key: &str) -> Result<Mat
     }
     let mut m = Matrix::<R, C>::zeros();
     for (i, row) in rows.iter().enumerate() {
-        let row = row
-            .as_array()
-            .with_context(|| format!("`{key}[{i}]` is not an array"))?;
+        let row = row.as_array().with_context(|| format!("`{key}[{i}]` is not an array"))?;
         if row.len() != C {
             bail!("`{key}[{i}]` has {} entries, expected {C}", row.len());
         }
         for (j, e) in row.iter().enumerate() {
-            m[(i, j)] = e
-                .as_f64()
-                .with_context(|| format!("`{key}[{i}][{j}]` is not a number"))?;
+            m[(i, j)] = e.as_f64().with_context(|| format!("`{key}[{i}][{j}]` is not a number"))?;
         }
     }
     Ok(m)
@@ -118,19 +112,13 @@ struct Row<'a> {
 
 impl Row<'_> {
     fn get(&self, name: &str) -> Result<f64> {
-        let idx = *self
-            .cols
-            .get(name)
-            .with_context(|| format!("CSV column `{name}` missing"))?;
+        let idx = *self.cols.get(name).with_context(|| format!("CSV column `{name}` missing"))?;
         let s = self
             .rec
             .get(idx)
             .with_context(|| format!("line {}: column `{name}` missing", self.line))?;
         let v: f64 = s.trim().parse().with_context(|| {
-            format!(
-                "line {}: column `{name}` = {s:?} is not a number",
-                self.line
-            )
+            format!("line {}: column `{name}` = {s:?} is not a number", self.line)
         })?;
         if !v.is_finite() {
             bail!("line {}: column `{name}` is not finite", self.line);
@@ -172,30 +160,18 @@ pub fn run(csv_path: &Path, json_path: &Path) -> Result<CrosscheckReport> {
     let kind = fixture_kind(&json).with_context(|| format!("in {}", json_path.display()))?;
     let mut rdr = csv::Reader::from_path(csv_path)
         .with_context(|| format!("opening {}", csv_path.display()))?;
-    let cols: HashMap<String, usize> = rdr
-        .headers()?
-        .iter()
-        .enumerate()
-        .map(|(i, h)| (h.trim().to_string(), i))
-        .collect();
+    let cols: HashMap<String, usize> =
+        rdr.headers()?.iter().enumerate().map(|(i, h)| (h.trim().to_string(), i)).collect();
     let dt = num(&json, "dt")?;
     let r = matrix::<2, 2>(&json, "R")?;
     let sensor_cv = PositionSensor::new(0, 2, r);
     let sensor_bike = PositionSensor::new(0, 1, r);
-    let mut report = CrosscheckReport {
-        rows: 0,
-        max_abs_state_diff: 0.0,
-        max_abs_cov_diff: 0.0,
-    };
+    let mut report = CrosscheckReport { rows: 0, max_abs_state_diff: 0.0, max_abs_cov_diff: 0.0 };
     let mut t_prev: Option<f64> = None;
     let p0 = matrix::<4, 4>(&json, "P0")?;
     let x0 = vector::<4>(&json, "x0_hat")?;
     let mut est = Gaussian::new(x0, p0).context("x0_hat / P0")?;
-    let cv = ConstantVelocity::new(if kind == FixtureKind::KfCv {
-        num(&json, "q")?
-    } else {
-        0.0
-    });
+    let cv = ConstantVelocity::new(if kind == FixtureKind::KfCv { num(&json, "q")? } else { 0.0 });
     let bike = if kind == FixtureKind::EkfBicycle {
         KinematicBicycle::new(
             num(&json, "lf")?,
@@ -209,11 +185,7 @@ pub fn run(csv_path: &Path, json_path: &Path) -> Result<CrosscheckReport> {
     for (i, rec) in rdr.records().enumerate() {
         let line = i as u64 + 2;
         let rec = rec.with_context(|| format!("{}: line {line}", csv_path.display()))?;
-        let row = Row {
-            cols: &cols,
-            rec,
-            line,
-        };
+        let row = Row { cols: &cols, rec, line };
         let t = row.get("t")?;
         let step = t - t_prev.unwrap_or(t - dt);
         t_prev = Some(t);
@@ -222,17 +194,13 @@ pub fn run(csv_path: &Path, json_path: &Path) -> Result<CrosscheckReport> {
         let (names, angle): (&[&str], Option<usize>) = match kind {
             FixtureKind::KfCv => {
                 let pred = kf::predict(&cv, &est, &Vector::<0>::zeros(), step).with_context(ctx)?;
-                est = kf::update(&sensor_cv, &pred, &z)
-                    .with_context(ctx)?
-                    .posterior;
+                est = kf::update(&sensor_cv, &pred, &z).with_context(ctx)?.posterior;
                 (&["x", "vx", "y", "vy"], None)
             }
             FixtureKind::EkfBicycle => {
                 let u = Vector::<2>::new(row.get("a_cmd")?, row.get("delta_cmd")?);
                 let pred = ekf::predict(&bike, &est, &u, step).with_context(ctx)?;
-                est = ekf::update(&sensor_bike, &pred, &z)
-                    .with_context(ctx)?
-                    .posterior;
+                est = ekf::update(&sensor_bike, &pred, &z).with_context(ctx)?.posterior;
                 (&["x", "y", "v", "psi"], Some(3))
             }
         };
@@ -241,9 +209,7 @@ pub fn run(csv_path: &Path, json_path: &Path) -> Result<CrosscheckReport> {
             d[a] = wrap_angle(d[a]);
         }
         report.max_abs_state_diff = report.max_abs_state_diff.max(d.amax());
-        report.max_abs_cov_diff = report
-            .max_abs_cov_diff
-            .max((est.cov - row.cov::<4>()?).amax());
+        report.max_abs_cov_diff = report.max_abs_cov_diff.max((est.cov - row.cov::<4>()?).amax());
         report.rows += 1;
     }
     if report.rows == 0 {

@@ -48,9 +48,7 @@ pub fn filter_rows(seed: u64, steps: usize) -> Result<Vec<FilterRow>> {
             + Vector::<2>::from_fn(|_, _| r.sqrt() * unit.sample(&mut rng));
         est[0] = kf::update(&gps, &kf::predict(&cv, &est[0], &u, dt)?, &z)?.posterior;
         est[1] = ekf::update(&gps, &ekf::predict(&cv, &est[1], &u, dt)?, &z)?.posterior;
-        est[2] = ukf
-            .update(&gps, &ukf.predict(&cv, &est[2], &u, dt)?, &z)?
-            .posterior;
+        est[2] = ukf.update(&gps, &ukf.predict(&cv, &est[2], &u, dt)?, &z)?.posterior;
         for i in 0..3 {
             se[i] += (est[i].mean[0] - truth[0]).powi(2) + (est[i].mean[2] - truth[2]).powi(2);
             nees[i] += est[i].nees(&truth, &[])?;
@@ -80,10 +78,7 @@ pub fn run(json: bool) -> Result<()> {
     );
     println!("{:<6} {:>12} {:>10}", "filter", "RMSE pos m", "mean NEES");
     for r in &rows {
-        println!(
-            "{:<6} {:>12.3} {:>10.2}",
-            r.filter, r.rmse_pos_m, r.nees_mean
-        );
+        println!("{:<6} {:>12.3} {:>10.2}", r.filter, r.rmse_pos_m, r.nees_mean);
     }
     println!("(consistent filter: mean NEES near 4)");
     Ok(())

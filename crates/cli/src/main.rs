@@ -55,17 +55,10 @@ fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Demo { json } => infraloc::demo::run(json),
-        Command::Signs {
-            command: SignsCommand::Import { file, out },
-        } => {
+        Command::Signs { command: SignsCommand::Import { file, out } } => {
             let db = infraloc_io::signs::SignDatabase::from_path(&file)?;
             db.write_gpkg(&out)?;
-            eprintln!(
-                "wrote {} signs from {} to {}",
-                db.len(),
-                file.display(),
-                out.display()
-            );
+            eprintln!("wrote {} signs from {} to {}", db.len(), file.display(), out.display());
             Ok(())
         }
         Command::Bench { json, quick } => {

@@ -79,27 +79,9 @@ macro_rules! typed_vector {
     };
 }
 
-typed_vector!(
-    Point2,
-    Vector2,
-    2,
-    "A 2-D point (x, y) in frame `F`, metres.",
-    [x, y]
-);
-typed_vector!(
-    Vector2F,
-    Vector2,
-    2,
-    "A 2-D displacement (x, y) in frame `F`, metres.",
-    [x, y]
-);
-typed_vector!(
-    Point3,
-    Vector3,
-    3,
-    "A 3-D point (x, y, z) in frame `F`, metres.",
-    [x, y, z]
-);
+typed_vector!(Point2, Vector2, 2, "A 2-D point (x, y) in frame `F`, metres.", [x, y]);
+typed_vector!(Vector2F, Vector2, 2, "A 2-D displacement (x, y) in frame `F`, metres.", [x, y]);
+typed_vector!(Point3, Vector3, 3, "A 3-D point (x, y, z) in frame `F`, metres.", [x, y, z]);
 
 impl<F: Frame> Sub for Point2<F> {
     type Output = Vector2F<F>;
@@ -164,11 +146,7 @@ pub type BodyFromSensor = Pose2<Body, Sensor>;
 impl<To: Frame, From: Frame> Pose2<To, From> {
     /// A transform from the origin of `From` in `To` (metres) and its rotation (radians).
     pub fn new(x: f64, y: f64, yaw: f64) -> Self {
-        Self {
-            translation: Vector2::new(x, y),
-            yaw: wrap_angle(yaw),
-            _frames: PhantomData,
-        }
+        Self { translation: Vector2::new(x, y), yaw: wrap_angle(yaw), _frames: PhantomData }
     }
 
     /// The identity transform.
@@ -185,11 +163,7 @@ impl<To: Frame, From: Frame> Pose2<To, From> {
     pub fn inverse(&self) -> Pose2<From, To> {
         let r_inv = Rotation2::new(-self.yaw);
         let t = -(r_inv * self.translation);
-        Pose2 {
-            translation: t,
-            yaw: wrap_angle(-self.yaw),
-            _frames: PhantomData,
-        }
+        Pose2 { translation: t, yaw: wrap_angle(-self.yaw), _frames: PhantomData }
     }
 
     /// Rotates a displacement from `From` into `To` (no translation).

@@ -61,9 +61,7 @@ impl<const N: usize> Gaussian<N> {
         let chol = self
             .cov
             .cholesky()
-            .ok_or(FilterError::NotPositiveDefinite {
-                what: "state covariance P",
-            })?;
+            .ok_or(FilterError::NotPositiveDefinite { what: "state covariance P" })?;
         Ok(e.dot(&chol.solve(&e)))
     }
 }
@@ -87,10 +85,7 @@ impl<const M: usize> Innovation<M> {
     pub fn ln_det_2pi_s(&self) -> f64 {
         // ln det S = 2 sum ln L_ii from the Cholesky factor (S was factorised when this
         // innovation was made, so the factor exists unless S was edited by hand).
-        let ln_det = match self.cov.cholesky() {
-            Some(c) => 2.0 * c.l_dirty().diagonal().iter().map(|d| d.ln()).sum::<f64>(),
-            None => f64::INFINITY,
-        };
+        let ln_det = crate::linalg::Chol::new(&self.cov).map_or(f64::INFINITY, |c| c.ln_det());
         (M as f64) * (2.0 * core::f64::consts::PI).ln() + ln_det
     }
 

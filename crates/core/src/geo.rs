@@ -65,11 +65,7 @@ impl Geodetic {
         if !height_m.is_finite() {
             return Err(GeoError::Height(height_m));
         }
-        Ok(Self {
-            lat_rad: lat_deg.to_radians(),
-            lon_rad: lon_deg.to_radians(),
-            height_m,
-        })
+        Ok(Self { lat_rad: lat_deg.to_radians(), lon_rad: lon_deg.to_radians(), height_m })
     }
 
     /// Latitude in degrees.
@@ -135,11 +131,7 @@ impl Ecef {
         } else {
             h
         };
-        Geodetic {
-            lat_rad: lat,
-            lon_rad: lon,
-            height_m: h,
-        }
+        Geodetic { lat_rad: lat, lon_rad: lon, height_m: h }
     }
 }
 
@@ -174,11 +166,7 @@ impl LocalTangentPlane {
             -sl * co, -sl * so, cl,
             cl * co,   cl * so, sl,
         );
-        Self {
-            origin,
-            origin_ecef: origin.to_ecef().0,
-            enu_from_ecef_rot: rot,
-        }
+        Self { origin, origin_ecef: origin.to_ecef().0, enu_from_ecef_rot: rot }
     }
 
     /// The origin.

@@ -10,6 +10,7 @@
 //! - [`models`]: motion models (CV, CA, CTRV, kinematic bicycle) and sensor models.
 //! - [`filter`]: KF, EKF and UKF as stateless functions over the model traits.
 //! - [`stream`]: the sensor-frame stream type shared by simulator, logs and live nodes.
+//! - [`metrics`]: long/lat errors, RMSE, NEES, PCRB.
 //! - [`reorder`]: bounded reorder window for late measurements.
 //! - [`passive`]: the passive (sign-based) localizer.
 //! - [`assoc`]: chi-square gates, nearest neighbour, GNN, JPDA.
@@ -39,6 +40,8 @@ pub mod filter;
 pub mod frames;
 pub mod gaussian;
 pub mod geo;
+pub mod linalg;
+pub mod metrics;
 pub mod models;
 pub mod passive;
 pub mod reorder;

@@ -85,11 +85,7 @@ impl<T> ReorderBuffer<T> {
         }
         self.watermark = Some(self.watermark.map_or(stamp, |w| w.max(stamp)));
         self.seq += 1;
-        self.heap.push(Reverse(Entry {
-            stamp,
-            seq: self.seq,
-            item,
-        }));
+        self.heap.push(Reverse(Entry { stamp, seq: self.seq, item }));
         Ok(())
     }
 

@@ -129,16 +129,11 @@ impl PixelBox {
     }
     /// Centre (u, v), px.
     pub fn center(&self) -> (f64, f64) {
-        (
-            0.5 * (self.u_min + self.u_max),
-            0.5 * (self.v_min + self.v_max),
-        )
+        (0.5 * (self.u_min + self.u_max), 0.5 * (self.v_min + self.v_max))
     }
     /// Whether all edges are finite and the box has positive width and height.
     pub fn is_valid(&self) -> bool {
-        [self.u_min, self.v_min, self.u_max, self.v_max]
-            .iter()
-            .all(|v| v.is_finite())
+        [self.u_min, self.v_min, self.u_max, self.v_max].iter().all(|v| v.is_finite())
             && self.width() > 0.0
             && self.height() > 0.0
     }

@@ -88,10 +88,7 @@ fn errors_are_typed_not_nan() {
     let cv = ConstantVelocity::new(1.0);
     let prior = Gaussian::new(Vector::<4>::zeros(), Matrix::<4, 4>::identity()).unwrap();
     let u = Vector::<0>::zeros();
-    assert_eq!(
-        kf::predict(&cv, &prior, &u, -0.1),
-        Err(FilterError::BadTimeStep { dt_s: -0.1 })
-    );
+    assert_eq!(kf::predict(&cv, &prior, &u, -0.1), Err(FilterError::BadTimeStep { dt_s: -0.1 }));
     assert!(matches!(
         ekf::predict(&cv, &prior, &u, f64::NAN),
         Err(FilterError::BadTimeStep { .. })
@@ -105,15 +102,9 @@ fn errors_are_typed_not_nan() {
     let bad = PositionSensor::new(0, 2, Matrix::<2, 2>::identity() * -5.0);
     assert_eq!(
         ekf::update(&bad, &prior, &Vector::<2>::zeros()).unwrap_err(),
-        FilterError::NotPositiveDefinite {
-            what: "innovation covariance S"
-        }
+        FilterError::NotPositiveDefinite { what: "innovation covariance S" }
     );
-    assert!(
-        Ukf::default()
-            .update(&bad, &prior, &Vector::<2>::zeros())
-            .is_err()
-    );
+    assert!(Ukf::default().update(&bad, &prior, &Vector::<2>::zeros()).is_err());
     // A non-PD prior is rejected by the UKF's sigma points and by Gaussian::new.
     let mut broken = prior;
     broken.cov[(1, 1)] = -1.0;
@@ -131,19 +122,13 @@ fn bearing_residual_wraps_across_pi() {
         landmark: Point2::new(-10.0, 0.0),
         var: 1e-4,
     };
-    let prior = Gaussian::new(
-        Vector::<4>::new(0.0, 0.01, 0.0, 0.0),
-        Matrix::<4, 4>::identity() * 0.01,
-    )
-    .unwrap();
+    let prior =
+        Gaussian::new(Vector::<4>::new(0.0, 0.01, 0.0, 0.0), Matrix::<4, 4>::identity() * 0.01)
+            .unwrap();
     // True bearing ~ +pi - 0.001; measured -pi + 0.001 (the same direction).
     let z = Vector::<1>::new(-std::f64::consts::PI + 0.001);
     let out = ekf::update(&s, &prior, &z).unwrap();
-    assert!(
-        out.innovation.residual[0].abs() < 0.01,
-        "{}",
-        out.innovation.residual[0]
-    );
+    assert!(out.innovation.residual[0].abs() < 0.01, "{}", out.innovation.residual[0]);
 }
 
 /// NEES and NIS consistency on a correctly modelled linear system: the time-averaged values

@@ -6,10 +6,7 @@ use infraloc_core::geo::{Geodetic, LocalTangentPlane};
 
 #[test]
 fn every_row_matches_pymap3d_to_1mm_and_1e9_deg() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../tests/data/pymap3d/wgs84_enu.csv"
-    );
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/data/pymap3d/wgs84_enu.csv");
     let mut rdr = csv::Reader::from_path(path).expect("fixture present");
     let mut rows = 0;
     let (mut max_enu, mut max_ecef, mut max_deg, mut max_h) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
@@ -31,9 +28,7 @@ fn every_row_matches_pymap3d_to_1mm_and_1e9_deg() {
             .max((ecef.z - v[11]).abs());
         // Inverse: ENU from the fixture back to geodetic.
         let back = ltp.geodetic_from_enu(&Point3::<Enu>::new(v[6], v[7], v[8]));
-        max_deg = max_deg
-            .max((back.lat_deg() - v[3]).abs())
-            .max((back.lon_deg() - v[4]).abs());
+        max_deg = max_deg.max((back.lat_deg() - v[3]).abs()).max((back.lon_deg() - v[4]).abs());
         max_h = max_h.max((back.height_m - v[5]).abs());
         rows += 1;
     }

@@ -29,10 +29,7 @@ fn fd_state<const N: usize, const M: usize>(
 fn assert_close<const R: usize, const C: usize>(a: &Matrix<R, C>, b: &Matrix<R, C>, what: &str) {
     let tol = 1e-5 * (1.0 + b.amax());
     let err = (a - b).amax();
-    assert!(
-        err < tol,
-        "{what}: analytic vs finite difference differ by {err}\n{a}\n{b}"
-    );
+    assert!(err < tol, "{what}: analytic vs finite difference differ by {err}\n{a}\n{b}");
 }
 
 fn check_motion<const N: usize, const U: usize, Mo: MotionModel<N, U>>(

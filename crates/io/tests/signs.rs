@@ -11,9 +11,7 @@ use infraloc_io::signs::{
 };
 
 fn example(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../examples/signs")
-        .join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/signs").join(name)
 }
 
 /// Writes `content` to `dir/name` and returns the path.
@@ -30,10 +28,7 @@ fn read_err(name: &str, content: &str) -> (IoError, String) {
     let p = write(&dir, name, content);
     let err = SignDatabase::from_path(&p).expect_err("expected an error");
     let msg = err.to_string();
-    assert!(
-        msg.contains(&p.display().to_string()),
-        "error does not name the file: {msg}"
-    );
+    assert!(msg.contains(&p.display().to_string()), "error does not name the file: {msg}");
     assert_eq!(err.path(), Some(p.as_path()));
     (err, msg)
 }
@@ -68,10 +63,7 @@ fn feature(coords: &str, props: &str) -> String {
 }
 
 fn collection(features: &[String]) -> String {
-    format!(
-        r#"{{"type": "FeatureCollection", "features": [{}]}}"#,
-        features.join(",\n")
-    )
+    format!(r#"{{"type": "FeatureCollection", "features": [{}]}}"#, features.join(",\n"))
 }
 
 const GOOD_PROPS: &str =
@@ -86,9 +78,7 @@ fn example_geojson_has_eight_signs_on_a_straight_east_road() {
     let ids: Vec<&str> = db.records().iter().map(|r| r.id.as_str()).collect();
     assert_eq!(
         ids,
-        [
-            "c0de01", "c0de02", "c0de03", "c0de04", "c0de05", "c0de06", "c0de07", "c0de08"
-        ]
+        ["c0de01", "c0de02", "c0de03", "c0de04", "c0de05", "c0de06", "c0de07", "c0de08"]
     );
     for r in db.records() {
         assert_eq!(r.facing, Facing::PerpendicularToRoad);
@@ -102,11 +92,7 @@ fn example_geojson_has_eight_signs_on_a_straight_east_road() {
     let road_origin = db.to_enu(30.6185, -96.3365, 100.0).unwrap();
     for (k, (r, enu)) in db.iter_enu().enumerate() {
         let along = enu.east_m - road_origin.east_m;
-        assert!(
-            (along - 42.0 * (k as f64 + 1.0)).abs() < 2e-3,
-            "{} at {along}",
-            r.id
-        );
+        assert!((along - 42.0 * (k as f64 + 1.0)).abs() < 2e-3, "{} at {along}", r.id);
         let road_here = db.to_enu(30.6185, r.lon_deg, 100.0).unwrap();
         let offset = enu.north_m - road_here.north_m;
         assert!((offset + 7.5).abs() < 2e-3, "{} offset {offset}", r.id);
@@ -200,9 +186,7 @@ fn within_geodetic_matches_within() {
 
 /// A tiny deterministic generator (no `rand` dependency needed).
 fn lcg(state: &mut u64) -> f64 {
-    *state = state
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
+    *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
     (*state >> 11) as f64 / (1u64 << 53) as f64
 }
 
@@ -217,10 +201,7 @@ fn grid_query_agrees_with_brute_force() {
         })
         .collect();
     for cell in [0.5, 7.0, 50.0, 5000.0] {
-        let options = SignDatabaseOptions {
-            grid_cell_m: cell,
-            ..Default::default()
-        };
+        let options = SignDatabaseOptions { grid_cell_m: cell, ..Default::default() };
         let db = SignDatabase::with_options(records.clone(), &options).unwrap();
         for _ in 0..40 {
             let e = -1500.0 + 3000.0 * lcg(&mut s);
@@ -241,16 +222,10 @@ fn grid_query_agrees_with_brute_force() {
 
 #[test]
 fn origin_options() {
-    let records = vec![
-        record("a1", 30.6185, -96.3365),
-        record("a2", 30.6195, -96.3355),
-    ];
+    let records = vec![record("a1", 30.6185, -96.3365), record("a2", 30.6195, -96.3355)];
     let first = SignDatabase::with_options(
         records.clone(),
-        &SignDatabaseOptions {
-            origin: Origin::FirstSign,
-            ..Default::default()
-        },
+        &SignDatabaseOptions { origin: Origin::FirstSign, ..Default::default() },
     )
     .unwrap();
     let e = first.enu("a1").unwrap();
@@ -264,17 +239,10 @@ fn origin_options() {
     let (c1, c2) = (centroid.enu("a1").unwrap(), centroid.enu("a2").unwrap());
     assert!((c1.east_m + c2.east_m).abs() < 1e-3 && (c1.north_m + c2.north_m).abs() < 1e-2);
 
-    let fixed = GeodeticPosition {
-        lat_deg: 30.6185,
-        lon_deg: -96.3365,
-        height_m: 100.0,
-    };
+    let fixed = GeodeticPosition { lat_deg: 30.6185, lon_deg: -96.3365, height_m: 100.0 };
     let db = SignDatabase::with_options(
         records.clone(),
-        &SignDatabaseOptions {
-            origin: Origin::Fixed(fixed),
-            ..Default::default()
-        },
+        &SignDatabaseOptions { origin: Origin::Fixed(fixed), ..Default::default() },
     )
     .unwrap();
     assert_eq!(db.origin(), Some(fixed));
@@ -284,10 +252,7 @@ fn origin_options() {
     assert_eq!(SignDatabase::new(vec![]).unwrap().origin(), None);
     let empty_fixed = SignDatabase::with_options(
         vec![],
-        &SignDatabaseOptions {
-            origin: Origin::Fixed(fixed),
-            ..Default::default()
-        },
+        &SignDatabaseOptions { origin: Origin::Fixed(fixed), ..Default::default() },
     )
     .unwrap();
     assert!(empty_fixed.within(0.0, 0.0, 1e9).is_empty());
@@ -299,10 +264,7 @@ fn invalid_options_are_errors() {
     for cell in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         let err = SignDatabase::with_options(
             vec![],
-            &SignDatabaseOptions {
-                grid_cell_m: cell,
-                ..Default::default()
-            },
+            &SignDatabaseOptions { grid_cell_m: cell, ..Default::default() },
         )
         .unwrap_err();
         assert!(matches!(err, IoError::InvalidArgument { .. }));
@@ -311,11 +273,7 @@ fn invalid_options_are_errors() {
     let err = SignDatabase::with_options(
         vec![],
         &SignDatabaseOptions {
-            origin: Origin::Fixed(GeodeticPosition {
-                lat_deg: 95.0,
-                lon_deg: 0.0,
-                height_m: 0.0,
-            }),
+            origin: Origin::Fixed(GeodeticPosition { lat_deg: 95.0, lon_deg: 0.0, height_m: 0.0 }),
             ..Default::default()
         },
     )
@@ -377,10 +335,7 @@ fn geojson_height_from_property_and_feature_id_member() {
 fn byte_order_marks_are_accepted() {
     let csv = format!("\u{feff}{CSV_HEADER}a1,30.6,-96.3,100,0.3,0.3,0,,\n");
     assert_eq!(SignDatabase::from_csv_str(&csv).unwrap().len(), 1);
-    let json = format!(
-        "\u{feff}{}",
-        collection(&[feature("[-96.3, 30.6, 100]", GOOD_PROPS)])
-    );
+    let json = format!("\u{feff}{}", collection(&[feature("[-96.3, 30.6, 100]", GOOD_PROPS)]));
     assert_eq!(SignDatabase::from_geojson_str(&json).unwrap().len(), 1);
 }
 
@@ -452,10 +407,7 @@ fn gpkg_round_trip() {
 fn gpkg_header_and_metadata() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("signs.gpkg");
-    SignDatabase::from_path(example("passive_straight.csv"))
-        .unwrap()
-        .write_gpkg(&out)
-        .unwrap();
+    SignDatabase::from_path(example("passive_straight.csv")).unwrap().write_gpkg(&out).unwrap();
     let bytes = std::fs::read(&out).unwrap();
     assert_eq!(&bytes[..16], b"SQLite format 3\0");
     // SQLite header: user_version at offset 60, application_id at 68 (big-endian).
@@ -477,16 +429,7 @@ fn gpkg_header_and_metadata() {
             "SELECT data_type, min_x, min_y, max_x, max_y, srs_id FROM gpkg_contents \
              WHERE table_name = 'signs'",
             [],
-            |r| {
-                Ok((
-                    r.get(0)?,
-                    r.get(1)?,
-                    r.get(2)?,
-                    r.get(3)?,
-                    r.get(4)?,
-                    r.get(5)?,
-                ))
-            },
+            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?, r.get(5)?)),
         )
         .unwrap();
     assert_eq!(data_type, "features");
@@ -502,9 +445,7 @@ fn gpkg_header_and_metadata() {
         )
         .unwrap();
     assert_eq!(geometry_column, ("geom".into(), "POINT".into(), 4326, 1, 0));
-    let n: i64 = conn
-        .query_row("SELECT count(*) FROM signs", [], |r| r.get(0))
-        .unwrap();
+    let n: i64 = conn.query_row("SELECT count(*) FROM signs", [], |r| r.get(0)).unwrap();
     assert_eq!(n, 8);
 }
 
@@ -557,10 +498,7 @@ fn gpkg_is_read_by_ogrinfo_when_available() {
     };
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("signs.gpkg");
-    SignDatabase::from_path(example("passive_straight.geojson"))
-        .unwrap()
-        .write_gpkg(&out)
-        .unwrap();
+    SignDatabase::from_path(example("passive_straight.geojson")).unwrap().write_gpkg(&out).unwrap();
     let output = std::process::Command::new(ogrinfo)
         .args(["-al", "-so"])
         .arg(&out)
@@ -595,9 +533,7 @@ fn gpkg_is_read_by_ogrinfo_when_available() {
 
 fn which(program: &str) -> Option<PathBuf> {
     let path = std::env::var_os("PATH")?;
-    std::env::split_paths(&path)
-        .map(|dir| dir.join(program))
-        .find(|p| p.is_file())
+    std::env::split_paths(&path).map(|dir| dir.join(program)).find(|p| p.is_file())
 }
 
 // ---------------------------------------------------------------- error classes
@@ -612,10 +548,7 @@ fn error_duplicate_id() {
         ),
     ]);
     let (_, msg) = read_err("dup.geojson", &text);
-    assert_contains(
-        &msg,
-        &["features[1]", "duplicate id \"a1\"", "features[0]", "`id`"],
-    );
+    assert_contains(&msg, &["features[1]", "duplicate id \"a1\"", "features[0]", "`id`"]);
 
     let csv = format!(
         "{CSV_HEADER}a1,30.6,-96.3,100,0.3,0.3,perpendicular,,\nb2,30.6,-96.3,100,0.3,0.3,0,,\nA1,30.6,-96.3,100,0.3,0.3,0,,\n"
@@ -625,10 +558,7 @@ fn error_duplicate_id() {
 
     let err =
         SignDatabase::new(vec![record("a1", 30.0, -96.0), record("A1", 31.0, -96.0)]).unwrap_err();
-    assert_contains(
-        &err.to_string(),
-        &["<in-memory>", "record 1", "record 0", "duplicate"],
-    );
+    assert_contains(&err.to_string(), &["<in-memory>", "record 1", "record 0", "duplicate"]);
 }
 
 #[test]
@@ -639,10 +569,7 @@ fn error_missing_field() {
     )]);
     let (err, msg) = read_err("missing.geojson", &text);
     assert!(matches!(err, IoError::Signs { .. }));
-    assert_contains(
-        &msg,
-        &["features[0] (id \"a1\")", "missing field `code_width_m`"],
-    );
+    assert_contains(&msg, &["features[0] (id \"a1\")", "missing field `code_width_m`"]);
 
     let text = collection(&[feature(
         "[-96.3, 30.6, 100]",
@@ -651,19 +578,13 @@ fn error_missing_field() {
     assert_contains(&read_err("f.geojson", &text).1, &["missing field `facing`"]);
 
     let text = collection(&[feature("[-96.3, 30.6]", GOOD_PROPS)]);
-    assert_contains(
-        &read_err("h.geojson", &text).1,
-        &["missing field `height_m`"],
-    );
+    assert_contains(&read_err("h.geojson", &text).1, &["missing field `height_m`"]);
 
     let text = collection(&[feature(
         "[-96.3, 30.6, 1]",
         r#""code_width_m": 0.3, "code_height_m": 0.3, "facing": "perpendicular""#,
     )]);
-    assert_contains(
-        &read_err("id.geojson", &text).1,
-        &["features[0]", "missing field `id`"],
-    );
+    assert_contains(&read_err("id.geojson", &text).1, &["features[0]", "missing field `id`"]);
 
     // CSV: a missing column, and an empty required cell.
     let (_, msg) = read_err(
@@ -681,62 +602,18 @@ fn error_missing_field() {
 #[test]
 fn error_impossible_values() {
     let cases: &[(&str, &str, &[&str])] = &[
-        (
-            "a1,30.6,-96.3,100,0,0.3,0,,",
-            "zero.csv",
-            &["line 2", "`code_width_m`", "> 0"],
-        ),
-        (
-            "a1,30.6,-96.3,100,0.3,-0.3,0,,",
-            "neg.csv",
-            &["line 2", "`code_height_m`", "-0.3"],
-        ),
-        (
-            "a1,91,-96.3,100,0.3,0.3,0,,",
-            "lat.csv",
-            &["`lat_deg`", "[-90, 90]", "91"],
-        ),
-        (
-            "a1,30.6,-181,100,0.3,0.3,0,,",
-            "lon.csv",
-            &["`lon_deg`", "[-180, 180]"],
-        ),
-        (
-            "a1,30.6,-96.3,NaN,0.3,0.3,0,,",
-            "nan.csv",
-            &["`height_m`", "NaN"],
-        ),
-        (
-            "a1,30.6,-96.3,100,inf,0.3,0,,",
-            "inf.csv",
-            &["`code_width_m`", "inf"],
-        ),
+        ("a1,30.6,-96.3,100,0,0.3,0,,", "zero.csv", &["line 2", "`code_width_m`", "> 0"]),
+        ("a1,30.6,-96.3,100,0.3,-0.3,0,,", "neg.csv", &["line 2", "`code_height_m`", "-0.3"]),
+        ("a1,91,-96.3,100,0.3,0.3,0,,", "lat.csv", &["`lat_deg`", "[-90, 90]", "91"]),
+        ("a1,30.6,-181,100,0.3,0.3,0,,", "lon.csv", &["`lon_deg`", "[-180, 180]"]),
+        ("a1,30.6,-96.3,NaN,0.3,0.3,0,,", "nan.csv", &["`height_m`", "NaN"]),
+        ("a1,30.6,-96.3,100,inf,0.3,0,,", "inf.csv", &["`code_width_m`", "inf"]),
         ("a1,30.6,-96.3,100,0.3,0.3,inf,,", "yaw.csv", &["`facing`"]),
-        (
-            "a1,30.6,-96.3,100,0.3,0.3,sideways,,",
-            "facing.csv",
-            &["`facing`", "sideways"],
-        ),
-        (
-            "a1,30.6,-96.3,100,0.3,0.3,0,,maybe",
-            "retro.csv",
-            &["`retroreflector`", "maybe"],
-        ),
-        (
-            "a1,30.6,-96.3,100,0.3x,0.3,0,,",
-            "num.csv",
-            &["`code_width_m`", "must be a number"],
-        ),
-        (
-            "0xA1,30.6,-96.3,100,0.3,0.3,0,,",
-            "hex.csv",
-            &["line 2", "`id`", "hexadecimal", "0xA1"],
-        ),
-        (
-            "g1,30.6,-96.3,100,0.3,0.3,0,,",
-            "hex2.csv",
-            &["`id`", "hexadecimal"],
-        ),
+        ("a1,30.6,-96.3,100,0.3,0.3,sideways,,", "facing.csv", &["`facing`", "sideways"]),
+        ("a1,30.6,-96.3,100,0.3,0.3,0,,maybe", "retro.csv", &["`retroreflector`", "maybe"]),
+        ("a1,30.6,-96.3,100,0.3x,0.3,0,,", "num.csv", &["`code_width_m`", "must be a number"]),
+        ("0xA1,30.6,-96.3,100,0.3,0.3,0,,", "hex.csv", &["line 2", "`id`", "hexadecimal", "0xA1"]),
+        ("g1,30.6,-96.3,100,0.3,0.3,0,,", "hex2.csv", &["`id`", "hexadecimal"]),
     ];
     for (row, name, parts) in cases {
         let (err, msg) = read_err(name, &format!("{CSV_HEADER}{row}\n"));
@@ -745,11 +622,7 @@ fn error_impossible_values() {
     }
 
     let geo: &[(&str, &str, &[&str])] = &[
-        (
-            "[-96.3, 91, 1]",
-            GOOD_PROPS,
-            &["features[0] (id \"a1\")", "latitude", "91"],
-        ),
+        ("[-96.3, 91, 1]", GOOD_PROPS, &["features[0] (id \"a1\")", "latitude", "91"]),
         ("[200, 30, 1]", GOOD_PROPS, &["longitude", "200"]),
         (
             "[-96.3, 30.6, 1]",
@@ -796,11 +669,7 @@ fn error_impossible_values() {
             r#""id": "a1", "code_width_m": 0.3, "code_height_m": 0.3, "facing_degs": 3"#,
             &["unknown property `facing_degs`"],
         ),
-        (
-            "[-96.3, 30.6, 1, 7]",
-            GOOD_PROPS,
-            &["geometry", "got 4 values"],
-        ),
+        ("[-96.3, 30.6, 1, 7]", GOOD_PROPS, &["geometry", "got 4 values"]),
     ];
     for (i, (coords, props, parts)) in geo.iter().enumerate() {
         let text = collection(&[feature(coords, props)]);
@@ -812,10 +681,7 @@ fn error_impossible_values() {
     let mut r = record("a1", 30.0, -96.0);
     r.code_width_m = f64::NAN;
     let err = SignDatabase::new(vec![r]).unwrap_err();
-    assert_contains(
-        &err.to_string(),
-        &["<in-memory>", "record 0 (id \"a1\")", "code_width_m"],
-    );
+    assert_contains(&err.to_string(), &["<in-memory>", "record 0 (id \"a1\")", "code_width_m"]);
 }
 
 #[test]
@@ -824,10 +690,7 @@ fn error_non_point_geometry() {
                   "properties": {"id": "b2", "code_width_m": 0.3, "code_height_m": 0.3, "facing": "perpendicular"}}"#;
     let text = collection(&[feature("[-96.3, 30.6, 1]", GOOD_PROPS), line.to_owned()]);
     let (_, msg) = read_err("line.geojson", &text);
-    assert_contains(
-        &msg,
-        &["features[1] (id \"b2\")", "expected a Point", "LineString"],
-    );
+    assert_contains(&msg, &["features[1] (id \"b2\")", "expected a Point", "LineString"]);
 
     let null = r#"{"type": "Feature", "geometry": null, "properties": {"id": "b2"}}"#;
     let (_, msg) = read_err("null.geojson", &collection(&[null.to_owned()]));
@@ -861,10 +724,8 @@ fn error_malformed_files() {
         "id,lat_deg,lon_deg,height_m,code_width_m,code_height_m,facing,colour\n",
     );
     assert_contains(&msg, &["line 1 (header)", "unknown column \"colour\""]);
-    let (_, msg) = read_err(
-        "twice.csv",
-        "id,lat_deg,lon_deg,height_m,code_width_m,code_height_m,facing,id\n",
-    );
+    let (_, msg) =
+        read_err("twice.csv", "id,lat_deg,lon_deg,height_m,code_width_m,code_height_m,facing,id\n");
     assert_contains(&msg, &["duplicate column"]);
     let (_, msg) = read_err("blank.csv", "\n\n");
     assert_contains(&msg, &["missing header row"]);
@@ -877,10 +738,7 @@ fn error_malformed_files() {
     assert!(err.to_string().contains("latin1.csv"), "{err}");
 
     // A GeoPackage that is not an SQLite database, or not a GeoPackage.
-    let (err, msg) = read_err(
-        "garbage.gpkg",
-        "this is not sqlite, not at all, no no no ....",
-    );
+    let (err, msg) = read_err("garbage.gpkg", "this is not sqlite, not at all, no no no ....");
     assert!(matches!(err, IoError::Sqlite { .. }), "{err:?}");
     assert_contains(&msg, &["SQLite error"]);
 
@@ -899,10 +757,7 @@ fn error_malformed_files() {
 #[test]
 fn error_empty_database() {
     for (name, content) in [
-        (
-            "empty.geojson",
-            r#"{"type": "FeatureCollection", "features": []}"#.to_owned(),
-        ),
+        ("empty.geojson", r#"{"type": "FeatureCollection", "features": []}"#.to_owned()),
         ("empty.csv", CSV_HEADER.to_owned()),
     ] {
         let (err, msg) = read_err(name, &content);
@@ -975,14 +830,8 @@ fn gpkg_passes_gdal_validator_when_available() {
 fn read_edited_gpkg(sql: &str) -> Result<SignDatabase, IoError> {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("edited.gpkg");
-    SignDatabase::from_path(example("passive_straight.csv"))
-        .unwrap()
-        .write_gpkg(&out)
-        .unwrap();
-    rusqlite::Connection::open(&out)
-        .unwrap()
-        .execute_batch(sql)
-        .unwrap();
+    SignDatabase::from_path(example("passive_straight.csv")).unwrap().write_gpkg(&out).unwrap();
+    rusqlite::Connection::open(&out).unwrap().execute_batch(sql).unwrap();
     SignDatabase::from_path(&out)
 }
 
@@ -1006,12 +855,7 @@ fn error_gpkg_content() {
     let cases: &[(&str, &[&str])] = &[
         (
             "UPDATE signs SET code_width_m = -1 WHERE fid = 3",
-            &[
-                "edited.gpkg",
-                "fid 3 (id \"c0de03\")",
-                "`code_width_m`",
-                "-1",
-            ],
+            &["edited.gpkg", "fid 3 (id \"c0de03\")", "`code_width_m`", "-1"],
         ),
         (
             "UPDATE signs SET geom = NULL WHERE fid = 2",
@@ -1021,30 +865,15 @@ fn error_gpkg_content() {
             "UPDATE signs SET geom = x'47500001' WHERE fid = 2",
             &["fid 2", "geometry", "invalid GeoPackage geometry"],
         ),
-        (
-            "UPDATE signs SET facing_deg = 10 WHERE fid = 1",
-            &["fid 1", "`facing`", "perpendicular"],
-        ),
-        (
-            "UPDATE signs SET facing = NULL WHERE fid = 1",
-            &["fid 1", "missing field `facing`"],
-        ),
-        (
-            "UPDATE signs SET id = 'zz' WHERE fid = 4",
-            &["fid 4 (id \"zz\")", "`id`", "hexadecimal"],
-        ),
+        ("UPDATE signs SET facing_deg = 10 WHERE fid = 1", &["fid 1", "`facing`", "perpendicular"]),
+        ("UPDATE signs SET facing = NULL WHERE fid = 1", &["fid 1", "missing field `facing`"]),
+        ("UPDATE signs SET id = 'zz' WHERE fid = 4", &["fid 4 (id \"zz\")", "`id`", "hexadecimal"]),
         (
             "ALTER TABLE signs DROP COLUMN code_height_m",
             &["layer `signs`", "missing column `code_height_m`"],
         ),
-        (
-            "DELETE FROM gpkg_geometry_columns",
-            &["no feature layer `signs`"],
-        ),
-        (
-            "PRAGMA application_id = 0",
-            &["not a GeoPackage", "application_id"],
-        ),
+        ("DELETE FROM gpkg_geometry_columns", &["no feature layer `signs`"]),
+        ("PRAGMA application_id = 0", &["not a GeoPackage", "application_id"]),
     ];
     for (sql, parts) in cases {
         let err = read_edited_gpkg(sql).expect_err(sql);

@@ -80,11 +80,7 @@ pub fn random_cost_matrix(n: usize, m: usize, seed: u64) -> CostMatrix {
         })
         .collect();
     // Entries are finite or +inf and the length is n*m by construction.
-    CostMatrix {
-        rows: n,
-        cols: m,
-        data,
-    }
+    CostMatrix { rows: n, cols: m, data }
 }
 
 /// Sparse, geometrically realistic problem: `n` tracks uniformly spread in a
@@ -106,9 +102,8 @@ pub fn random_scene(n: usize, m: usize, seed: u64) -> CostMatrix {
     const GATE: f64 = 9.210_340_371_976_18;
     let mut rng = SplitMix64::new(seed ^ 0x5CE7_E5CE_7E5C_E7E5);
     let side = 10.0 * (n.max(1) as f64).sqrt();
-    let tracks: Vec<(f64, f64)> = (0..n)
-        .map(|_| (side * rng.next_f64(), side * rng.next_f64()))
-        .collect();
+    let tracks: Vec<(f64, f64)> =
+        (0..n).map(|_| (side * rng.next_f64(), side * rng.next_f64())).collect();
     let meas: Vec<(f64, f64)> = (0..m)
         .map(|j| {
             if j < n {
@@ -127,9 +122,5 @@ pub fn random_scene(n: usize, m: usize, seed: u64) -> CostMatrix {
             data.push(if d2 <= GATE { d2 } else { f64::INFINITY });
         }
     }
-    CostMatrix {
-        rows: n,
-        cols: m,
-        data,
-    }
+    CostMatrix { rows: n, cols: m, data }
 }

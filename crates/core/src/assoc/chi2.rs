@@ -122,32 +122,20 @@ fn gamma_pq(a: f64, x: f64) -> (f64, f64, f64) {
 }
 
 fn check_dof(dof: usize) -> Result<f64, AssocError> {
-    if dof == 0 {
-        Err(AssocError::InvalidDof(dof))
-    } else {
-        Ok(dof as f64)
-    }
+    if dof == 0 { Err(AssocError::InvalidDof(dof)) } else { Ok(dof as f64) }
 }
 
 fn check_open_probability(name: &'static str, p: f64) -> Result<(), AssocError> {
     if p > 0.0 && p < 1.0 {
         Ok(())
     } else {
-        Err(AssocError::InvalidProbability {
-            name,
-            value: p,
-            expected: "strictly between 0 and 1",
-        })
+        Err(AssocError::InvalidProbability { name, value: p, expected: "strictly between 0 and 1" })
     }
 }
 
 fn check_x(x: f64) -> Result<(), AssocError> {
     if x.is_nan() {
-        Err(AssocError::InvalidParameter {
-            name: "x",
-            value: x,
-            expected: "not NaN",
-        })
+        Err(AssocError::InvalidParameter { name: "x", value: x, expected: "not NaN" })
     } else {
         Ok(())
     }
@@ -293,11 +281,7 @@ pub fn chi2_quantile(prob: f64, dof: usize) -> Result<f64, AssocError> {
             // relative error is O(x)); also covers underflow to 0.
             return Ok(2.0 * x_low);
         }
-        if q_wh > 0.0 && (wh > 0.3 || !lower) {
-            0.5 * q_wh
-        } else {
-            x_low
-        }
+        if q_wh > 0.0 && (wh > 0.3 || !lower) { 0.5 * q_wh } else { x_low }
     };
     if !(x > 0.0 && x.is_finite()) {
         x = a.max(1.0);
@@ -326,11 +310,7 @@ pub fn chi2_quantile(prob: f64, dof: usize) -> Result<f64, AssocError> {
             next = x - t / (1.0 - 0.5 * u);
         }
         if !(next > lo && next < hi) {
-            next = if hi.is_finite() {
-                0.5 * (lo + hi)
-            } else {
-                2.0 * x.max(lo)
-            };
+            next = if hi.is_finite() { 0.5 * (lo + hi) } else { 2.0 * x.max(lo) };
         }
         let done = (next - x).abs() <= 4.0 * f64::EPSILON * next.abs();
         x = next;
@@ -427,11 +407,7 @@ impl Gate {
     /// ```
     pub fn new(dof: usize, prob: f64) -> Result<Self, AssocError> {
         let threshold = chi2_quantile(prob, dof)?;
-        Ok(Self {
-            dof,
-            probability: prob,
-            threshold,
-        })
+        Ok(Self { dof, probability: prob, threshold })
     }
 
     /// Builds a gate from an explicit threshold `γ > 0`; the gate
@@ -458,11 +434,7 @@ impl Gate {
             });
         }
         let probability = chi2_cdf(threshold, dof)?;
-        Ok(Self {
-            dof,
-            probability,
-            threshold,
-        })
+        Ok(Self { dof, probability, threshold })
     }
 
     /// Degrees of freedom (measurement dimension).
@@ -563,21 +535,8 @@ mod tests {
 
     #[test]
     fn quantile_roundtrip_many_dof() {
-        let probs = [
-            1e-12,
-            1e-6,
-            0.001,
-            0.025,
-            0.2,
-            0.5,
-            0.8,
-            0.975,
-            0.999,
-            1.0 - 1e-9,
-        ];
-        for k in [
-            1, 2, 3, 4, 5, 6, 7, 10, 19, 20, 21, 50, 333, 1000, 12_345, 100_000, 1_000_000,
-        ] {
+        let probs = [1e-12, 1e-6, 0.001, 0.025, 0.2, 0.5, 0.8, 0.975, 0.999, 1.0 - 1e-9];
+        for k in [1, 2, 3, 4, 5, 6, 7, 10, 19, 20, 21, 50, 333, 1000, 12_345, 100_000, 1_000_000] {
             let mut prev = 0.0;
             for &p in &probs {
                 let q = chi2_quantile(p, k).unwrap();
@@ -632,15 +591,9 @@ mod tests {
 
     #[test]
     fn invalid_inputs() {
-        assert!(matches!(
-            chi2_quantile(0.5, 0),
-            Err(AssocError::InvalidDof(0))
-        ));
+        assert!(matches!(chi2_quantile(0.5, 0), Err(AssocError::InvalidDof(0))));
         for p in [0.0, 1.0, -0.1, 1.5, f64::NAN] {
-            assert!(matches!(
-                chi2_quantile(p, 2),
-                Err(AssocError::InvalidProbability { .. })
-            ));
+            assert!(matches!(chi2_quantile(p, 2), Err(AssocError::InvalidProbability { .. })));
         }
         assert!(chi2_cdf(f64::NAN, 2).is_err());
         assert!(Gate::with_threshold(2, f64::NAN).is_err());

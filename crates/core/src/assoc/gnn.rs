@@ -62,19 +62,12 @@ pub struct Assignment {
 impl Assignment {
     /// An assignment of `rows` rows and `cols` columns with nothing assigned.
     pub fn unassigned(rows: usize, cols: usize) -> Self {
-        Self {
-            row_to_col: vec![None; rows],
-            col_to_row: vec![None; cols],
-            total_cost: 0.0,
-        }
+        Self { row_to_col: vec![None; rows], col_to_row: vec![None; cols], total_cost: 0.0 }
     }
 
     /// Assigned `(row, col)` pairs in increasing row order.
     pub fn pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
-        self.row_to_col
-            .iter()
-            .enumerate()
-            .filter_map(|(i, c)| c.map(|j| (i, j)))
+        self.row_to_col.iter().enumerate().filter_map(|(i, c)| c.map(|j| (i, j)))
     }
 
     /// Number of assigned pairs.
@@ -84,18 +77,12 @@ impl Assignment {
 
     /// Rows (tracks) left without a column.
     pub fn unassigned_rows(&self) -> impl Iterator<Item = usize> + '_ {
-        self.row_to_col
-            .iter()
-            .enumerate()
-            .filter_map(|(i, c)| c.is_none().then_some(i))
+        self.row_to_col.iter().enumerate().filter_map(|(i, c)| c.is_none().then_some(i))
     }
 
     /// Columns (measurements) left without a row.
     pub fn unassigned_cols(&self) -> impl Iterator<Item = usize> + '_ {
-        self.col_to_row
-            .iter()
-            .enumerate()
-            .filter_map(|(j, r)| r.is_none().then_some(j))
+        self.col_to_row.iter().enumerate().filter_map(|(j, r)| r.is_none().then_some(j))
     }
 
     /// The GNN objective `total_cost + c_u · (#unassigned rows + #unassigned cols)`.
@@ -114,11 +101,7 @@ impl Assignment {
     pub fn objective(&self, unassigned_cost: f64) -> f64 {
         let k = self.assigned_count();
         let free = (self.row_to_col.len() - k) + (self.col_to_row.len() - k);
-        if free == 0 {
-            self.total_cost
-        } else {
-            self.total_cost + unassigned_cost * free as f64
-        }
+        if free == 0 { self.total_cost } else { self.total_cost + unassigned_cost * free as f64 }
     }
 
     fn reset(&mut self, rows: usize, cols: usize) {
@@ -511,11 +494,7 @@ mod tests {
             best
         } else {
             let kmax = all.iter().map(|x| x.0).max().unwrap_or(0);
-            let s = all
-                .iter()
-                .filter(|x| x.0 == kmax)
-                .map(|x| x.1)
-                .fold(f64::INFINITY, f64::min);
+            let s = all.iter().filter(|x| x.0 == kmax).map(|x| x.1).fold(f64::INFINITY, f64::min);
             (s, kmax, s)
         }
     }
@@ -533,22 +512,12 @@ mod tests {
     #[test]
     fn classic_three_by_three() {
         // Rows: workers, cols: jobs (all 3! permutations checked by hand).
-        let c = cm(
-            3,
-            3,
-            &[25.0, 40.0, 35.0, 40.0, 60.0, 35.0, 20.0, 40.0, 25.0],
-        );
+        let c = cm(3, 3, &[25.0, 40.0, 35.0, 40.0, 60.0, 35.0, 20.0, 40.0, 25.0]);
         let a = gnn_assign(&c, INF).unwrap();
         // Optimal: (0,1)=40, (1,2)=35, (2,0)=20 -> 95.
         assert_eq!(a.row_to_col, vec![Some(1), Some(2), Some(0)]);
         assert_eq!(a.total_cost, 95.0);
-        let c = cm(
-            3,
-            3,
-            &[
-                1500.0, 4000.0, 4500.0, 2000.0, 6000.0, 3500.0, 2000.0, 4000.0, 2500.0,
-            ],
-        );
+        let c = cm(3, 3, &[1500.0, 4000.0, 4500.0, 2000.0, 6000.0, 3500.0, 2000.0, 4000.0, 2500.0]);
         let a = gnn_assign(&c, INF).unwrap();
         // (1,0,2): 4000 + 2000 + 2500.
         assert_eq!(a.total_cost, 8500.0);
@@ -629,10 +598,7 @@ mod tests {
     fn solver_reuse_gives_same_answers() {
         let mut s = Assigner::new();
         let mut out = Assignment::default();
-        for (k, (n, m)) in [(30, 40), (40, 30), (5, 5), (50, 50), (0, 3)]
-            .into_iter()
-            .enumerate()
-        {
+        for (k, (n, m)) in [(30, 40), (40, 30), (5, 5), (50, 50), (0, 3)].into_iter().enumerate() {
             let c = random_cost_matrix(n, m, k as u64);
             s.solve_into(&c, 12.0, &mut out).unwrap();
             let fresh = gnn_assign(&c, 12.0).unwrap();

@@ -75,11 +75,7 @@ impl JpdaParams {
     /// # Ok::<(), infraloc_core::assoc::AssocError>(())
     /// ```
     pub fn new(pd: f64, pg: f64, lambda: f64) -> Result<Self, AssocError> {
-        let p = Self {
-            detection_probability: pd,
-            gate_probability: pg,
-            clutter_density: lambda,
-        };
+        let p = Self { detection_probability: pd, gate_probability: pg, clutter_density: lambda };
         p.validate()?;
         Ok(p)
     }
@@ -89,11 +85,7 @@ impl JpdaParams {
             if v > 0.0 && v <= 1.0 {
                 Ok(())
             } else {
-                Err(AssocError::InvalidProbability {
-                    name,
-                    value: v,
-                    expected: "in (0, 1]",
-                })
+                Err(AssocError::InvalidProbability { name, value: v, expected: "in (0, 1]" })
             }
         };
         unit("detection_probability", self.detection_probability)?;
@@ -143,11 +135,7 @@ pub struct JpdaOptions {
 
 impl Default for JpdaOptions {
     fn default() -> Self {
-        Self {
-            max_exact_states: 1 << 20,
-            bp_max_iterations: 1000,
-            bp_tolerance: 1e-10,
-        }
+        Self { max_exact_states: 1 << 20, bp_max_iterations: 1000, bp_tolerance: 1e-10 }
     }
 }
 
@@ -229,9 +217,8 @@ impl JpdaResult {
     /// `None` if out of bounds.
     pub fn clutter_probability(&self, measurement: usize) -> Option<f64> {
         (measurement < self.measurements).then(|| {
-            let s: f64 = (0..self.tracks)
-                .map(|i| self.beta[i * self.measurements + measurement])
-                .sum();
+            let s: f64 =
+                (0..self.tracks).map(|i| self.beta[i * self.measurements + measurement]).sum();
             (1.0 - s).max(0.0)
         })
     }
@@ -287,10 +274,7 @@ impl Jpda {
     /// As [`JpdaParams::new`].
     pub fn new(params: JpdaParams) -> Result<Self, AssocError> {
         params.validate()?;
-        Ok(Self {
-            params,
-            options: JpdaOptions::default(),
-        })
+        Ok(Self { params, options: JpdaOptions::default() })
     }
 
     /// Replaces the algorithmic options.
@@ -344,18 +328,10 @@ impl Jpda {
         for i in 0..n {
             for (j, &g) in likelihood.row(i).iter().enumerate() {
                 if !(g >= 0.0 && g.is_finite()) {
-                    return Err(AssocError::InvalidEntry {
-                        row: i,
-                        col: j,
-                        value: g,
-                    });
+                    return Err(AssocError::InvalidEntry { row: i, col: j, value: g });
                 }
                 if g > 0.0 {
-                    edges.push(Edge {
-                        t: i,
-                        m: j,
-                        l: g.ln() + offset,
-                    });
+                    edges.push(Edge { t: i, m: j, l: g.ln() + offset });
                 }
             }
         }
@@ -419,11 +395,7 @@ impl Jpda {
         for i in 0..n {
             for (j, &d) in d2.row(i).iter().enumerate() {
                 if d < 0.0 {
-                    return Err(AssocError::InvalidEntry {
-                        row: i,
-                        col: j,
-                        value: d,
-                    });
+                    return Err(AssocError::InvalidEntry { row: i, col: j, value: d });
                 }
                 if !gate.accepts(d) {
                     continue;
@@ -436,17 +408,9 @@ impl Jpda {
                     LnDetS::PerEntry2Pi(s) => (s.as_slice()[i * m + j], 0.0),
                 };
                 if !ld.is_finite() {
-                    return Err(AssocError::InvalidEntry {
-                        row: i,
-                        col: j,
-                        value: ld,
-                    });
+                    return Err(AssocError::InvalidEntry { row: i, col: j, value: ld });
                 }
-                edges.push(Edge {
-                    t: i,
-                    m: j,
-                    l: offset - extra - 0.5 * d - 0.5 * ld,
-                });
+                edges.push(Edge { t: i, m: j, l: offset - extra - 0.5 * d - 0.5 * ld });
             }
         }
         Ok(self.solve_edges(n, m, edges))
@@ -495,11 +459,7 @@ impl Jpda {
         let mut cluster_edges: Vec<Vec<Edge>> = vec![Vec::new(); clusters.len()];
         for e in &edges {
             let c = cluster_of_root[uf.find(e.t)];
-            cluster_edges[c].push(Edge {
-                t: local[e.t],
-                m: local[n + e.m],
-                l: e.l,
-            });
+            cluster_edges[c].push(Edge { t: local[e.t], m: local[n + e.m], l: e.l });
         }
 
         for (c, cedges) in clusters.iter_mut().zip(cluster_edges) {
@@ -512,10 +472,7 @@ impl Jpda {
                 exact_cluster(nt, nm, &cedges)
             } else {
                 let (sol, iterations, converged) = bp_cluster(nt, nm, &cedges, &self.options);
-                c.method = JpdaMethod::BeliefPropagation {
-                    iterations,
-                    converged,
-                };
+                c.method = JpdaMethod::BeliefPropagation { iterations, converged };
                 sol
             };
             for (k, e) in cedges.iter().enumerate() {
@@ -526,13 +483,7 @@ impl Jpda {
             }
         }
 
-        JpdaResult {
-            tracks: n,
-            measurements: m,
-            beta,
-            beta_none,
-            clusters,
-        }
+        JpdaResult { tracks: n, measurements: m, beta, beta_none, clusters }
     }
 }
 
@@ -558,10 +509,7 @@ struct UnionFind {
 
 impl UnionFind {
     fn new(n: usize) -> Self {
-        Self {
-            parent: (0..n).collect(),
-            rank: vec![0; n],
-        }
+        Self { parent: (0..n).collect(), rank: vec![0; n] }
     }
 
     fn find(&mut self, mut x: usize) -> usize {
@@ -590,10 +538,7 @@ impl UnionFind {
 
 fn exact_fits(nt: usize, nm: usize, max_states: usize) -> bool {
     let (p, q) = if nt >= nm { (nt, nm) } else { (nm, nt) };
-    q <= 30
-        && (1usize << q)
-            .checked_mul(p)
-            .is_some_and(|s| s <= max_states)
+    q <= 30 && (1usize << q).checked_mul(p).is_some_and(|s| s <= max_states)
 }
 
 // ---------------------------------------------------------------------------
@@ -680,10 +625,7 @@ fn exact_cluster(nt: usize, nm: usize, edges: &[Edge]) -> ClusterSolution {
         .unwrap_or_else(|| {
             // Unreachable in practice (the all-undetected event always has a
             // finite log weight); fall back to "nothing detected".
-            ClusterSolution {
-                edge: vec![0.0; edges.len()],
-                none: vec![1.0; nt],
-            }
+            ClusterSolution { edge: vec![0.0; edges.len()], none: vec![1.0; nt] }
         })
 }
 
@@ -699,11 +641,7 @@ fn exact_dp<S: Semiring>(nt: usize, nm: usize, edges: &[Edge]) -> Option<Cluster
     let mut adj: Vec<Vec<(usize, f64, usize)>> = vec![Vec::new(); p];
     let mut smax = vec![0.0_f64; p];
     for (k, e) in edges.iter().enumerate() {
-        let (a, b) = if outer_is_tracks {
-            (e.t, e.m)
-        } else {
-            (e.m, e.t)
-        };
+        let (a, b) = if outer_is_tracks { (e.t, e.m) } else { (e.m, e.t) };
         adj[a].push((b, e.l, k));
         smax[a] = smax[a].max(e.l);
     }
@@ -845,10 +783,8 @@ fn bp_cluster(
     let mut psi0 = vec![0.0; nt];
     for t in 0..nt {
         let range = t_start[t]..t_start[t + 1];
-        let s = edges[range.clone()]
-            .iter()
-            .map(|e| e.l.clamp(-BP_CLAMP, BP_CLAMP))
-            .fold(0.0, f64::max);
+        let s =
+            edges[range.clone()].iter().map(|e| e.l.clamp(-BP_CLAMP, BP_CLAMP)).fold(0.0, f64::max);
         psi0[t] = (-s).exp();
         for k in range {
             psi[k] = (edges[k].l.clamp(-BP_CLAMP, BP_CLAMP) - s).exp();
@@ -912,11 +848,7 @@ fn bp_cluster(
             edge_p[k] = psi[k] * nu[k] / total;
         }
     }
-    (
-        ClusterSolution { edge: edge_p, none },
-        iterations,
-        converged,
-    )
+    (ClusterSolution { edge: edge_p, none }, iterations, converged)
 }
 
 #[cfg(test)]
@@ -938,12 +870,7 @@ mod tests {
         for i in 0..r.tracks() {
             let s: f64 = r.beta_none(i).unwrap() + r.beta_row(i).unwrap().iter().sum::<f64>();
             assert!((s - 1.0).abs() < 1e-12, "track {i}: sum {s}");
-            assert!(
-                r.beta_row(i)
-                    .unwrap()
-                    .iter()
-                    .all(|&b| (0.0..=1.0).contains(&b))
-            );
+            assert!(r.beta_row(i).unwrap().iter().all(|&b| (0.0..=1.0).contains(&b)));
         }
         for j in 0..r.measurements() {
             let c = r.clutter_probability(j).unwrap();
@@ -990,15 +917,7 @@ mod tests {
             choice[i] = None;
         }
         let mut out = (beta.clone(), none.clone(), 0.0);
-        rec(
-            0,
-            p,
-            g,
-            &mut vec![false; m],
-            &mut vec![None; n],
-            1.0,
-            &mut out,
-        );
+        rec(0, p, g, &mut vec![false; m], &mut vec![None; n], 1.0, &mut out);
         total += out.2;
         for (b, x) in beta.iter_mut().zip(&out.0) {
             *b = x / total;
@@ -1012,11 +931,7 @@ mod tests {
     fn random_likelihoods(n: usize, m: usize, density: f64, seed: u64) -> CostMatrix {
         let mut rng = SplitMix64::new(seed);
         CostMatrix::from_fn(n, m, |_, _| {
-            if rng.next_f64() < density {
-                0.2 * rng.next_f64() + 1e-4
-            } else {
-                0.0
-            }
+            if rng.next_f64() < density { 0.2 * rng.next_f64() + 1e-4 } else { 0.0 }
         })
         .unwrap()
     }
@@ -1064,9 +979,8 @@ mod tests {
     fn exact_matches_enumeration_both_orientations() {
         let p = params();
         let jpda = Jpda::new(p).unwrap();
-        for (seed, (n, m)) in [(3, 4), (4, 3), (5, 5), (2, 6), (6, 2), (4, 4), (1, 1)]
-            .into_iter()
-            .enumerate()
+        for (seed, (n, m)) in
+            [(3, 4), (4, 3), (5, 5), (2, 6), (6, 2), (4, 4), (1, 1)].into_iter().enumerate()
         {
             let g = random_likelihoods(n, m, 0.7, seed as u64);
             let r = jpda.solve_likelihoods(&g).unwrap();
@@ -1148,12 +1062,7 @@ mod tests {
         assert_eq!(whole.beta_none(7), Some(1.0));
         assert_eq!(whole.clutter_probability(7), Some(1.0));
         assert!(whole.clusters().len() >= 3);
-        assert!(
-            whole
-                .clusters()
-                .iter()
-                .any(|c| c.tracks == vec![7] && c.measurements.is_empty())
-        );
+        assert!(whole.clusters().iter().any(|c| c.tracks == vec![7] && c.measurements.is_empty()));
         assert_rows_sum_to_one(&whole);
     }
 
@@ -1161,10 +1070,8 @@ mod tests {
     fn belief_propagation_close_to_exact() {
         let p = JpdaParams::new(0.9, 0.99, 0.05).unwrap();
         let exact = Jpda::new(p).unwrap();
-        let approx = exact.clone().with_options(JpdaOptions {
-            max_exact_states: 0,
-            ..Default::default()
-        });
+        let approx =
+            exact.clone().with_options(JpdaOptions { max_exact_states: 0, ..Default::default() });
         let (mut worst, mut sum, mut count) = (0.0_f64, 0.0, 0usize);
         for seed in 0..5 {
             let g = random_likelihoods(8, 9, 0.4, 100 + seed);
@@ -1175,10 +1082,7 @@ mod tests {
                 if !c.measurements.is_empty() {
                     assert!(matches!(
                         c.method,
-                        JpdaMethod::BeliefPropagation {
-                            converged: true,
-                            ..
-                        }
+                        JpdaMethod::BeliefPropagation { converged: true, .. }
                     ));
                 }
             }
@@ -1203,26 +1107,18 @@ mod tests {
         let g = CostMatrix::from_row_slice(
             3,
             4,
-            &[
-                0.05, 0.1, 0.0, 0.0, 0.0, 0.08, 0.02, 0.0, 0.0, 0.0, 0.15, 0.01,
-            ],
+            &[0.05, 0.1, 0.0, 0.0, 0.0, 0.08, 0.02, 0.0, 0.0, 0.0, 0.15, 0.01],
         )
         .unwrap();
         let exact = Jpda::new(p).unwrap().solve_likelihoods(&g).unwrap();
         let bp = Jpda::new(p)
             .unwrap()
-            .with_options(JpdaOptions {
-                max_exact_states: 0,
-                ..Default::default()
-            })
+            .with_options(JpdaOptions { max_exact_states: 0, ..Default::default() })
             .solve_likelihoods(&g)
             .unwrap();
         assert!(matches!(
             bp.clusters()[0].method,
-            JpdaMethod::BeliefPropagation {
-                converged: true,
-                ..
-            }
+            JpdaMethod::BeliefPropagation { converged: true, .. }
         ));
         for (a, b) in bp.beta_matrix().iter().zip(exact.beta_matrix()) {
             assert!((a - b).abs() < 1e-9, "{a} vs {b}");
@@ -1240,10 +1136,7 @@ mod tests {
         let g = random_likelihoods(40, 40, 1.0, 5);
         let r = jpda.solve_likelihoods(&g).unwrap();
         assert_eq!(r.clusters().len(), 1);
-        assert!(matches!(
-            r.clusters()[0].method,
-            JpdaMethod::BeliefPropagation { .. }
-        ));
+        assert!(matches!(r.clusters()[0].method, JpdaMethod::BeliefPropagation { .. }));
         assert_rows_sum_to_one(&r);
         // Wide but shallow cluster stays exact: 200 tracks sharing 6 measurements.
         let g = random_likelihoods(200, 6, 1.0, 6);
@@ -1277,13 +1170,9 @@ mod tests {
         let d2 =
             CostMatrix::from_row_slice(2, 3, &[0.5, 3.0, 20.0, 4.0, f64::INFINITY, 1.0]).unwrap();
         let ln_det = [0.3, 1.1];
-        let r = jpda
-            .solve_mahalanobis(&d2, LnDetS::PerTrack(&ln_det), &gate)
-            .unwrap();
+        let r = jpda.solve_mahalanobis(&d2, LnDetS::PerTrack(&ln_det), &gate).unwrap();
         let per_entry = CostMatrix::from_fn(2, 3, |i, _| ln_det[i]).unwrap();
-        let r2 = jpda
-            .solve_mahalanobis(&d2, LnDetS::PerEntry(&per_entry), &gate)
-            .unwrap();
+        let r2 = jpda.solve_mahalanobis(&d2, LnDetS::PerEntry(&per_entry), &gate).unwrap();
         let g = CostMatrix::from_fn(2, 3, |i, j| {
             let d = d2[(i, j)];
             if gate.accepts(d) {
@@ -1295,17 +1184,11 @@ mod tests {
         })
         .unwrap();
         let r3 = jpda.solve_likelihoods(&g).unwrap();
-        let ln_det_2pi: Vec<f64> = ln_det
-            .iter()
-            .map(|l| l + 2.0 * std::f64::consts::TAU.ln())
-            .collect();
-        let r4 = jpda
-            .solve_mahalanobis(&d2, LnDetS::PerTrack2Pi(&ln_det_2pi), &gate)
-            .unwrap();
+        let ln_det_2pi: Vec<f64> =
+            ln_det.iter().map(|l| l + 2.0 * std::f64::consts::TAU.ln()).collect();
+        let r4 = jpda.solve_mahalanobis(&d2, LnDetS::PerTrack2Pi(&ln_det_2pi), &gate).unwrap();
         let per_entry_2pi = CostMatrix::from_fn(2, 3, |i, _| ln_det_2pi[i]).unwrap();
-        let r5 = jpda
-            .solve_mahalanobis(&d2, LnDetS::PerEntry2Pi(&per_entry_2pi), &gate)
-            .unwrap();
+        let r5 = jpda.solve_mahalanobis(&d2, LnDetS::PerEntry2Pi(&per_entry_2pi), &gate).unwrap();
         for k in 0..6 {
             let a = r.beta_matrix()[k];
             assert!((a - r4.beta_matrix()[k]).abs() < 1e-14);
@@ -1313,10 +1196,7 @@ mod tests {
         }
         for k in 0..6 {
             let (a, b, c) = (r.beta_matrix()[k], r2.beta_matrix()[k], r3.beta_matrix()[k]);
-            assert!(
-                (a - b).abs() < 1e-14 && (a - c).abs() < 1e-12,
-                "{a} {b} {c}"
-            );
+            assert!((a - b).abs() < 1e-14 && (a - c).abs() < 1e-12, "{a} {b} {c}");
         }
         assert_eq!(r.beta(0, 2), Some(0.0));
     }
@@ -1328,11 +1208,8 @@ mod tests {
         assert!(JpdaParams::new(f64::NAN, 0.9, 1.0).is_err());
         assert!(JpdaParams::new(0.9, 0.9, 0.0).is_err());
         assert!(JpdaParams::new(0.9, 0.9, f64::INFINITY).is_err());
-        let bad = JpdaParams {
-            detection_probability: 2.0,
-            gate_probability: 0.5,
-            clutter_density: 1.0,
-        };
+        let bad =
+            JpdaParams { detection_probability: 2.0, gate_probability: 0.5, clutter_density: 1.0 };
         assert!(Jpda::new(bad).is_err());
         let jpda = Jpda::new(params()).unwrap();
         let g = CostMatrix::from_row_slice(1, 2, &[0.1, -0.1]).unwrap();
@@ -1348,18 +1225,13 @@ mod tests {
             jpda.solve_mahalanobis(&d2, LnDetS::PerTrack(&[0.0]), &gate),
             Err(AssocError::ShapeMismatch { .. })
         ));
-        assert!(
-            jpda.solve_mahalanobis(&d2, LnDetS::PerTrack(&[0.0, f64::NAN]), &gate)
-                .is_err()
-        );
+        assert!(jpda.solve_mahalanobis(&d2, LnDetS::PerTrack(&[0.0, f64::NAN]), &gate).is_err());
         let neg = CostMatrix::from_row_slice(1, 1, &[-1.0]).unwrap();
         assert!(matches!(
             jpda.solve_mahalanobis(&neg, LnDetS::PerTrack(&[0.0]), &gate),
             Err(AssocError::InvalidEntry { .. })
         ));
-        let empty = jpda
-            .solve_likelihoods(&CostMatrix::filled(0, 3, 0.0).unwrap())
-            .unwrap();
+        let empty = jpda.solve_likelihoods(&CostMatrix::filled(0, 3, 0.0).unwrap()).unwrap();
         assert_eq!(empty.tracks(), 0);
         assert_eq!(empty.clutter_probability(2), Some(1.0));
         assert_eq!(empty.beta(0, 0), None);

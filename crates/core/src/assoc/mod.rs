@@ -101,10 +101,7 @@ impl CostMatrix {
         if rows.checked_mul(cols) != Some(len) {
             return Err(AssocError::LengthMismatch { rows, cols, len });
         }
-        if let Some(k) = data
-            .iter()
-            .position(|v| v.is_nan() || *v == f64::NEG_INFINITY)
-        {
+        if let Some(k) = data.iter().position(|v| v.is_nan() || *v == f64::NEG_INFINITY) {
             // `cols > 0` because the buffer is non-empty.
             return Err(AssocError::InvalidEntry {
                 row: k / cols.max(1),
@@ -147,16 +144,11 @@ impl CostMatrix {
     /// ```
     pub fn filled(rows: usize, cols: usize, value: f64) -> Result<Self, AssocError> {
         let len =
-            rows.checked_mul(cols)
-                .ok_or(AssocError::LengthMismatch { rows, cols, len: 0 })?;
+            rows.checked_mul(cols).ok_or(AssocError::LengthMismatch { rows, cols, len: 0 })?;
         if len > 0 {
             check_entry(0, 0, value)?;
         }
-        Ok(Self {
-            rows,
-            cols,
-            data: vec![value; len],
-        })
+        Ok(Self { rows, cols, data: vec![value; len] })
     }
 
     /// Builds a matrix from `f(row, col)`.
@@ -180,8 +172,7 @@ impl CostMatrix {
         mut f: impl FnMut(usize, usize) -> f64,
     ) -> Result<Self, AssocError> {
         let len =
-            rows.checked_mul(cols)
-                .ok_or(AssocError::LengthMismatch { rows, cols, len: 0 })?;
+            rows.checked_mul(cols).ok_or(AssocError::LengthMismatch { rows, cols, len: 0 })?;
         let mut data = Vec::with_capacity(len);
         for i in 0..rows {
             for j in 0..cols {
@@ -268,12 +259,7 @@ impl CostMatrix {
     /// ```
     pub fn set(&mut self, row: usize, col: usize, value: f64) -> Result<(), AssocError> {
         if row >= self.rows || col >= self.cols {
-            return Err(AssocError::OutOfBounds {
-                row,
-                col,
-                rows: self.rows,
-                cols: self.cols,
-            });
+            return Err(AssocError::OutOfBounds { row, col, rows: self.rows, cols: self.cols });
         }
         check_entry(row, col, value)?;
         self.data[row * self.cols + col] = value;
@@ -320,11 +306,7 @@ impl CostMatrix {
                 data.push(self.data[i * self.cols + j]);
             }
         }
-        CostMatrix {
-            rows: self.cols,
-            cols: self.rows,
-            data,
-        }
+        CostMatrix { rows: self.cols, cols: self.rows, data }
     }
 }
 
@@ -365,10 +347,7 @@ mod tests {
         assert!(CostMatrix::filled(2, 2, f64::NEG_INFINITY).is_err());
         assert!(CostMatrix::filled(0, 2, f64::NAN).is_ok());
         let mut c = CostMatrix::filled(2, 3, 1.0).unwrap();
-        assert!(matches!(
-            c.set(2, 0, 1.0),
-            Err(AssocError::OutOfBounds { .. })
-        ));
+        assert!(matches!(c.set(2, 0, 1.0), Err(AssocError::OutOfBounds { .. })));
         assert_eq!(c.get(0, 3), None);
         c.set(1, 2, 5.0).unwrap();
         let t = c.transpose();

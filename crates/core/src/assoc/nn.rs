@@ -33,9 +33,7 @@ use super::{Assignment, CostMatrix, Gate};
 /// # Ok::<(), infraloc_core::assoc::AssocError>(())
 /// ```
 pub fn nearest_neighbour(cost: &CostMatrix, gate: &Gate) -> Vec<Option<usize>> {
-    (0..cost.rows())
-        .map(|i| argmin_gated(cost.row(i).iter().copied(), gate))
-        .collect()
+    (0..cost.rows()).map(|i| argmin_gated(cost.row(i).iter().copied(), gate)).collect()
 }
 
 /// For each measurement (column), the gated track (row) with the smallest
@@ -53,9 +51,7 @@ pub fn nearest_neighbour(cost: &CostMatrix, gate: &Gate) -> Vec<Option<usize>> {
 pub fn nearest_track_per_measurement(cost: &CostMatrix, gate: &Gate) -> Vec<Option<usize>> {
     let data = cost.as_slice();
     let m = cost.cols();
-    (0..m)
-        .map(|j| argmin_gated((0..cost.rows()).map(|i| data[i * m + j]), gate))
-        .collect()
+    (0..m).map(|j| argmin_gated((0..cost.rows()).map(|i| data[i * m + j]), gate)).collect()
 }
 
 fn argmin_gated(values: impl Iterator<Item = f64>, gate: &Gate) -> Option<usize> {
@@ -125,14 +121,8 @@ mod tests {
         let c = CostMatrix::from_row_slice(3, 3, &[3.0, 1.0, 2.0, 1.0, 1.0, INF, 5.0, 6.0, INF])
             .unwrap();
         // Row 1: tie between 0 and 1 -> smaller index. Row 2: 5.0 accepted (<=).
-        assert_eq!(
-            nearest_neighbour(&c, &gate),
-            vec![Some(1), Some(0), Some(0)]
-        );
-        assert_eq!(
-            nearest_track_per_measurement(&c, &gate),
-            vec![Some(1), Some(0), Some(0)]
-        );
+        assert_eq!(nearest_neighbour(&c, &gate), vec![Some(1), Some(0), Some(0)]);
+        assert_eq!(nearest_track_per_measurement(&c, &gate), vec![Some(1), Some(0), Some(0)]);
         let empty = CostMatrix::filled(0, 4, 0.0).unwrap();
         assert!(nearest_neighbour(&empty, &gate).is_empty());
         assert_eq!(nearest_track_per_measurement(&empty, &gate), vec![None; 4]);

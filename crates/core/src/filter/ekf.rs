@@ -41,7 +41,7 @@ pub fn innovation<const N: usize, const M: usize, S: SensorModel<N, M>>(
     check_finite_vec(z, "measurement z")?;
     let y = sensor.residual(z, &sensor.measure(&prior.mean));
     let h = sensor.jacobian(&prior.mean);
-    innovation_with_chol(prior, &h, &sensor.noise_covariance(&prior.mean), y).map(|(i, _)| i)
+    innovation_with_chol(prior, &h, &sensor.noise_covariance(&prior.mean), y).map(|(i, _, _)| i)
 }
 
 /// Updates `prior` with measurement `z`, linearising h at the prior mean (Joseph form, Cholesky

@@ -3,6 +3,7 @@
 use crate::error::FilterError;
 use crate::filter::{check_dt, check_finite_vec, innovation_with_chol, joseph_update, propagate};
 use crate::gaussian::{Gaussian, Innovation, Updated, Vector};
+use crate::linalg::mul_vec;
 use crate::models::{LinearMotionModel, LinearSensorModel};
 
 /// Predicts `prior` over `dt` seconds with input `u`: `x' = F x + B u`, `P' = F P F^T + Q`.
@@ -25,13 +26,8 @@ pub fn predict<const N: usize, const U: usize, Mo: LinearMotionModel<N, U>>(
     check_dt(dt)?;
     check_finite_vec(u, "input u")?;
     let f = model.transition_matrix(dt);
-    let mean = f * prior.mean + model.control_matrix(dt) * u;
-    propagate(
-        mean,
-        &prior.cov,
-        &f,
-        &model.process_noise(&prior.mean, u, dt),
-    )
+    let mean = mul_vec(&f, &prior.mean) + mul_vec(&model.control_matrix(dt), u);
+    propagate(mean, &prior.cov, &f, &model.process_noise(&prior.mean, u, dt))
 }
 
 /// The innovation of measurement `z` against `prior` without updating (for gating).
@@ -42,7 +38,7 @@ pub fn innovation<const N: usize, const M: usize, S: LinearSensorModel<N, M>>(
 ) -> Result<Innovation<M>, FilterError> {
     let h = sensor.matrix();
     let y = sensor.residual(z, &(h * prior.mean));
-    innovation_with_chol(prior, &h, &sensor.noise_covariance(&prior.mean), y).map(|(i, _)| i)
+    innovation_with_chol(prior, &h, &sensor.noise_covariance(&prior.mean), y).map(|(i, _, _)| i)
 }
 
 /// Updates `prior` with measurement `z` (Joseph form, Cholesky solve of S).
@@ -64,6 +60,6 @@ pub fn update<const N: usize, const M: usize, S: LinearSensorModel<N, M>>(
 ) -> Result<Updated<N, M>, FilterError> {
     check_finite_vec(z, "measurement z")?;
     let h = sensor.matrix();
-    let y = sensor.residual(z, &(h * prior.mean));
+    let y = sensor.residual(z, &mul_vec(&h, &prior.mean));
     joseph_update(prior, &h, &sensor.noise_covariance(&prior.mean), y)
 }

@@ -19,15 +19,12 @@ pub mod ukf;
 
 use crate::error::FilterError;
 use crate::gaussian::{Gaussian, Innovation, Matrix, Updated, Vector, symmetrize};
+use crate::linalg::{Chol, mul, mul_t, mul_vec, sandwich};
 
 /// Checks a time step.
 #[inline]
 pub(crate) fn check_dt(dt: f64) -> Result<(), FilterError> {
-    if dt.is_finite() && dt >= 0.0 {
-        Ok(())
-    } else {
-        Err(FilterError::BadTimeStep { dt_s: dt })
-    }
+    if dt.is_finite() && dt >= 0.0 { Ok(()) } else { Err(FilterError::BadTimeStep { dt_s: dt }) }
 }
 
 /// Checks that every entry of a vector is finite.
@@ -36,11 +33,7 @@ pub(crate) fn check_finite_vec<const M: usize>(
     v: &Vector<M>,
     what: &'static str,
 ) -> Result<(), FilterError> {
-    if v.iter().all(|e| e.is_finite()) {
-        Ok(())
-    } else {
-        Err(FilterError::NonFinite { what })
-    }
+    if v.iter().all(|e| e.is_finite()) { Ok(()) } else { Err(FilterError::NonFinite { what }) }
 }
 
 /// Final sanity check of a posterior: finite, positive diagonal.
@@ -50,14 +43,10 @@ pub(crate) fn check_posterior<const N: usize>(g: &Gaussian<N>) -> Result<(), Fil
     for i in 0..N {
         let d = g.cov[(i, i)];
         if !d.is_finite() {
-            return Err(FilterError::NonFinite {
-                what: "posterior covariance",
-            });
+            return Err(FilterError::NonFinite { what: "posterior covariance" });
         }
         if d <= 0.0 {
-            return Err(FilterError::NotPositiveDefinite {
-                what: "posterior covariance P",
-            });
+            return Err(FilterError::NotPositiveDefinite { what: "posterior covariance P" });
         }
     }
     Ok(())
@@ -71,45 +60,36 @@ pub(crate) fn propagate<const N: usize>(
     f: &Matrix<N, N>,
     q: &Matrix<N, N>,
 ) -> Result<Gaussian<N>, FilterError> {
-    let g = Gaussian {
-        mean,
-        cov: symmetrize(&(f * prior_cov * f.transpose() + q)),
-    };
+    let g = Gaussian { mean, cov: symmetrize(&(sandwich(f, prior_cov) + q)) };
     check_finite_vec(&g.mean, "predicted mean")?;
     if !g.cov.iter().all(|v| v.is_finite()) {
-        return Err(FilterError::NonFinite {
-            what: "predicted covariance",
-        });
+        return Err(FilterError::NonFinite { what: "predicted covariance" });
     }
     Ok(g)
 }
 
 /// The innovation of residual `y` with measurement matrix `h` and noise `r` against `prior`,
-/// plus the Cholesky factor of S for the gain.
+/// plus `H P` and the Cholesky factor of S for the gain.
 #[inline]
 pub(crate) fn innovation_with_chol<const N: usize, const M: usize>(
     prior: &Gaussian<N>,
     h: &Matrix<M, N>,
     r: &Matrix<M, M>,
     y: Vector<M>,
-) -> Result<(Innovation<M>, nalgebra::Cholesky<f64, nalgebra::Const<M>>), FilterError> {
+) -> Result<(Innovation<M>, Matrix<M, N>, Chol<M>), FilterError> {
     check_finite_vec(&y, "innovation (measurement or prediction)")?;
-    let s = symmetrize(&(h * prior.cov * h.transpose() + r));
-    let chol = s.cholesky().ok_or(FilterError::NotPositiveDefinite {
-        what: "innovation covariance S",
-    })?;
-    let nis = y.dot(&chol.solve(&y));
-    Ok((
-        Innovation {
-            residual: y,
-            cov: s,
-            nis,
-        },
-        chol,
-    ))
+    let hp = mul(h, &prior.cov);
+    let s = symmetrize(&(mul_t(&hp, h) + r));
+    let chol = Chol::new(&s)
+        .ok_or(FilterError::NotPositiveDefinite { what: "innovation covariance S" })?;
+    let nis = chol.mahalanobis2(&y);
+    Ok((Innovation { residual: y, cov: s, nis }, hp, chol))
 }
 
-/// The Joseph-form update shared by the KF and the EKF.
+/// The Joseph-form update shared by the KF and the EKF:
+/// `P' = (I - K H) P (I - K H)^T + K R K^T`, evaluated as `A = P - K (H P)` (= (I - K H) P),
+/// then `A (I - K H)^T = A - (A H^T) K^T`, plus `K R K^T` — the same products, associated to
+/// reuse `H P` (about 30 % fewer flops than forming I - K H first).
 #[inline]
 pub(crate) fn joseph_update<const N: usize, const M: usize>(
     prior: &Gaussian<N>,
@@ -117,19 +97,14 @@ pub(crate) fn joseph_update<const N: usize, const M: usize>(
     r: &Matrix<M, M>,
     y: Vector<M>,
 ) -> Result<Updated<N, M>, FilterError> {
-    let (innovation, chol) = innovation_with_chol(prior, h, r, y)?;
+    let (innovation, hp, chol) = innovation_with_chol(prior, h, r, y)?;
     // K = P H^T S^-1  <=>  K^T = S^-1 (H P)  (P, S symmetric).
-    let hp = h * prior.cov;
-    let k = chol.solve(&hp).transpose();
-    let i_kh = Matrix::<N, N>::identity() - k * h;
-    let cov = symmetrize(&(i_kh * prior.cov * i_kh.transpose() + k * r * k.transpose()));
-    let posterior = Gaussian {
-        mean: prior.mean + k * innovation.residual,
-        cov,
-    };
+    let kt = chol.solve(&hp);
+    let k = kt.transpose();
+    let a = prior.cov - mul(&k, &hp);
+    let joseph = a - mul(&mul_t(&a, h), &kt) + mul(&mul(&k, r), &kt);
+    let posterior =
+        Gaussian { mean: prior.mean + mul_vec(&k, &innovation.residual), cov: symmetrize(&joseph) };
     check_posterior(&posterior)?;
-    Ok(Updated {
-        posterior,
-        innovation,
-    })
+    Ok(Updated { posterior, innovation })
 }

@@ -4,6 +4,7 @@ use crate::angle::wrap_angle;
 use crate::error::FilterError;
 use crate::filter::{check_dt, check_finite_vec, check_posterior};
 use crate::gaussian::{Gaussian, Innovation, Matrix, Updated, Vector, symmetrize};
+use crate::linalg::Chol;
 use crate::models::{MotionModel, SensorModel};
 
 /// Scaled sigma-point parameters. A value of this type is the whole filter: `predict` and
@@ -37,11 +38,7 @@ pub struct Ukf {
 
 impl Default for Ukf {
     fn default() -> Self {
-        Self {
-            alpha: 1.0,
-            beta: 2.0,
-            kappa: 0.0,
-        }
+        Self { alpha: 1.0, beta: 2.0, kappa: 0.0 }
     }
 }
 
@@ -127,9 +124,7 @@ impl Ukf {
             return Err(FilterError::BadParameter("UKF alpha must be in (0, 1]"));
         }
         if !(beta >= 0.0 && beta.is_finite()) {
-            return Err(FilterError::BadParameter(
-                "UKF beta must be finite and >= 0",
-            ));
+            return Err(FilterError::BadParameter("UKF beta must be finite and >= 0"));
         }
         if !kappa.is_finite() {
             return Err(FilterError::BadParameter("UKF kappa must be finite"));
@@ -159,11 +154,8 @@ impl Ukf {
         g: &Gaussian<N>,
     ) -> Result<(SigmaPoints<N, N>, Weights), FilterError> {
         let (w, scale) = self.weights(N)?;
-        let chol = (g.cov * scale)
-            .cholesky()
-            .ok_or(FilterError::NotPositiveDefinite {
-                what: "state covariance P",
-            })?;
+        let chol = Chol::new(&(g.cov * scale))
+            .ok_or(FilterError::NotPositiveDefinite { what: "state covariance P" })?;
         let l = chol.l();
         let pts = SigmaPoints {
             center: g.mean,
@@ -189,16 +181,11 @@ impl Ukf {
         let m = mean(&prop, &w, Mo::ANGLES);
         let cov = cross(&prop, &m, Mo::ANGLES, &prop, &m, Mo::ANGLES, &w)
             + model.process_noise(&prior.mean, u, dt);
-        let mut g = Gaussian {
-            mean: m,
-            cov: symmetrize(&cov),
-        };
+        let mut g = Gaussian { mean: m, cov: symmetrize(&cov) };
         g.wrap_angles(Mo::ANGLES);
         check_finite_vec(&g.mean, "predicted mean")?;
         if !g.cov.iter().all(|v| v.is_finite()) {
-            return Err(FilterError::NonFinite {
-                what: "predicted covariance",
-            });
+            return Err(FilterError::NonFinite { what: "predicted covariance" });
         }
         Ok(g)
     }
@@ -233,24 +220,13 @@ impl Ukf {
         let pxz = cross(&pts, &prior.mean, &[], &zs, &zm, S::ANGLES, &w);
         let y = sensor.residual(z, &zm);
         check_finite_vec(&y, "innovation (measurement or prediction)")?;
-        let chol = s.cholesky().ok_or(FilterError::NotPositiveDefinite {
-            what: "innovation covariance S",
-        })?;
-        let nis = y.dot(&chol.solve(&y));
+        let chol = Chol::new(&s)
+            .ok_or(FilterError::NotPositiveDefinite { what: "innovation covariance S" })?;
+        let nis = chol.mahalanobis2(&y);
         let k = chol.solve(&pxz.transpose()).transpose();
         let cov = symmetrize(&(prior.cov - k * s * k.transpose()));
-        let posterior = Gaussian {
-            mean: prior.mean + k * y,
-            cov,
-        };
+        let posterior = Gaussian { mean: prior.mean + k * y, cov };
         check_posterior(&posterior)?;
-        Ok(Updated {
-            posterior,
-            innovation: Innovation {
-                residual: y,
-                cov: s,
-                nis,
-            },
-        })
+        Ok(Updated { posterior, innovation: Innovation { residual: y, cov: s, nis } })
     }
 }

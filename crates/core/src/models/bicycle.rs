@@ -54,13 +54,7 @@ pub struct KinematicBicycle {
 impl KinematicBicycle {
     /// A bicycle with axle distances `lf`, `lr` (m), input sigmas and no Q floor.
     pub fn new(lf: f64, lr: f64, sigma_a: f64, sigma_delta: f64) -> Self {
-        Self {
-            lf,
-            lr,
-            sigma_a,
-            sigma_delta,
-            q_floor: [0.0; 4],
-        }
+        Self { lf, lr, sigma_a, sigma_delta, q_floor: [0.0; 4] }
     }
 
     /// The same model with an additive Q floor.

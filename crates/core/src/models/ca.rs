@@ -42,10 +42,7 @@ pub struct ConstantAcceleration {
 impl ConstantAcceleration {
     /// The same jerk variance (m/s^3)^2 on both axes.
     pub fn new(jerk_var: f64) -> Self {
-        Self {
-            jerk_var_x: jerk_var,
-            jerk_var_y: jerk_var,
-        }
+        Self { jerk_var_x: jerk_var, jerk_var_y: jerk_var }
     }
 }
 
@@ -61,10 +58,8 @@ impl MotionModel<6, 0> for ConstantAcceleration {
     }
     fn process_noise(&self, _x: &Vector<6>, _u: &Vector<0>, dt: f64) -> Matrix<6, 6> {
         let mut q = Matrix::<6, 6>::zeros();
-        q.fixed_view_mut::<3, 3>(X, X)
-            .copy_from(&piecewise_white_block::<3>(dt, self.jerk_var_x));
-        q.fixed_view_mut::<3, 3>(Y, Y)
-            .copy_from(&piecewise_white_block::<3>(dt, self.jerk_var_y));
+        q.fixed_view_mut::<3, 3>(X, X).copy_from(&piecewise_white_block::<3>(dt, self.jerk_var_x));
+        q.fixed_view_mut::<3, 3>(Y, Y).copy_from(&piecewise_white_block::<3>(dt, self.jerk_var_y));
         q
     }
 }

@@ -49,11 +49,7 @@ pub struct Ctrv {
 impl Ctrv {
     /// A CTRV model with the given acceleration variances and a 1e-9 floor.
     pub fn new(accel_var: f64, yaw_accel_var: f64) -> Self {
-        Self {
-            accel_var,
-            yaw_accel_var,
-            q_floor: [1e-9; 5],
-        }
+        Self { accel_var, yaw_accel_var, q_floor: [1e-9; 5] }
     }
 }
 

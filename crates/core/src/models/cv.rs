@@ -41,10 +41,7 @@ pub struct ConstantVelocity {
 impl ConstantVelocity {
     /// The same acceleration variance (m/s^2)^2 on both axes.
     pub fn new(accel_var: f64) -> Self {
-        Self {
-            accel_var_x: accel_var,
-            accel_var_y: accel_var,
-        }
+        Self { accel_var_x: accel_var, accel_var_y: accel_var }
     }
 }
 
@@ -60,10 +57,8 @@ impl MotionModel<4, 0> for ConstantVelocity {
     }
     fn process_noise(&self, _x: &Vector<4>, _u: &Vector<0>, dt: f64) -> Matrix<4, 4> {
         let mut q = Matrix::<4, 4>::zeros();
-        q.fixed_view_mut::<2, 2>(X, X)
-            .copy_from(&piecewise_white_block::<2>(dt, self.accel_var_x));
-        q.fixed_view_mut::<2, 2>(Y, Y)
-            .copy_from(&piecewise_white_block::<2>(dt, self.accel_var_y));
+        q.fixed_view_mut::<2, 2>(X, X).copy_from(&piecewise_white_block::<2>(dt, self.accel_var_x));
+        q.fixed_view_mut::<2, 2>(Y, Y).copy_from(&piecewise_white_block::<2>(dt, self.accel_var_y));
         q
     }
 }

@@ -56,19 +56,9 @@ pub struct PoseLayout {
 
 impl PoseLayout {
     /// The layout of the kinematic bicycle state `[x, y, v, psi]`.
-    pub const BICYCLE: PoseLayout = PoseLayout {
-        x: 0,
-        y: 1,
-        yaw: 3,
-        speed: Some(2),
-    };
+    pub const BICYCLE: PoseLayout = PoseLayout { x: 0, y: 1, yaw: 3, speed: Some(2) };
     /// The layout of the CTRV state `[x, y, v, psi, omega]`.
-    pub const CTRV: PoseLayout = PoseLayout {
-        x: 0,
-        y: 1,
-        yaw: 3,
-        speed: Some(2),
-    };
+    pub const CTRV: PoseLayout = PoseLayout { x: 0, y: 1, yaw: 3, speed: Some(2) };
 }
 
 /// Direct observation of two state components (east and north position), e.g. a GNSS fix or a
@@ -94,11 +84,7 @@ pub struct PositionSensor {
 impl PositionSensor {
     /// A position sensor observing state components `x_index`, `y_index` with covariance `cov`.
     pub fn new(x_index: usize, y_index: usize, cov: Matrix<2, 2>) -> Self {
-        Self {
-            x_index,
-            y_index,
-            cov,
-        }
+        Self { x_index, y_index, cov }
     }
 }
 
@@ -159,12 +145,7 @@ fn landmark_geometry<const N: usize>(
         db[k] = (dx * ddy[k] - dy * ddx[k]) / r2;
     }
     db[2] -= 1.0;
-    LandmarkGeometry {
-        range,
-        bearing,
-        dr,
-        db,
-    }
+    LandmarkGeometry { range, bearing, dr, db }
 }
 
 macro_rules! fill_row {

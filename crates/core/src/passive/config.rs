@@ -180,11 +180,7 @@ impl SignCameraConfig {
     }
     /// Principal point u, px.
     pub fn cx(&self) -> f64 {
-        if self.cx_px > 0.0 {
-            self.cx_px
-        } else {
-            0.5 * self.image_width_px
-        }
+        if self.cx_px > 0.0 { self.cx_px } else { 0.5 * self.image_width_px }
     }
 }
 
@@ -322,10 +318,7 @@ fn finite(key: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(ConfigError {
-            key: key.into(),
-            message: format!("must be finite, got {v}"),
-        })
+        Err(ConfigError { key: key.into(), message: format!("must be finite, got {v}") })
     }
 }
 
@@ -421,10 +414,7 @@ impl LocalizerConfig {
             }
             positive("radar.stationary_gate_sigma", r.stationary_gate_sigma)?;
             non_negative("radar.camera_confirm_window_s", r.camera_confirm_window_s)?;
-            positive(
-                "radar.thesis_velocity_threshold_mps",
-                r.thesis_velocity_threshold_mps,
-            )?;
+            positive("radar.thesis_velocity_threshold_mps", r.thesis_velocity_threshold_mps)?;
             positive("radar.thesis_sigma_m", r.thesis_sigma_m)?;
         }
         positive("can.sigma_speed_mps", self.can.sigma_speed_mps)?;
@@ -438,18 +428,9 @@ impl LocalizerConfig {
     /// A complete example configuration (the values of `examples/config/passive.toml`: a
     /// Lincoln MKZ-like car with the sensors on the front right of the roof).
     pub fn example() -> Self {
-        let roof = MountConfig {
-            x_m: 1.2,
-            y_m: -0.5,
-            z_m: 0.9,
-            yaw_deg: 0.0,
-        };
+        let roof = MountConfig { x_m: 1.2, y_m: -0.5, z_m: 0.9, yaw_deg: 0.0 };
         LocalizerConfig {
-            vehicle: VehicleConfig {
-                lf_m: 1.2,
-                lr_m: 1.65,
-                steering_ratio: 14.8,
-            },
+            vehicle: VehicleConfig { lf_m: 1.2, lr_m: 1.65, steering_ratio: 14.8 },
             filter: FilterConfig::default(),
             prior: PriorConfig {
                 lat_deg: 30.6185,
@@ -473,12 +454,7 @@ impl LocalizerConfig {
                 thesis_sigma_m: 0.5,
             }),
             radar: Some(RadarConfig {
-                mount: MountConfig {
-                    x_m: 1.25,
-                    y_m: -0.6,
-                    z_m: 0.85,
-                    yaw_deg: 0.0,
-                },
+                mount: MountConfig { x_m: 1.25, y_m: -0.6, z_m: 0.85, yaw_deg: 0.0 },
                 fov_deg: 120.0,
                 max_range_m: 80.0,
                 sigma_range_m: 0.1,
@@ -491,14 +467,8 @@ impl LocalizerConfig {
                 thesis_velocity_threshold_mps: 0.5,
                 thesis_sigma_m: 0.2,
             }),
-            can: CanConfig {
-                sigma_speed_mps: 0.05,
-                speed_scale_sigma: 0.01,
-            },
-            imu: Some(ImuConfig {
-                use_accel: false,
-                sigma_gyro_radps: 0.01,
-            }),
+            can: CanConfig { sigma_speed_mps: 0.05, speed_scale_sigma: 0.01 },
+            imu: Some(ImuConfig { use_accel: false, sigma_gyro_radps: 0.01 }),
         }
     }
 }

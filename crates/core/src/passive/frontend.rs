@@ -74,9 +74,7 @@ pub fn camera_fix(
     let wp = b.width();
     let theta = (cam.cx() - uc).atan2(fx);
     let c2 = theta.cos().powi(2);
-    let normal = sign
-        .normal_yaw_rad
-        .unwrap_or(vehicle_yaw + core::f64::consts::PI);
+    let normal = sign.normal_yaw_rad.unwrap_or(vehicle_yaw + core::f64::consts::PI);
     let alpha = wrap_angle(normal - (los_yaw + core::f64::consts::PI));
     let cos_a = alpha.cos().abs().max(0.1);
     let range = fx * sign.code_width_m * cos_a / (wp * c2);
@@ -156,12 +154,7 @@ pub fn radar_point_is_valid(p: &RadarPoint) -> bool {
 pub fn cluster_points(points: &[RadarPoint], eps_m: f64, min_points: usize) -> Vec<RadarCluster> {
     let xy: Vec<[f64; 2]> = points
         .iter()
-        .map(|p| {
-            [
-                p.range_m * p.azimuth_rad.cos(),
-                p.range_m * p.azimuth_rad.sin(),
-            ]
-        })
+        .map(|p| [p.range_m * p.azimuth_rad.cos(), p.range_m * p.azimuth_rad.sin()])
         .collect();
     let labels = dbscan(&xy, eps_m, min_points);
     let n_clusters = labels.iter().flatten().max().map_or(0, |m| m + 1);

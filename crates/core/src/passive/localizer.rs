@@ -193,12 +193,8 @@ impl Localizer {
                 })
             })?;
         let enu = ltp.enu_from_geodetic(&prior_geo);
-        let mean = Vector::<4>::new(
-            enu.x(),
-            enu.y(),
-            p.speed_mps,
-            wrap_angle(p.yaw_deg.to_radians()),
-        );
+        let mean =
+            Vector::<4>::new(enu.x(), enu.y(), p.speed_mps, wrap_angle(p.yaw_deg.to_radians()));
         let cov = Matrix::<4, 4>::from_diagonal(&Vector::<4>::new(
             p.sigma_pos_m.powi(2),
             p.sigma_pos_m.powi(2),
@@ -294,12 +290,8 @@ impl Localizer {
         if let Some(prev) = self.last_seen.get(id).copied() {
             let gap = now.secs_since(prev);
             if gap > self.cfg.filter.silence_warning_s {
-                self.stats
-                    .silences
-                    .push((id.to_string(), prev.as_secs_f64(), now.as_secs_f64()));
-                tracing_warn(&format!(
-                    "sensor {id} silent for {gap:.1} s (from {prev} to {now})"
-                ));
+                self.stats.silences.push((id.to_string(), prev.as_secs_f64(), now.as_secs_f64()));
+                tracing_warn(&format!("sensor {id} silent for {gap:.1} s (from {prev} to {now})"));
             }
         }
         if update {
@@ -318,10 +310,7 @@ impl Localizer {
         // Emit the estimates due up to this frame, then predict to its stamp.
         while let Some(next) = self.next_output.filter(|n| *n <= ts) {
             self.predict_to(next);
-            out.push(PoseEstimate {
-                stamp: next,
-                state: self.est,
-            });
+            out.push(PoseEstimate { stamp: next, state: self.est });
             self.next_output = Some(next + self.output_period);
         }
         self.predict_to(ts);
@@ -411,10 +400,7 @@ impl Localizer {
         self.last_wheel_speed = v;
         let c = &self.cfg.can;
         let var = c.sigma_speed_mps.powi(2) + (c.speed_scale_sigma * v).powi(2);
-        let s = ScalarSensor {
-            index: bicycle::V,
-            var,
-        };
+        let s = ScalarSensor { index: bicycle::V, var };
         // A wheel-speed glitch is gated out rather than fused.
         let _ = self.update(&s, &Vector::<1>::new(v), self.gate1.max(25.0));
     }
@@ -435,14 +421,9 @@ impl Localizer {
                 self.u[bicycle::A] = accel[0];
             }
             if self.cfg.filter.yaw_source == YawSource::Gyro {
-                let rate = if standing {
-                    0.0
-                } else {
-                    gyro[2] - self.gyro_bias.0
-                };
-                self.u[bicycle::DELTA] = self
-                    .bike
-                    .steering_for_yaw_rate(self.est.mean[bicycle::V], rate);
+                let rate = if standing { 0.0 } else { gyro[2] - self.gyro_bias.0 };
+                self.u[bicycle::DELTA] =
+                    self.bike.steering_for_yaw_rate(self.est.mean[bicycle::V], rate);
             }
         }
     }
@@ -492,18 +473,9 @@ impl Localizer {
                 Method::Infraloc => {
                     let los = (landmark.y() - cy).atan2(landmark.x() - cx);
                     let fix = camera_fix(&d.bbox, &sign, &cam, los, self.est.mean[bicycle::PSI]);
-                    let model = RangeBearing {
-                        layout: LAYOUT,
-                        mount,
-                        landmark,
-                        cov: fix.cov,
-                    };
+                    let model = RangeBearing { layout: LAYOUT, mount, landmark, cov: fix.cov };
                     let z = Vector::<2>::new(fix.range_m, fix.bearing_rad);
-                    (
-                        fix.range_m,
-                        fix.bearing_rad,
-                        self.update(&model, &z, self.gate2).is_some(),
-                    )
+                    (fix.range_m, fix.bearing_rad, self.update(&model, &z, self.gate2).is_some())
                 }
                 Method::Thesis => {
                     let (range, bearing) = thesis_camera_range_bearing(&d.bbox, &sign, &cam);
@@ -576,11 +548,7 @@ impl Localizer {
 
     fn on_radar_points(&mut self, ts: Timestamp, points: &[RadarPoint]) {
         let Some(radar) = self.cfg.radar else { return };
-        let valid: Vec<RadarPoint> = points
-            .iter()
-            .copied()
-            .filter(radar_point_is_valid)
-            .collect();
+        let valid: Vec<RadarPoint> = points.iter().copied().filter(radar_point_is_valid).collect();
         self.stats.invalid_radar_points += (points.len() - valid.len()) as u64;
         let clusters = cluster_points(&valid, radar.dbscan_eps_m, radar.dbscan_min_points);
         self.on_radar_clusters(ts, &clusters);
@@ -646,12 +614,7 @@ impl Localizer {
         let window = radar.camera_confirm_window_s;
         let model = |i: usize, map: &SignMap| {
             let p = map.signs()[i].position_enu_m;
-            RangeBearingRate {
-                layout: LAYOUT,
-                mount,
-                landmark: Point2::new(p[0], p[1]),
-                cov,
-            }
+            RangeBearingRate { layout: LAYOUT, mount, landmark: Point2::new(p[0], p[1]), cov }
         };
         let z_of = |c: &RadarCluster| Vector::<3>::new(c.range_m, c.azimuth_rad, c.range_rate_mps);
         let gate = self.gate3;
@@ -706,8 +669,7 @@ impl Localizer {
             })
             .collect();
         let window = radar.camera_confirm_window_s;
-        self.recent_camera
-            .retain(|(t, ..)| ts.secs_since(*t) <= window);
+        self.recent_camera.retain(|(t, ..)| ts.secs_since(*t) <= window);
         if stationary.is_empty() || self.recent_camera.is_empty() {
             self.stats.radar_unassociated += stationary.len() as u64;
             return;
@@ -715,11 +677,8 @@ impl Localizer {
         // Nearest neighbour of each camera observation among the radar objects (Mahalanobis with
         // fixed spreads: 2 m in range, 3 degrees in bearing), gated at chi2(2).
         let (sr, sb) = (2.0f64, 3.0f64.to_radians());
-        let observations: Vec<(usize, f64, f64)> = self
-            .recent_camera
-            .iter()
-            .map(|(_, i, r, b)| (*i, *r, *b))
-            .collect();
+        let observations: Vec<(usize, f64, f64)> =
+            self.recent_camera.iter().map(|(_, i, r, b)| (*i, *r, *b)).collect();
         let mut used = 0u64;
         let (_, _, ryaw) = self.sensor_position(&mount);
         for (idx, r_cam, b_cam) in observations {

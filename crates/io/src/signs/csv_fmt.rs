@@ -122,9 +122,9 @@ fn csv_error(path: &Path, e: &csv::Error) -> IoError {
         None => "file".to_owned(),
     };
     let message = match e.kind() {
-        csv::ErrorKind::UnequalLengths {
-            expected_len, len, ..
-        } => format!("expected {expected_len} fields like the header, found {len}"),
+        csv::ErrorKind::UnequalLengths { expected_len, len, .. } => {
+            format!("expected {expected_len} fields like the header, found {len}")
+        }
         csv::ErrorKind::Utf8 { .. } => "invalid UTF-8".to_owned(),
         _ => e.to_string(),
     };

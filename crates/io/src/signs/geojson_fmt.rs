@@ -26,10 +26,8 @@ const HEIGHT_AGREEMENT_M: f64 = 1e-3;
 /// Parses a GeoJSON FeatureCollection of Point features into located records.
 pub(crate) fn parse(path: &Path, text: &str) -> Result<Vec<(String, SignRecord)>, IoError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let geojson: GeoJson = serde_json::from_str(text).map_err(|source| IoError::Json {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let geojson: GeoJson = serde_json::from_str(text)
+        .map_err(|source| IoError::Json { path: path.to_path_buf(), source })?;
     let collection = match geojson {
         GeoJson::FeatureCollection(fc) => fc,
         GeoJson::Feature(_) => {
@@ -82,10 +80,9 @@ fn feature_id(props: &JsonObject, member: Option<&Id>) -> Result<Option<String>,
         Some(JsonValue::Number(n)) => Err(format!(
             "field `id`: must be a string of hex digits, got the number {n} (quote it: \"{n}\")"
         )),
-        Some(other) => Err(format!(
-            "field `id`: must be a string of hex digits, got {}",
-            describe(other)
-        )),
+        Some(other) => {
+            Err(format!("field `id`: must be a string of hex digits, got {}", describe(other)))
+        }
     }
 }
 
@@ -94,10 +91,7 @@ fn parse_feature(
     geometry: Option<&GeometryValue>,
     id: Option<String>,
 ) -> Result<RawSign, String> {
-    if let Some(unknown) = props
-        .keys()
-        .find(|k| !KNOWN_PROPERTIES.contains(&k.as_str()))
-    {
+    if let Some(unknown) = props.keys().find(|k| !KNOWN_PROPERTIES.contains(&k.as_str())) {
         return Err(format!(
             "unknown property `{unknown}` (allowed: {})",
             KNOWN_PROPERTIES.join(", ")
@@ -108,10 +102,7 @@ fn parse_feature(
         None => return Err("geometry: missing (null); expected a Point".to_owned()),
         Some(GeometryValue::Point { coordinates }) => coordinates.as_slice(),
         Some(other) => {
-            return Err(format!(
-                "geometry: expected a Point, found a {}",
-                other.type_name()
-            ));
+            return Err(format!("geometry: expected a Point, found a {}", other.type_name()));
         }
     };
     if !(2..=3).contains(&coords.len()) {
@@ -145,11 +136,9 @@ fn parse_feature(
         (None, h) => h,
     };
     if height_m.is_none() {
-        return Err(
-            "missing field `height_m`: give the ellipsoidal height (m) as the third \
+        return Err("missing field `height_m`: give the ellipsoidal height (m) as the third \
                     coordinate or as the `height_m` property"
-                .to_owned(),
-        );
+            .to_owned());
     }
 
     let facing = match (props.get("facing"), number(props, "facing_deg")?) {
@@ -175,10 +164,7 @@ fn parse_feature(
         None | Some(JsonValue::Null) => None,
         Some(JsonValue::String(s)) => Some(s.clone()),
         Some(other) => {
-            return Err(format!(
-                "field `sign_type`: must be a string, got {}",
-                describe(other)
-            ));
+            return Err(format!("field `sign_type`: must be a string, got {}", describe(other)));
         }
     };
     let retroreflector = match props.get("retroreflector") {
@@ -209,14 +195,10 @@ fn parse_feature(
 fn number(props: &JsonObject, key: &str) -> Result<Option<f64>, String> {
     match props.get(key) {
         None | Some(JsonValue::Null) => Ok(None),
-        Some(JsonValue::Number(n)) => n
-            .as_f64()
-            .map(Some)
-            .ok_or_else(|| format!("field `{key}`: not a usable number: {n}")),
-        Some(other) => Err(format!(
-            "field `{key}`: must be a number, got {}",
-            describe(other)
-        )),
+        Some(JsonValue::Number(n)) => {
+            n.as_f64().map(Some).ok_or_else(|| format!("field `{key}`: not a usable number: {n}"))
+        }
+        Some(other) => Err(format!("field `{key}`: must be a number, got {}", describe(other))),
     }
 }
 

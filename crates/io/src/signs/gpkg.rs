@@ -85,18 +85,12 @@ CREATE TABLE signs (
 
 /// Writes `records` to `path` as a GeoPackage, replacing any existing file.
 pub(crate) fn write(path: &Path, records: &[SignRecord]) -> Result<(), IoError> {
-    let io_err = |source| IoError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
+    let io_err = |source| IoError::Io { path: path.to_path_buf(), source };
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
-    let file_name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     // The temporary file lives next to the target so that the rename is atomic;
     // it is deleted on any error (dropped without `persist`).
     let tmp = tempfile::Builder::new()
@@ -105,10 +99,7 @@ pub(crate) fn write(path: &Path, records: &[SignRecord]) -> Result<(), IoError> 
         .tempfile_in(dir)
         .map_err(io_err)?;
 
-    let sql_err = |source| IoError::Sqlite {
-        path: path.to_path_buf(),
-        source,
-    };
+    let sql_err = |source| IoError::Sqlite { path: path.to_path_buf(), source };
     let mut conn = Connection::open(tmp.path()).map_err(sql_err)?;
     fill(&mut conn, records).map_err(sql_err)?;
     conn.close().map_err(|(_, e)| sql_err(e))?;
@@ -212,12 +203,7 @@ fn bounding_box(records: &[SignRecord]) -> Option<[f64; 4]> {
     let first = records.first()?;
     let init = [first.lon_deg, first.lat_deg, first.lon_deg, first.lat_deg];
     Some(records.iter().fold(init, |b, r| {
-        [
-            b[0].min(r.lon_deg),
-            b[1].min(r.lat_deg),
-            b[2].max(r.lon_deg),
-            b[3].max(r.lat_deg),
-        ]
+        [b[0].min(r.lon_deg), b[1].min(r.lat_deg), b[2].max(r.lon_deg), b[3].max(r.lat_deg)]
     }))
 }
 
@@ -266,9 +252,7 @@ pub(crate) fn decode_point(blob: &[u8]) -> Result<(f64, f64, Option<f64>), Strin
         4 => 8,
         e => return Err(bad(&format!("envelope indicator {e}"))),
     };
-    let wkb = blob
-        .get(8 + 8 * envelope_doubles..)
-        .ok_or_else(|| bad("truncated envelope"))?;
+    let wkb = blob.get(8 + 8 * envelope_doubles..).ok_or_else(|| bad("truncated envelope"))?;
     if wkb.len() < 5 {
         return Err(bad("truncated WKB"));
     }
@@ -283,9 +267,7 @@ pub(crate) fn decode_point(blob: &[u8]) -> Result<(f64, f64, Option<f64>), Strin
         WKB_POINT_Z => (true, 3),
         t if t == WKB_POINT | EWKB_Z_FLAG => (true, 3),
         t => {
-            return Err(format!(
-                "geometry: expected a Point, found WKB geometry type {t}"
-            ));
+            return Err(format!("geometry: expected a Point, found WKB geometry type {t}"));
         }
     };
     let coords = &wkb[5..];
@@ -302,11 +284,7 @@ pub(crate) fn decode_point(blob: &[u8]) -> Result<(f64, f64, Option<f64>), Strin
 
 fn read_u32(b: &[u8], le: bool) -> u32 {
     let a = [b[0], b[1], b[2], b[3]];
-    if le {
-        u32::from_le_bytes(a)
-    } else {
-        u32::from_be_bytes(a)
-    }
+    if le { u32::from_le_bytes(a) } else { u32::from_be_bytes(a) }
 }
 
 fn read_i32(b: &[u8], le: bool) -> i32 {
@@ -316,11 +294,7 @@ fn read_i32(b: &[u8], le: bool) -> i32 {
 fn read_f64(b: &[u8], le: bool) -> f64 {
     let mut a = [0u8; 8];
     a.copy_from_slice(&b[..8]);
-    if le {
-        f64::from_le_bytes(a)
-    } else {
-        f64::from_be_bytes(a)
-    }
+    if le { f64::from_le_bytes(a) } else { f64::from_be_bytes(a) }
 }
 
 /// Reads the `signs` layer of a GeoPackage written by [`write`] (or by GIS
@@ -331,24 +305,17 @@ pub(crate) fn read(path: &Path) -> Result<Vec<(String, SignRecord)>, IoError> {
         let source = std::fs::metadata(path).err().unwrap_or_else(|| {
             std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a regular file")
         });
-        return Err(IoError::Io {
-            path: path.to_path_buf(),
-            source,
-        });
+        return Err(IoError::Io { path: path.to_path_buf(), source });
     }
-    let sql_err = |source| IoError::Sqlite {
-        path: path.to_path_buf(),
-        source,
-    };
+    let sql_err = |source| IoError::Sqlite { path: path.to_path_buf(), source };
     let conn = Connection::open_with_flags(
         path,
         OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX,
     )
     .map_err(sql_err)?;
 
-    let app_id: i32 = conn
-        .pragma_query_value(None, "application_id", |r| r.get(0))
-        .map_err(sql_err)?;
+    let app_id: i32 =
+        conn.pragma_query_value(None, "application_id", |r| r.get(0)).map_err(sql_err)?;
     if app_id != GPKG_APPLICATION_ID {
         return Err(signs_error(
             path,
@@ -389,8 +356,7 @@ pub(crate) fn read(path: &Path) -> Result<Vec<(String, SignRecord)>, IoError> {
     let columns: Vec<String> = conn
         .prepare(&format!("PRAGMA table_info(\"{LAYER}\")"))
         .and_then(|mut st| {
-            st.query_map([], |r| r.get::<_, String>(1))?
-                .collect::<Result<Vec<_>, _>>()
+            st.query_map([], |r| r.get::<_, String>(1))?.collect::<Result<Vec<_>, _>>()
         })
         .map_err(sql_err)?;
     let has = |c: &str| columns.iter().any(|x| x.eq_ignore_ascii_case(c));
@@ -411,11 +377,7 @@ pub(crate) fn read(path: &Path) -> Result<Vec<(String, SignRecord)>, IoError> {
         ));
     }
     let optional = |c: &str| {
-        if has(c) {
-            format!("\"{c}\"")
-        } else {
-            "NULL".to_owned()
-        }
+        if has(c) { format!("\"{c}\"") } else { "NULL".to_owned() }
     };
     // `rowid` is the feature table's INTEGER PRIMARY KEY (`fid`), whatever its name.
     let sql = format!(
@@ -444,8 +406,7 @@ pub(crate) fn read(path: &Path) -> Result<Vec<(String, SignRecord)>, IoError> {
 
 fn read_row(row: &rusqlite::Row<'_>, id: Option<String>) -> Result<RawSign, String> {
     let column = |i: usize, name: &str| -> Result<rusqlite::types::Value, String> {
-        row.get::<_, rusqlite::types::Value>(i)
-            .map_err(|e| format!("field `{name}`: {e}"))
+        row.get::<_, rusqlite::types::Value>(i).map_err(|e| format!("field `{name}`: {e}"))
     };
     use rusqlite::types::Value;
     let real = |i: usize, name: &str| -> Result<Option<f64>, String> {
@@ -546,11 +507,7 @@ mod tests {
         assert!(decode_point(b"XX\0\x01\xe6\x10\0\0").is_err());
         let mut line = encode_point_z(0.0, 0.0, 0.0);
         line[9] = 2; // LineString
-        assert!(
-            decode_point(&line)
-                .unwrap_err()
-                .contains("expected a Point")
-        );
+        assert!(decode_point(&line).unwrap_err().contains("expected a Point"));
         let truncated = &encode_point_z(0.0, 0.0, 0.0)[..20];
         assert!(decode_point(truncated).is_err());
         let mut other_srs = encode_point_z(0.0, 0.0, 0.0);

@@ -15,10 +15,7 @@ impl GridIndex {
     pub(crate) fn new(cell_m: f64, points: impl IntoIterator<Item = (f64, f64)>) -> Self {
         let mut cells: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
         for (i, (e, n)) in points.into_iter().enumerate() {
-            cells
-                .entry((cell_coord(e, cell_m), cell_coord(n, cell_m)))
-                .or_default()
-                .push(i);
+            cells.entry((cell_coord(e, cell_m), cell_coord(n, cell_m))).or_default().push(i);
         }
         Self { cell_m, cells }
     }

@@ -200,9 +200,7 @@ impl Facing {
     /// assert_eq!(Facing::PerpendicularToRoad.yaw_deg(), None);
     /// ```
     pub fn from_yaw_deg(yaw_deg: f64) -> Self {
-        Facing::Yaw {
-            yaw_rad: wrap_deg(yaw_deg).to_radians(),
-        }
+        Facing::Yaw { yaw_rad: wrap_deg(yaw_deg).to_radians() }
     }
 
     /// A yaw given in radians counter-clockwise from East, normalised to (-π, π].
@@ -213,9 +211,7 @@ impl Facing {
     /// assert!((f.yaw_rad().unwrap() - std::f64::consts::PI).abs() < 1e-12);
     /// ```
     pub fn from_yaw_rad(yaw_rad: f64) -> Self {
-        Facing::Yaw {
-            yaw_rad: wrap_rad(yaw_rad),
-        }
+        Facing::Yaw { yaw_rad: wrap_rad(yaw_rad) }
     }
 
     /// The yaw in radians, or `None` for [`Facing::PerpendicularToRoad`].
@@ -322,10 +318,9 @@ impl SignRecord {
                 self.height_m
             ));
         }
-        for (name, v) in [
-            ("code_width_m", self.code_width_m),
-            ("code_height_m", self.code_height_m),
-        ] {
+        for (name, v) in
+            [("code_width_m", self.code_width_m), ("code_height_m", self.code_height_m)]
+        {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!(
                     "field `{name}`: must be a finite size in metres > 0, got {v}"
@@ -341,11 +336,7 @@ impl SignRecord {
             self.facing = Facing::from_yaw_rad(yaw_rad);
         }
         let trimmed = self.sign_type.trim();
-        self.sign_type = if trimmed.is_empty() {
-            default_sign_type()
-        } else {
-            trimmed.to_owned()
-        };
+        self.sign_type = if trimmed.is_empty() { default_sign_type() } else { trimmed.to_owned() };
         Ok(self)
     }
 }
@@ -427,10 +418,7 @@ pub struct SignDatabaseOptions {
 
 impl Default for SignDatabaseOptions {
     fn default() -> Self {
-        Self {
-            origin: Origin::Centroid,
-            grid_cell_m: DEFAULT_GRID_CELL_M,
-        }
+        Self { origin: Origin::Centroid, grid_cell_m: DEFAULT_GRID_CELL_M }
     }
 }
 
@@ -561,10 +549,7 @@ impl SignDatabase {
         options: &SignDatabaseOptions,
     ) -> Result<Self, IoError> {
         let path = path.as_ref();
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase);
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
         let located = match ext.as_deref() {
             Some("geojson" | "json") => geojson_fmt::parse(path, &read_text(path)?)?,
             Some("csv") => csv_fmt::parse(path, &read_text(path)?)?,
@@ -578,9 +563,7 @@ impl SignDatabase {
             }
         };
         if located.is_empty() {
-            return Err(IoError::EmptySignDatabase {
-                path: path.to_path_buf(),
-            });
+            return Err(IoError::EmptySignDatabase { path: path.to_path_buf() });
         }
         Self::build(path, located, options)
     }
@@ -644,9 +627,7 @@ impl SignDatabase {
 
     fn build_non_empty(path: &Path, located: Vec<(String, SignRecord)>) -> Result<Self, IoError> {
         if located.is_empty() {
-            return Err(IoError::EmptySignDatabase {
-                path: path.to_path_buf(),
-            });
+            return Err(IoError::EmptySignDatabase { path: path.to_path_buf() });
         }
         Self::build(path, located, &SignDatabaseOptions::default())
     }
@@ -670,9 +651,8 @@ impl SignDatabase {
         let mut locations: Vec<String> = Vec::with_capacity(located.len());
         let mut by_id = HashMap::with_capacity(located.len());
         for (location, record) in located {
-            let record = record
-                .validated()
-                .map_err(|message| signs_error(path, &location, message))?;
+            let record =
+                record.validated().map_err(|message| signs_error(path, &location, message))?;
             match by_id.entry(record.id.clone()) {
                 Entry::Occupied(first) => {
                     return Err(signs_error(
@@ -711,28 +691,13 @@ impl SignDatabase {
                 .iter()
                 .map(|r| {
                     let [east_m, north_m, up_m] = frame.enu_of(r.lat_deg, r.lon_deg, r.height_m);
-                    Enu {
-                        east_m,
-                        north_m,
-                        up_m,
-                    }
+                    Enu { east_m, north_m, up_m }
                 })
                 .collect(),
             None => Vec::new(),
         };
-        let grid = GridIndex::new(
-            options.grid_cell_m,
-            enu.iter().map(|p| (p.east_m, p.north_m)),
-        );
-        Ok(Self {
-            records,
-            enu,
-            by_id,
-            origin,
-            frame,
-            grid,
-            options: *options,
-        })
+        let grid = GridIndex::new(options.grid_cell_m, enu.iter().map(|p| (p.east_m, p.north_m)));
+        Ok(Self { records, enu, by_id, origin, frame, grid, options: *options })
     }
 
     /// Number of signs.
@@ -806,10 +771,8 @@ impl SignDatabase {
     }
 
     fn index_of(&self, id: &str) -> Option<usize> {
-        let is_normal = !id.is_empty()
-            && id
-                .bytes()
-                .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b));
+        let is_normal =
+            !id.is_empty() && id.bytes().all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b));
         if is_normal {
             self.by_id.get(id).copied()
         } else {
@@ -839,11 +802,7 @@ impl SignDatabase {
     pub fn to_enu(&self, lat_deg: f64, lon_deg: f64, height_m: f64) -> Option<Enu> {
         self.frame.map(|f| {
             let [east_m, north_m, up_m] = f.enu_of(lat_deg, lon_deg, height_m);
-            Enu {
-                east_m,
-                north_m,
-                up_m,
-            }
+            Enu { east_m, north_m, up_m }
         })
     }
 
@@ -864,10 +823,7 @@ impl SignDatabase {
     /// # Ok::<(), infraloc_io::IoError>(())
     /// ```
     pub fn within(&self, east_m: f64, north_m: f64, radius_m: f64) -> Vec<&SignRecord> {
-        self.nearby(east_m, north_m, radius_m)
-            .into_iter()
-            .map(|h| h.record)
-            .collect()
+        self.nearby(east_m, north_m, radius_m).into_iter().map(|h| h.record).collect()
     }
 
     /// Like [`SignDatabase::within`], for a WGS84 query point (projected at
@@ -884,10 +840,7 @@ impl SignDatabase {
     /// # Ok::<(), infraloc_io::IoError>(())
     /// ```
     pub fn within_geodetic(&self, lat_deg: f64, lon_deg: f64, radius_m: f64) -> Vec<&SignRecord> {
-        self.nearby_geodetic(lat_deg, lon_deg, radius_m)
-            .into_iter()
-            .map(|h| h.record)
-            .collect()
+        self.nearby_geodetic(lat_deg, lon_deg, radius_m).into_iter().map(|h| h.record).collect()
     }
 
     /// Like [`SignDatabase::within`], also returning each sign's ENU position
@@ -912,11 +865,7 @@ impl SignDatabase {
             let enu = self.enu[i];
             let distance_m = enu.horizontal_distance_to(east_m, north_m);
             if distance_m <= radius_m {
-                hits.push(SignHit {
-                    record: &self.records[i],
-                    enu,
-                    distance_m,
-                });
+                hits.push(SignHit { record: &self.records[i], enu, distance_m });
             }
         };
         if radius_m.is_finite() {
@@ -925,9 +874,7 @@ impl SignDatabase {
             (0..self.records.len()).for_each(&mut consider);
         }
         hits.sort_by(|a, b| {
-            a.distance_m
-                .total_cmp(&b.distance_m)
-                .then_with(|| a.record.id.cmp(&b.record.id))
+            a.distance_m.total_cmp(&b.distance_m).then_with(|| a.record.id.cmp(&b.record.id))
         });
         hits
     }
@@ -974,10 +921,7 @@ pub(crate) fn locate(base: &str, id: Option<&str>) -> String {
 }
 
 fn read_text(path: &Path) -> Result<String, IoError> {
-    std::fs::read_to_string(path).map_err(|source| IoError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    std::fs::read_to_string(path).map_err(|source| IoError::Io { path: path.to_path_buf(), source })
 }
 
 fn check_origin(o: &GeodeticPosition) -> Result<(), IoError> {
@@ -1010,11 +954,7 @@ fn centroid(records: &[SignRecord]) -> Option<GeodeticPosition> {
         h += r.height_m;
     }
     let lon = wrap_deg(first.lon_deg + dlon / n);
-    Some(GeodeticPosition {
-        lat_deg: (lat / n).clamp(-90.0, 90.0),
-        lon_deg: lon,
-        height_m: h / n,
-    })
+    Some(GeodeticPosition { lat_deg: (lat / n).clamp(-90.0, 90.0), lon_deg: lon, height_m: h / n })
 }
 
 /// The collected fields of one record before defaults and checks.

@@ -1,0 +1,211 @@
+//! Evaluation against ground truth: errors split along the true heading, RMSE, NEES with its
+//! chi-square band, and the posterior Cramer-Rao bound (PCRB) recursion.
+//!
+//! `e = p_est - p_true`; `e_long = e . (cos psi, sin psi)`, `e_lat = e . (-sin psi, cos psi)` with
+//! psi the *true* yaw (DESIGN.md 2).
+
+use crate::assoc::nees_mean_band;
+use crate::gaussian::{Gaussian, Matrix, Vector};
+use crate::stream::TruthState;
+use crate::time::Timestamp;
+
+/// Longitudinal and lateral error of an estimated position against the truth, m.
+///
+/// ```
+/// use infraloc_core::metrics::long_lat_error;
+/// // Truth heading North; the estimate is 1 m north and 0.5 m east of the truth.
+/// let (lon, lat) = long_lat_error(0.5, 1.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2);
+/// assert!((lon - 1.0).abs() < 1e-12 && (lat + 0.5).abs() < 1e-12); // east is to the right
+/// ```
+pub fn long_lat_error(
+    x_est: f64,
+    y_est: f64,
+    x_true: f64,
+    y_true: f64,
+    yaw_true: f64,
+) -> (f64, f64) {
+    let (ex, ey) = (x_est - x_true, y_est - y_true);
+    let (s, c) = yaw_true.sin_cos();
+    (ex * c + ey * s, -ex * s + ey * c)
+}
+
+/// Linear interpolation of the truth at `t` (yaw interpolated on the circle); `None` outside
+/// the truth's time span. `truth` must be sorted by time.
+pub fn interpolate_truth(truth: &[TruthState], t: Timestamp) -> Option<TruthState> {
+    let i = truth.partition_point(|s| s.stamp < t);
+    if i < truth.len() && truth[i].stamp == t {
+        return Some(truth[i]);
+    }
+    if i == 0 || i >= truth.len() {
+        return None;
+    }
+    let (a, b) = (&truth[i - 1], &truth[i]);
+    let span = b.stamp.secs_since(a.stamp);
+    if span <= 0.0 {
+        return Some(*a);
+    }
+    let w = t.secs_since(a.stamp) / span;
+    let lerp = |p: f64, q: f64| p + w * (q - p);
+    let dyaw = crate::angle::wrap_angle(b.yaw_rad - a.yaw_rad);
+    Some(TruthState {
+        stamp: t,
+        x_m: lerp(a.x_m, b.x_m),
+        y_m: lerp(a.y_m, b.y_m),
+        yaw_rad: crate::angle::wrap_angle(a.yaw_rad + w * dyaw),
+        speed_mps: lerp(a.speed_mps, b.speed_mps),
+        yaw_rate_radps: lerp(a.yaw_rate_radps, b.yaw_rate_radps),
+    })
+}
+
+/// Error statistics of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct ErrorStats {
+    /// Estimates compared.
+    pub samples: usize,
+    /// Longitudinal RMSE, m.
+    pub rmse_long_m: f64,
+    /// Lateral RMSE, m.
+    pub rmse_lat_m: f64,
+    /// Largest |longitudinal error|, m.
+    pub max_long_m: f64,
+    /// Largest |lateral error|, m.
+    pub max_lat_m: f64,
+    /// Mean position NEES (2 dof).
+    pub nees_mean: f64,
+    /// Two-sided 95 % band of the mean NEES for this many samples, assuming independent samples
+    /// (time-correlated errors make the true band wider).
+    pub nees_band: (f64, f64),
+}
+
+/// Accumulates errors of position estimates `[x, y]` (with their 2x2 covariance) against truth.
+#[derive(Debug, Clone, Default)]
+pub struct ErrorAccumulator {
+    n: usize,
+    se_long: f64,
+    se_lat: f64,
+    max_long: f64,
+    max_lat: f64,
+    nees: f64,
+    nees_n: usize,
+}
+
+impl ErrorAccumulator {
+    /// Adds one estimate (position in ENU m, its covariance) against the truth at the same time.
+    pub fn add(&mut self, x: f64, y: f64, cov_xy: &Matrix<2, 2>, truth: &TruthState) {
+        let (el, et) = long_lat_error(x, y, truth.x_m, truth.y_m, truth.yaw_rad);
+        self.n += 1;
+        self.se_long += el * el;
+        self.se_lat += et * et;
+        self.max_long = self.max_long.max(el.abs());
+        self.max_lat = self.max_lat.max(et.abs());
+        let g = Gaussian { mean: Vector::<2>::new(x, y), cov: *cov_xy };
+        if let Ok(v) = g.nees(&Vector::<2>::new(truth.x_m, truth.y_m), &[]) {
+            self.nees += v;
+            self.nees_n += 1;
+        }
+    }
+
+    /// The statistics so far.
+    pub fn stats(&self) -> ErrorStats {
+        let n = self.n.max(1) as f64;
+        let k = self.nees_n.max(1);
+        ErrorStats {
+            samples: self.n,
+            rmse_long_m: (self.se_long / n).sqrt(),
+            rmse_lat_m: (self.se_lat / n).sqrt(),
+            max_long_m: self.max_long,
+            max_lat_m: self.max_lat,
+            nees_mean: self.nees / k as f64,
+            nees_band: nees_mean_band(2, k, 0.95).unwrap_or((f64::NAN, f64::NAN)),
+        }
+    }
+}
+
+/// One step of the posterior Cramer-Rao bound recursion (Tichavsky, Muravchik & Nehorai 1998)
+/// for additive Gaussian process noise, `x_{k+1} = f(x_k) + w`, `w ~ N(0, Q)`:
+///
+/// `J_{k+1} = D22 - D21 (J_k + D11)^-1 D12` with `D11 = F^T Q^-1 F`, `D12 = -F^T Q^-1`,
+/// `D22 = Q^-1 + sum_i q_i H_i^T R_i^-1 H_i`,
+///
+/// evaluated along the true trajectory. Missed detections use the information-reduction-factor
+/// form: each possible measurement `i` contributes with its detection probability `q_i`
+/// (exact for measurement-origin-certain detections). Returns `None` when Q or
+/// `J_k + D11` is singular.
+///
+/// ```
+/// use infraloc_core::gaussian::Matrix;
+/// use infraloc_core::metrics::pcrb_step;
+/// // Random walk x_{k+1} = x_k + w, w ~ N(0, 1), measured with variance 1, always detected:
+/// // the bound converges to the steady-state KF posterior variance (sqrt(5) - 1) / 2.
+/// let mut j = Matrix::<1, 1>::new(1.0);
+/// let one = Matrix::<1, 1>::new(1.0);
+/// for _ in 0..50 {
+///     let info = one; // H^T R^-1 H
+///     j = pcrb_step(&j, &one, &one, &info).unwrap();
+/// }
+/// assert!((1.0 / j[(0, 0)] - (5f64.sqrt() - 1.0) / 2.0).abs() < 1e-9);
+/// ```
+pub fn pcrb_step<const N: usize>(
+    j: &Matrix<N, N>,
+    f: &Matrix<N, N>,
+    q: &Matrix<N, N>,
+    measurement_info: &Matrix<N, N>,
+) -> Option<Matrix<N, N>> {
+    let q_inv = q.cholesky()?.inverse();
+    let d11 = f.transpose() * q_inv * f;
+    let d12 = -(f.transpose() * q_inv);
+    let d22 = q_inv + measurement_info;
+    let m = (j + d11).cholesky()?;
+    let next = d22 - d12.transpose() * m.solve(&d12);
+    Some((next + next.transpose()) * 0.5)
+}
+
+/// The information `q H^T R^-1 H` of one possible measurement with detection probability `q`.
+pub fn measurement_information<const N: usize, const M: usize>(
+    h: &Matrix<M, N>,
+    r: &Matrix<M, M>,
+    detection_probability: f64,
+) -> Option<Matrix<N, N>> {
+    let c = r.cholesky()?;
+    Some(h.transpose() * c.solve(h) * detection_probability)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ts(x: f64, yaw: f64, t: i64) -> TruthState {
+        TruthState {
+            stamp: Timestamp::from_nanos(t),
+            x_m: x,
+            y_m: 0.0,
+            yaw_rad: yaw,
+            speed_mps: 1.0,
+            yaw_rate_radps: 0.0,
+        }
+    }
+
+    #[test]
+    fn interpolation_handles_ends_and_wraps_yaw() {
+        let truth = [ts(0.0, 3.1, 0), ts(10.0, -3.1, 10)];
+        let mid = interpolate_truth(&truth, Timestamp::from_nanos(5)).unwrap();
+        assert!((mid.x_m - 5.0).abs() < 1e-12);
+        assert!(mid.yaw_rad.abs() > 3.1); // across +-pi, not through 0
+        assert!(interpolate_truth(&truth, Timestamp::from_nanos(11)).is_none());
+        assert!(interpolate_truth(&truth, Timestamp::from_nanos(-1)).is_none());
+    }
+
+    #[test]
+    fn accumulator_rmse_and_nees() {
+        let mut acc = ErrorAccumulator::default();
+        let t = ts(0.0, 0.0, 0);
+        acc.add(1.0, 0.0, &Matrix::<2, 2>::identity(), &t);
+        acc.add(-1.0, 2.0, &Matrix::<2, 2>::identity(), &t);
+        let s = acc.stats();
+        assert_eq!(s.samples, 2);
+        assert!((s.rmse_long_m - 1.0).abs() < 1e-12);
+        assert!((s.rmse_lat_m - 2f64.sqrt()).abs() < 1e-12);
+        assert!((s.nees_mean - 3.0).abs() < 1e-12);
+        assert!(s.nees_band.0 < 2.0 && s.nees_band.1 > 2.0);
+    }
+}
