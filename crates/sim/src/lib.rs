@@ -1,1 +1,62 @@
-//! placeholder
+//! # infraloc-sim
+//!
+//! A seeded, deterministic scenario simulator that produces **the same frame stream a real log
+//! would** ([`SensorFrame`]s from a sign camera, an FMCW radar, the CAN bus and an IMU, in arrival
+//! order), plus the ground truth ([`TruthState`] at `truth_rate_hz`) and the sign database
+//! ([`SignLandmark`]s in ENU, with the WGS84 origin so a WGS84 database can be written).
+//!
+//! Same scenario + same seed gives bit-identical output.
+//!
+//! - A scenario is a TOML file ([`config`] documents every key; `crates/sim/scenarios/README.md`
+//!   is a commented reference). Load it with [`Scenario::from_toml_str`], [`Scenario::from_path`]
+//!   or [`Scenario::embedded`] (see [`embedded_scenarios`]).
+//! - [`simulate`] runs it to completion into a [`SimOutput`]; [`Simulation`] is the same thing as
+//!   a lazy iterator of [`LoggedFrame`]s.
+//!
+//! What is modelled (details in each module):
+//! - the true motion: a kinematic bicycle following the lane centre (pure pursuit), from rest,
+//!   with acceleration, cruise, lane changes; CAN and IMU are derived from it exactly;
+//! - the sign camera: pinhole projection of the code's corners, 1 px edge noise, decoding
+//!   limits, misreads;
+//! - the radar (TI AWR1843-like): radar equation with incidence-dependent sign RCS (flat plate vs
+//!   trihedral retro-reflector), Swerling-I detection, SNR- and FOV-dependent noise, several
+//!   points per target and tracker objects, clutter, false alarms, other cars, and the speed
+//!   effects of the thesis' Appendix A (Doppler error growing with speed, detections thinning
+//!   out at 30-40 mph, Doppler aliasing above the chirp's unambiguous speed);
+//! - latency / jitter (frames out of stamp order) and sensor dropouts.
+//!
+//! ```
+//! use infraloc_core::stream::FrameData;
+//! use infraloc_sim::{Scenario, simulate};
+//!
+//! let scenario = Scenario::embedded("passive-20mph").unwrap().with_seed(1);
+//! let out = simulate(&scenario);
+//! let radar_frames = out
+//!     .frames
+//!     .iter()
+//!     .filter(|f| matches!(f.data, FrameData::RadarObjects(_)))
+//!     .count();
+//! assert!(radar_frames > 100);
+//! assert!(out.truth.windows(2).all(|w| w[0].stamp < w[1].stamp));
+//! ```
+//!
+//! [`SensorFrame`]: infraloc_core::stream::SensorFrame
+//! [`TruthState`]: infraloc_core::stream::TruthState
+//! [`SignLandmark`]: infraloc_core::stream::SignLandmark
+
+#![deny(missing_docs)]
+
+pub mod config;
+mod error;
+mod rng;
+mod road;
+mod scenario;
+mod sensors;
+mod sim;
+mod trajectory;
+mod world;
+
+pub use config::ScenarioConfig;
+pub use error::SimError;
+pub use scenario::{Scenario, embedded_scenarios};
+pub use sim::{LogInfo, LoggedFrame, SimOutput, Simulation, simulate};

@@ -1,0 +1,437 @@
+//! The FMCW radar (TI AWR1843-like, DESIGN.md 5; speed effects of thesis Appendix A).
+//!
+//! Per frame, every physical target in the field of view (signs, stationary clutter, other cars)
+//! gets an SNR from the radar equation
+//! `snr_db = snr_1m_0dbsm_db + rcs_dbsm - 40 log10(range) - edge_loss_db (az / half_fov)^2`,
+//! where a sign's RCS depends on its incidence angle ([`crate::world::sign_rcs_dbsm`]).
+//! It is detected with the Swerling-I probability `pfa^(1 / (1 + snr))` times a speed factor that
+//! falls from 1 to `pd_high_speed_factor` around `pd_speed_knee_mps` (Appendix A.2: detections
+//! thin out at 30-40 mph). A detected target gives `1 + Poisson(points_per_10db * (snr - snr50) /
+//! 10)` points (at most `max_points_per_target`) spread over its physical extent; its range,
+//! azimuth and Doppler errors are one common draw per target and frame (so a cluster centroid is
+//! not more accurate than the floors) plus half as much per point. Sigmas:
+//! `(floor + per_mps * v) * sqrt(1 + knee / snr)`, the azimuth also divided by cos(az) (the beam
+//! widens towards the edge of the field of view). The Doppler grows with ego speed (Appendix
+//! A.3's velocity error) and wraps at the chirp's maximum unambiguous speed. Poisson false alarms
+//! are spread uniformly in range, azimuth and Doppler.
+//!
+//! Range is the ground-plane range (the driver's x-y point), azimuth is counter-clockwise from the
+//! boresight, range rate is positive receding. The `RadarObjects` output is the per-target
+//! centroid (Cartesian mean) of its points, with a track id that is kept while the target keeps
+//! being detected and renewed after a gap longer than `track_timeout_s`; false alarms appear as
+//! points only.
+
+use infraloc_core::stream::{FrameData, RadarObject, RadarPoint, SensorFrame, SensorId};
+
+use super::{Arrived, Clock, SensorPose, sensor_pose};
+use crate::config::{RadarConfig, RadarOutput};
+use crate::rng::{self, SimRng};
+use crate::world::{World, sign_rcs_dbsm};
+
+/// A physical radar target at one instant.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Target {
+    /// ENU position (z above the ground), m.
+    pub pos: [f64; 3],
+    /// ENU velocity, m/s.
+    pub vel: [f64; 2],
+    /// RCS towards the radar, dBsm.
+    pub rcs_dbsm: f64,
+    /// Extent over which its points spread, m.
+    pub extent: f64,
+    /// Yaw of that extent, rad.
+    pub axis_yaw: f64,
+}
+
+/// Geometry of a point seen from the radar.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Polar {
+    pub range: f64,
+    pub range3: f64,
+    pub az: f64,
+    pub el: f64,
+    pub rdot: f64,
+}
+
+pub(crate) fn polar(pose: &SensorPose, p: [f64; 3], vel: [f64; 2]) -> Polar {
+    let dx = p[0] - pose.pos[0];
+    let dy = p[1] - pose.pos[1];
+    let dz = p[2] - pose.pos[2];
+    let range = (dx * dx + dy * dy).sqrt().max(1e-9);
+    let (s, c) = pose.yaw.sin_cos();
+    let xs = c * dx + s * dy;
+    let ys = -s * dx + c * dy;
+    let rdot = ((vel[0] - pose.vel[0]) * dx + (vel[1] - pose.vel[1]) * dy) / range;
+    Polar {
+        range,
+        range3: (range * range + dz * dz).sqrt(),
+        az: ys.atan2(xs),
+        el: dz.atan2(range),
+        rdot,
+    }
+}
+
+/// The measurement model (everything but the clock and the id bookkeeping).
+#[derive(Debug, Clone)]
+pub(crate) struct RadarModel {
+    pub cfg: RadarConfig,
+    half_fov: f64,
+    half_vfov: f64,
+    /// SNR (dB) at which the Swerling-I detection probability is 0.5.
+    pub snr50_db: f64,
+    knee_lin: f64,
+}
+
+/// Wraps a radial speed into [-vmax, vmax) (no-op for vmax == 0).
+pub(crate) fn alias(x: f64, vmax: f64) -> f64 {
+    if vmax > 0.0 {
+        x - 2.0 * vmax * ((x + vmax) / (2.0 * vmax)).floor()
+    } else {
+        x
+    }
+}
+
+impl RadarModel {
+    pub(crate) fn new(cfg: &RadarConfig) -> Self {
+        let ln_pfa = cfg.pfa.ln();
+        RadarModel {
+            half_fov: 0.5 * cfg.hfov_deg.to_radians(),
+            half_vfov: 0.5 * cfg.vfov_deg.to_radians(),
+            snr50_db: 10.0 * (ln_pfa / 0.5f64.ln() - 1.0).log10(),
+            knee_lin: 10f64.powf(cfg.low_snr_knee_db / 10.0),
+            cfg: cfg.clone(),
+        }
+    }
+
+    /// Whether a point is inside the field of view and the range window.
+    pub(crate) fn in_view(&self, g: &Polar) -> bool {
+        g.range >= self.cfg.min_range_m
+            && g.range <= self.cfg.max_range_m
+            && g.az.abs() <= self.half_fov
+            && g.el.abs() <= self.half_vfov
+    }
+
+    /// Mean SNR of a target of `rcs_dbsm` at geometry `g`, dB.
+    pub(crate) fn snr_db(&self, g: &Polar, rcs_dbsm: f64) -> f64 {
+        self.cfg.snr_1m_0dbsm_db + rcs_dbsm
+            - 40.0 * g.range3.max(0.5).log10()
+            - self.cfg.edge_loss_db * (g.az / self.half_fov).powi(2)
+    }
+
+    /// Detection-probability factor at ego speed `v` (Appendix A.2).
+    pub(crate) fn speed_factor(&self, v: f64) -> f64 {
+        let c = &self.cfg;
+        1.0 - (1.0 - c.pd_high_speed_factor)
+            / (1.0 + (-(v - c.pd_speed_knee_mps) / c.pd_speed_width_mps).exp())
+    }
+
+    /// Detection probability of a target with mean SNR `snr_db` at ego speed `v`.
+    pub(crate) fn pd(&self, snr_db: f64, v: f64) -> f64 {
+        let snr = 10f64.powf(snr_db / 10.0);
+        (self.cfg.pfa.ln() / (1.0 + snr)).exp() * self.speed_factor(v)
+    }
+
+    /// 1-sigma (range m, azimuth rad, Doppler m/s) of a target with SNR `snr_db` at azimuth `az`
+    /// seen at ego speed `v`.
+    pub(crate) fn sigmas(&self, snr_db: f64, az: f64, v: f64) -> (f64, f64, f64) {
+        let c = &self.cfg;
+        let low = (1.0 + self.knee_lin / 10f64.powf(snr_db / 10.0)).sqrt();
+        let v = v.abs();
+        (
+            (c.range_sigma_m + c.range_sigma_per_mps * v) * low,
+            c.azimuth_sigma_deg.to_radians() * low / az.cos().max(0.2),
+            (c.doppler_sigma_mps + c.doppler_sigma_per_mps * v) * low,
+        )
+    }
+
+    /// Draws the detection and points of one target (`None` when missed or out of view).
+    pub(crate) fn observe(
+        &self,
+        pose: &SensorPose,
+        ego_speed: f64,
+        t: &Target,
+        rng: &mut SimRng,
+    ) -> Option<Vec<RadarPoint>> {
+        let g = polar(pose, t.pos, t.vel);
+        if !self.in_view(&g) {
+            return None;
+        }
+        let snr_db = self.snr_db(&g, t.rcs_dbsm);
+        if !rng::chance(rng, self.pd(snr_db, ego_speed)) {
+            return None;
+        }
+        let (sr, sa, sd) = self.sigmas(snr_db, g.az, ego_speed);
+        let (er, ea, ed) = (
+            rng::normal(rng, sr),
+            rng::normal(rng, sa),
+            rng::normal(rng, sd),
+        );
+        let extra = rng::poisson(
+            rng,
+            self.cfg.points_per_10db * ((snr_db - self.snr50_db) / 10.0).max(0.0),
+        );
+        let n = (1 + extra).min(self.cfg.max_points_per_target);
+        let (ax, ay) = (t.axis_yaw.cos(), t.axis_yaw.sin());
+        let mut pts = Vec::with_capacity(n as usize);
+        for i in 0..n {
+            let u = if n == 1 {
+                0.0
+            } else {
+                (rng::uniform(rng) - 0.5) * t.extent
+            };
+            let p = [t.pos[0] + u * ax, t.pos[1] + u * ay, t.pos[2]];
+            let gp = polar(pose, p, t.vel);
+            pts.push(RadarPoint {
+                range_m: (gp.range + er + rng::normal(rng, 0.5 * sr)).max(0.0),
+                azimuth_rad: gp.az + ea + rng::normal(rng, 0.5 * sa),
+                range_rate_mps: alias(
+                    gp.rdot + ed + rng::normal(rng, 0.5 * sd),
+                    self.cfg.max_unambiguous_speed_mps,
+                ),
+                snr_db: snr_db + rng::normal(rng, self.cfg.snr_sigma_db) - 2.0 * i as f64,
+            });
+        }
+        Some(pts)
+    }
+
+    /// Random false alarms of one frame.
+    pub(crate) fn false_alarms(&self, rng: &mut SimRng) -> Vec<RadarPoint> {
+        let c = &self.cfg;
+        let n = rng::poisson(rng, c.false_alarms_per_frame);
+        let vspan = if c.max_unambiguous_speed_mps > 0.0 {
+            c.max_unambiguous_speed_mps
+        } else {
+            30.0
+        };
+        (0..n)
+            .map(|_| RadarPoint {
+                range_m: c.min_range_m + rng::uniform(rng) * (c.max_range_m - c.min_range_m),
+                azimuth_rad: (2.0 * rng::uniform(rng) - 1.0) * self.half_fov,
+                range_rate_mps: (2.0 * rng::uniform(rng) - 1.0) * vspan,
+                snr_db: self.snr50_db - 3.0 * (1.0 - rng::uniform(rng)).ln(),
+            })
+            .collect()
+    }
+}
+
+/// Centroid of a target's points (Cartesian mean, as a clustering tracker reports).
+fn centroid(pts: &[RadarPoint]) -> RadarPoint {
+    let n = pts.len() as f64;
+    let (mut x, mut y, mut rd, mut snr) = (0.0, 0.0, 0.0, f64::NEG_INFINITY);
+    for p in pts {
+        x += p.range_m * p.azimuth_rad.cos();
+        y += p.range_m * p.azimuth_rad.sin();
+        rd += p.range_rate_mps;
+        snr = snr.max(p.snr_db);
+    }
+    let (x, y) = (x / n, y / n);
+    RadarPoint {
+        range_m: (x * x + y * y).sqrt(),
+        azimuth_rad: y.atan2(x),
+        range_rate_mps: rd / n,
+        snr_db: snr,
+    }
+}
+
+pub(crate) struct RadarGen {
+    pub(crate) clock: Clock,
+    id: SensorId,
+    model: RadarModel,
+    rng: SimRng,
+    /// Per physical target (signs, then clutter, then cars): (track id, last detection time).
+    tracks: Vec<Option<(u32, f64)>>,
+    next_track: u32,
+}
+
+impl RadarGen {
+    pub(crate) fn new(cfg: &RadarConfig, end_s: f64, seed: u64) -> Self {
+        let tag = rng::stream::RADAR;
+        RadarGen {
+            clock: Clock::new(
+                cfg.rate_hz,
+                cfg.start_offset_s,
+                cfg.latency_s,
+                cfg.jitter_s,
+                &cfg.dropouts,
+                end_s,
+                seed,
+                tag,
+            ),
+            id: SensorId::new(cfg.name.clone()),
+            model: RadarModel::new(cfg),
+            rng: rng::rng_for(seed, tag),
+            tracks: Vec::new(),
+            next_track: 1,
+        }
+    }
+
+    /// All physical targets at time `t` seen from `pose`.
+    pub(crate) fn targets(world: &World, pose: &SensorPose, t: f64) -> Vec<Target> {
+        let mut out = Vec::with_capacity(world.signs.len() + world.clutter.len() + world.cars.len());
+        for s in &world.signs {
+            let inc = (pose.pos[1] - s.pos[1]).atan2(pose.pos[0] - s.pos[0]) - s.normal_yaw;
+            let inc = infraloc_core::angle::wrap_angle(inc);
+            out.push(Target {
+                pos: s.pos,
+                vel: [0.0, 0.0],
+                rcs_dbsm: sign_rcs_dbsm(&world.rcs, inc, s.retro),
+                extent: s.width,
+                axis_yaw: s.normal_yaw + std::f64::consts::FRAC_PI_2,
+            });
+        }
+        for c in &world.clutter {
+            out.push(Target {
+                pos: c.pos,
+                vel: [0.0, 0.0],
+                rcs_dbsm: c.rcs_dbsm,
+                extent: c.extent,
+                axis_yaw: c.axis_yaw,
+            });
+        }
+        for car in &world.cars {
+            let (p, v, h) = world.car_state(car, t);
+            out.push(Target {
+                pos: [p[0], p[1], car.height],
+                vel: v,
+                rcs_dbsm: car.rcs_dbsm,
+                extent: car.length,
+                axis_yaw: h,
+            });
+        }
+        out
+    }
+
+    pub(crate) fn step(&mut self, world: &World, out: &mut Vec<Arrived>) -> bool {
+        let Some((t, stamp, dropped)) = self.clock.tick() else {
+            return false;
+        };
+        if dropped {
+            return true;
+        }
+        let st = world.traj.sample(t);
+        let pose = sensor_pose(&st, &self.model.cfg.mount, world.cg_height);
+        let targets = Self::targets(world, &pose, t);
+        if self.tracks.len() < targets.len() {
+            self.tracks.resize(targets.len(), None);
+        }
+        let mut points = Vec::new();
+        let mut objects = Vec::new();
+        for (k, tg) in targets.iter().enumerate() {
+            let Some(pts) = self.model.observe(&pose, st.v, tg, &mut self.rng) else {
+                continue;
+            };
+            let id = match self.tracks[k] {
+                Some((id, last)) if t - last <= self.model.cfg.track_timeout_s + 1e-9 => id,
+                _ => {
+                    let id = self.next_track;
+                    self.next_track = self.next_track.wrapping_add(1);
+                    id
+                }
+            };
+            self.tracks[k] = Some((id, t));
+            objects.push(RadarObject {
+                id,
+                point: centroid(&pts),
+            });
+            points.extend(pts);
+        }
+        points.extend(self.model.false_alarms(&mut self.rng));
+        points.sort_by(|a, b| a.range_m.total_cmp(&b.range_m));
+        objects.sort_by(|a, b| a.point.range_m.total_cmp(&b.point.range_m));
+        let arrival = self.clock.arrival(stamp);
+        let output = self.model.cfg.output;
+        if matches!(output, RadarOutput::Points | RadarOutput::Both) {
+            out.push((
+                arrival,
+                SensorFrame {
+                    stamp,
+                    sensor: self.id.clone(),
+                    data: FrameData::RadarPoints(points),
+                },
+            ));
+        }
+        if matches!(output, RadarOutput::Objects | RadarOutput::Both) {
+            out.push((
+                arrival,
+                SensorFrame {
+                    stamp,
+                    sensor: self.id.clone(),
+                    data: FrameData::RadarObjects(objects),
+                },
+            ));
+        }
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> RadarModel {
+        RadarModel::new(&RadarConfig::default())
+    }
+
+    #[test]
+    fn aliasing_wraps_into_the_unambiguous_interval() {
+        assert_eq!(alias(5.0, 13.0), 5.0);
+        assert!((alias(-17.9, 13.0) - 8.1).abs() < 1e-12);
+        assert!((alias(14.0, 13.0) + 12.0).abs() < 1e-12);
+        assert_eq!(alias(-40.0, 0.0), -40.0);
+    }
+
+    #[test]
+    fn detection_law_and_speed_factor() {
+        let m = model();
+        assert!((m.pd(m.snr50_db, 0.0) - 0.5).abs() < 1e-3);
+        assert!(m.pd(40.0, 0.0) > 0.99 && m.pd(0.0, 0.0) < 1e-4);
+        assert!(m.speed_factor(10.0 * crate::config::MPH) > 0.99);
+        assert!(m.speed_factor(40.0 * crate::config::MPH) < 0.4);
+    }
+
+    #[test]
+    fn noise_floors_and_growth() {
+        let m = model();
+        let (r, a, d) = m.sigmas(60.0, 0.0, 0.0);
+        assert!((r - 0.10).abs() < 1e-3 && (a - 1f64.to_radians()).abs() < 1e-4);
+        assert!((d - 0.10).abs() < 1e-3);
+        let (r2, a2, d2) = m.sigmas(15.0, 50f64.to_radians(), 17.88);
+        assert!(r2 > r && a2 > 2.0 * a && d2 > 4.0 * d);
+    }
+
+    #[test]
+    fn point_noise_statistics_match_the_model() {
+        let m = model();
+        let pose = SensorPose {
+            pos: [0.0, 0.0, 1.0],
+            yaw: 0.0,
+            vel: [0.0, 0.0],
+        };
+        let tg = Target {
+            pos: [20.0, 0.0, 1.0],
+            vel: [0.0, 0.0],
+            rcs_dbsm: 15.0,
+            extent: 0.0,
+            axis_yaw: 0.0,
+        };
+        let g = polar(&pose, tg.pos, tg.vel);
+        let (sr, sa, sd) = m.sigmas(m.snr_db(&g, 15.0), 0.0, 0.0);
+        let mut rng = rng::rng_for(11, 5);
+        let (mut er, mut ea, mut ed, mut n) = (0.0, 0.0, 0.0, 0.0);
+        for _ in 0..20_000 {
+            if let Some(pts) = m.observe(&pose, 0.0, &tg, &mut rng) {
+                let p = pts[0];
+                er += (p.range_m - 20.0).powi(2);
+                ea += p.azimuth_rad.powi(2);
+                ed += p.range_rate_mps.powi(2);
+                n += 1.0;
+            }
+        }
+        // Per point: common + half as much independent => sigma * sqrt(1.25).
+        let k = 1.25f64.sqrt();
+        for (got, want) in [(er, sr), (ea, sa), (ed, sd)] {
+            let s = (got / n).sqrt();
+            assert!((s / (want * k) - 1.0).abs() < 0.03, "{s} vs {}", want * k);
+        }
+    }
+}

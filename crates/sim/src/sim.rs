@@ -1,0 +1,288 @@
+//! Running a scenario: the frame-stream iterator and the collected output.
+
+use std::cmp::{Ordering, Reverse};
+use std::collections::BinaryHeap;
+
+use infraloc_core::angle::wrap_angle;
+use infraloc_core::geo::Geodetic;
+use infraloc_core::stream::{SensorFrame, SensorId, SignLandmark, TruthState};
+use infraloc_core::time::Timestamp;
+
+use crate::scenario::Scenario;
+use crate::sensors::{Arrived, Generator, camera, can, imu, radar};
+use crate::world::World;
+
+/// What a real log carries besides its frames.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct LogInfo {
+    /// Scenario name.
+    pub scenario: String,
+    /// Seed the log was generated with.
+    pub seed: u64,
+    /// Start of the log (time 0).
+    pub start: Timestamp,
+    /// Time of the last sample (end of the vehicle's track or `duration_s`).
+    pub end: Timestamp,
+    /// The sensors that publish frames, in a fixed order.
+    pub sensors: Vec<SensorId>,
+}
+
+/// One frame as it arrived.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoggedFrame {
+    /// When the frame arrived (stamp + latency + jitter; equal to the stamp without latency).
+    pub received: Timestamp,
+    /// The frame (its `stamp` is the sample time).
+    pub frame: SensorFrame,
+}
+
+/// The whole output of [`simulate`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimOutput {
+    /// WGS84 origin of the ENU frame (to write a WGS84 sign database or geodetic truth).
+    pub origin: Geodetic,
+    /// Every sensor frame, in arrival order (ties: IMU, CAN speed, CAN steering, camera, radar,
+    /// then production order).
+    pub frames: Vec<SensorFrame>,
+    /// Arrival time of each frame (parallel to `frames`, non-decreasing).
+    pub received: Vec<Timestamp>,
+    /// Ground truth of the vehicle at `truth_rate_hz`.
+    pub truth: Vec<TruthState>,
+    /// The sign database (ENU; surveyed positions, unmapped signs left out).
+    pub signs: Vec<SignLandmark>,
+    /// Log metadata.
+    pub info: LogInfo,
+}
+
+impl SimOutput {
+    /// The frames of one sensor, in arrival order.
+    pub fn frames_of<'a>(&'a self, sensor: &'a str) -> impl Iterator<Item = &'a SensorFrame> + 'a {
+        self.frames.iter().filter(move |f| f.sensor.as_str() == sensor)
+    }
+
+    /// The frames with their arrival times.
+    pub fn logged(&self) -> impl Iterator<Item = (Timestamp, &SensorFrame)> + '_ {
+        self.received.iter().copied().zip(self.frames.iter())
+    }
+}
+
+struct Pending {
+    received: Timestamp,
+    gen_index: usize,
+    seq: u64,
+    frame: SensorFrame,
+}
+
+impl Pending {
+    fn key(&self) -> (Timestamp, usize, u64) {
+        (self.received, self.gen_index, self.seq)
+    }
+}
+
+impl PartialEq for Pending {
+    fn eq(&self, o: &Self) -> bool {
+        self.key() == o.key()
+    }
+}
+impl Eq for Pending {}
+impl PartialOrd for Pending {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Pending {
+    fn cmp(&self, o: &Self) -> Ordering {
+        self.key().cmp(&o.key())
+    }
+}
+
+/// A running simulation: an iterator over [`LoggedFrame`]s in arrival order, produced lazily
+/// (each sensor has its own random stream, so the lazy order does not change the output). The
+/// truth, the map and the origin are available from the start.
+///
+/// ```
+/// use infraloc_sim::{Scenario, Simulation};
+/// let scenario = Scenario::embedded("passive-40mph").unwrap();
+/// let mut sim = Simulation::new(&scenario);
+/// assert!(!sim.truth().is_empty() && sim.signs().len() == 8);
+/// let first = sim.next().unwrap();
+/// assert_eq!(first.received, first.frame.stamp); // no latency in this scenario
+/// ```
+pub struct Simulation {
+    world: World,
+    gens: Vec<Generator>,
+    heap: BinaryHeap<Reverse<Pending>>,
+    seq: u64,
+    scratch: Vec<Arrived>,
+    truth: Vec<TruthState>,
+    info: LogInfo,
+}
+
+impl Simulation {
+    /// Builds the world and the true trajectory of `scenario` and sets up its sensors.
+    pub fn new(scenario: &Scenario) -> Self {
+        let cfg = scenario.config();
+        let world = World::build(cfg);
+        let end = world.traj.end_time;
+        let seed = cfg.seed;
+        let mut gens = Vec::new();
+        let mut sensors = Vec::new();
+        if let Some(c) = &cfg.sensors.imu {
+            gens.push(Generator::Imu(imu::ImuGen::new(c, end, seed)));
+            sensors.push(SensorId::new(c.name.clone()));
+        }
+        if let Some(c) = &cfg.sensors.can {
+            gens.push(Generator::CanSpeed(can::CanSpeedGen::new(c, end, seed)));
+            gens.push(Generator::CanSteering(can::CanSteeringGen::new(c, end, seed)));
+            sensors.push(SensorId::new(c.name.clone()));
+        }
+        if let Some(c) = &cfg.sensors.sign_camera {
+            gens.push(Generator::Camera(camera::CameraGen::new(c, end, seed)));
+            sensors.push(SensorId::new(c.name.clone()));
+        }
+        if let Some(c) = &cfg.sensors.radar {
+            gens.push(Generator::Radar(Box::new(radar::RadarGen::new(c, end, seed))));
+            sensors.push(SensorId::new(c.name.clone()));
+        }
+        let n = (end * cfg.truth_rate_hz).floor() as u64;
+        let truth = (0..=n)
+            .map(|k| {
+                let t = k as f64 / cfg.truth_rate_hz;
+                let st = world.traj.sample(t);
+                TruthState {
+                    stamp: Timestamp::from_secs_f64(t),
+                    x_m: st.x,
+                    y_m: st.y,
+                    yaw_rad: wrap_angle(st.psi),
+                    speed_mps: st.v,
+                    yaw_rate_radps: st.r,
+                }
+            })
+            .collect();
+        let info = LogInfo {
+            scenario: cfg.name.clone(),
+            seed,
+            start: Timestamp::ZERO,
+            end: Timestamp::from_secs_f64(end),
+            sensors,
+        };
+        Simulation {
+            world,
+            gens,
+            heap: BinaryHeap::new(),
+            seq: 0,
+            scratch: Vec::new(),
+            truth,
+            info,
+        }
+    }
+
+    /// WGS84 origin of the ENU frame.
+    pub fn origin(&self) -> Geodetic {
+        self.world.origin
+    }
+
+    /// Ground truth at `truth_rate_hz`.
+    pub fn truth(&self) -> &[TruthState] {
+        &self.truth
+    }
+
+    /// The sign database (ENU).
+    pub fn signs(&self) -> &[SignLandmark] {
+        &self.world.map
+    }
+
+    /// Log metadata.
+    pub fn info(&self) -> &LogInfo {
+        &self.info
+    }
+}
+
+impl Iterator for Simulation {
+    type Item = LoggedFrame;
+
+    fn next(&mut self) -> Option<LoggedFrame> {
+        loop {
+            // The generator whose next frame could arrive first.
+            let mut best: Option<(Timestamp, usize)> = None;
+            for (i, g) in self.gens.iter().enumerate() {
+                if let Some(lb) = g.clock().lower_bound()
+                    && best.is_none_or(|(b, _)| lb < b)
+                {
+                    best = Some((lb, i));
+                }
+            }
+            if let Some(Reverse(top)) = self.heap.peek() {
+                // Every future frame of generator i has key >= (lb_i, i, _).
+                let ready = self
+                    .gens
+                    .iter()
+                    .enumerate()
+                    .all(|(i, g)| g.clock().lower_bound().is_none_or(|lb| (top.received, top.gen_index) < (lb, i)));
+                if ready {
+                    let Reverse(p) = self.heap.pop().expect("peeked");
+                    return Some(LoggedFrame {
+                        received: p.received,
+                        frame: p.frame,
+                    });
+                }
+            }
+            let (_, i) = best?;
+            self.scratch.clear();
+            self.gens[i].step(&self.world, &mut self.scratch);
+            for (received, frame) in self.scratch.drain(..) {
+                self.seq += 1;
+                self.heap.push(Reverse(Pending {
+                    received,
+                    gen_index: i,
+                    seq: self.seq,
+                    frame,
+                }));
+            }
+        }
+    }
+}
+
+/// Runs a scenario to the end: every frame in arrival order, the truth, the sign map.
+///
+/// ```
+/// use infraloc_core::stream::FrameData;
+/// use infraloc_sim::{Scenario, simulate};
+///
+/// let out = simulate(&Scenario::embedded("passive-40mph").unwrap().with_seed(7));
+/// assert_eq!(out.signs.len(), 8);
+/// assert!(out.received.windows(2).all(|w| w[0] <= w[1]));
+/// let detections: usize = out
+///     .frames
+///     .iter()
+///     .map(|f| match &f.data {
+///         FrameData::SignDetections(d) => d.len(),
+///         _ => 0,
+///     })
+///     .sum();
+/// assert!(detections > 100);
+/// // Same scenario and seed: bit-identical.
+/// assert_eq!(out, simulate(&Scenario::embedded("passive-40mph").unwrap().with_seed(7)));
+/// ```
+pub fn simulate(scenario: &Scenario) -> SimOutput {
+    let mut sim = Simulation::new(scenario);
+    let origin = sim.origin();
+    let truth = std::mem::take(&mut sim.truth);
+    let signs = sim.world.map.clone();
+    let info = sim.info.clone();
+    let mut frames = Vec::new();
+    let mut received = Vec::new();
+    for lf in sim {
+        received.push(lf.received);
+        frames.push(lf.frame);
+    }
+    SimOutput {
+        origin,
+        frames,
+        received,
+        truth,
+        signs,
+        info,
+    }
+}

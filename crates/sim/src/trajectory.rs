@@ -1,0 +1,292 @@
+//! The true vehicle motion: a kinematic bicycle (DESIGN.md 3) driven by a speed plan and a
+//! pure-pursuit lane follower, integrated at 500 Hz (midpoint rule, inputs linear over a step).
+//!
+//! Everything the sensors report is derived from this one trajectory: CAN speed is the bicycle
+//! speed `v` (of the centre of mass), the CAN steering-wheel angle is `delta * steering_ratio`, the
+//! IMU's yaw rate is `v sin(beta) / lr` and its specific force is the exact derivative of the
+//! bicycle's velocity. So the estimator's bicycle model is right on average.
+
+use crate::config::{ScenarioConfig, TrackConfig, VehicleConfig};
+use crate::road::Road;
+
+/// Internal integration step, s.
+pub(crate) const DT: f64 = 0.002;
+/// Road-wheel steering rate limit, rad/s (about 500 deg/s at the steering wheel).
+const STEER_RATE_MAX: f64 = 0.6;
+
+/// The vehicle's state at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct VehicleState {
+    /// Time, s.
+    pub t: f64,
+    /// Centre-of-mass ENU position, m.
+    pub x: f64,
+    /// Centre-of-mass ENU position, m.
+    pub y: f64,
+    /// Yaw, rad (continuous, not wrapped).
+    pub psi: f64,
+    /// Speed of the centre of mass, m/s.
+    pub v: f64,
+    /// Longitudinal acceleration dv/dt, m/s^2.
+    pub a: f64,
+    /// Road-wheel angle, rad.
+    pub delta: f64,
+    /// Slip angle at the centre of mass, rad.
+    pub beta: f64,
+    /// d beta / dt, rad/s.
+    pub beta_dot: f64,
+    /// Yaw rate, rad/s.
+    pub r: f64,
+    /// Yaw acceleration, rad/s^2.
+    pub r_dot: f64,
+}
+
+impl VehicleState {
+    /// ENU velocity of the centre of mass, m/s.
+    pub(crate) fn velocity(&self) -> [f64; 2] {
+        let (s, c) = (self.psi + self.beta).sin_cos();
+        [self.v * c, self.v * s]
+    }
+}
+
+/// The sampled trajectory.
+#[derive(Debug, Clone)]
+pub(crate) struct Trajectory {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    psi: Vec<f64>,
+    v: Vec<f64>,
+    delta: Vec<f64>,
+    /// Acceleration applied over step i (from sample i to i+1).
+    a: Vec<f64>,
+    /// Steering rate applied over step i.
+    ddelta: Vec<f64>,
+    lf: f64,
+    lr: f64,
+    /// Time of the last sample, s.
+    pub end_time: f64,
+}
+
+fn slip(k: f64, delta: f64) -> f64 {
+    (k * delta.tan()).atan()
+}
+
+fn dslip(k: f64, delta: f64) -> f64 {
+    let t = delta.tan();
+    k * (1.0 + t * t) / (1.0 + k * k * t * t)
+}
+
+fn smoothstep5(u: f64) -> f64 {
+    let u = u.clamp(0.0, 1.0);
+    u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+}
+
+/// Target lateral offset versus station (lane centres blended through the lane changes).
+struct LanePlan {
+    start: f64,
+    /// (start station, end station, from offset, to offset)
+    changes: Vec<(f64, f64, f64, f64)>,
+}
+
+impl LanePlan {
+    fn new(road: &Road, t: &TrackConfig, cruise: f64) -> Self {
+        let start = road.lane_offset(t.start_lane as f64);
+        let mut from = start;
+        let mut changes = Vec::new();
+        for lc in &t.lane_changes {
+            let to = road.lane_offset(lc.to_lane as f64);
+            let len = lc.duration_s * cruise;
+            changes.push((lc.at_s_m, lc.at_s_m + len, from, to));
+            from = to;
+        }
+        LanePlan { start, changes }
+    }
+
+    fn offset(&self, s: f64) -> f64 {
+        let mut d = self.start;
+        for &(s0, s1, from, to) in &self.changes {
+            if s >= s1 {
+                d = to;
+            } else if s > s0 {
+                return from + (to - from) * smoothstep5((s - s0) / (s1 - s0));
+            } else {
+                return d;
+            }
+        }
+        d
+    }
+}
+
+#[derive(Clone, Copy)]
+struct S {
+    x: f64,
+    y: f64,
+    psi: f64,
+    v: f64,
+    delta: f64,
+}
+
+fn deriv(st: &S, a: f64, dd: f64, k: f64, lr: f64) -> S {
+    let beta = slip(k, st.delta);
+    let (s, c) = (st.psi + beta).sin_cos();
+    S {
+        x: st.v * c,
+        y: st.v * s,
+        psi: st.v * beta.sin() / lr,
+        v: a,
+        delta: dd,
+    }
+}
+
+fn add(a: &S, b: &S, h: f64) -> S {
+    S {
+        x: a.x + b.x * h,
+        y: a.y + b.y * h,
+        psi: a.psi + b.psi * h,
+        v: a.v + b.v * h,
+        delta: a.delta + b.delta * h,
+    }
+}
+
+impl Trajectory {
+    /// Drives the track of `cfg` on `road`.
+    pub(crate) fn generate(cfg: &ScenarioConfig, road: &Road) -> Self {
+        let veh: &VehicleConfig = &cfg.vehicle;
+        let tr = &veh.track;
+        let cruise = tr.cruise_speed();
+        let (lf, lr) = (veh.lf_m, veh.lr_m);
+        let k = lr / (lf + lr);
+        let max_steer = veh.max_steer_deg.to_radians();
+        let plan = LanePlan::new(road, tr, cruise);
+        let t_cap = cfg.duration_s.unwrap_or(crate::config::MAX_DURATION_S);
+
+        let p0 = road.point(tr.start_s_m, plan.offset(tr.start_s_m));
+        let mut st = S {
+            x: p0[0],
+            y: p0[1],
+            psi: road.pose(tr.start_s_m).1,
+            v: 0.0,
+            delta: 0.0,
+        };
+        let mut out = Trajectory {
+            x: Vec::new(),
+            y: Vec::new(),
+            psi: Vec::new(),
+            v: Vec::new(),
+            delta: Vec::new(),
+            a: Vec::new(),
+            ddelta: Vec::new(),
+            lf,
+            lr,
+            end_time: 0.0,
+        };
+        let mut s_hint = tr.start_s_m;
+        let mut braking = false;
+        let mut step = 0u64;
+        loop {
+            let t = step as f64 * DT;
+            let (s_now, _) = road.project([st.x, st.y], s_hint);
+            s_hint = s_now;
+            let done = t >= t_cap - 1e-9
+                || match tr.decel_mps2 {
+                    None => s_now >= tr.end_s_m,
+                    Some(_) => braking && st.v <= 0.0,
+                };
+            // Speed plan.
+            let mut a = if t < tr.start_delay_s - 1e-9 {
+                0.0
+            } else if st.v < cruise {
+                tr.accel_mps2.min((cruise - st.v) / DT)
+            } else if st.v > cruise {
+                (-tr.accel_mps2).max((cruise - st.v) / DT)
+            } else {
+                0.0
+            };
+            if let Some(decel) = tr.decel_mps2 {
+                let rem = tr.end_s_m - s_now;
+                if t >= tr.start_delay_s && st.v > 0.0 && rem <= st.v * st.v / (2.0 * decel) + st.v * DT {
+                    braking = true;
+                }
+                if braking {
+                    a = if rem > 0.01 {
+                        (-(st.v * st.v) / (2.0 * rem)).max(-2.0 * decel)
+                    } else {
+                        -st.v / DT
+                    };
+                }
+            }
+            a = a.max(-st.v / DT);
+            // Pure pursuit on the centre of mass.
+            let look = tr.lookahead_min_m.max(tr.lookahead_time_s * st.v);
+            let s_t = s_now + look;
+            let target = road.point(s_t, plan.offset(s_t));
+            let (dx, dy) = (target[0] - st.x, target[1] - st.y);
+            let dist = (dx * dx + dy * dy).sqrt().max(1e-6);
+            let beta = slip(k, st.delta);
+            let alpha = infraloc_core::angle::wrap_angle(dy.atan2(dx) - (st.psi + beta));
+            let kappa = 2.0 * alpha.sin() / dist;
+            let sb = (lr * kappa).clamp(-0.9, 0.9);
+            let delta_cmd = (sb.asin().tan() / k).atan().clamp(-max_steer, max_steer);
+            let dd = ((delta_cmd - st.delta) / tr.steer_time_constant_s)
+                .clamp(-STEER_RATE_MAX, STEER_RATE_MAX);
+            let (a, dd) = if done { (0.0, 0.0) } else { (a, dd) };
+
+            out.x.push(st.x);
+            out.y.push(st.y);
+            out.psi.push(st.psi);
+            out.v.push(st.v);
+            out.delta.push(st.delta);
+            out.a.push(a);
+            out.ddelta.push(dd);
+            if done {
+                out.end_time = t;
+                break;
+            }
+            let k1 = deriv(&st, a, dd, k, lr);
+            let mid = add(&st, &k1, 0.5 * DT);
+            let k2 = deriv(&mid, a, dd, k, lr);
+            st = add(&st, &k2, DT);
+            st.v = st.v.max(0.0);
+            step += 1;
+        }
+        out
+    }
+
+    /// The state at time `t` (clamped to the trajectory), interpolated between 500 Hz samples.
+    pub(crate) fn sample(&self, t: f64) -> VehicleState {
+        let n = self.x.len();
+        let t = t.clamp(0.0, self.end_time);
+        let fi = t / DT;
+        let i = (fi.floor() as usize).min(n - 1);
+        let j = (i + 1).min(n - 1);
+        let f = if j == i { 0.0 } else { fi - i as f64 };
+        let lerp = |v: &Vec<f64>| v[i] + (v[j] - v[i]) * f;
+        let (x, y, psi, v, delta) = (
+            lerp(&self.x),
+            lerp(&self.y),
+            lerp(&self.psi),
+            lerp(&self.v),
+            lerp(&self.delta),
+        );
+        let a = self.a[i];
+        let dd = self.ddelta[i];
+        let k = self.lr / (self.lf + self.lr);
+        let beta = slip(k, delta);
+        let beta_dot = dslip(k, delta) * dd;
+        let r = v * beta.sin() / self.lr;
+        let r_dot = (a * beta.sin() + v * beta.cos() * beta_dot) / self.lr;
+        VehicleState {
+            t,
+            x,
+            y,
+            psi,
+            v,
+            a,
+            delta,
+            beta,
+            beta_dot,
+            r,
+            r_dot,
+        }
+    }
+}

@@ -1,0 +1,268 @@
+//! The simulated world: the road, the true trajectory, the true signs (and the map of them),
+//! stationary clutter and other traffic.
+
+use infraloc_core::angle::wrap_angle;
+use infraloc_core::geo::Geodetic;
+use infraloc_core::stream::SignLandmark;
+
+use crate::config::{Facing, ScenarioConfig, SignRcsConfig, TrafficDirection, generated_id};
+use crate::rng::{self, SimRng};
+use crate::road::Road;
+use crate::trajectory::Trajectory;
+
+/// A sign as it really is.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct SignTruth {
+    /// Code id.
+    pub id: String,
+    /// Code centre, ENU, m (z above the ground).
+    pub pos: [f64; 3],
+    /// Yaw of the normal (the direction the code faces), rad.
+    pub normal_yaw: f64,
+    /// Code width, m.
+    pub width: f64,
+    /// Code height, m.
+    pub height: f64,
+    /// Trihedral retro-reflector on the sign.
+    pub retro: bool,
+}
+
+/// A stationary isotropic radar scatterer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Scatterer {
+    pub pos: [f64; 3],
+    pub rcs_dbsm: f64,
+    pub extent: f64,
+    /// Yaw of the axis along which the extent lies, rad.
+    pub axis_yaw: f64,
+}
+
+/// Another car driving along a lane at constant speed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Car {
+    pub offset: f64,
+    pub s0: f64,
+    /// Signed speed along the station, m/s.
+    pub speed: f64,
+    pub rcs_dbsm: f64,
+    pub length: f64,
+    pub height: f64,
+}
+
+/// Everything the sensors observe.
+#[derive(Debug, Clone)]
+pub(crate) struct World {
+    pub origin: Geodetic,
+    pub road: Road,
+    pub traj: Trajectory,
+    pub signs: Vec<SignTruth>,
+    /// The sign database (what an estimator may load).
+    pub map: Vec<SignLandmark>,
+    pub clutter: Vec<Scatterer>,
+    pub cars: Vec<Car>,
+    pub rcs: SignRcsConfig,
+    pub cg_height: f64,
+    pub steering_ratio: f64,
+}
+
+impl World {
+    /// Builds the world of a validated scenario.
+    pub(crate) fn build(cfg: &ScenarioConfig) -> World {
+        let origin = Geodetic::from_degrees(cfg.origin.lat_deg, cfg.origin.lon_deg, cfg.origin.height_m)
+            .expect("validated origin");
+        let road = Road::new(&cfg.road);
+        let traj = Trajectory::generate(cfg, &road);
+        let mut rng: SimRng = rng::rng_for(cfg.seed, rng::stream::WORLD);
+
+        let mut signs = Vec::new();
+        let mut map = Vec::new();
+        let place = |s: f64, d: f64, facing: Facing, rng: &mut SimRng, err_deg: f64| {
+            let p = road.point(s, d);
+            let perpendicular = wrap_angle(road.yaw(s) + std::f64::consts::PI);
+            let (nominal, map_yaw) = match facing {
+                Facing::Perpendicular => (perpendicular, None),
+                Facing::YawDeg(y) => (wrap_angle(y.to_radians()), Some(wrap_angle(y.to_radians()))),
+                Facing::RotatedDeg(r) => {
+                    let y = wrap_angle(perpendicular + r.to_radians());
+                    (y, Some(y))
+                }
+            };
+            let truth_yaw = wrap_angle(nominal + rng::normal(rng, err_deg.to_radians()));
+            (p, truth_yaw, map_yaw)
+        };
+        let survey = cfg.signs.survey_sigma_m;
+        if let Some(g) = &cfg.signs.generated {
+            for i in 0..g.count {
+                let s = g.first_s_m + i as f64 * g.spacing_m;
+                let (p, yaw, map_yaw) = place(s, g.offset_m, g.facing, &mut rng, g.facing_error_deg);
+                let z = g.top_height_m - 0.5 * g.code_height_m;
+                let id = generated_id(&g.id_prefix, i);
+                signs.push(SignTruth {
+                    id: id.clone(),
+                    pos: [p[0], p[1], z],
+                    normal_yaw: yaw,
+                    width: g.code_width_m,
+                    height: g.code_height_m,
+                    retro: g.retroreflector,
+                });
+                map.push(landmark(
+                    id,
+                    [p[0], p[1], z],
+                    (g.code_width_m, g.code_height_m),
+                    map_yaw,
+                    g.retroreflector,
+                    survey,
+                    &mut rng,
+                ));
+            }
+        }
+        for l in &cfg.signs.list {
+            let (p, yaw, map_yaw) = place(l.s_m, l.offset_m, l.facing, &mut rng, 0.0);
+            let pos = [p[0], p[1], l.center_height_m];
+            signs.push(SignTruth {
+                id: l.id.clone(),
+                pos,
+                normal_yaw: yaw,
+                width: l.code_width_m,
+                height: l.code_height_m,
+                retro: l.retroreflector,
+            });
+            let lm = landmark(
+                l.id.clone(),
+                pos,
+                (l.code_width_m, l.code_height_m),
+                map_yaw,
+                l.retroreflector,
+                survey,
+                &mut rng,
+            );
+            if l.in_map {
+                map.push(lm);
+            }
+        }
+
+        let mut clutter = Vec::new();
+        let mut scatterer = |s: f64, d: f64, h: f64, rcs: f64, ext: f64| {
+            let p = road.point(s, d);
+            clutter.push(Scatterer {
+                pos: [p[0], p[1], h],
+                rcs_dbsm: rcs,
+                extent: ext,
+                axis_yaw: road.yaw(s),
+            });
+        };
+        for row in &cfg.clutter.rows {
+            for i in 0..row.count {
+                scatterer(
+                    row.first_s_m + i as f64 * row.spacing_m,
+                    row.offset_m,
+                    row.height_m,
+                    row.rcs_dbsm,
+                    row.extent_m,
+                );
+            }
+        }
+        for p in &cfg.clutter.points {
+            scatterer(p.s_m, p.offset_m, p.height_m, p.rcs_dbsm, p.extent_m);
+        }
+        let cars = cfg
+            .traffic
+            .iter()
+            .map(|c| Car {
+                offset: road.lane_offset(c.lane as f64),
+                s0: c.start_s_m,
+                speed: match c.direction {
+                    TrafficDirection::Same => c.speed(),
+                    TrafficDirection::Oncoming => -c.speed(),
+                },
+                rcs_dbsm: c.rcs_dbsm,
+                length: c.length_m,
+                height: c.height_m,
+            })
+            .collect();
+
+        World {
+            origin,
+            road,
+            traj,
+            signs,
+            map,
+            clutter,
+            cars,
+            rcs: cfg.signs.rcs,
+            cg_height: cfg.vehicle.cg_height_m,
+            steering_ratio: cfg.vehicle.steering_ratio,
+        }
+    }
+
+    /// A car's position (ENU, horizontal), velocity and heading at time `t`.
+    pub(crate) fn car_state(&self, car: &Car, t: f64) -> ([f64; 2], [f64; 2], f64) {
+        let s = car.s0 + car.speed * t;
+        let p = self.road.point(s, car.offset);
+        let h = self.road.yaw(s);
+        let (sn, cs) = h.sin_cos();
+        (p, [car.speed * cs, car.speed * sn], h)
+    }
+}
+
+fn landmark(
+    id: String,
+    pos: [f64; 3],
+    (w, h): (f64, f64),
+    normal_yaw_rad: Option<f64>,
+    retro: bool,
+    survey_sigma: f64,
+    rng: &mut SimRng,
+) -> SignLandmark {
+    let ex = rng::normal(rng, survey_sigma);
+    let ny = rng::normal(rng, survey_sigma);
+    SignLandmark {
+        id,
+        position_enu_m: [pos[0] + ex, pos[1] + ny, pos[2]],
+        code_width_m: w,
+        code_height_m: h,
+        normal_yaw_rad,
+        retroreflector: retro,
+    }
+}
+
+/// RCS of a sign at incidence angle `theta` (rad, between its normal and the direction to the
+/// radar), dBsm: steep flat-plate fall-off plus, optionally, a trihedral retro-reflector.
+pub(crate) fn sign_rcs_dbsm(rcs: &SignRcsConfig, theta: f64, retro: bool) -> f64 {
+    let th = theta.abs().to_degrees();
+    let plate = if th >= 90.0 {
+        rcs.plate_peak_dbsm - rcs.plate_depth_db
+    } else {
+        rcs.plate_peak_dbsm
+            - rcs.plate_depth_db
+                / (1.0 + (-(th - rcs.plate_edge_deg) / rcs.plate_edge_width_deg).exp())
+    };
+    if !retro || th >= 90.0 {
+        return plate;
+    }
+    let rr = rcs.retro_peak_dbsm - 3.0 * (th / rcs.retro_3db_deg).powi(2);
+    10.0 * (10f64.powf(plate / 10.0) + 10f64.powf(rr / 10.0)).log10()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plate_falls_off_retroreflector_does_not() {
+        let rcs = SignRcsConfig::default();
+        let plate = |deg: f64| sign_rcs_dbsm(&rcs, deg.to_radians(), false);
+        let rr = |deg: f64| sign_rcs_dbsm(&rcs, deg.to_radians(), true);
+        assert!((plate(0.0) - 15.0).abs() < 0.1);
+        assert!(plate(5.0) > 13.0);
+        assert!(plate(10.0) < plate(5.0) - 5.0);
+        assert!(plate(20.0) < -40.0);
+        assert!(plate(150.0) < -40.0);
+        // Monotone.
+        for d in 0..89 {
+            assert!(plate(d as f64 + 1.0) <= plate(d as f64) + 1e-12);
+        }
+        assert!(rr(40.0) > 0.0 && rr(20.0) > 4.0);
+        assert!(rr(0.0) >= plate(0.0));
+    }
+}
