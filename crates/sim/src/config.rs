@@ -397,7 +397,8 @@ pub struct TrackConfig {
     /// End station, m: the run ends when the centre of mass passes it, or, with `decel_mps2`,
     /// the vehicle brakes to stop there.
     pub end_s_m: f64,
-    /// Optional braking deceleration to stop at `end_s_m`, m/s^2 (positive).
+    /// Optional braking deceleration to stop at `end_s_m`, m/s^2 (positive); the run then goes
+    /// on for 1 s at rest.
     #[serde(default)]
     pub decel_mps2: Option<f64>,
     /// Lane changes, in station order.
@@ -1440,7 +1441,13 @@ impl ScenarioConfig {
             check_name(&rv, &rd.name)?;
             check_mount(&rv, &rd.mount)?;
             check_rate(&rv, "rate_hz", rd.rate_hz)?;
-            check_timing(&rv, rd.start_offset_s, rd.latency_s, rd.jitter_s, &rd.dropouts)?;
+            check_timing(
+                &rv,
+                rd.start_offset_s,
+                rd.latency_s,
+                rd.jitter_s,
+                &rd.dropouts,
+            )?;
             rv.open_range("hfov_deg", rd.hfov_deg, 0.0, 180.0)?;
             rv.open_range("vfov_deg", rd.vfov_deg, 0.0, 180.0)?;
             rv.non_negative("min_range_m", rd.min_range_m)?;
@@ -1466,7 +1473,12 @@ impl ScenarioConfig {
             if rd.max_points_per_target == 0 {
                 return Err(rv.fail("max_points_per_target", "must be >= 1"));
             }
-            rv.range("false_alarms_per_frame", rd.false_alarms_per_frame, 0.0, 1000.0)?;
+            rv.range(
+                "false_alarms_per_frame",
+                rd.false_alarms_per_frame,
+                0.0,
+                1000.0,
+            )?;
             rv.non_negative("track_timeout_s", rd.track_timeout_s)?;
         }
         if let Some(c) = &self.sensors.can {
@@ -1559,7 +1571,9 @@ impl ScenarioConfig {
                 (Some(x), None) => cv.non_negative("speed_mph", x)?,
                 (None, Some(x)) => cv.non_negative("speed_mps", x)?,
                 _ => {
-                    return Err(cv.fail("speed_mph", "give exactly one of `speed_mph`, `speed_mps`"));
+                    return Err(
+                        cv.fail("speed_mph", "give exactly one of `speed_mph`, `speed_mps`")
+                    );
                 }
             }
             cv.finite("rcs_dbsm", c.rcs_dbsm)?;

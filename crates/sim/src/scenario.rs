@@ -7,15 +7,30 @@ use crate::error::SimError;
 
 /// The embedded scenarios: `(name, TOML text)`.
 static EMBEDDED: &[(&str, &str)] = &[
-    ("passive-10mph", include_str!("../scenarios/passive-10mph.toml")),
-    ("passive-20mph", include_str!("../scenarios/passive-20mph.toml")),
-    ("passive-30mph", include_str!("../scenarios/passive-30mph.toml")),
-    ("passive-40mph", include_str!("../scenarios/passive-40mph.toml")),
+    (
+        "passive-10mph",
+        include_str!("../scenarios/passive-10mph.toml"),
+    ),
+    (
+        "passive-20mph",
+        include_str!("../scenarios/passive-20mph.toml"),
+    ),
+    (
+        "passive-30mph",
+        include_str!("../scenarios/passive-30mph.toml"),
+    ),
+    (
+        "passive-40mph",
+        include_str!("../scenarios/passive-40mph.toml"),
+    ),
     (
         "passive-retroreflector",
         include_str!("../scenarios/passive-retroreflector.toml"),
     ),
-    ("passive-curve", include_str!("../scenarios/passive-curve.toml")),
+    (
+        "passive-curve",
+        include_str!("../scenarios/passive-curve.toml"),
+    ),
 ];
 
 /// The scenarios compiled into the crate, as `(name, TOML text)` pairs: the thesis' passive

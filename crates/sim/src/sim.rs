@@ -58,7 +58,9 @@ pub struct SimOutput {
 impl SimOutput {
     /// The frames of one sensor, in arrival order.
     pub fn frames_of<'a>(&'a self, sensor: &'a str) -> impl Iterator<Item = &'a SensorFrame> + 'a {
-        self.frames.iter().filter(move |f| f.sensor.as_str() == sensor)
+        self.frames
+            .iter()
+            .filter(move |f| f.sensor.as_str() == sensor)
     }
 
     /// The frames with their arrival times.
@@ -134,7 +136,9 @@ impl Simulation {
         }
         if let Some(c) = &cfg.sensors.can {
             gens.push(Generator::CanSpeed(can::CanSpeedGen::new(c, end, seed)));
-            gens.push(Generator::CanSteering(can::CanSteeringGen::new(c, end, seed)));
+            gens.push(Generator::CanSteering(can::CanSteeringGen::new(
+                c, end, seed,
+            )));
             sensors.push(SensorId::new(c.name.clone()));
         }
         if let Some(c) = &cfg.sensors.sign_camera {
@@ -142,7 +146,9 @@ impl Simulation {
             sensors.push(SensorId::new(c.name.clone()));
         }
         if let Some(c) = &cfg.sensors.radar {
-            gens.push(Generator::Radar(Box::new(radar::RadarGen::new(c, end, seed))));
+            gens.push(Generator::Radar(Box::new(radar::RadarGen::new(
+                c, end, seed,
+            ))));
             sensors.push(SensorId::new(c.name.clone()));
         }
         let n = (end * cfg.truth_rate_hz).floor() as u64;
@@ -215,11 +221,11 @@ impl Iterator for Simulation {
             }
             if let Some(Reverse(top)) = self.heap.peek() {
                 // Every future frame of generator i has key >= (lb_i, i, _).
-                let ready = self
-                    .gens
-                    .iter()
-                    .enumerate()
-                    .all(|(i, g)| g.clock().lower_bound().is_none_or(|lb| (top.received, top.gen_index) < (lb, i)));
+                let ready = self.gens.iter().enumerate().all(|(i, g)| {
+                    g.clock()
+                        .lower_bound()
+                        .is_none_or(|lb| (top.received, top.gen_index) < (lb, i))
+                });
                 if ready {
                     let Reverse(p) = self.heap.pop().expect("peeked");
                     return Some(LoggedFrame {

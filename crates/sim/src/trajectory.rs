@@ -11,6 +11,8 @@ use crate::road::Road;
 
 /// Internal integration step, s.
 pub(crate) const DT: f64 = 0.002;
+/// After braking to a stop the run goes on at rest for this long, s.
+pub(crate) const STOP_HOLD_S: f64 = 1.0;
 /// Road-wheel steering rate limit, rad/s (about 500 deg/s at the steering wheel).
 const STEER_RATE_MAX: f64 = 0.6;
 
@@ -182,15 +184,28 @@ impl Trajectory {
         };
         let mut s_hint = tr.start_s_m;
         let mut braking = false;
+        let mut station_rate = 1.0;
+        let mut stopped_at: Option<f64> = None;
         let mut step = 0u64;
         loop {
             let t = step as f64 * DT;
             let (s_now, _) = road.project([st.x, st.y], s_hint);
+            if st.v > 0.5 && step > 0 {
+                station_rate = ((s_now - s_hint) / (st.v * DT)).clamp(0.5, 2.0);
+            }
             s_hint = s_now;
             let done = t >= t_cap - 1e-9
                 || match tr.decel_mps2 {
                     None => s_now >= tr.end_s_m,
-                    Some(_) => braking && st.v <= 0.0,
+                    Some(_) => {
+                        if braking
+                            && stopped_at.is_none()
+                            && (st.v <= 0.0 || s_now >= tr.end_s_m + 0.5)
+                        {
+                            stopped_at = Some(t);
+                        }
+                        stopped_at.is_some_and(|t0| t >= t0 + STOP_HOLD_S - 1e-9)
+                    }
                 };
             // Speed plan.
             let mut a = if t < tr.start_delay_s - 1e-9 {
@@ -203,17 +218,27 @@ impl Trajectory {
                 0.0
             };
             if let Some(decel) = tr.decel_mps2 {
-                let rem = tr.end_s_m - s_now;
-                if t >= tr.start_delay_s && st.v > 0.0 && rem <= st.v * st.v / (2.0 * decel) + st.v * DT {
+                // Remaining path length: the station advances at `rate * v` off the reference
+                // line (curvature, lateral offset), so convert.
+                let rem = (tr.end_s_m - s_now).max(0.0) / station_rate;
+                if t >= tr.start_delay_s
+                    && st.v > 0.0
+                    && rem <= st.v * st.v / (2.0 * decel) + st.v * DT
+                {
                     braking = true;
                 }
                 if braking {
-                    a = if rem > 0.01 {
-                        (-(st.v * st.v) / (2.0 * rem)).max(-2.0 * decel)
+                    a = if rem > 0.05 {
+                        -(st.v * st.v) / (2.0 * rem)
                     } else {
                         -st.v / DT
                     };
+                    a = a.max(-3.0 * decel);
                 }
+            }
+            if stopped_at.is_some() {
+                a = 0.0;
+                st.v = 0.0;
             }
             a = a.max(-st.v / DT);
             // Pure pursuit on the centre of mass.

@@ -68,8 +68,9 @@ pub(crate) struct World {
 impl World {
     /// Builds the world of a validated scenario.
     pub(crate) fn build(cfg: &ScenarioConfig) -> World {
-        let origin = Geodetic::from_degrees(cfg.origin.lat_deg, cfg.origin.lon_deg, cfg.origin.height_m)
-            .expect("validated origin");
+        let origin =
+            Geodetic::from_degrees(cfg.origin.lat_deg, cfg.origin.lon_deg, cfg.origin.height_m)
+                .expect("validated origin");
         let road = Road::new(&cfg.road);
         let traj = Trajectory::generate(cfg, &road);
         let mut rng: SimRng = rng::rng_for(cfg.seed, rng::stream::WORLD);
@@ -94,7 +95,8 @@ impl World {
         if let Some(g) = &cfg.signs.generated {
             for i in 0..g.count {
                 let s = g.first_s_m + i as f64 * g.spacing_m;
-                let (p, yaw, map_yaw) = place(s, g.offset_m, g.facing, &mut rng, g.facing_error_deg);
+                let (p, yaw, map_yaw) =
+                    place(s, g.offset_m, g.facing, &mut rng, g.facing_error_deg);
                 let z = g.top_height_m - 0.5 * g.code_height_m;
                 let id = generated_id(&g.id_prefix, i);
                 signs.push(SignTruth {
@@ -262,7 +264,7 @@ mod tests {
         for d in 0..89 {
             assert!(plate(d as f64 + 1.0) <= plate(d as f64) + 1e-12);
         }
-        assert!(rr(40.0) > 0.0 && rr(20.0) > 4.0);
+        assert!(rr(40.0) > -2.0 && rr(40.0) > plate(40.0) + 40.0 && rr(20.0) > 4.0);
         assert!(rr(0.0) >= plate(0.0));
     }
 }

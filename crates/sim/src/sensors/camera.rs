@@ -196,7 +196,9 @@ impl CameraGen {
             if !rng::chance(&mut self.rng, self.cfg.detection_probability) {
                 continue;
             }
-            let bbox = self.pinhole.noisy(&b, self.cfg.edge_sigma_px, &mut self.rng);
+            let bbox = self
+                .pinhole
+                .noisy(&b, self.cfg.edge_sigma_px, &mut self.rng);
             let code_id = self.read_id(&sign.id, world);
             dets.push(SignDetection { code_id, bbox });
         }
@@ -244,7 +246,11 @@ mod tests {
         for d in [5.0, 10.0, 20.0, 40.0] {
             let b = cam.project_sign(&pose(), &sign_ahead(d)).unwrap();
             let expect = cam.fx * 0.3734 / d;
-            assert!((b.width() - expect).abs() < 1e-9, "{d}: {} vs {expect}", b.width());
+            assert!(
+                (b.width() - expect).abs() < 1e-9,
+                "{d}: {} vs {expect}",
+                b.width()
+            );
             assert!((b.center().0 - 640.0).abs() < 1e-9 && (b.center().1 - 512.0).abs() < 1e-9);
         }
         // Too small to decode beyond fx w / 8 px = 51.7 m.
@@ -287,6 +293,9 @@ mod tests {
         }
         let m = s1 / (2 * n) as f64;
         let sd = (s2 / (2 * n) as f64 - m * m).sqrt();
-        assert!(m.abs() < 0.03 && (sd - 1.0).abs() < 0.03, "mean {m} sd {sd}");
+        assert!(
+            m.abs() < 0.03 && (sd - 1.0).abs() < 0.03,
+            "mean {m} sd {sd}"
+        );
     }
 }
