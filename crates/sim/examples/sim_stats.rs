@@ -38,6 +38,8 @@ fn main() {
         let mut cam = 0usize;
         let mut cam_ids: BTreeMap<String, usize> = BTreeMap::new();
         let (mut obj_sign, mut obj_pass, mut obj_other) = (0usize, 0usize, 0usize);
+        // Per map sign: radar detections and the closest / farthest detection range.
+        let mut per_sign = vec![(0usize, f64::INFINITY, 0.0f64); out.signs.len()];
         let radar = sc.config().sensors.radar.as_ref();
         let sigma = radar.map_or(0.1, |r| r.doppler_sigma_mps);
         for f in &out.frames {
@@ -60,10 +62,14 @@ fn main() {
                         let p = o.point;
                         let ex = px + p.range_m * (yaw + p.azimuth_rad).cos();
                         let ey = py + p.range_m * (yaw + p.azimuth_rad).sin();
-                        let near = out.signs.iter().any(|sg| {
+                        let near = out.signs.iter().position(|sg| {
                             (sg.position_enu_m[0] - ex).hypot(sg.position_enu_m[1] - ey) < 1.5
                         });
-                        if near {
+                        if let Some(k) = near {
+                            let e = &mut per_sign[k];
+                            e.0 += 1;
+                            e.1 = e.1.min(p.range_m);
+                            e.2 = e.2.max(p.range_m);
                             obj_sign += 1;
                             let gate = (p.range_rate_mps
                                 + tr.speed_mps
@@ -100,5 +106,12 @@ fn main() {
             100.0 * obj_pass as f64 / obj_sign.max(1) as f64,
             dt.as_secs_f64() * 1e3
         );
+        let ps: Vec<String> = out
+            .signs
+            .iter()
+            .zip(&per_sign)
+            .map(|(s, (n, lo, hi))| format!("{}: {n} in {lo:.1}-{hi:.1} m", s.id))
+            .collect();
+        println!("{:24} radar per sign: {}", "", ps.join(", "));
     }
 }
