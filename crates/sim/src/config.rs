@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::SimError;
 
-/// Kilometres-free conversion: 1 mph in m/s (exact, 1609.344 m / 3600 s).
+/// 1 mph in m/s (exact: 1609.344 m / 3600 s).
 pub const MPH: f64 = 0.447_04;
 
 // ---------------------------------------------------------------------------------------------

@@ -22,7 +22,8 @@ pub struct LogInfo {
     pub seed: u64,
     /// Start of the log (time 0).
     pub start: Timestamp,
-    /// Time of the last sample (end of the vehicle's track or `duration_s`).
+    /// Time of the last truth sample; no frame is stamped later (the end of the vehicle's track
+    /// or `duration_s`, rounded down to the truth rate).
     pub end: Timestamp,
     /// The sensors that publish frames, in a fixed order.
     pub sensors: Vec<SensorId>,
@@ -61,6 +62,38 @@ impl SimOutput {
         self.frames
             .iter()
             .filter(move |f| f.sensor.as_str() == sensor)
+    }
+
+    /// The truth at any time, linearly interpolated between truth samples (yaw through its
+    /// wrapped difference); `None` outside the run.
+    ///
+    /// ```
+    /// use infraloc_core::time::Timestamp;
+    /// let out = infraloc_sim::simulate(&infraloc_sim::Scenario::embedded("passive-40mph").unwrap());
+    /// let t = out.truth_at(Timestamp::from_secs_f64(20.005)).unwrap();
+    /// assert!((t.speed_mps - 17.8816).abs() < 1e-6);
+    /// assert!(out.truth_at(Timestamp::from_secs_f64(-1.0)).is_none());
+    /// ```
+    pub fn truth_at(&self, stamp: Timestamp) -> Option<TruthState> {
+        let first = self.truth.first()?;
+        let last = self.truth.last()?;
+        if stamp < first.stamp || stamp > last.stamp {
+            return None;
+        }
+        let i = self.truth.partition_point(|t| t.stamp <= stamp);
+        if i >= self.truth.len() {
+            return Some(*last);
+        }
+        let (a, b) = (self.truth[i - 1], self.truth[i]);
+        let f = stamp.secs_since(a.stamp) / b.stamp.secs_since(a.stamp);
+        Some(TruthState {
+            stamp,
+            x_m: a.x_m + f * (b.x_m - a.x_m),
+            y_m: a.y_m + f * (b.y_m - a.y_m),
+            yaw_rad: wrap_angle(a.yaw_rad + f * wrap_angle(b.yaw_rad - a.yaw_rad)),
+            speed_mps: a.speed_mps + f * (b.speed_mps - a.speed_mps),
+            yaw_rate_radps: a.yaw_rate_radps + f * (b.yaw_rate_radps - a.yaw_rate_radps),
+        })
     }
 
     /// The frames with their arrival times.
@@ -126,7 +159,9 @@ impl Simulation {
     pub fn new(scenario: &Scenario) -> Self {
         let cfg = scenario.config();
         let world = World::build(cfg);
-        let end = world.traj.end_time;
+        // The log ends at the last truth sample, so every frame has truth around it.
+        let n = (world.traj.end_time * cfg.truth_rate_hz + 1e-9).floor() as u64;
+        let end = n as f64 / cfg.truth_rate_hz;
         let seed = cfg.seed;
         let mut gens = Vec::new();
         let mut sensors = Vec::new();
@@ -151,7 +186,6 @@ impl Simulation {
             ))));
             sensors.push(SensorId::new(c.name.clone()));
         }
-        let n = (end * cfg.truth_rate_hz).floor() as u64;
         let truth = (0..=n)
             .map(|k| {
                 let t = k as f64 / cfg.truth_rate_hz;

@@ -315,3 +315,55 @@ impl Trajectory {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+
+    #[test]
+    fn pure_pursuit_tracks_the_lane_plan_through_curves_and_lane_changes() {
+        let sc = Scenario::embedded("passive-curve").unwrap();
+        let cfg = sc.config();
+        let road = Road::new(&cfg.road);
+        let traj = Trajectory::generate(cfg, &road);
+        let plan = LanePlan::new(&road, &cfg.vehicle.track, cfg.vehicle.track.cruise_speed());
+        let (mut worst_steady, mut worst_change): (f64, f64) = (0.0, 0.0);
+        let mut hint = cfg.vehicle.track.start_s_m;
+        let mut t = 0.0;
+        let mut max_lat_acc: f64 = 0.0;
+        while t <= traj.end_time {
+            let st = traj.sample(t);
+            let (s, d) = road.project([st.x, st.y], hint);
+            hint = s;
+            let err = (d - plan.offset(s)).abs();
+            let in_change = plan
+                .changes
+                .iter()
+                .any(|&(a, b, _, _)| s > a - 10.0 && s < b + 30.0);
+            if in_change {
+                worst_change = worst_change.max(err);
+            } else {
+                worst_steady = worst_steady.max(err);
+            }
+            max_lat_acc = max_lat_acc.max((st.v * st.r).abs());
+            t += 0.05;
+        }
+        assert!(
+            worst_steady < 0.10,
+            "steady-state lateral error {worst_steady} m"
+        );
+        assert!(
+            worst_change < 0.35,
+            "lane-change lateral error {worst_change} m"
+        );
+        assert!(max_lat_acc < 2.5, "lateral acceleration {max_lat_acc}");
+        // Ends at rest at the end station.
+        let end = traj.sample(traj.end_time);
+        let (s, _) = road.project([end.x, end.y], hint);
+        assert!(
+            end.v == 0.0 && (s - cfg.vehicle.track.end_s_m).abs() < 0.6,
+            "{s}"
+        );
+    }
+}

@@ -2,7 +2,7 @@
 
 use infraloc_core::angle::wrap_angle;
 use infraloc_core::models::KinematicBicycle;
-use infraloc_core::stream::{FrameData, RadarPoint, SensorFrame, TruthState};
+use infraloc_core::stream::{FrameData, RadarPoint, SensorFrame};
 use infraloc_core::time::Timestamp;
 use infraloc_sim::config::MPH;
 use infraloc_sim::{Scenario, ScenarioConfig, SimError, SimOutput, Simulation, simulate};
@@ -10,27 +10,6 @@ use infraloc_sim::{Scenario, ScenarioConfig, SimError, SimOutput, Simulation, si
 // ---------------------------------------------------------------------------------------------
 // Helpers
 // ---------------------------------------------------------------------------------------------
-
-/// Truth linearly interpolated at `stamp` (yaw through the wrapped difference).
-fn truth_at(truth: &[TruthState], stamp: Timestamp) -> TruthState {
-    let i = truth.partition_point(|t| t.stamp <= stamp);
-    if i == 0 {
-        return truth[0];
-    }
-    if i >= truth.len() {
-        return *truth.last().unwrap();
-    }
-    let (a, b) = (truth[i - 1], truth[i]);
-    let f = stamp.secs_since(a.stamp) / b.stamp.secs_since(a.stamp);
-    TruthState {
-        stamp,
-        x_m: a.x_m + f * (b.x_m - a.x_m),
-        y_m: a.y_m + f * (b.y_m - a.y_m),
-        yaw_rad: wrap_angle(a.yaw_rad + f * wrap_angle(b.yaw_rad - a.yaw_rad)),
-        speed_mps: a.speed_mps + f * (b.speed_mps - a.speed_mps),
-        yaw_rate_radps: a.yaw_rate_radps + f * (b.yaw_rate_radps - a.yaw_rate_radps),
-    }
-}
 
 fn mean_std(v: &[f64]) -> (f64, f64) {
     let n = v.len() as f64;
@@ -49,7 +28,7 @@ fn radar_return_sign(
     tol: f64,
 ) -> Option<usize> {
     let r = cfg.sensors.radar.as_ref().unwrap();
-    let tr = truth_at(&out.truth, f.stamp);
+    let tr = out.truth_at(f.stamp).unwrap();
     let (s, c) = tr.yaw_rad.sin_cos();
     let px = tr.x_m + c * r.mount.x_m - s * r.mount.y_m;
     let py = tr.y_m + s * r.mount.x_m + c * r.mount.y_m;
@@ -215,7 +194,7 @@ fn dead_reckon(out: &SimOutput, cfg: &ScenarioConfig) -> f64 {
             FrameData::Steering(s) => delta = s.steering_wheel_angle_rad / veh.steering_ratio,
             _ => unreachable!(),
         }
-        let tr = truth_at(&out.truth, t);
+        let tr = out.truth_at(t).unwrap();
         max_err = max_err.max((tr.x_m - x).hypot(tr.y_m - y));
     }
     max_err
@@ -270,7 +249,7 @@ fn imu_measures_the_true_yaw_rate_plus_bias() {
     let mut yaw_rates = Vec::new();
     for f in out.frames_of("imu") {
         let FrameData::Imu(m) = &f.data else { panic!() };
-        let tr = truth_at(&out.truth, f.stamp);
+        let tr = out.truth_at(f.stamp).unwrap();
         gz.push(m.gyro_radps[2] - imu.gyro_bias_radps[2] - tr.yaw_rate_radps);
         // Lateral specific force ~ v * yaw rate (steady cornering, small slip).
         ay.push(m.accel_mps2[1] - imu.accel_bias_mps2[1] - tr.speed_mps * tr.yaw_rate_radps);
@@ -404,7 +383,7 @@ fn doppler_gate(sc: &Scenario) -> GateStats {
         let FrameData::RadarObjects(objs) = &f.data else {
             continue;
         };
-        let tr = truth_at(&out.truth, f.stamp);
+        let tr = out.truth_at(f.stamp).unwrap();
         for o in objs {
             if radar_return_sign(&out, cfg, f, &o.point, 1.5).is_some() {
                 n += 1;
@@ -472,7 +451,7 @@ fn radar_sign_range_errors_respect_the_floor() {
         let FrameData::RadarObjects(objs) = &f.data else {
             continue;
         };
-        let tr = truth_at(&out.truth, f.stamp);
+        let tr = out.truth_at(f.stamp).unwrap();
         let (s, c) = tr.yaw_rad.sin_cos();
         let px = tr.x_m + c * radar.mount.x_m - s * radar.mount.y_m;
         let py = tr.y_m + s * radar.mount.x_m + c * radar.mount.y_m;
@@ -534,7 +513,7 @@ fn can_noise_matches_the_configuration() {
     let mut sp = Vec::new();
     let mut st = Vec::new();
     for f in out.frames_of("can") {
-        let tr = truth_at(&out.truth, f.stamp);
+        let tr = out.truth_at(f.stamp).unwrap();
         match &f.data {
             FrameData::WheelSpeed(w) => {
                 if tr.speed_mps == 0.0 {
