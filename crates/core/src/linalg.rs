@@ -121,34 +121,6 @@ impl<const M: usize> Chol<M> {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use proptest::prelude::*;
-
-    proptest! {
-        #[test]
-        fn matches_nalgebra(entries in prop::array::uniform16(-3.0f64..3.0), b in prop::array::uniform4(-5.0f64..5.0)) {
-            let g = Matrix::<4, 4>::from_column_slice(&entries);
-            let a = g * g.transpose() + Matrix::<4, 4>::identity() * 0.1;
-            let ours = Chol::new(&a).unwrap();
-            let theirs = a.cholesky().unwrap();
-            let bv = Vector::<4>::from(b);
-            prop_assert!((ours.solve_vec(&bv) - theirs.solve(&bv)).amax() < 1e-9 * (1.0 + theirs.solve(&bv).amax()));
-            prop_assert!((ours.l() - theirs.l()).amax() < 1e-9);
-            prop_assert!((ours.mahalanobis2(&bv) - bv.dot(&theirs.solve(&bv))).abs() < 1e-8 * (1.0 + bv.dot(&theirs.solve(&bv))));
-            let bm = Matrix::<4, 2>::from_fn(|i, j| b[i] * (j as f64 + 1.0));
-            prop_assert!((ours.solve(&bm) - theirs.solve(&bm)).amax() < 1e-8 * (1.0 + theirs.solve(&bm).amax()));
-        }
-    }
-
-    #[test]
-    fn rejects_indefinite_and_nan() {
-        assert!(Chol::new(&Matrix::<2, 2>::new(1.0, 2.0, 2.0, 1.0)).is_none());
-        assert!(Chol::new(&Matrix::<1, 1>::new(f64::NAN)).is_none());
-    }
-}
-
 /// `a * b` for small fixed sizes with loops LLVM unrolls and vectorises (nalgebra's generic
 /// product is not inlined for these sizes). Column-major: `c[:, j] = sum_k a[:, k] b[k, j]`.
 ///
@@ -219,4 +191,32 @@ pub fn mul_vec<const R: usize, const K: usize>(a: &Matrix<R, K>, v: &Vector<K>) 
         }
     }
     c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn matches_nalgebra(entries in prop::array::uniform16(-3.0f64..3.0), b in prop::array::uniform4(-5.0f64..5.0)) {
+            let g = Matrix::<4, 4>::from_column_slice(&entries);
+            let a = g * g.transpose() + Matrix::<4, 4>::identity() * 0.1;
+            let ours = Chol::new(&a).unwrap();
+            let theirs = a.cholesky().unwrap();
+            let bv = Vector::<4>::from(b);
+            prop_assert!((ours.solve_vec(&bv) - theirs.solve(&bv)).amax() < 1e-9 * (1.0 + theirs.solve(&bv).amax()));
+            prop_assert!((ours.l() - theirs.l()).amax() < 1e-9);
+            prop_assert!((ours.mahalanobis2(&bv) - bv.dot(&theirs.solve(&bv))).abs() < 1e-8 * (1.0 + bv.dot(&theirs.solve(&bv))));
+            let bm = Matrix::<4, 2>::from_fn(|i, j| b[i] * (j as f64 + 1.0));
+            prop_assert!((ours.solve(&bm) - theirs.solve(&bm)).amax() < 1e-8 * (1.0 + theirs.solve(&bm).amax()));
+        }
+    }
+
+    #[test]
+    fn rejects_indefinite_and_nan() {
+        assert!(Chol::new(&Matrix::<2, 2>::new(1.0, 2.0, 2.0, 1.0)).is_none());
+        assert!(Chol::new(&Matrix::<1, 1>::new(f64::NAN)).is_none());
+    }
 }

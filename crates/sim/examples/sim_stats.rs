@@ -23,9 +23,7 @@ fn main() {
             .map(|(n, _)| Scenario::embedded(n).expect("embedded scenario"))
             .collect()
     } else {
-        args.iter()
-            .map(|p| Scenario::from_path(p).unwrap_or_else(|e| panic!("{p}: {e}")))
-            .collect()
+        args.iter().map(|p| Scenario::from_path(p).unwrap_or_else(|e| panic!("{p}: {e}"))).collect()
     };
     for sc in &scenarios {
         let t0 = Instant::now();

@@ -1073,11 +1073,7 @@ struct V<'a> {
 
 impl V<'_> {
     fn key(&self, k: &str) -> String {
-        if self.prefix.is_empty() {
-            k.to_string()
-        } else {
-            format!("{}.{}", self.prefix, k)
-        }
+        if self.prefix.is_empty() { k.to_string() } else { format!("{}.{}", self.prefix, k) }
     }
     fn finite(&self, k: &str, x: f64) -> Result<(), SimError> {
         if x.is_finite() {
@@ -1104,20 +1100,14 @@ impl V<'_> {
         if x.is_finite() && x >= lo && x <= hi {
             Ok(())
         } else {
-            Err(SimError::invalid(
-                self.key(k),
-                format!("{x} must be in [{lo}, {hi}]"),
-            ))
+            Err(SimError::invalid(self.key(k), format!("{x} must be in [{lo}, {hi}]")))
         }
     }
     fn open_range(&self, k: &str, x: f64, lo: f64, hi: f64) -> Result<(), SimError> {
         if x.is_finite() && x > lo && x < hi {
             Ok(())
         } else {
-            Err(SimError::invalid(
-                self.key(k),
-                format!("{x} must be in ({lo}, {hi})"),
-            ))
+            Err(SimError::invalid(self.key(k), format!("{x} must be in ({lo}, {hi})")))
         }
     }
     fn fail(&self, k: &str, reason: impl Into<String>) -> SimError {
@@ -1162,9 +1152,7 @@ fn check_rate(v: &V, k: &str, x: f64) -> Result<(), SimError> {
 }
 
 fn cruise_speed(t: &TrackConfig) -> Result<f64, SimError> {
-    let v = V {
-        prefix: "vehicle.track",
-    };
+    let v = V { prefix: "vehicle.track" };
     match (t.cruise_speed_mph, t.cruise_speed_mps) {
         (Some(mph), None) => {
             v.non_negative("cruise_speed_mph", mph)?;
@@ -1174,10 +1162,9 @@ fn cruise_speed(t: &TrackConfig) -> Result<f64, SimError> {
             v.non_negative("cruise_speed_mps", mps)?;
             Ok(mps)
         }
-        (None, None) => Err(v.fail(
-            "cruise_speed_mph",
-            "give one of `cruise_speed_mph` or `cruise_speed_mps`",
-        )),
+        (None, None) => {
+            Err(v.fail("cruise_speed_mph", "give one of `cruise_speed_mph` or `cruise_speed_mps`"))
+        }
         (Some(_), Some(_)) => Err(v.fail(
             "cruise_speed_mps",
             "give only one of `cruise_speed_mph` and `cruise_speed_mps`",
@@ -1189,18 +1176,14 @@ impl TrackConfig {
     /// The cruise speed in m/s (from whichever of the two keys is given). Valid after
     /// validation.
     pub fn cruise_speed(&self) -> f64 {
-        self.cruise_speed_mps
-            .or(self.cruise_speed_mph.map(|m| m * MPH))
-            .unwrap_or(0.0)
+        self.cruise_speed_mps.or(self.cruise_speed_mph.map(|m| m * MPH)).unwrap_or(0.0)
     }
 }
 
 impl TrafficConfig {
     /// The speed in m/s. Valid after validation.
     pub fn speed(&self) -> f64 {
-        self.speed_mps
-            .or(self.speed_mph.map(|m| m * MPH))
-            .unwrap_or(0.0)
+        self.speed_mps.or(self.speed_mph.map(|m| m * MPH)).unwrap_or(0.0)
     }
 }
 
@@ -1211,10 +1194,9 @@ impl ScenarioConfig {
         if let Some(d) = self.duration_s {
             top.positive("duration_s", d)?;
             if d > MAX_DURATION_S {
-                return Err(top.fail(
-                    "duration_s",
-                    format!("{d} s is longer than {MAX_DURATION_S} s"),
-                ));
+                return Err(
+                    top.fail("duration_s", format!("{d} s is longer than {MAX_DURATION_S} s"))
+                );
             }
         }
         check_rate(&top, "truth_rate_hz", self.truth_rate_hz)?;
@@ -1249,9 +1231,7 @@ impl ScenarioConfig {
                 SegmentConfig::Straight { length_m } => {
                     r.positive(&format!("segments[{i}].length_m"), length_m)?
                 }
-                SegmentConfig::Arc {
-                    length_m, radius_m, ..
-                } => {
+                SegmentConfig::Arc { length_m, radius_m, .. } => {
                     r.positive(&format!("segments[{i}].length_m"), length_m)?;
                     r.positive(&format!("segments[{i}].radius_m"), radius_m)?;
                     let half_road = 0.5 * self.road.lanes as f64 * self.road.lane_width_m;
@@ -1276,9 +1256,7 @@ impl ScenarioConfig {
         s.non_negative("survey_sigma_m", self.signs.survey_sigma_m)?;
         let mut ids = std::collections::BTreeSet::new();
         if let Some(g) = &self.signs.generated {
-            let gv = V {
-                prefix: "signs.generated",
-            };
+            let gv = V { prefix: "signs.generated" };
             gv.finite("first_s_m", g.first_s_m)?;
             if g.count > 1 {
                 gv.positive("spacing_m", g.spacing_m)?;
@@ -1302,9 +1280,7 @@ impl ScenarioConfig {
             }
         }
         for (i, l) in self.signs.list.iter().enumerate() {
-            let lv = V {
-                prefix: &format!("signs.list[{i}]"),
-            };
+            let lv = V { prefix: &format!("signs.list[{i}]") };
             if !is_hex(&l.id) {
                 return Err(lv.fail("id", format!("`{}` is not lower-case hex", l.id)));
             }
@@ -1318,9 +1294,7 @@ impl ScenarioConfig {
             lv.positive("code_height_m", l.code_height_m)?;
             check_facing(&lv, "facing", l.facing)?;
         }
-        let rc = V {
-            prefix: "signs.rcs",
-        };
+        let rc = V { prefix: "signs.rcs" };
         let rcs = &self.signs.rcs;
         rc.finite("plate_peak_dbsm", rcs.plate_peak_dbsm)?;
         rc.range("plate_edge_deg", rcs.plate_edge_deg, 0.0, 90.0)?;
@@ -1337,9 +1311,7 @@ impl ScenarioConfig {
         vv.non_negative("cg_height_m", veh.cg_height_m)?;
         vv.positive("steering_ratio", veh.steering_ratio)?;
         vv.open_range("max_steer_deg", veh.max_steer_deg, 0.0, 60.0)?;
-        let tv = V {
-            prefix: "vehicle.track",
-        };
+        let tv = V { prefix: "vehicle.track" };
         let t = &veh.track;
         tv.finite("start_s_m", t.start_s_m)?;
         if t.start_lane == 0 || t.start_lane > self.road.lanes {
@@ -1387,10 +1359,8 @@ impl ScenarioConfig {
             prev_end = lc.at_s_m + lc.duration_s * cruise;
         }
         if cruise <= 0.0 && self.duration_s.is_none() {
-            return Err(top.fail(
-                "duration_s",
-                "required when the cruise speed is 0 (the track never ends)",
-            ));
+            return Err(top
+                .fail("duration_s", "required when the cruise speed is 0 (the track never ends)"));
         }
         if self.duration_s.is_none() {
             let est = estimated_track_time(t, cruise);
@@ -1407,9 +1377,7 @@ impl ScenarioConfig {
 
         // Sensors.
         if let Some(c) = &self.sensors.sign_camera {
-            let cv = V {
-                prefix: "sensors.sign_camera",
-            };
+            let cv = V { prefix: "sensors.sign_camera" };
             check_name(&cv, &c.name)?;
             check_mount(&cv, &c.mount)?;
             check_rate(&cv, "rate_hz", c.rate_hz)?;
@@ -1435,19 +1403,11 @@ impl ScenarioConfig {
             }
         }
         if let Some(rd) = &self.sensors.radar {
-            let rv = V {
-                prefix: "sensors.radar",
-            };
+            let rv = V { prefix: "sensors.radar" };
             check_name(&rv, &rd.name)?;
             check_mount(&rv, &rd.mount)?;
             check_rate(&rv, "rate_hz", rd.rate_hz)?;
-            check_timing(
-                &rv,
-                rd.start_offset_s,
-                rd.latency_s,
-                rd.jitter_s,
-                &rd.dropouts,
-            )?;
+            check_timing(&rv, rd.start_offset_s, rd.latency_s, rd.jitter_s, &rd.dropouts)?;
             rv.open_range("hfov_deg", rd.hfov_deg, 0.0, 180.0)?;
             rv.open_range("vfov_deg", rd.vfov_deg, 0.0, 180.0)?;
             rv.non_negative("min_range_m", rd.min_range_m)?;
@@ -1473,18 +1433,11 @@ impl ScenarioConfig {
             if rd.max_points_per_target == 0 {
                 return Err(rv.fail("max_points_per_target", "must be >= 1"));
             }
-            rv.range(
-                "false_alarms_per_frame",
-                rd.false_alarms_per_frame,
-                0.0,
-                1000.0,
-            )?;
+            rv.range("false_alarms_per_frame", rd.false_alarms_per_frame, 0.0, 1000.0)?;
             rv.non_negative("track_timeout_s", rd.track_timeout_s)?;
         }
         if let Some(c) = &self.sensors.can {
-            let cv = V {
-                prefix: "sensors.can",
-            };
+            let cv = V { prefix: "sensors.can" };
             check_name(&cv, &c.name)?;
             check_rate(&cv, "speed_rate_hz", c.speed_rate_hz)?;
             check_rate(&cv, "steering_rate_hz", c.steering_rate_hz)?;
@@ -1497,9 +1450,7 @@ impl ScenarioConfig {
             cv.finite("steering_offset_deg", c.steering_offset_deg)?;
         }
         if let Some(c) = &self.sensors.imu {
-            let iv = V {
-                prefix: "sensors.imu",
-            };
+            let iv = V { prefix: "sensors.imu" };
             check_name(&iv, &c.name)?;
             check_mount(&iv, &c.mount)?;
             check_rate(&iv, "rate_hz", c.rate_hz)?;
@@ -1508,10 +1459,7 @@ impl ScenarioConfig {
             for (i, b) in c.gyro_bias_radps.iter().enumerate() {
                 iv.finite(&format!("gyro_bias_radps[{i}]"), *b)?;
             }
-            iv.non_negative(
-                "gyro_bias_walk_radps_per_sqrt_s",
-                c.gyro_bias_walk_radps_per_sqrt_s,
-            )?;
+            iv.non_negative("gyro_bias_walk_radps_per_sqrt_s", c.gyro_bias_walk_radps_per_sqrt_s)?;
             iv.non_negative("accel_sigma_mps2", c.accel_sigma_mps2)?;
             for (i, b) in c.accel_bias_mps2.iter().enumerate() {
                 iv.finite(&format!("accel_bias_mps2[{i}]"), *b)?;
@@ -1528,18 +1476,13 @@ impl ScenarioConfig {
         .collect();
         for (i, n) in names.iter().enumerate() {
             if names[..i].contains(n) {
-                return Err(SimError::invalid(
-                    "sensors",
-                    format!("two sensors are named `{n}`"),
-                ));
+                return Err(SimError::invalid("sensors", format!("two sensors are named `{n}`")));
             }
         }
 
         // Clutter and traffic.
         for (i, row) in self.clutter.rows.iter().enumerate() {
-            let cv = V {
-                prefix: &format!("clutter.rows[{i}]"),
-            };
+            let cv = V { prefix: &format!("clutter.rows[{i}]") };
             cv.finite("first_s_m", row.first_s_m)?;
             if row.count > 1 {
                 cv.positive("spacing_m", row.spacing_m)?;
@@ -1553,9 +1496,7 @@ impl ScenarioConfig {
             cv.non_negative("extent_m", row.extent_m)?;
         }
         for (i, p) in self.clutter.points.iter().enumerate() {
-            let cv = V {
-                prefix: &format!("clutter.points[{i}]"),
-            };
+            let cv = V { prefix: &format!("clutter.points[{i}]") };
             cv.finite("s_m", p.s_m)?;
             cv.finite("offset_m", p.offset_m)?;
             cv.finite("height_m", p.height_m)?;
@@ -1563,9 +1504,7 @@ impl ScenarioConfig {
             cv.non_negative("extent_m", p.extent_m)?;
         }
         for (i, c) in self.traffic.iter().enumerate() {
-            let cv = V {
-                prefix: &format!("traffic[{i}]"),
-            };
+            let cv = V { prefix: &format!("traffic[{i}]") };
             cv.finite("start_s_m", c.start_s_m)?;
             match (c.speed_mph, c.speed_mps) {
                 (Some(x), None) => cv.non_negative("speed_mph", x)?,
@@ -1585,11 +1524,7 @@ impl ScenarioConfig {
 }
 
 fn check_name(v: &V, name: &str) -> Result<(), SimError> {
-    if name.trim().is_empty() {
-        Err(v.fail("name", "must not be empty"))
-    } else {
-        Ok(())
-    }
+    if name.trim().is_empty() { Err(v.fail("name", "must not be empty")) } else { Ok(()) }
 }
 
 fn check_facing(v: &V, k: &str, f: Facing) -> Result<(), SimError> {

@@ -42,9 +42,6 @@ pub enum SimError {
 
 impl SimError {
     pub(crate) fn invalid(key: impl Into<String>, reason: impl Into<String>) -> Self {
-        SimError::Invalid {
-            key: key.into(),
-            reason: reason.into(),
-        }
+        SimError::Invalid { key: key.into(), reason: reason.into() }
     }
 }

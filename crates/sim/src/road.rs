@@ -89,11 +89,7 @@ impl Road {
         for seg in &cfg.segments {
             let (len, k) = match *seg {
                 SegmentConfig::Straight { length_m } => (length_m, 0.0),
-                SegmentConfig::Arc {
-                    length_m,
-                    radius_m,
-                    direction,
-                } => (
+                SegmentConfig::Arc { length_m, radius_m, direction } => (
                     length_m,
                     match direction {
                         TurnDirection::Left => 1.0 / radius_m,
@@ -101,38 +97,19 @@ impl Road {
                     },
                 ),
             };
-            let sg = Segment {
-                s0,
-                len,
-                p0: p,
-                h0: h,
-                k,
-            };
+            let sg = Segment { s0, len, p0: p, h0: h, k };
             let (pe, he) = sg.pose(len);
             segments.push(sg);
             p = pe;
             h = he;
             s0 += len;
         }
-        segments.push(Segment {
-            s0,
-            len: EXTENSION_M,
-            p0: p,
-            h0: h,
-            k: 0.0,
-        });
-        Road {
-            segments,
-            lanes: cfg.lanes,
-            lane_width: cfg.lane_width_m,
-        }
+        segments.push(Segment { s0, len: EXTENSION_M, p0: p, h0: h, k: 0.0 });
+        Road { segments, lanes: cfg.lanes, lane_width: cfg.lane_width_m }
     }
 
     fn segment_at(&self, s: f64) -> &Segment {
-        let i = self
-            .segments
-            .partition_point(|g| g.s0 <= s)
-            .saturating_sub(1);
+        let i = self.segments.partition_point(|g| g.s0 <= s).saturating_sub(1);
         &self.segments[i]
     }
 
@@ -206,10 +183,7 @@ mod tests {
         assert!((p[0] - 50.0).abs() < 1e-9 && p[1].abs() < 1e-9 && h.abs() < 1e-12);
         // End of the quarter circle: (150, 50), heading north.
         let (p, h, k) = r.pose(100.0 + 50.0 * std::f64::consts::FRAC_PI_2);
-        assert!(
-            (p[0] - 150.0).abs() < 1e-9 && (p[1] - 50.0).abs() < 1e-9,
-            "{p:?}"
-        );
+        assert!((p[0] - 150.0).abs() < 1e-9 && (p[1] - 50.0).abs() < 1e-9, "{p:?}");
         assert!((h - std::f64::consts::FRAC_PI_2).abs() < 1e-12 && k == 0.0);
         // Before the start: straight extension.
         let (p, _, _) = r.pose(-10.0);
@@ -219,19 +193,10 @@ mod tests {
         assert!((q[1] - 2.0).abs() < 1e-12);
         assert!((r.lane_offset(1.0) + 1.83).abs() < 1e-12);
         // Projection round trip on the arc, both sides.
-        for (s, d) in [
-            (120.0, 1.5),
-            (160.0, -3.0),
-            (30.0, -1.83),
-            (-5.0, 0.4),
-            (300.0, 2.0),
-        ] {
+        for (s, d) in [(120.0, 1.5), (160.0, -3.0), (30.0, -1.83), (-5.0, 0.4), (300.0, 2.0)] {
             let q = r.point(s, d);
             let (s2, d2) = r.project(q, s);
-            assert!(
-                (s2 - s).abs() < 1e-6 && (d2 - d).abs() < 1e-6,
-                "{s} {d} -> {s2} {d2}"
-            );
+            assert!((s2 - s).abs() < 1e-6 && (d2 - d).abs() < 1e-6, "{s} {d} -> {s2} {d2}");
         }
     }
 
@@ -245,10 +210,7 @@ mod tests {
         for (s, d) in [(10.0, 1.0), (100.0, -2.0), (190.0, 5.0)] {
             let q = r.point(s, d);
             let (s2, d2) = r.project(q, s);
-            assert!(
-                (s2 - s).abs() < 1e-6 && (d2 - d).abs() < 1e-6,
-                "{s} {d} -> {s2} {d2}"
-            );
+            assert!((s2 - s).abs() < 1e-6 && (d2 - d).abs() < 1e-6, "{s} {d} -> {s2} {d2}");
         }
         assert!(r.yaw(100.0) < 0.0);
     }

@@ -7,30 +7,12 @@ use crate::error::SimError;
 
 /// The embedded scenarios: `(name, TOML text)`.
 static EMBEDDED: &[(&str, &str)] = &[
-    (
-        "passive-10mph",
-        include_str!("../scenarios/passive-10mph.toml"),
-    ),
-    (
-        "passive-20mph",
-        include_str!("../scenarios/passive-20mph.toml"),
-    ),
-    (
-        "passive-30mph",
-        include_str!("../scenarios/passive-30mph.toml"),
-    ),
-    (
-        "passive-40mph",
-        include_str!("../scenarios/passive-40mph.toml"),
-    ),
-    (
-        "passive-retroreflector",
-        include_str!("../scenarios/passive-retroreflector.toml"),
-    ),
-    (
-        "passive-curve",
-        include_str!("../scenarios/passive-curve.toml"),
-    ),
+    ("passive-10mph", include_str!("../scenarios/passive-10mph.toml")),
+    ("passive-20mph", include_str!("../scenarios/passive-20mph.toml")),
+    ("passive-30mph", include_str!("../scenarios/passive-30mph.toml")),
+    ("passive-40mph", include_str!("../scenarios/passive-40mph.toml")),
+    ("passive-retroreflector", include_str!("../scenarios/passive-retroreflector.toml")),
+    ("passive-curve", include_str!("../scenarios/passive-curve.toml")),
 ];
 
 /// The scenarios compiled into the crate, as `(name, TOML text)` pairs: the thesis' passive
@@ -67,27 +49,19 @@ impl Scenario {
     /// Reads, parses and validates a scenario file.
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self, SimError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| SimError::Io { path: path.to_path_buf(), source })?;
         Self::from_toml_str(&text)
     }
 
     /// One of the [`embedded_scenarios`] by name.
     pub fn embedded(name: &str) -> Result<Self, SimError> {
-        let text = EMBEDDED
-            .iter()
-            .find(|(n, _)| *n == name)
-            .map(|(_, t)| *t)
-            .ok_or_else(|| SimError::UnknownScenario {
+        let text = EMBEDDED.iter().find(|(n, _)| *n == name).map(|(_, t)| *t).ok_or_else(|| {
+            SimError::UnknownScenario {
                 name: name.to_string(),
-                available: EMBEDDED
-                    .iter()
-                    .map(|(n, _)| *n)
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            })?;
+                available: EMBEDDED.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+            }
+        })?;
         Self::from_toml_str(text)
     }
 

@@ -59,9 +59,7 @@ pub struct SimOutput {
 impl SimOutput {
     /// The frames of one sensor, in arrival order.
     pub fn frames_of<'a>(&'a self, sensor: &'a str) -> impl Iterator<Item = &'a SensorFrame> + 'a {
-        self.frames
-            .iter()
-            .filter(move |f| f.sensor.as_str() == sensor)
+        self.frames.iter().filter(move |f| f.sensor.as_str() == sensor)
     }
 
     /// The truth at any time, linearly interpolated between truth samples (yaw through its
@@ -171,9 +169,7 @@ impl Simulation {
         }
         if let Some(c) = &cfg.sensors.can {
             gens.push(Generator::CanSpeed(can::CanSpeedGen::new(c, end, seed)));
-            gens.push(Generator::CanSteering(can::CanSteeringGen::new(
-                c, end, seed,
-            )));
+            gens.push(Generator::CanSteering(can::CanSteeringGen::new(c, end, seed)));
             sensors.push(SensorId::new(c.name.clone()));
         }
         if let Some(c) = &cfg.sensors.sign_camera {
@@ -181,9 +177,7 @@ impl Simulation {
             sensors.push(SensorId::new(c.name.clone()));
         }
         if let Some(c) = &cfg.sensors.radar {
-            gens.push(Generator::Radar(Box::new(radar::RadarGen::new(
-                c, end, seed,
-            ))));
+            gens.push(Generator::Radar(Box::new(radar::RadarGen::new(c, end, seed))));
             sensors.push(SensorId::new(c.name.clone()));
         }
         let truth = (0..=n)
@@ -256,16 +250,11 @@ impl Iterator for Simulation {
             if let Some(Reverse(top)) = self.heap.peek() {
                 // Every future frame of generator i has key >= (lb_i, i, _).
                 let ready = self.gens.iter().enumerate().all(|(i, g)| {
-                    g.clock()
-                        .lower_bound()
-                        .is_none_or(|lb| (top.received, top.gen_index) < (lb, i))
+                    g.clock().lower_bound().is_none_or(|lb| (top.received, top.gen_index) < (lb, i))
                 });
                 if ready {
                     let Reverse(p) = self.heap.pop().expect("peeked");
-                    return Some(LoggedFrame {
-                        received: p.received,
-                        frame: p.frame,
-                    });
+                    return Some(LoggedFrame { received: p.received, frame: p.frame });
                 }
             }
             let (_, i) = best?;
@@ -273,12 +262,7 @@ impl Iterator for Simulation {
             self.gens[i].step(&self.world, &mut self.scratch);
             for (received, frame) in self.scratch.drain(..) {
                 self.seq += 1;
-                self.heap.push(Reverse(Pending {
-                    received,
-                    gen_index: i,
-                    seq: self.seq,
-                    frame,
-                }));
+                self.heap.push(Reverse(Pending { received, gen_index: i, seq: self.seq, frame }));
             }
         }
     }
@@ -317,12 +301,5 @@ pub fn simulate(scenario: &Scenario) -> SimOutput {
         received.push(lf.received);
         frames.push(lf.frame);
     }
-    SimOutput {
-        origin,
-        frames,
-        received,
-        truth,
-        signs,
-        info,
-    }
+    SimOutput { origin, frames, received, truth, signs, info }
 }

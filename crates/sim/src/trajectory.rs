@@ -131,13 +131,7 @@ struct S {
 fn deriv(st: &S, a: f64, dd: f64, k: f64, lr: f64) -> S {
     let beta = slip(k, st.delta);
     let (s, c) = (st.psi + beta).sin_cos();
-    S {
-        x: st.v * c,
-        y: st.v * s,
-        psi: st.v * beta.sin() / lr,
-        v: a,
-        delta: dd,
-    }
+    S { x: st.v * c, y: st.v * s, psi: st.v * beta.sin() / lr, v: a, delta: dd }
 }
 
 fn add(a: &S, b: &S, h: f64) -> S {
@@ -163,13 +157,7 @@ impl Trajectory {
         let t_cap = cfg.duration_s.unwrap_or(crate::config::MAX_DURATION_S);
 
         let p0 = road.point(tr.start_s_m, plan.offset(tr.start_s_m));
-        let mut st = S {
-            x: p0[0],
-            y: p0[1],
-            psi: road.pose(tr.start_s_m).1,
-            v: 0.0,
-            delta: 0.0,
-        };
+        let mut st = S { x: p0[0], y: p0[1], psi: road.pose(tr.start_s_m).1, v: 0.0, delta: 0.0 };
         let mut out = Trajectory {
             x: Vec::new(),
             y: Vec::new(),
@@ -228,11 +216,7 @@ impl Trajectory {
                     braking = true;
                 }
                 if braking {
-                    a = if rem > 0.05 {
-                        -(st.v * st.v) / (2.0 * rem)
-                    } else {
-                        -st.v / DT
-                    };
+                    a = if rem > 0.05 { -(st.v * st.v) / (2.0 * rem) } else { -st.v / DT };
                     a = a.max(-3.0 * decel);
                 }
             }
@@ -286,13 +270,8 @@ impl Trajectory {
         let j = (i + 1).min(n - 1);
         let f = if j == i { 0.0 } else { fi - i as f64 };
         let lerp = |v: &Vec<f64>| v[i] + (v[j] - v[i]) * f;
-        let (x, y, psi, v, delta) = (
-            lerp(&self.x),
-            lerp(&self.y),
-            lerp(&self.psi),
-            lerp(&self.v),
-            lerp(&self.delta),
-        );
+        let (x, y, psi, v, delta) =
+            (lerp(&self.x), lerp(&self.y), lerp(&self.psi), lerp(&self.v), lerp(&self.delta));
         let a = self.a[i];
         let dd = self.ddelta[i];
         let k = self.lr / (self.lf + self.lr);
@@ -300,19 +279,7 @@ impl Trajectory {
         let beta_dot = dslip(k, delta) * dd;
         let r = v * beta.sin() / self.lr;
         let r_dot = (a * beta.sin() + v * beta.cos() * beta_dot) / self.lr;
-        VehicleState {
-            t,
-            x,
-            y,
-            psi,
-            v,
-            a,
-            delta,
-            beta,
-            beta_dot,
-            r,
-            r_dot,
-        }
+        VehicleState { t, x, y, psi, v, a, delta, beta, beta_dot, r, r_dot }
     }
 }
 
@@ -337,10 +304,7 @@ mod tests {
             let (s, d) = road.project([st.x, st.y], hint);
             hint = s;
             let err = (d - plan.offset(s)).abs();
-            let in_change = plan
-                .changes
-                .iter()
-                .any(|&(a, b, _, _)| s > a - 10.0 && s < b + 30.0);
+            let in_change = plan.changes.iter().any(|&(a, b, _, _)| s > a - 10.0 && s < b + 30.0);
             if in_change {
                 worst_change = worst_change.max(err);
             } else {
@@ -349,21 +313,12 @@ mod tests {
             max_lat_acc = max_lat_acc.max((st.v * st.r).abs());
             t += 0.05;
         }
-        assert!(
-            worst_steady < 0.10,
-            "steady-state lateral error {worst_steady} m"
-        );
-        assert!(
-            worst_change < 0.35,
-            "lane-change lateral error {worst_change} m"
-        );
+        assert!(worst_steady < 0.10, "steady-state lateral error {worst_steady} m");
+        assert!(worst_change < 0.35, "lane-change lateral error {worst_change} m");
         assert!(max_lat_acc < 2.5, "lateral acceleration {max_lat_acc}");
         // Ends at rest at the end station.
         let end = traj.sample(traj.end_time);
         let (s, _) = road.project([end.x, end.y], hint);
-        assert!(
-            end.v == 0.0 && (s - cfg.vehicle.track.end_s_m).abs() < 0.6,
-            "{s}"
-        );
+        assert!(end.v == 0.0 && (s - cfg.vehicle.track.end_s_m).abs() < 0.6, "{s}");
     }
 }

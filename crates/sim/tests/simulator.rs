@@ -95,9 +95,7 @@ fn camera_ids(out: &SimOutput) -> Vec<(Timestamp, String, f64)> {
         .iter()
         .filter_map(|f| match &f.data {
             FrameData::SignDetections(d) => Some(
-                d.iter()
-                    .map(|x| (f.stamp, x.code_id.clone(), x.bbox.width()))
-                    .collect::<Vec<_>>(),
+                d.iter().map(|x| (f.stamp, x.code_id.clone(), x.bbox.width())).collect::<Vec<_>>(),
             ),
             _ => None,
         })
@@ -122,11 +120,7 @@ fn same_seed_is_bit_identical_and_other_seed_differs() {
     // The lazy iterator gives exactly the collected output.
     let it: Vec<_> = Simulation::new(&sc).collect();
     assert_eq!(it.len(), a.frames.len());
-    assert!(
-        it.iter()
-            .zip(a.logged())
-            .all(|(l, (r, f))| l.received == r && &l.frame == f)
-    );
+    assert!(it.iter().zip(a.logged()).all(|(l, (r, f))| l.received == r && &l.frame == f));
 }
 
 #[test]
@@ -136,11 +130,7 @@ fn frames_are_in_arrival_order_with_latency_jitter_and_dropouts() {
     let out = simulate(&sc);
     assert!(out.received.windows(2).all(|w| w[0] <= w[1]));
     // Latency + jitter put some frames out of stamp order.
-    let inversions = out
-        .frames
-        .windows(2)
-        .filter(|w| w[1].stamp < w[0].stamp)
-        .count();
+    let inversions = out.frames.windows(2).filter(|w| w[1].stamp < w[0].stamp).count();
     assert!(inversions > 100, "{inversions}");
     let cam = cfg.sensors.sign_camera.as_ref().unwrap();
     let radar = cfg.sensors.radar.as_ref().unwrap();
@@ -155,9 +145,7 @@ fn frames_are_in_arrival_order_with_latency_jitter_and_dropouts() {
     }
     // Dropouts: silent sensors.
     let silent = |name: &str, a: f64, b: f64| {
-        out.frames_of(name)
-            .filter(|f| (a..b).contains(&f.stamp.as_secs_f64()))
-            .count()
+        out.frames_of(name).filter(|f| (a..b).contains(&f.stamp.as_secs_f64())).count()
     };
     assert_eq!(silent("radar", 20.0, 23.0), 0);
     assert_eq!(silent("sign_camera", 30.0, 31.5), 0);
@@ -214,17 +202,11 @@ fn integrating_can_with_the_bicycle_reproduces_the_truth() {
     }
     let clean = Scenario::from_config(cfg.clone()).unwrap();
     let out = simulate(&clean);
-    let path: f64 = out
-        .truth
-        .windows(2)
-        .map(|w| (w[1].x_m - w[0].x_m).hypot(w[1].y_m - w[0].y_m))
-        .sum();
+    let path: f64 =
+        out.truth.windows(2).map(|w| (w[1].x_m - w[0].x_m).hypot(w[1].y_m - w[0].y_m)).sum();
     assert!(path > 500.0, "{path}");
     let err = dead_reckon(&out, &cfg);
-    assert!(
-        err < 0.3,
-        "noise-free CAN dead reckoning drifts {err} m over {path} m"
-    );
+    assert!(err < 0.3, "noise-free CAN dead reckoning drifts {err} m over {path} m");
     // With the configured CAN noise, scale error and quantisation it still roughly holds.
     let err = dead_reckon(&simulate(&sc), sc.config());
     assert!(err < 15.0, "{err}");
@@ -258,10 +240,7 @@ fn imu_measures_the_true_yaw_rate_plus_bias() {
     assert!(yaw_rates.iter().cloned().fold(0.0, f64::max) > 0.04);
     let (m, s) = mean_std(&gz);
     assert!(m.abs() < 2e-3, "gyro mean - bias - true = {m}");
-    assert!(
-        (s / imu.gyro_sigma_radps - 1.0).abs() < 0.1,
-        "gyro sigma {s}"
-    );
+    assert!((s / imu.gyro_sigma_radps - 1.0).abs() < 0.1, "gyro sigma {s}");
     let (m, s) = mean_std(&ay);
     assert!(m.abs() < 0.02, "lateral accel mean error {m}");
     assert!(s < 2.0 * imu.accel_sigma_mps2, "lateral accel sigma {s}");
@@ -275,11 +254,7 @@ fn imu_measures_the_true_yaw_rate_plus_bias() {
 fn camera_box_width_is_fx_w_over_d_straight_ahead() {
     // Camera 1.5 m high on the centre line, at rest, a sign 30 m ahead facing it.
     let d = 30.0;
-    let sc = bench(
-        &listed_sign("a1", d, 0.0, "\"perpendicular\"", false),
-        0.0,
-        4.0,
-    );
+    let sc = bench(&listed_sign("a1", d, 0.0, "\"perpendicular\"", false), 0.0, 4.0);
     let cam = sc.config().sensors.sign_camera.clone().unwrap();
     let fx = 0.5 * cam.image_width_px as f64 / (0.5 * cam.hfov_deg.to_radians()).tan();
     let out = simulate(&sc);
@@ -336,10 +311,7 @@ fn radar_pd(rotated_deg: f64, retro: bool) -> f64 {
     for f in out.frames_of("radar") {
         if let FrameData::RadarObjects(objs) = &f.data {
             frames += 1.0;
-            if objs
-                .iter()
-                .any(|o| radar_return_sign(&out, &cfg, f, &o.point, 1.0).is_some())
-            {
+            if objs.iter().any(|o| radar_return_sign(&out, &cfg, f, &o.point, 1.0).is_some()) {
                 hits += 1.0;
             }
         }
@@ -350,19 +322,11 @@ fn radar_pd(rotated_deg: f64, retro: bool) -> f64 {
 
 #[test]
 fn flat_plate_detection_falls_with_incidence_retroreflector_does_not() {
-    let plate: Vec<f64> = [0.0, 8.0, 16.0, 24.0, 32.0]
-        .iter()
-        .map(|&a| radar_pd(a, false))
-        .collect();
-    let retro: Vec<f64> = [0.0, 16.0, 32.0, -32.0]
-        .iter()
-        .map(|&a| radar_pd(a, true))
-        .collect();
+    let plate: Vec<f64> =
+        [0.0, 8.0, 16.0, 24.0, 32.0].iter().map(|&a| radar_pd(a, false)).collect();
+    let retro: Vec<f64> = [0.0, 16.0, 32.0, -32.0].iter().map(|&a| radar_pd(a, true)).collect();
     assert!(plate[0] > 0.9 && plate[1] > 0.9, "{plate:?}");
-    assert!(
-        plate[2] < 0.2 && plate[3] < 0.05 && plate[4] < 0.05,
-        "{plate:?}"
-    );
+    assert!(plate[2] < 0.2 && plate[3] < 0.05 && plate[4] < 0.05, "{plate:?}");
     assert!(retro.iter().all(|&p| p > 0.9), "{retro:?}");
 }
 
@@ -420,20 +384,13 @@ fn appendix_a_speed_effects_reject_most_sign_returns_at_30_40_mph() {
 
     // Each effect is configurable: without aliasing and the speed-dependent losses, 40 mph
     // sign returns are only noisier.
-    let mut cfg = Scenario::embedded("passive-40mph")
-        .unwrap()
-        .config()
-        .clone();
+    let mut cfg = Scenario::embedded("passive-40mph").unwrap().config().clone();
     let r = cfg.sensors.radar.as_mut().unwrap();
     r.max_unambiguous_speed_mps = 0.0;
     r.pd_high_speed_factor = 1.0;
     let plain = doppler_gate(&Scenario::from_config(cfg.clone()).unwrap());
     assert!(plain.sign_returns > 2 * fast.sign_returns);
-    assert!(
-        frac(&plain) > 0.3 && frac(&plain) < frac(&slow),
-        "{}",
-        frac(&plain)
-    );
+    assert!(frac(&plain) > 0.3 && frac(&plain) < frac(&slow), "{}", frac(&plain));
     cfg.sensors.radar.as_mut().unwrap().doppler_sigma_per_mps = 0.0;
     let ideal = doppler_gate(&Scenario::from_config(cfg).unwrap());
     assert!(frac(&ideal) > 0.9, "{}", frac(&ideal));
@@ -465,9 +422,7 @@ fn radar_sign_range_errors_respect_the_floor() {
             // Strong, central returns only: the floor regime.
             if o.point.snr_db > 35.0 && r > 10.0 {
                 errs.push(o.point.range_m - r);
-                az_errs.push(wrap_angle(
-                    o.point.azimuth_rad - (dy.atan2(dx) - tr.yaw_rad),
-                ));
+                az_errs.push(wrap_angle(o.point.azimuth_rad - (dy.atan2(dx) - tr.yaw_rad)));
             }
         }
     }
@@ -493,10 +448,7 @@ fn radar_gives_several_points_per_target_and_clutter() {
             _ => {}
         }
     }
-    assert!(
-        pts as f64 > 1.5 * objs as f64,
-        "{pts} points, {objs} objects"
-    );
+    assert!(pts as f64 > 1.5 * objs as f64, "{pts} points, {objs} objects");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -533,15 +485,9 @@ fn can_noise_matches_the_configuration() {
         }
     }
     let (m, s) = mean_std(&sp);
-    assert!(
-        m.abs() < 0.003 && (s / can.speed_sigma_mps - 1.0).abs() < 0.08,
-        "{m} {s}"
-    );
+    assert!(m.abs() < 0.003 && (s / can.speed_sigma_mps - 1.0).abs() < 0.08, "{m} {s}");
     let (m, s) = mean_std(&st);
-    assert!(
-        m.abs() < 0.05 && (s / can.steering_sigma_deg - 1.0).abs() < 0.08,
-        "{m} {s}"
-    );
+    assert!(m.abs() < 0.05 && (s / can.steering_sigma_deg - 1.0).abs() < 0.08, "{m} {s}");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -551,60 +497,27 @@ fn can_noise_matches_the_configuration() {
 #[test]
 fn unknown_keys_and_bad_values_are_named() {
     let good = infraloc_sim::embedded_scenarios()[0].1;
-    let bad = good.replace(
-        "range_sigma_m = 0.10",
-        "range_sigma_m = 0.10\nrange_sigma = 0.1",
-    );
+    let bad = good.replace("range_sigma_m = 0.10", "range_sigma_m = 0.10\nrange_sigma = 0.1");
     let e = Scenario::from_toml_str(&bad).unwrap_err();
     assert!(matches!(e, SimError::Parse(_)));
     assert!(e.to_string().contains("range_sigma`"), "{e}");
-    let bad = good.replace(
-        "[[road.segments]]\nkind = \"straight\"",
-        "[[road.segments]]\nkind = \"spiral\"",
-    );
-    assert!(
-        Scenario::from_toml_str(&bad)
-            .unwrap_err()
-            .to_string()
-            .contains("spiral")
-    );
+    let bad = good
+        .replace("[[road.segments]]\nkind = \"straight\"", "[[road.segments]]\nkind = \"spiral\"");
+    assert!(Scenario::from_toml_str(&bad).unwrap_err().to_string().contains("spiral"));
     let bad = good.replace("rate_hz = 20.0", "rate_hz = -20.0");
     let e = Scenario::from_toml_str(&bad).unwrap_err();
     assert!(e.to_string().contains("sensors.radar.rate_hz"), "{e}");
-    let bad = good.replace(
-        "cruise_speed_mph = 10.0",
-        "cruise_speed_mph = 10.0\ncruise_speed_mps = 4.0",
-    );
+    let bad =
+        good.replace("cruise_speed_mph = 10.0", "cruise_speed_mph = 10.0\ncruise_speed_mps = 4.0");
     let e = Scenario::from_toml_str(&bad).unwrap_err();
-    assert!(
-        e.to_string().contains("vehicle.track.cruise_speed_mps"),
-        "{e}"
-    );
+    assert!(e.to_string().contains("vehicle.track.cruise_speed_mps"), "{e}");
     let bad = good.replace("start_lane = 1", "start_lane = 3");
-    assert!(
-        Scenario::from_toml_str(&bad)
-            .unwrap_err()
-            .to_string()
-            .contains("start_lane")
-    );
+    assert!(Scenario::from_toml_str(&bad).unwrap_err().to_string().contains("start_lane"));
     let bad = good.replace("lat_deg = 30.6325", "lat_deg = 95.0");
-    assert!(
-        Scenario::from_toml_str(&bad)
-            .unwrap_err()
-            .to_string()
-            .contains("origin.lat_deg")
-    );
+    assert!(Scenario::from_toml_str(&bad).unwrap_err().to_string().contains("origin.lat_deg"));
     let bad = good.replace("id_prefix = \"5c\"", "id_prefix = \"5G\"");
-    assert!(
-        Scenario::from_toml_str(&bad)
-            .unwrap_err()
-            .to_string()
-            .contains("id_prefix")
-    );
-    assert!(matches!(
-        Scenario::embedded("nope"),
-        Err(SimError::UnknownScenario { .. })
-    ));
+    assert!(Scenario::from_toml_str(&bad).unwrap_err().to_string().contains("id_prefix"));
+    assert!(matches!(Scenario::embedded("nope"), Err(SimError::UnknownScenario { .. })));
 }
 
 #[test]
@@ -624,11 +537,7 @@ fn every_embedded_scenario_parses_and_simulates() {
         // Every sign is decoded by the camera at least a few times.
         let ids = camera_ids(&out);
         for s in &out.signs {
-            assert!(
-                ids.iter().filter(|(_, id, _)| *id == s.id).count() > 20,
-                "{name}: {}",
-                s.id
-            );
+            assert!(ids.iter().filter(|(_, id, _)| *id == s.id).count() > 20, "{name}: {}", s.id);
         }
         // The configuration round-trips through TOML.
         let again: ScenarioConfig = toml::from_str(&toml::to_string(sc.config()).unwrap()).unwrap();
@@ -638,15 +547,9 @@ fn every_embedded_scenario_parses_and_simulates() {
 
 #[test]
 fn the_four_thesis_runs_differ_only_in_speed() {
-    let base = Scenario::embedded("passive-10mph")
-        .unwrap()
-        .config()
-        .clone();
+    let base = Scenario::embedded("passive-10mph").unwrap().config().clone();
     for mph in [20.0, 30.0, 40.0] {
-        let mut c = Scenario::embedded(&format!("passive-{mph}mph"))
-            .unwrap()
-            .config()
-            .clone();
+        let mut c = Scenario::embedded(&format!("passive-{mph}mph")).unwrap().config().clone();
         assert_eq!(c.vehicle.track.cruise_speed_mph, Some(mph));
         c.name = base.name.clone();
         c.description = base.description.clone();
@@ -669,10 +572,7 @@ fn thesis_geometry_and_noise_floors() {
         let cam = c.sensors.sign_camera.as_ref().unwrap();
         assert!(cam.edge_sigma_px >= 1.0 && cam.rate_hz <= 30.0);
         assert!(cam.image_width_px >= 640 && (40.0..=90.0).contains(&cam.hfov_deg));
-        assert!(
-            cam.mount.x_m > 0.0 && cam.mount.y_m < 0.0,
-            "camera front right"
-        );
+        assert!(cam.mount.x_m > 0.0 && cam.mount.y_m < 0.0, "camera front right");
         let can = c.sensors.can.as_ref().unwrap();
         assert!(can.speed_scale_error.abs() <= 0.01 && can.speed_scale_error != 0.0);
         assert!(can.steering_sigma_deg >= 0.5);
@@ -695,28 +595,17 @@ fn thesis_geometry_and_noise_floors() {
             assert!(s.normal_yaw_rad.is_none() && !s.retroreflector);
             // The code's left edge (seen from the road) is just outside the outer lane marking.
             let left_edge = s.position_enu_m[1] + 0.5 * s.code_width_m;
-            assert!(
-                left_edge < -3.66 - 0.075 && left_edge > -3.66 - 0.3,
-                "{left_edge}"
-            );
+            assert!(left_edge < -3.66 - 0.075 && left_edge > -3.66 - 0.3, "{left_edge}");
         }
         // Starts at rest with every sign out of radar range, then cruises at the set speed.
         let t0 = out.truth[0];
         assert_eq!(t0.speed_mps, 0.0);
-        assert!(
-            out.signs
-                .iter()
-                .all(|s| s.position_enu_m[0] - t0.x_m > 80.0 + 1.0)
-        );
+        assert!(out.signs.iter().all(|s| s.position_enu_m[0] - t0.x_m > 80.0 + 1.0));
         let first = out.signs[0].position_enu_m[0];
         let v = mph as f64 * MPH;
         for tr in &out.truth {
             if tr.x_m > first - 80.0 {
-                assert!(
-                    (tr.speed_mps - v).abs() < 1e-6,
-                    "{mph} mph: {}",
-                    tr.speed_mps
-                );
+                assert!((tr.speed_mps - v).abs() < 1e-6, "{mph} mph: {}", tr.speed_mps);
                 assert!(tr.y_m.abs() - 1.83 < 0.01 && tr.yaw_rad.abs() < 1e-6);
             }
         }

@@ -49,11 +49,7 @@ impl Pinhole {
 
     /// The noise-free box of `sign` seen from a camera at `pose`, if the code is decodable.
     pub(crate) fn project_sign(&self, pose: &SensorPose, sign: &SignTruth) -> Option<PixelBox> {
-        let d = [
-            pose.pos[0] - sign.pos[0],
-            pose.pos[1] - sign.pos[1],
-            pose.pos[2] - sign.pos[2],
-        ];
+        let d = [pose.pos[0] - sign.pos[0], pose.pos[1] - sign.pos[1], pose.pos[2] - sign.pos[2]];
         let (ns, nc) = sign.normal_yaw.sin_cos();
         if nc * d[0] + ns * d[1] <= 0.0 {
             return None; // seen from behind or edge-on
@@ -109,12 +105,7 @@ impl Pinhole {
             let m = 0.5 * (v0 + v1);
             (v0, v1) = (m - 0.5, m + 0.5);
         }
-        PixelBox {
-            u_min: u0,
-            v_min: v0,
-            u_max: u1,
-            v_max: v1,
-        }
+        PixelBox { u_min: u0, v_min: v0, u_max: u1, v_max: v1 }
     }
 }
 
@@ -150,12 +141,8 @@ impl CameraGen {
     fn read_id(&mut self, true_id: &str, world: &World) -> String {
         let u = rng::uniform(&mut self.rng);
         if u < self.cfg.misread_probability {
-            let others: Vec<&str> = world
-                .map
-                .iter()
-                .map(|m| m.id.as_str())
-                .filter(|id| *id != true_id)
-                .collect();
+            let others: Vec<&str> =
+                world.map.iter().map(|m| m.id.as_str()).filter(|id| *id != true_id).collect();
             if !others.is_empty() {
                 let i = ((rng::uniform(&mut self.rng) * others.len() as f64) as usize)
                     .min(others.len() - 1);
@@ -196,9 +183,7 @@ impl CameraGen {
             if !rng::chance(&mut self.rng, self.cfg.detection_probability) {
                 continue;
             }
-            let bbox = self
-                .pinhole
-                .noisy(&b, self.cfg.edge_sigma_px, &mut self.rng);
+            let bbox = self.pinhole.noisy(&b, self.cfg.edge_sigma_px, &mut self.rng);
             let code_id = self.read_id(&sign.id, world);
             dets.push(SignDetection { code_id, bbox });
         }
@@ -206,11 +191,7 @@ impl CameraGen {
         let arrival = self.clock.arrival(stamp);
         out.push((
             arrival,
-            SensorFrame {
-                stamp,
-                sensor: self.id.clone(),
-                data: FrameData::SignDetections(dets),
-            },
+            SensorFrame { stamp, sensor: self.id.clone(), data: FrameData::SignDetections(dets) },
         ));
         true
     }
@@ -232,11 +213,7 @@ mod tests {
     }
 
     fn pose() -> SensorPose {
-        SensorPose {
-            pos: [0.0, 0.0, 1.5],
-            yaw: 0.0,
-            vel: [0.0, 0.0],
-        }
+        SensorPose { pos: [0.0, 0.0, 1.5], yaw: 0.0, vel: [0.0, 0.0] }
     }
 
     #[test]
@@ -246,11 +223,7 @@ mod tests {
         for d in [5.0, 10.0, 20.0, 40.0] {
             let b = cam.project_sign(&pose(), &sign_ahead(d)).unwrap();
             let expect = cam.fx * 0.3734 / d;
-            assert!(
-                (b.width() - expect).abs() < 1e-9,
-                "{d}: {} vs {expect}",
-                b.width()
-            );
+            assert!((b.width() - expect).abs() < 1e-9, "{d}: {} vs {expect}", b.width());
             assert!((b.center().0 - 640.0).abs() < 1e-9 && (b.center().1 - 512.0).abs() < 1e-9);
         }
         // Too small to decode beyond fx w / 8 px = 51.7 m.
@@ -293,9 +266,6 @@ mod tests {
         }
         let m = s1 / (2 * n) as f64;
         let sd = (s2 / (2 * n) as f64 - m * m).sqrt();
-        assert!(
-            m.abs() < 0.03 && (sd - 1.0).abs() < 0.03,
-            "mean {m} sd {sd}"
-        );
+        assert!(m.abs() < 0.03 && (sd - 1.0).abs() < 0.03, "mean {m} sd {sd}");
     }
 }

@@ -53,10 +53,7 @@ impl CanSpeedGen {
         let speed = if v.abs() < STANDSTILL_MPS {
             0.0
         } else {
-            quantize(
-                v * (1.0 + self.cfg.speed_scale_error) + noise,
-                self.cfg.speed_quantum_mps,
-            )
+            quantize(v * (1.0 + self.cfg.speed_scale_error) + noise, self.cfg.speed_quantum_mps)
         };
         let arrival = self.clock.arrival(stamp);
         out.push((

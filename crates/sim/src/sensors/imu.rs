@@ -88,10 +88,7 @@ impl ImuGen {
             SensorFrame {
                 stamp,
                 sensor: self.id.clone(),
-                data: FrameData::Imu(Imu {
-                    accel_mps2: accel,
-                    gyro_radps: gyro,
-                }),
+                data: FrameData::Imu(Imu { accel_mps2: accel, gyro_radps: gyro }),
             },
         ));
         true

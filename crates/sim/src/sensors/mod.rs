@@ -44,10 +44,7 @@ impl Clock {
             offset_s,
             latency: Duration::from_secs_f64(latency_s),
             jitter_s,
-            dropouts: dropouts
-                .iter()
-                .map(|d| (d.start_s, d.start_s + d.duration_s))
-                .collect(),
+            dropouts: dropouts.iter().map(|d| (d.start_s, d.start_s + d.duration_s)).collect(),
             end_s,
             next: 0,
             rng: rng::rng_for(seed, tag + rng::stream::TIMING),
@@ -66,8 +63,7 @@ impl Clock {
 
     /// A lower bound of the arrival time of every frame this clock has yet to produce.
     pub(crate) fn lower_bound(&self) -> Option<Timestamp> {
-        self.peek()
-            .map(|t| Timestamp::from_secs_f64(t) + self.latency)
+        self.peek().map(|t| Timestamp::from_secs_f64(t) + self.latency)
     }
 
     /// Advances to the next sample: `(time s, stamp, dropped)`.

@@ -84,11 +84,7 @@ pub(crate) struct RadarModel {
 
 /// Wraps a radial speed into [-vmax, vmax) (no-op for vmax == 0).
 pub(crate) fn alias(x: f64, vmax: f64) -> f64 {
-    if vmax > 0.0 {
-        x - 2.0 * vmax * ((x + vmax) / (2.0 * vmax)).floor()
-    } else {
-        x
-    }
+    if vmax > 0.0 { x - 2.0 * vmax * ((x + vmax) / (2.0 * vmax)).floor() } else { x }
 }
 
 impl RadarModel {
@@ -161,11 +157,7 @@ impl RadarModel {
             return None;
         }
         let (sr, sa, sd) = self.sigmas(snr_db, g.az, ego_speed);
-        let (er, ea, ed) = (
-            rng::normal(rng, sr),
-            rng::normal(rng, sa),
-            rng::normal(rng, sd),
-        );
+        let (er, ea, ed) = (rng::normal(rng, sr), rng::normal(rng, sa), rng::normal(rng, sd));
         let extra = rng::poisson(
             rng,
             self.cfg.points_per_10db * ((snr_db - self.snr50_db) / 10.0).max(0.0),
@@ -174,11 +166,7 @@ impl RadarModel {
         let (ax, ay) = (t.axis_yaw.cos(), t.axis_yaw.sin());
         let mut pts = Vec::with_capacity(n as usize);
         for i in 0..n {
-            let u = if n == 1 {
-                0.0
-            } else {
-                (rng::uniform(rng) - 0.5) * t.extent
-            };
+            let u = if n == 1 { 0.0 } else { (rng::uniform(rng) - 0.5) * t.extent };
             let p = [t.pos[0] + u * ax, t.pos[1] + u * ay, t.pos[2]];
             let gp = polar(pose, p, t.vel);
             pts.push(RadarPoint {
@@ -198,11 +186,8 @@ impl RadarModel {
     pub(crate) fn false_alarms(&self, rng: &mut SimRng) -> Vec<RadarPoint> {
         let c = &self.cfg;
         let n = rng::poisson(rng, c.false_alarms_per_frame);
-        let vspan = if c.max_unambiguous_speed_mps > 0.0 {
-            c.max_unambiguous_speed_mps
-        } else {
-            30.0
-        };
+        let vspan =
+            if c.max_unambiguous_speed_mps > 0.0 { c.max_unambiguous_speed_mps } else { 30.0 };
         (0..n)
             .map(|_| RadarPoint {
                 range_m: c.min_range_m + rng::uniform(rng) * (c.max_range_m - c.min_range_m),
@@ -330,10 +315,7 @@ impl RadarGen {
                 }
             };
             self.tracks[k] = Some((id, t));
-            objects.push(RadarObject {
-                id,
-                point: centroid(&pts),
-            });
+            objects.push(RadarObject { id, point: centroid(&pts) });
             points.extend(pts);
         }
         points.extend(self.model.false_alarms(&mut self.rng));
@@ -403,11 +385,7 @@ mod tests {
     #[test]
     fn point_noise_statistics_match_the_model() {
         let m = model();
-        let pose = SensorPose {
-            pos: [0.0, 0.0, 1.0],
-            yaw: 0.0,
-            vel: [0.0, 0.0],
-        };
+        let pose = SensorPose { pos: [0.0, 0.0, 1.0], yaw: 0.0, vel: [0.0, 0.0] };
         let tg = Target {
             pos: [20.0, 0.0, 1.0],
             vel: [0.0, 0.0],
