@@ -184,12 +184,27 @@ impl SignCameraConfig {
     }
 }
 
+/// Which radar output the localizer consumes (a radar may publish both).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum RadarInput {
+    /// The on-chip tracker's object list (thesis 3.1.3).
+    #[default]
+    Objects,
+    /// The raw point cloud, clustered here with DBSCAN.
+    Points,
+}
+
 /// The mmWave radar.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RadarConfig {
     /// Mount on the body.
     pub mount: MountConfig,
+    /// Which output to use: `objects` (default) or `points`; frames of the other kind are
+    /// ignored.
+    #[serde(default)]
+    pub input: RadarInput,
     /// Full azimuth field of view, degrees.
     pub fov_deg: f64,
     /// Maximum range, m.
@@ -200,6 +215,11 @@ pub struct RadarConfig {
     pub sigma_azimuth_deg: f64,
     /// Radial-velocity noise, m/s (1 sigma).
     pub sigma_range_rate_mps: f64,
+    /// Maximum unambiguous radial speed of the chirp configuration, m/s (0 = unknown). The
+    /// infraloc method unwraps aliased Doppler of stationary reflectors with it; the thesis
+    /// method does not.
+    #[serde(default)]
+    pub max_unambiguous_speed_mps: f64,
     /// DBSCAN neighbourhood radius for raw points, m.
     #[serde(default = "default_eps")]
     pub dbscan_eps_m: f64,
@@ -405,6 +425,7 @@ impl LocalizerConfig {
             positive("radar.sigma_range_m", r.sigma_range_m)?;
             positive("radar.sigma_azimuth_deg", r.sigma_azimuth_deg)?;
             positive("radar.sigma_range_rate_mps", r.sigma_range_rate_mps)?;
+            non_negative("radar.max_unambiguous_speed_mps", r.max_unambiguous_speed_mps)?;
             positive("radar.dbscan_eps_m", r.dbscan_eps_m)?;
             if r.dbscan_min_points == 0 {
                 return Err(ConfigError {
@@ -455,7 +476,9 @@ impl LocalizerConfig {
             }),
             radar: Some(RadarConfig {
                 mount: MountConfig { x_m: 1.25, y_m: -0.6, z_m: 0.85, yaw_deg: 0.0 },
+                input: RadarInput::Objects,
                 fov_deg: 120.0,
+                max_unambiguous_speed_mps: 0.0,
                 max_range_m: 80.0,
                 sigma_range_m: 0.1,
                 sigma_azimuth_deg: 1.0,

@@ -13,7 +13,7 @@ use crate::models::bicycle::{self, KinematicBicycle};
 use crate::models::{
     PoseLayout, PositionSensor, RangeBearing, RangeBearingRate, ScalarSensor, SensorModel,
 };
-use crate::passive::config::{FilterKind, LocalizerConfig, YawSource};
+use crate::passive::config::{FilterKind, LocalizerConfig, RadarInput, YawSource};
 use crate::passive::frontend::{
     BoxReject, RadarCluster, camera_fix, check_box, cluster_points, mount_pose,
     radar_point_is_valid, thesis_camera_range_bearing,
@@ -83,6 +83,8 @@ pub struct LocalizerStats {
     pub radar_clusters: u64,
     /// Radar clusters rejected as moving (velocity filter).
     pub radar_moving: u64,
+    /// Radar frames of the kind the configuration does not consume (`radar.input`).
+    pub radar_frames_ignored: u64,
     /// Radar measurements fused.
     pub radar_fixes: u64,
     /// Stationary radar clusters not associated with any sign.
@@ -326,7 +328,18 @@ impl Localizer {
             }
             FrameData::Imu(imu) => self.on_imu(imu.accel_mps2, imu.gyro_radps),
             FrameData::SignDetections(dets) => self.on_sign_detections(ts, dets),
-            FrameData::RadarPoints(points) => self.on_radar_points(ts, points),
+            FrameData::RadarPoints(points) => {
+                if self.cfg.radar.is_some_and(|r| r.input == RadarInput::Points) {
+                    self.on_radar_points(ts, points)
+                } else {
+                    self.stats.radar_frames_ignored += 1;
+                }
+            }
+            FrameData::RadarObjects(_)
+                if self.cfg.radar.is_some_and(|r| r.input != RadarInput::Objects) =>
+            {
+                self.stats.radar_frames_ignored += 1;
+            }
             FrameData::RadarObjects(objs) => {
                 let pts: Vec<RadarPoint> = objs.iter().map(|o| o.point).collect();
                 let valid: Vec<RadarPoint> = pts.into_iter().filter(radar_point_is_valid).collect();
@@ -569,8 +582,24 @@ impl Localizer {
         let v = self.est.mean[bicycle::V];
         let var_v = self.est.cov[(bicycle::V, bicycle::V)];
         let sig_az = radar.sigma_azimuth_deg.to_radians();
-        // Velocity filter: a stationary reflector at azimuth az has rdot = -v cos(az + mount yaw).
-        let stationary: Vec<&RadarCluster> = clusters
+        // Doppler of a stationary reflector at azimuth az: rdot = -v cos(az + mount yaw). With a
+        // known unambiguous interval, an aliased reading is unwrapped to the candidate nearest
+        // that prediction before the velocity filter.
+        let vmax = radar.max_unambiguous_speed_mps;
+        let unwrapped: Vec<RadarCluster> = clusters
+            .iter()
+            .map(|c| {
+                let mut c = *c;
+                if vmax > 0.0 {
+                    let expected = -v * (c.azimuth_rad + mount.yaw).cos();
+                    let k = ((expected - c.range_rate_mps) / (2.0 * vmax)).round();
+                    c.range_rate_mps += 2.0 * vmax * k;
+                }
+                c
+            })
+            .collect();
+        // Velocity filter.
+        let stationary: Vec<&RadarCluster> = unwrapped
             .iter()
             .filter(|c| {
                 let a = c.azimuth_rad + mount.yaw;
