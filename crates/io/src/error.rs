@@ -104,6 +104,34 @@ pub enum IoError {
         #[source]
         source: csv::Error,
     },
+
+    /// A sensor log or ground-truth file could not be written or read: I/O failure,
+    /// truncated or corrupt file, bad CDR payload, unknown schema, a number that must be
+    /// finite is not, ...
+    #[error("{}", fmt_log(path, channel.as_deref(), *offset, message))]
+    Log {
+        /// The log file.
+        path: PathBuf,
+        /// The channel (MCAP topic, e.g. `/radar_front/points`) concerned, if any.
+        channel: Option<String>,
+        /// Byte offset in the file where the problem was found (start of the record being
+        /// read, or where the file ends), if known.
+        offset: Option<u64>,
+        /// What went wrong (names the message index and field where relevant).
+        message: String,
+    },
+
+    /// A log of the wrong kind was opened: a ground-truth file given to the sensor-log reader
+    /// (estimators must never read ground truth), or a sensor log given to the truth reader.
+    #[error("{}: is a {found} file, not a {expected} file{}", path.display(), kind_hint(expected))]
+    LogKind {
+        /// The file.
+        path: PathBuf,
+        /// The kind the reader expects (`"sensor_log"` or `"truth"`).
+        expected: &'static str,
+        /// The kind the file declares.
+        found: String,
+    },
 }
 
 impl IoError {
@@ -116,8 +144,37 @@ impl IoError {
             | IoError::Io { path, .. }
             | IoError::Sqlite { path, .. }
             | IoError::Json { path, .. }
-            | IoError::Csv { path, .. } => Some(path),
+            | IoError::Csv { path, .. }
+            | IoError::Log { path, .. }
+            | IoError::LogKind { path, .. } => Some(path),
             IoError::InvalidArgument { .. } => None,
         }
+    }
+}
+
+fn fmt_log(
+    path: &std::path::Path,
+    channel: Option<&str>,
+    offset: Option<u64>,
+    message: &str,
+) -> String {
+    let mut s = path.display().to_string();
+    if let Some(c) = channel {
+        s.push_str(": channel ");
+        s.push_str(c);
+    }
+    if let Some(o) = offset {
+        s.push_str(&format!(": byte offset {o}"));
+    }
+    s.push_str(": ");
+    s.push_str(message);
+    s
+}
+
+fn kind_hint(expected: &str) -> &'static str {
+    if expected == "truth" {
+        " (open it with LogReader)"
+    } else {
+        " (ground truth must be opened with TruthReader, by evaluation only)"
     }
 }

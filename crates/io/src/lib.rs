@@ -2,10 +2,12 @@
 //!
 //! * [`signs`]: the surveyed sign database (GeoJSON / CSV / GeoPackage readers,
 //!   GeoPackage writer, id lookup and spatial queries).
+//! * [`log`]: MCAP sensor logs (ROS 2 messages, CDR) and separate ground-truth files.
 //! * [`error`]: the crate-wide error type [`IoError`].
 #![deny(missing_docs)]
 
 pub mod error;
+pub mod log;
 pub mod signs;
 
 pub use error::IoError;

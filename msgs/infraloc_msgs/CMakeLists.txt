@@ -1,0 +1,21 @@
+cmake_minimum_required(VERSION 3.8)
+project(infraloc_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/WheelSpeed.msg"
+  "msg/SteeringAngle.msg"
+  "msg/SignDetection.msg"
+  "msg/SignDetectionArray.msg"
+  "msg/RadarPoint.msg"
+  "msg/RadarPointArray.msg"
+  "msg/RadarObject.msg"
+  "msg/RadarObjectArray.msg"
+  DEPENDENCIES std_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()
