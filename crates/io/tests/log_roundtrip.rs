@@ -11,6 +11,7 @@ use infraloc_io::log::{
 };
 use log_util::*;
 use proptest::prelude::*;
+use std::f64::consts::{FRAC_PI_2, PI};
 
 fn write_log(
     path: &std::path::Path,
@@ -304,7 +305,7 @@ proptest! {
     /// GNSS latitude/longitude are stored in degrees: exact when a degree value maps back to
     /// the radians, always within 1 ulp; height and sigma are exact.
     #[test]
-    fn gnss_round_trip_within_one_ulp(lat in -1.5707..1.5707_f64, lon in -3.14159..3.14159_f64,
+    fn gnss_round_trip_within_one_ulp(lat in -FRAC_PI_2..FRAC_PI_2, lon in -PI..PI,
                                       h in -500.0..9000.0_f64, s in 0.0..100.0_f64) {
         let fix = GnssFix { position: Geodetic { lat_rad: lat, lon_rad: lon, height_m: h }, horizontal_sigma_m: s };
         let file = temp_file("gnss");

@@ -235,6 +235,22 @@ impl McapSource {
                     self.tracker.describe()
                 ),
             ),
+            McapError::BadDataCrc { .. } => self.error(
+                None,
+                Some(self.tracker.record_start),
+                format!(
+                    "the data section (bytes 0..{}) is corrupt: {e}",
+                    self.tracker.record_start
+                ),
+            ),
+            McapError::BadChunkCrc { .. } => self.error(
+                None,
+                Some(self.tracker.record_start),
+                format!(
+                    "corrupt {}: {e}; none of its messages were read",
+                    self.tracker.describe()
+                ),
+            ),
             other => self.error(
                 None,
                 Some(self.tracker.record_start),
