@@ -266,6 +266,32 @@ fn bad_payloads_name_the_channel_offset_and_message() {
         "{err}"
     );
 
+    // The element of a sequence is named.
+    let ro = MsgKind::RadarObjects;
+    let mut c2 = Crafted::new();
+    let ch2 = c2.channel("/radar/objects", ro.schema_name(), &ro.schema_text(), "cdr");
+    let mut w = CdrWriter::new();
+    w.i32(0);
+    w.u32(5);
+    w.string("radar").unwrap();
+    w.seq_len(2).unwrap();
+    for rr in [1.0, f64::INFINITY] {
+        w.u32(9);
+        w.f64(10.0);
+        w.f64(0.1);
+        w.f64(rr);
+        w.f64(12.0);
+    }
+    c2.messages.push((ch2, 5, w.into_bytes()));
+    c2.write(&file.0);
+    let err = read_damaged(&file.0).1.unwrap();
+    let (channel, _, message) = log_error(&err);
+    assert_eq!(channel, Some("/radar/objects"));
+    assert!(
+        message.contains("field `objects[1].point.range_rate`: inf"),
+        "{err}"
+    );
+
     // Payload too short, at every length.
     let good = wheel_speed_payload(3.0);
     for len in 0..good.len() {

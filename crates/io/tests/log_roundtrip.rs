@@ -247,6 +247,20 @@ fn writer_refuses_bad_frames_and_keeps_going() {
         FrameData::RadarPoints(vec![point(1e300, 0.0, 0.0, 0.0)]),
     );
     assert!(w.write(&huge).unwrap_err().to_string().contains("float32"));
+    let nan_third = frame(
+        1,
+        "radar",
+        FrameData::RadarPoints(vec![
+            point(1.0, 0.0, 0.0, 0.0),
+            point(1.0, 0.0, 0.0, 0.0),
+            point(1.0, 0.0, f64::NAN, 0.0),
+        ]),
+    );
+    let text = w.write(&nan_third).unwrap_err().to_string();
+    assert!(
+        text.contains("field `returns[2].doppler_velocity`"),
+        "{text}"
+    );
     let neg_sigma = frame(
         1,
         "gnss",

@@ -59,6 +59,19 @@ impl fmt::Display for CdrError {
 
 impl std::error::Error for CdrError {}
 
+impl CdrError {
+    /// Places the error inside element `index` of the sequence or array `prefix`: the field
+    /// `x` becomes `prefix[index].x`. Lets decoders name fields precisely without formatting
+    /// names on the success path.
+    pub fn within(mut self, prefix: &str, index: usize) -> Self {
+        self.message = match self.message.strip_prefix("field `") {
+            Some(rest) => format!("field `{prefix}[{index}].{rest}"),
+            None => format!("in `{prefix}[{index}]`: {}", self.message),
+        };
+        self
+    }
+}
+
 /// Writes a little-endian plain-CDR payload, encapsulation header included.
 #[derive(Debug, Clone)]
 pub struct CdrWriter {

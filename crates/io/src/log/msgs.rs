@@ -323,6 +323,20 @@ impl From<CdrError> for EncodeError {
     }
 }
 
+impl EncodeError {
+    /// Places the error inside element `index` of `prefix` (see [`CdrError::within`]).
+    fn within(self, prefix: &str, index: usize) -> Self {
+        EncodeError(
+            CdrError {
+                offset: 0,
+                message: self.0,
+            }
+            .within(prefix, index)
+            .message,
+        )
+    }
+}
+
 fn finite(v: f64, field: &str) -> Result<f64, EncodeError> {
     if v.is_finite() {
         Ok(v)
@@ -340,7 +354,8 @@ pub(crate) fn split_stamp(stamp: Timestamp) -> Result<(i32, u32), EncodeError> {
     let nanosec = ns.rem_euclid(1_000_000_000) as u32;
     let sec = i32::try_from(sec).map_err(|_| {
         EncodeError(format!(
-            "timestamp {ns} ns does not fit builtin_interfaces/Time (int32 seconds)"
+            "field `header.stamp`: timestamp {ns} ns does not fit builtin_interfaces/Time \
+             (int32 seconds)"
         ))
     })?;
     Ok((sec, nanosec))
@@ -394,23 +409,29 @@ pub(crate) fn degrees_round_trip(rad: f64) -> f64 {
     d0
 }
 
-fn write_pixel_box(w: &mut CdrWriter, b: &PixelBox, field: &str) -> Result<(), EncodeError> {
-    for (v, n) in [
-        (b.u_min, "u_min"),
-        (b.v_min, "v_min"),
-        (b.u_max, "u_max"),
-        (b.v_max, "v_max"),
-    ] {
-        w.f64(finite(v, &format!("{field}.{n}"))?);
-    }
+fn check_box(b: &PixelBox) -> Result<(), EncodeError> {
+    finite(b.u_min, "u_min")?;
+    finite(b.v_min, "v_min")?;
+    finite(b.u_max, "u_max")?;
+    finite(b.v_max, "v_max")?;
     Ok(())
 }
 
-fn write_radar_point(w: &mut CdrWriter, p: &RadarPoint, field: &str) -> Result<(), EncodeError> {
-    w.f64(finite(p.range_m, &format!("{field}.range"))?);
-    w.f64(finite(p.azimuth_rad, &format!("{field}.azimuth"))?);
-    w.f64(finite(p.range_rate_mps, &format!("{field}.range_rate"))?);
-    w.f64(finite(p.snr_db, &format!("{field}.snr"))?);
+fn write_sign(w: &mut CdrWriter, d: &SignDetection) -> Result<(), EncodeError> {
+    check_box(&d.bbox).map_err(|e| EncodeError(e.0.replacen("field `", "field `bbox.", 1)))?;
+    w.string(&d.code_id)?;
+    w.f64(d.bbox.u_min);
+    w.f64(d.bbox.v_min);
+    w.f64(d.bbox.u_max);
+    w.f64(d.bbox.v_max);
+    Ok(())
+}
+
+fn write_radar_point(w: &mut CdrWriter, p: &RadarPoint) -> Result<(), EncodeError> {
+    w.f64(finite(p.range_m, "range")?);
+    w.f64(finite(p.azimuth_rad, "azimuth")?);
+    w.f64(finite(p.range_rate_mps, "range_rate")?);
+    w.f64(finite(p.snr_db, "snr")?);
     Ok(())
 }
 
@@ -423,6 +444,41 @@ fn f32_finite(v: f64, field: &str) -> Result<f32, EncodeError> {
             "field `{field}` = {v} overflows float32"
         )))
     }
+}
+
+fn write_radar_return(w: &mut CdrWriter, p: &RadarPoint) -> Result<(), EncodeError> {
+    w.f32(f32_finite(p.range_m, "range")?);
+    w.f32(f32_finite(p.azimuth_rad, "azimuth")?);
+    w.f32(0.0); // elevation: 2-D radar
+    w.f32(f32_finite(p.range_rate_mps, "doppler_velocity")?);
+    w.f32(f32_finite(p.snr_db, "amplitude")?);
+    Ok(())
+}
+
+const IDENTITY_QUATERNION: [f64; 4] = [0.0, 0.0, 0.0, 1.0];
+
+fn write_detection_2d(
+    w: &mut CdrWriter,
+    d: &BoxDetection,
+    stamp: Timestamp,
+    frame_id: &str,
+) -> Result<(), EncodeError> {
+    check_box(&d.bbox).map_err(|e| EncodeError(e.0.replacen("field `", "field `bbox.", 1)))?;
+    write_header(w, stamp, frame_id)?;
+    w.seq_len(1)?; // results
+    w.string(&d.class)?;
+    w.f64(finite(d.score, "results[0].hypothesis.score")?);
+    w.f64_array(&[0.0; 3]); // pose.pose.position
+    w.f64_array(&IDENTITY_QUATERNION); // pose.pose.orientation
+    w.f64_array(&[0.0; 36]); // pose.covariance
+    let (cx, cy) = d.bbox.center();
+    w.f64(finite(cx, "bbox.center.position.x")?);
+    w.f64(finite(cy, "bbox.center.position.y")?);
+    w.f64(0.0); // theta: axis-aligned
+    w.f64(finite(d.bbox.width(), "bbox.size_x")?);
+    w.f64(finite(d.bbox.height(), "bbox.size_y")?);
+    w.string("")?; // id
+    Ok(())
 }
 
 /// Which kind of message a frame is written as.
@@ -446,8 +502,6 @@ pub(crate) fn kind_of(data: &FrameData, lossless_radar: bool) -> Result<MsgKind,
     })
 }
 
-const IDENTITY_QUATERNION: [f64; 4] = [0.0, 0.0, 0.0, 1.0];
-
 /// Encodes one sensor frame as the payload of `kind` (from [`kind_of`]).
 pub(crate) fn encode_frame(
     w: &mut CdrWriter,
@@ -468,46 +522,42 @@ pub(crate) fn encode_frame(
             let mut ocov = [0.0; 9];
             ocov[0] = -1.0; // "no orientation estimate"
             w.f64_array(&ocov);
-            for (v, n) in imu.gyro_radps.iter().zip(["x", "y", "z"]) {
-                w.f64(finite(*v, &format!("angular_velocity.{n}"))?);
-            }
+            let [gx, gy, gz] = imu.gyro_radps;
+            w.f64(finite(gx, "angular_velocity.x")?);
+            w.f64(finite(gy, "angular_velocity.y")?);
+            w.f64(finite(gz, "angular_velocity.z")?);
             w.f64_array(&[0.0; 9]);
-            for (v, n) in imu.accel_mps2.iter().zip(["x", "y", "z"]) {
-                w.f64(finite(*v, &format!("linear_acceleration.{n}"))?);
-            }
+            let [ax, ay, az] = imu.accel_mps2;
+            w.f64(finite(ax, "linear_acceleration.x")?);
+            w.f64(finite(ay, "linear_acceleration.y")?);
+            w.f64(finite(az, "linear_acceleration.z")?);
             w.f64_array(&[0.0; 9]);
         }
         (FrameData::SignDetections(dets), MsgKind::SignDetections) => {
             w.seq_len(dets.len())?;
             for (i, d) in dets.iter().enumerate() {
-                w.string(&d.code_id)?;
-                write_pixel_box(w, &d.bbox, &format!("detections[{i}]"))?;
+                write_sign(w, d).map_err(|e| e.within("detections", i))?;
             }
         }
         (FrameData::RadarPoints(points), MsgKind::RadarScan) => {
             w.seq_len(points.len())?;
             for (i, p) in points.iter().enumerate() {
-                w.f32(f32_finite(p.range_m, &format!("returns[{i}].range"))?);
-                w.f32(f32_finite(p.azimuth_rad, &format!("returns[{i}].azimuth"))?);
-                w.f32(0.0); // elevation: 2-D radar
-                w.f32(f32_finite(
-                    p.range_rate_mps,
-                    &format!("returns[{i}].doppler_velocity"),
-                )?);
-                w.f32(f32_finite(p.snr_db, &format!("returns[{i}].amplitude"))?);
+                write_radar_return(w, p).map_err(|e| e.within("returns", i))?;
             }
         }
         (FrameData::RadarPoints(points), MsgKind::RadarPointArray) => {
             w.seq_len(points.len())?;
             for (i, p) in points.iter().enumerate() {
-                write_radar_point(w, p, &format!("points[{i}]"))?;
+                write_radar_point(w, p).map_err(|e| e.within("points", i))?;
             }
         }
         (FrameData::RadarObjects(objects), MsgKind::RadarObjects) => {
             w.seq_len(objects.len())?;
             for (i, o) in objects.iter().enumerate() {
                 w.u32(o.id);
-                write_radar_point(w, &o.point, &format!("objects[{i}].point"))?;
+                write_radar_point(w, &o.point)
+                    .map_err(|e| EncodeError(e.0.replacen("field `", "field `point.", 1)))
+                    .map_err(|e| e.within("objects", i))?;
             }
         }
         (FrameData::Gnss(fix), MsgKind::NavSatFix) => {
@@ -535,30 +585,8 @@ pub(crate) fn encode_frame(
         (FrameData::CameraDetections(dets), MsgKind::Detection2DArray) => {
             w.seq_len(dets.len())?;
             for (i, d) in dets.iter().enumerate() {
-                write_header(w, frame.stamp, frame_id)?;
-                w.seq_len(1)?; // results
-                w.string(&d.class)?;
-                w.f64(finite(d.score, &format!("detections[{i}].score"))?);
-                w.f64_array(&[0.0; 3]); // pose.pose.position
-                w.f64_array(&IDENTITY_QUATERNION); // pose.pose.orientation
-                w.f64_array(&[0.0; 36]); // pose.covariance
-                let b = &d.bbox;
-                let field = format!("detections[{i}].bbox");
-                for (v, n) in [
-                    (b.u_min, "u_min"),
-                    (b.v_min, "v_min"),
-                    (b.u_max, "u_max"),
-                    (b.v_max, "v_max"),
-                ] {
-                    finite(v, &format!("{field}.{n}"))?;
-                }
-                let (cx, cy) = b.center();
-                w.f64(finite(cx, &format!("{field}.center.position.x"))?);
-                w.f64(finite(cy, &format!("{field}.center.position.y"))?);
-                w.f64(0.0); // theta: axis-aligned
-                w.f64(finite(b.width(), &format!("{field}.size_x"))?);
-                w.f64(finite(b.height(), &format!("{field}.size_y"))?);
-                w.string("")?; // id
+                write_detection_2d(w, d, frame.stamp, frame_id)
+                    .map_err(|e| e.within("detections", i))?;
             }
         }
         (data, kind) => {
@@ -593,21 +621,28 @@ pub(crate) fn encode_truth(w: &mut CdrWriter, t: &TruthState) -> Result<(), Enco
 // ---------------------------------------------------------------------------------------------
 // Decoding.
 
-fn read_pixel_box(r: &mut CdrReader<'_>, field: &str) -> Result<PixelBox, CdrError> {
+fn read_pixel_box(r: &mut CdrReader<'_>) -> Result<PixelBox, CdrError> {
     Ok(PixelBox {
-        u_min: r.finite_f64(&format!("{field}.u_min"))?,
-        v_min: r.finite_f64(&format!("{field}.v_min"))?,
-        u_max: r.finite_f64(&format!("{field}.u_max"))?,
-        v_max: r.finite_f64(&format!("{field}.v_max"))?,
+        u_min: r.finite_f64("u_min")?,
+        v_min: r.finite_f64("v_min")?,
+        u_max: r.finite_f64("u_max")?,
+        v_max: r.finite_f64("v_max")?,
     })
 }
 
-fn read_radar_point(r: &mut CdrReader<'_>, field: &str) -> Result<RadarPoint, CdrError> {
+fn read_sign(r: &mut CdrReader<'_>) -> Result<SignDetection, CdrError> {
+    Ok(SignDetection {
+        code_id: r.string("code_id")?,
+        bbox: read_pixel_box(r)?,
+    })
+}
+
+fn read_radar_point(r: &mut CdrReader<'_>) -> Result<RadarPoint, CdrError> {
     Ok(RadarPoint {
-        range_m: r.finite_f64(&format!("{field}.range"))?,
-        azimuth_rad: r.finite_f64(&format!("{field}.azimuth"))?,
-        range_rate_mps: r.finite_f64(&format!("{field}.range_rate"))?,
-        snr_db: r.finite_f64(&format!("{field}.snr"))?,
+        range_m: r.finite_f64("range")?,
+        azimuth_rad: r.finite_f64("azimuth")?,
+        range_rate_mps: r.finite_f64("range_rate")?,
+        snr_db: r.finite_f64("snr")?,
     })
 }
 
@@ -622,6 +657,29 @@ fn finite_f32(r: &mut CdrReader<'_>, field: &str) -> Result<f64, CdrError> {
             message: format!("field `{field}`: {v} where a finite number is required"),
         })
     }
+}
+
+fn read_radar_return(r: &mut CdrReader<'_>) -> Result<RadarPoint, CdrError> {
+    let range_m = finite_f32(r, "range")?;
+    let azimuth_rad = finite_f32(r, "azimuth")?;
+    r.f32("elevation")?;
+    let range_rate_mps = finite_f32(r, "doppler_velocity")?;
+    let snr_db = finite_f32(r, "amplitude")?;
+    Ok(RadarPoint {
+        range_m,
+        azimuth_rad,
+        range_rate_mps,
+        snr_db,
+    })
+}
+
+fn read_radar_object(r: &mut CdrReader<'_>) -> Result<RadarObject, CdrError> {
+    let id = r.u32("id")?;
+    let point = read_radar_point(r).map_err(|mut e| {
+        e.message = e.message.replacen("field `", "field `point.", 1);
+        e
+    })?;
+    Ok(RadarObject { id, point })
 }
 
 fn skip_f64s(r: &mut CdrReader<'_>, n: usize, field: &str) -> Result<(), CdrError> {
@@ -644,6 +702,65 @@ const MIN_RADAR_RETURN: usize = 20;
 const MIN_RADAR_POINT: usize = 32;
 const MIN_RADAR_OBJECT: usize = 4 + 32;
 const MIN_DETECTION_2D: usize = 12 + 4 + 40 + 4;
+const MIN_HYPOTHESIS_WITH_POSE: usize = 4 + 8 + 8 * 43;
+
+fn read_detection_2d(r: &mut CdrReader<'_>) -> Result<BoxDetection, CdrError> {
+    read_header(r)?;
+    let nres = r.seq_len("results", MIN_HYPOTHESIS_WITH_POSE)?;
+    let mut best: Option<(String, f64)> = None;
+    for j in 0..nres {
+        let (class, score) = (|| {
+            let class = r.string("hypothesis.class_id")?;
+            let score = r.finite_f64("hypothesis.score")?;
+            skip_f64s(r, 7 + 36, "pose")?;
+            Ok::<_, CdrError>((class, score))
+        })()
+        .map_err(|e| e.within("results", j))?;
+        if best.as_ref().is_none_or(|(_, s)| score > *s) {
+            best = Some((class, score));
+        }
+    }
+    let cx = r.finite_f64("bbox.center.position.x")?;
+    let cy = r.finite_f64("bbox.center.position.y")?;
+    let theta = r.finite_f64("bbox.center.theta")?;
+    let sx = r.finite_f64("bbox.size_x")?;
+    let sy = r.finite_f64("bbox.size_y")?;
+    r.string("id")?;
+    let Some((class, score)) = best else {
+        return Err(bad(r, "field `results` is empty".into()));
+    };
+    if theta != 0.0 {
+        return Err(bad(
+            r,
+            format!("field `bbox.center.theta` is {theta}; only axis-aligned boxes are supported"),
+        ));
+    }
+    Ok(BoxDetection {
+        class,
+        score,
+        bbox: PixelBox {
+            u_min: cx - 0.5 * sx,
+            v_min: cy - 0.5 * sy,
+            u_max: cx + 0.5 * sx,
+            v_max: cy + 0.5 * sy,
+        },
+    })
+}
+
+/// Reads a sequence of `T`, naming the element of any error.
+fn read_seq<T>(
+    r: &mut CdrReader<'_>,
+    field: &str,
+    min_element_size: usize,
+    mut read: impl FnMut(&mut CdrReader<'_>) -> Result<T, CdrError>,
+) -> Result<Vec<T>, CdrError> {
+    let n = r.seq_len(field, min_element_size)?;
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        out.push(read(r).map_err(|e| e.within(field, i))?);
+    }
+    Ok(out)
+}
 
 /// Decodes one sensor-log payload of `kind`. The sensor id is the header's `frame_id`.
 pub(crate) fn decode_frame(kind: MsgKind, payload: &[u8]) -> Result<SensorFrame, CdrError> {
@@ -675,52 +792,30 @@ pub(crate) fn decode_frame(kind: MsgKind, payload: &[u8]) -> Result<SensorFrame,
                 gyro_radps: gyro,
             })
         }
-        MsgKind::SignDetections => {
-            let n = r.seq_len("detections", MIN_SIGN_DETECTION)?;
-            let mut dets = Vec::with_capacity(n);
-            for i in 0..n {
-                let code_id = r.string(&format!("detections[{i}].code_id"))?;
-                let bbox = read_pixel_box(&mut r, &format!("detections[{i}]"))?;
-                dets.push(SignDetection { code_id, bbox });
-            }
-            FrameData::SignDetections(dets)
-        }
-        MsgKind::RadarScan => {
-            let n = r.seq_len("returns", MIN_RADAR_RETURN)?;
-            let mut points = Vec::with_capacity(n);
-            for i in 0..n {
-                let range_m = finite_f32(&mut r, &format!("returns[{i}].range"))?;
-                let azimuth_rad = finite_f32(&mut r, &format!("returns[{i}].azimuth"))?;
-                r.f32(&format!("returns[{i}].elevation"))?;
-                let range_rate_mps = finite_f32(&mut r, &format!("returns[{i}].doppler_velocity"))?;
-                let snr_db = finite_f32(&mut r, &format!("returns[{i}].amplitude"))?;
-                points.push(RadarPoint {
-                    range_m,
-                    azimuth_rad,
-                    range_rate_mps,
-                    snr_db,
-                });
-            }
-            FrameData::RadarPoints(points)
-        }
-        MsgKind::RadarPointArray => {
-            let n = r.seq_len("points", MIN_RADAR_POINT)?;
-            let mut points = Vec::with_capacity(n);
-            for i in 0..n {
-                points.push(read_radar_point(&mut r, &format!("points[{i}]"))?);
-            }
-            FrameData::RadarPoints(points)
-        }
-        MsgKind::RadarObjects => {
-            let n = r.seq_len("objects", MIN_RADAR_OBJECT)?;
-            let mut objects = Vec::with_capacity(n);
-            for i in 0..n {
-                let id = r.u32(&format!("objects[{i}].id"))?;
-                let point = read_radar_point(&mut r, &format!("objects[{i}].point"))?;
-                objects.push(RadarObject { id, point });
-            }
-            FrameData::RadarObjects(objects)
-        }
+        MsgKind::SignDetections => FrameData::SignDetections(read_seq(
+            &mut r,
+            "detections",
+            MIN_SIGN_DETECTION,
+            read_sign,
+        )?),
+        MsgKind::RadarScan => FrameData::RadarPoints(read_seq(
+            &mut r,
+            "returns",
+            MIN_RADAR_RETURN,
+            read_radar_return,
+        )?),
+        MsgKind::RadarPointArray => FrameData::RadarPoints(read_seq(
+            &mut r,
+            "points",
+            MIN_RADAR_POINT,
+            read_radar_point,
+        )?),
+        MsgKind::RadarObjects => FrameData::RadarObjects(read_seq(
+            &mut r,
+            "objects",
+            MIN_RADAR_OBJECT,
+            read_radar_object,
+        )?),
         MsgKind::NavSatFix => {
             r.i8("status.status")?;
             r.u16("status.service")?;
@@ -758,53 +853,12 @@ pub(crate) fn decode_frame(kind: MsgKind, payload: &[u8]) -> Result<SensorFrame,
                 horizontal_sigma_m: var.sqrt(),
             })
         }
-        MsgKind::Detection2DArray => {
-            let n = r.seq_len("detections", MIN_DETECTION_2D)?;
-            let mut dets = Vec::with_capacity(n);
-            for i in 0..n {
-                let f = format!("detections[{i}]");
-                read_header(&mut r)?;
-                let nres = r.seq_len(&format!("{f}.results"), 4 + 8 + 8 * 43)?;
-                let mut best: Option<(String, f64)> = None;
-                for j in 0..nres {
-                    let class = r.string(&format!("{f}.results[{j}].hypothesis.class_id"))?;
-                    let score = r.finite_f64(&format!("{f}.results[{j}].hypothesis.score"))?;
-                    skip_f64s(&mut r, 7 + 36, &format!("{f}.results[{j}].pose"))?;
-                    if best.as_ref().is_none_or(|(_, s)| score > *s) {
-                        best = Some((class, score));
-                    }
-                }
-                let cx = r.finite_f64(&format!("{f}.bbox.center.position.x"))?;
-                let cy = r.finite_f64(&format!("{f}.bbox.center.position.y"))?;
-                let theta = r.finite_f64(&format!("{f}.bbox.center.theta"))?;
-                let sx = r.finite_f64(&format!("{f}.bbox.size_x"))?;
-                let sy = r.finite_f64(&format!("{f}.bbox.size_y"))?;
-                r.string(&format!("{f}.id"))?;
-                let Some((class, score)) = best else {
-                    return Err(bad(&r, format!("field `{f}.results` is empty")));
-                };
-                if theta != 0.0 {
-                    return Err(bad(
-                        &r,
-                        format!(
-                            "field `{f}.bbox.center.theta` is {theta}; only axis-aligned boxes \
-                             are supported"
-                        ),
-                    ));
-                }
-                dets.push(BoxDetection {
-                    class,
-                    score,
-                    bbox: PixelBox {
-                        u_min: cx - 0.5 * sx,
-                        v_min: cy - 0.5 * sy,
-                        u_max: cx + 0.5 * sx,
-                        v_max: cy + 0.5 * sy,
-                    },
-                });
-            }
-            FrameData::CameraDetections(dets)
-        }
+        MsgKind::Detection2DArray => FrameData::CameraDetections(read_seq(
+            &mut r,
+            "detections",
+            MIN_DETECTION_2D,
+            read_detection_2d,
+        )?),
         MsgKind::Odometry => {
             return Err(bad(
                 &r,
@@ -840,10 +894,7 @@ pub(crate) fn decode_truth(payload: &[u8]) -> Result<TruthState, CdrError> {
     }
     skip_f64s(&mut r, 36, "pose.covariance")?;
     let speed_mps = r.finite_f64("twist.twist.linear.x")?;
-    r.f64("twist.twist.linear.y")?;
-    r.f64("twist.twist.linear.z")?;
-    r.f64("twist.twist.angular.x")?;
-    r.f64("twist.twist.angular.y")?;
+    skip_f64s(&mut r, 4, "twist.twist")?;
     let yaw_rate_radps = r.finite_f64("twist.twist.angular.z")?;
     skip_f64s(&mut r, 36, "twist.covariance")?;
     r.finish()?;

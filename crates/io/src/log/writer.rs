@@ -241,14 +241,17 @@ impl McapSink {
 pub struct LogWriter {
     sink: McapSink,
     lossless_radar: bool,
-    channels: HashMap<(String, MsgKind), (u16, String)>,
+    /// Channel id by sensor id and kind.
+    channels: HashMap<String, HashMap<MsgKind, u16>>,
+    /// Topic by channel id.
+    topics: HashMap<u16, String>,
 }
 
 impl std::fmt::Debug for LogWriter {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("LogWriter")
             .field("path", &self.sink.path)
-            .field("channels", &self.channels.len())
+            .field("channels", &self.topics.len())
             .finish_non_exhaustive()
     }
 }
@@ -285,6 +288,7 @@ impl LogWriter {
             sink: McapSink::create(path.as_ref(), meta, KIND_SENSOR_LOG, options)?,
             lossless_radar: options.lossless_radar_points,
             channels: HashMap::new(),
+            topics: HashMap::new(),
         })
     }
 
@@ -298,24 +302,33 @@ impl LogWriter {
         let kind = msgs::kind_of(&frame.data, self.lossless_radar)
             .map_err(|e| self.sink.err(None, e.0))?;
         let sensor = frame.sensor.as_str();
-        let key = (sensor.to_string(), kind);
-        let (channel_id, topic) = match self.channels.get(&key) {
-            Some((id, topic)) => (*id, topic.clone()),
+        let known = self
+            .channels
+            .get(sensor)
+            .and_then(|by_kind| by_kind.get(&kind))
+            .copied();
+        let channel_id = match known {
+            Some(id) => id,
             None => {
                 let topic = format!("/{sensor}/{}", kind.topic_suffix());
                 check_sensor_id(sensor).map_err(|m| self.sink.err(Some(&topic), m))?;
                 let id = self.sink.add_channel(kind, &topic)?;
-                self.channels.insert(key, (id, topic.clone()));
-                (id, topic)
+                self.channels
+                    .entry(sensor.to_string())
+                    .or_default()
+                    .insert(kind, id);
+                self.topics.insert(id, topic);
+                id
             }
         };
+        let topic = self.topics.get(&channel_id).map_or("", String::as_str);
         let mut w = CdrWriter::with_buffer(std::mem::take(&mut self.sink.scratch));
         let encoded = msgs::encode_frame(&mut w, kind, frame);
         let payload = w.into_bytes();
         let result = match encoded {
-            Ok(()) => self.sink.write(channel_id, &topic, frame.stamp, &payload),
+            Ok(()) => self.sink.write(channel_id, topic, frame.stamp, &payload),
             Err(e) => Err(self.sink.err(
-                Some(&topic),
+                Some(topic),
                 format!(
                     "frame at {} ns not written: {}",
                     frame.stamp.as_nanos(),
