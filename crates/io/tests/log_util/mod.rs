@@ -63,7 +63,8 @@ pub fn point(range_m: f64, azimuth_rad: f64, range_rate_mps: f64, snr_db: f64) -
     }
 }
 
-/// One frame of every kind, with awkward values (thirds, -0.0, tiny and huge numbers, empty
+/// One frame of every kind (the golden files in `tests/data/log/` hold exactly these: do not
+/// change them), with awkward values (thirds, -0.0, tiny and huge numbers, empty
 /// lists, unicode ids). Radar points hold float32-representable values so that they also
 /// round-trip through the default float32 `RadarScan`.
 pub fn every_kind() -> Vec<SensorFrame> {
