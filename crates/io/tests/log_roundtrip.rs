@@ -295,6 +295,18 @@ fn missing_file_is_an_error_naming_it() {
     let file = temp_file("missing");
     let e = LogReader::open(&file.0).unwrap_err();
     assert!(e.to_string().contains(file.0.to_str().unwrap()), "{e}");
+    assert!(
+        matches!(&e, IoError::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound),
+        "{e:?}"
+    );
+    assert_eq!(e.path(), Some(file.0.as_path()));
+    let dir = std::env::temp_dir()
+        .join("infraloc-no-such-dir")
+        .join("x.mcap");
+    assert!(matches!(
+        LogWriter::create(&dir, &LogMetadata::new(origin())),
+        Err(IoError::Io { .. })
+    ));
     assert!(TruthReader::open(&file.0).is_err());
 }
 

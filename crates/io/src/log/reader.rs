@@ -188,11 +188,9 @@ enum Event {
 
 impl McapSource {
     fn open(path: &Path) -> Result<Self, IoError> {
-        let file = File::open(path).map_err(|e| IoError::Log {
+        let file = File::open(path).map_err(|source| IoError::Io {
             path: path.to_path_buf(),
-            channel: None,
-            offset: None,
-            message: format!("cannot open: {e}"),
+            source,
         })?;
         let options = LinearReaderOptions::default()
             .with_prevalidate_chunk_crcs(true)

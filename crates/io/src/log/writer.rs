@@ -89,7 +89,10 @@ impl McapSink {
             offset: None,
             message,
         };
-        let file = File::create(path).map_err(|e| err(format!("cannot create: {e}")))?;
+        let file = File::create(path).map_err(|source| IoError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         let options = mcap::WriteOptions::new()
             .profile(MCAP_PROFILE)
             .library(concat!("infraloc-io/", env!("CARGO_PKG_VERSION")))
