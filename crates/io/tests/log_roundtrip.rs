@@ -288,6 +288,19 @@ fn writer_refuses_bad_frames_and_keeps_going() {
     w.finish().unwrap();
     let (_, back) = log::read_all(&file.0).unwrap();
     assert_bitwise_eq(&back, &good);
+    // Refused frames left no channel behind.
+    let bytes = std::fs::read(&file.0).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let topics: Vec<&str> = summary
+        .channels
+        .values()
+        .map(|c| c.topic.as_str())
+        .collect();
+    assert_eq!(topics.len(), 8, "{topics:?}");
+    assert!(
+        !topics.contains(&"/cam/detections") && !topics.contains(&"/radar/points"),
+        "{topics:?}"
+    );
 }
 
 #[test]

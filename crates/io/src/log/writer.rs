@@ -305,6 +305,41 @@ impl LogWriter {
         let kind = msgs::kind_of(&frame.data, self.lossless_radar)
             .map_err(|e| self.sink.err(None, e.0))?;
         let sensor = frame.sensor.as_str();
+        if frame.stamp.as_nanos() < 0 {
+            return Err(self.sink.err(
+                Some(&format!("/{sensor}/{}", kind.topic_suffix())),
+                format!(
+                    "frame not written: timestamp {} ns is negative; MCAP log times are unsigned",
+                    frame.stamp.as_nanos()
+                ),
+            ));
+        }
+        // Encode first: a frame that cannot be encoded leaves the file untouched (no channel).
+        let mut w = CdrWriter::with_buffer(std::mem::take(&mut self.sink.scratch));
+        let encoded = msgs::encode_frame(&mut w, kind, frame);
+        let payload = w.into_bytes();
+        let result = match encoded {
+            Ok(()) => self.write_payload(sensor, kind, frame, &payload),
+            Err(e) => Err(self.sink.err(
+                Some(&format!("/{sensor}/{}", kind.topic_suffix())),
+                format!(
+                    "frame at {} ns not written: {}",
+                    frame.stamp.as_nanos(),
+                    e.0
+                ),
+            )),
+        };
+        self.sink.scratch = payload;
+        result
+    }
+
+    fn write_payload(
+        &mut self,
+        sensor: &str,
+        kind: MsgKind,
+        frame: &SensorFrame,
+        payload: &[u8],
+    ) -> Result<(), IoError> {
         let known = self
             .channels
             .get(sensor)
@@ -325,22 +360,7 @@ impl LogWriter {
             }
         };
         let topic = self.topics.get(&channel_id).map_or("", String::as_str);
-        let mut w = CdrWriter::with_buffer(std::mem::take(&mut self.sink.scratch));
-        let encoded = msgs::encode_frame(&mut w, kind, frame);
-        let payload = w.into_bytes();
-        let result = match encoded {
-            Ok(()) => self.sink.write(channel_id, topic, frame.stamp, &payload),
-            Err(e) => Err(self.sink.err(
-                Some(topic),
-                format!(
-                    "frame at {} ns not written: {}",
-                    frame.stamp.as_nanos(),
-                    e.0
-                ),
-            )),
-        };
-        self.sink.scratch = payload;
-        result
+        self.sink.write(channel_id, topic, frame.stamp, payload)
     }
 
     /// Finishes the file (summary, indexes, footer) and flushes it to disk.
@@ -414,19 +434,11 @@ impl TruthWriter {
 
     /// Appends one ground-truth state (pose in the ENU frame of the metadata's origin).
     pub fn write(&mut self, state: &TruthState) -> Result<(), IoError> {
-        let channel = match self.channel {
-            Some(c) => c,
-            None => {
-                let c = self.sink.add_channel(MsgKind::Odometry, TRUTH_TOPIC)?;
-                self.channel = Some(c);
-                c
-            }
-        };
         let mut w = CdrWriter::with_buffer(std::mem::take(&mut self.sink.scratch));
         let encoded = msgs::encode_truth(&mut w, state);
         let payload = w.into_bytes();
         let result = match encoded {
-            Ok(()) => self.sink.write(channel, TRUTH_TOPIC, state.stamp, &payload),
+            Ok(()) => self.write_payload(state, &payload),
             Err(e) => Err(self.sink.err(
                 Some(TRUTH_TOPIC),
                 format!(
@@ -438,6 +450,27 @@ impl TruthWriter {
         };
         self.sink.scratch = payload;
         result
+    }
+
+    fn write_payload(&mut self, state: &TruthState, payload: &[u8]) -> Result<(), IoError> {
+        if state.stamp.as_nanos() < 0 {
+            return Err(self.sink.err(
+                Some(TRUTH_TOPIC),
+                format!(
+                    "state not written: timestamp {} ns is negative; MCAP log times are unsigned",
+                    state.stamp.as_nanos()
+                ),
+            ));
+        }
+        let channel = match self.channel {
+            Some(c) => c,
+            None => {
+                let c = self.sink.add_channel(MsgKind::Odometry, TRUTH_TOPIC)?;
+                self.channel = Some(c);
+                c
+            }
+        };
+        self.sink.write(channel, TRUTH_TOPIC, state.stamp, payload)
     }
 
     /// Finishes the file and flushes it to disk.
