@@ -98,9 +98,8 @@ fn strings_count_the_nul_and_sequences_count_elements() {
 
 #[test]
 fn big_endian_payloads_are_read() {
-    let bytes = [
-        0x00, 0x00, 0x00, 0x00, 0x01, 0x02, 0x03, 0x04, 0, 0, 0, 0, 0x3F, 0xF8, 0, 0, 0, 0, 0, 0,
-    ];
+    let bytes =
+        [0x00, 0x00, 0x00, 0x00, 0x01, 0x02, 0x03, 0x04, 0, 0, 0, 0, 0x3F, 0xF8, 0, 0, 0, 0, 0, 0];
     let mut r = CdrReader::new(&bytes).unwrap();
     assert_eq!(r.u32("").unwrap(), 0x01020304);
     assert_eq!(r.f64("").unwrap(), 1.5);
@@ -111,19 +110,11 @@ fn malformed_payloads_are_errors_naming_field_and_offset() {
     // Too short for the header.
     assert!(CdrReader::new(&[0x00, 0x01]).is_err());
     // XCDR2 / unknown encapsulations are refused.
-    assert!(
-        CdrReader::new(&[0x00, 0x07, 0, 0])
-            .unwrap_err()
-            .message
-            .contains("encapsulation")
-    );
+    assert!(CdrReader::new(&[0x00, 0x07, 0, 0]).unwrap_err().message.contains("encapsulation"));
     // A float64 with only 7 bytes left.
     let bytes = [0x00, 0x01, 0x00, 0x00, 1, 2, 3, 4, 5, 6, 7];
     let e = CdrReader::new(&bytes).unwrap().f64("speed").unwrap_err();
-    assert!(
-        e.message.contains("speed") && e.message.contains("too short"),
-        "{e}"
-    );
+    assert!(e.message.contains("speed") && e.message.contains("too short"), "{e}");
     assert_eq!(e.offset, 4);
     // Padding cut off before an aligned float64.
     let bytes = [0x00, 0x01, 0x00, 0x00, 9, 0, 0];
@@ -132,45 +123,22 @@ fn malformed_payloads_are_errors_naming_field_and_offset() {
     assert!(r.f64("b").is_err());
     // A string without its NUL, or longer than the payload.
     let bytes = [0x00, 0x01, 0x00, 0x00, 2, 0, 0, 0, b'a', b'b'];
-    assert!(
-        CdrReader::new(&bytes)
-            .unwrap()
-            .string("id")
-            .unwrap_err()
-            .message
-            .contains("NUL")
-    );
+    assert!(CdrReader::new(&bytes).unwrap().string("id").unwrap_err().message.contains("NUL"));
     let bytes = [0x00, 0x01, 0x00, 0x00, 0xFF, 0xFF, 0xFF, 0xFF, b'a', 0];
     assert!(CdrReader::new(&bytes).unwrap().string("id").is_err());
     // Invalid UTF-8.
     let bytes = [0x00, 0x01, 0x00, 0x00, 2, 0, 0, 0, 0xFF, 0];
-    assert!(
-        CdrReader::new(&bytes)
-            .unwrap()
-            .string("id")
-            .unwrap_err()
-            .message
-            .contains("UTF-8")
-    );
+    assert!(CdrReader::new(&bytes).unwrap().string("id").unwrap_err().message.contains("UTF-8"));
     // A corrupt sequence count cannot make the reader allocate.
     let bytes = [0x00, 0x01, 0x00, 0x00, 0xFF, 0xFF, 0xFF, 0x7F, 0, 0, 0, 0];
-    let e = CdrReader::new(&bytes)
-        .unwrap()
-        .seq_len("returns", 20)
-        .unwrap_err();
+    let e = CdrReader::new(&bytes).unwrap().seq_len("returns", 20).unwrap_err();
     assert!(e.message.contains("returns"), "{e}");
     // Non-finite where a finite number is required.
     let mut w = CdrWriter::new();
     w.f64(f64::NAN);
     let bytes = w.into_bytes();
-    let e = CdrReader::new(&bytes)
-        .unwrap()
-        .finite_f64("speed")
-        .unwrap_err();
-    assert!(
-        e.message.contains("speed") && e.message.contains("NaN"),
-        "{e}"
-    );
+    let e = CdrReader::new(&bytes).unwrap().finite_f64("speed").unwrap_err();
+    assert!(e.message.contains("speed") && e.message.contains("NaN"), "{e}");
     // Left-over bytes mean a schema mismatch; up to 3 bytes of end padding are fine.
     let bytes = [0x00, 0x01, 0x00, 0x00, 1, 0, 0, 0];
     let mut r = CdrReader::new(&bytes).unwrap();
@@ -208,18 +176,9 @@ fn messages(path: &std::path::Path) -> Vec<(String, String, String, Vec<u8>)> {
 fn wheel_speed_message_bytes_are_as_hand_computed() {
     let file = temp_file("bytes");
     let mut w = LogWriter::create(&file.0, &LogMetadata::new(origin())).unwrap();
-    w.write(&frame(
-        1_500_000_000,
-        "can",
-        FrameData::WheelSpeed(WheelSpeed { speed_mps: 2.0 }),
-    ))
-    .unwrap();
-    w.write(&frame(
-        7,
-        "imu_1",
-        FrameData::WheelSpeed(WheelSpeed { speed_mps: -1.0 }),
-    ))
-    .unwrap();
+    w.write(&frame(1_500_000_000, "can", FrameData::WheelSpeed(WheelSpeed { speed_mps: 2.0 })))
+        .unwrap();
+    w.write(&frame(7, "imu_1", FrameData::WheelSpeed(WheelSpeed { speed_mps: -1.0 }))).unwrap();
     w.finish().unwrap();
     let msgs = messages(&file.0);
     #[rustfmt::skip]
@@ -267,12 +226,7 @@ fn schema_texts_are_well_formed_concatenations() {
         let mut unique = deps.clone();
         unique.sort();
         unique.dedup();
-        assert_eq!(
-            unique.len(),
-            deps.len(),
-            "{}: duplicate dependency",
-            kind.schema_name()
-        );
+        assert_eq!(unique.len(), deps.len(), "{}: duplicate dependency", kind.schema_name());
         assert_eq!(schema.defs.len(), deps.len() + 1);
         assert!(!text.starts_with('='));
         // Every message type that has a header starts with std_msgs/Header and defines it.
@@ -287,16 +241,9 @@ fn schema_texts_are_well_formed_concatenations() {
 #[test]
 fn layouts_match_the_ros2_definitions() {
     let header = "header:{stamp:{sec:int32,nanosec:uint32},frame_id:string}";
-    let layout = |k: MsgKind| {
-        Schema::parse(k.schema_name(), &k.schema_text())
-            .unwrap()
-            .layout()
-            .unwrap()
-    };
-    assert_eq!(
-        layout(MsgKind::WheelSpeed),
-        format!("{{{header},speed:float64}}")
-    );
+    let layout =
+        |k: MsgKind| Schema::parse(k.schema_name(), &k.schema_text()).unwrap().layout().unwrap();
+    assert_eq!(layout(MsgKind::WheelSpeed), format!("{{{header},speed:float64}}"));
     assert_eq!(
         layout(MsgKind::SteeringAngle),
         format!("{{{header},steering_wheel_angle:float64}}")
@@ -340,10 +287,7 @@ fn layouts_match_the_ros2_definitions() {
         format!("{{{header},child_frame_id:string,pose:{pose_cov},twist:{twist_cov}}}")
     );
     let rp = "{range:float64,azimuth:float64,range_rate:float64,snr:float64}";
-    assert_eq!(
-        layout(MsgKind::RadarPointArray),
-        format!("{{{header},points:{rp}[]}}")
-    );
+    assert_eq!(layout(MsgKind::RadarPointArray), format!("{{{header},points:{rp}[]}}"));
     assert_eq!(
         layout(MsgKind::RadarObjects),
         format!("{{{header},objects:{{id:uint32,point:{rp}}}[]}}")
@@ -381,9 +325,7 @@ fn written_messages_decode_with_their_embedded_schema() {
         assert_eq!(msgs.len(), frames.len());
         for ((topic, name, text, payload), f) in msgs.iter().zip(&frames) {
             let schema = Schema::parse(name, text).unwrap();
-            let v = schema
-                .decode(payload)
-                .unwrap_or_else(|e| panic!("{topic}: {e}"));
+            let v = schema.decode(payload).unwrap_or_else(|e| panic!("{topic}: {e}"));
             let stamp = f.stamp.as_nanos();
             assert_eq!(
                 v.path("header.stamp.sec"),
@@ -393,18 +335,14 @@ fn written_messages_decode_with_their_embedded_schema() {
                 v.path("header.stamp.nanosec"),
                 Some(&Value::UInt(stamp.rem_euclid(1_000_000_000) as u64))
             );
-            assert_eq!(
-                v.path("header.frame_id"),
-                Some(&Value::String(f.sensor.0.clone()))
-            );
+            assert_eq!(v.path("header.frame_id"), Some(&Value::String(f.sensor.0.clone())));
             match &f.data {
                 FrameData::WheelSpeed(s) => {
                     assert_eq!(float(&v, "speed").to_bits(), s.speed_mps.to_bits())
                 }
-                FrameData::Steering(s) => assert_eq!(
-                    float(&v, "steering_wheel_angle"),
-                    s.steering_wheel_angle_rad
-                ),
+                FrameData::Steering(s) => {
+                    assert_eq!(float(&v, "steering_wheel_angle"), s.steering_wheel_angle_rad)
+                }
                 FrameData::Imu(imu) => {
                     assert_eq!(float(&v, "angular_velocity.z"), imu.gyro_radps[2]);
                     assert_eq!(float(&v, "linear_acceleration.x"), imu.accel_mps2[0]);
@@ -466,14 +404,8 @@ fn written_messages_decode_with_their_embedded_schema() {
                         (float(&v, "longitude") - g.position.lon_rad.to_degrees()).abs() < 1e-12
                     );
                     assert_eq!(float(&v, "altitude"), g.position.height_m);
-                    assert_eq!(
-                        float(&v, "position_covariance.0"),
-                        g.horizontal_sigma_m.powi(2)
-                    );
-                    assert_eq!(
-                        float(&v, "position_covariance.4"),
-                        g.horizontal_sigma_m.powi(2)
-                    );
+                    assert_eq!(float(&v, "position_covariance.0"), g.horizontal_sigma_m.powi(2));
+                    assert_eq!(float(&v, "position_covariance.4"), g.horizontal_sigma_m.powi(2));
                     assert_eq!(v.path("position_covariance_type"), Some(&Value::UInt(2)));
                     assert_eq!(v.path("status.status"), Some(&Value::Int(0)));
                     assert_eq!(v.path("status.service"), Some(&Value::UInt(1)));
@@ -485,10 +417,7 @@ fn written_messages_decode_with_their_embedded_schema() {
                             v.path(&format!("{p}.results.0.hypothesis.class_id")),
                             Some(&Value::String(d.class.clone()))
                         );
-                        assert_eq!(
-                            float(&v, &format!("{p}.results.0.hypothesis.score")),
-                            d.score
-                        );
+                        assert_eq!(float(&v, &format!("{p}.results.0.hypothesis.score")), d.score);
                         assert_eq!(
                             float(&v, &format!("{p}.bbox.center.position.x")),
                             d.bbox.center().0
@@ -504,10 +433,7 @@ fn written_messages_decode_with_their_embedded_schema() {
                             v.path(&format!("{p}.header.frame_id")),
                             Some(&Value::String(f.sensor.0.clone()))
                         );
-                        assert_eq!(
-                            v.path(&format!("{p}.id")),
-                            Some(&Value::String(String::new()))
-                        );
+                        assert_eq!(v.path(&format!("{p}.id")), Some(&Value::String(String::new())));
                     }
                 }
                 other => panic!("unexpected {other:?}"),
@@ -523,26 +449,14 @@ fn written_messages_decode_with_their_embedded_schema() {
     w.finish().unwrap();
     let msgs = messages(&file.0);
     let (topic, name, text, payload) = &msgs[0];
-    assert_eq!(
-        (topic.as_str(), name.as_str()),
-        ("/truth/odometry", "nav_msgs/msg/Odometry")
-    );
+    assert_eq!((topic.as_str(), name.as_str()), ("/truth/odometry", "nav_msgs/msg/Odometry"));
     let v = Schema::parse(name, text).unwrap().decode(payload).unwrap();
-    assert_eq!(
-        v.path("header.frame_id"),
-        Some(&Value::String("enu".into()))
-    );
+    assert_eq!(v.path("header.frame_id"), Some(&Value::String("enu".into())));
     assert_eq!(v.path("child_frame_id"), Some(&Value::String("cog".into())));
     assert_eq!(float(&v, "pose.pose.position.x"), s.x_m);
     assert_eq!(float(&v, "pose.pose.position.y"), s.y_m);
-    assert_eq!(
-        float(&v, "pose.pose.orientation.z"),
-        (0.5 * s.yaw_rad).sin()
-    );
-    assert_eq!(
-        float(&v, "pose.pose.orientation.w"),
-        (0.5 * s.yaw_rad).cos()
-    );
+    assert_eq!(float(&v, "pose.pose.orientation.z"), (0.5 * s.yaw_rad).sin());
+    assert_eq!(float(&v, "pose.pose.orientation.w"), (0.5 * s.yaw_rad).cos());
     assert_eq!(float(&v, "twist.twist.linear.x"), s.speed_mps);
     assert_eq!(float(&v, "twist.twist.angular.z"), s.yaw_rate_radps);
 }
@@ -563,10 +477,7 @@ fn infraloc_msgs_files_are_the_embedded_roots() {
     let cmake = std::fs::read_to_string(dir.join("CMakeLists.txt")).unwrap();
     for entry in std::fs::read_dir(dir.join("msg")).unwrap() {
         let name = entry.unwrap().file_name().into_string().unwrap();
-        assert!(
-            cmake.contains(&format!("\"msg/{name}\"")),
-            "{name} missing from CMakeLists.txt"
-        );
+        assert!(cmake.contains(&format!("\"msg/{name}\"")), "{name} missing from CMakeLists.txt");
     }
     let xml = std::fs::read_to_string(dir.join("package.xml")).unwrap();
     assert!(

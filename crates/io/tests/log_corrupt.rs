@@ -18,9 +18,7 @@ use proptest::prelude::*;
 /// A log of a few chunks holding every frame kind.
 fn reference_log(compression: LogCompression) -> (Vec<u8>, Vec<SensorFrame>) {
     let file = temp_file("ref");
-    let opts = LogWriteOptions::default()
-        .compression(compression)
-        .chunk_size(4096);
+    let opts = LogWriteOptions::default().compression(compression).chunk_size(4096);
     let mut w = LogWriter::create_with(&file.0, &LogMetadata::new(origin()), &opts).unwrap();
     let mut frames = Vec::new();
     for k in 0..40 {
@@ -63,31 +61,16 @@ fn assert_prefix(got: &[SensorFrame], want: &[SensorFrame]) {
 fn truncation_at_chosen_offsets_names_the_offset() {
     let (bytes, frames) = reference_log(LogCompression::Zstd);
     let file = temp_file("trunc");
-    for cut in [
-        0,
-        1,
-        7,
-        8,
-        9,
-        20,
-        100,
-        bytes.len() / 3,
-        bytes.len() / 2,
-        bytes.len() - 9,
-        bytes.len() - 1,
-    ] {
+    for cut in
+        [0, 1, 7, 8, 9, 20, 100, bytes.len() / 3, bytes.len() / 2, bytes.len() - 9, bytes.len() - 1]
+    {
         std::fs::write(&file.0, &bytes[..cut]).unwrap();
         let (got, err) = read_damaged(&file.0);
         assert_prefix(&got, &frames);
         let err = err.unwrap_or_else(|| panic!("cut at {cut}: no error"));
         let text = err.to_string();
         assert!(text.contains(file.0.to_str().unwrap()), "{text}");
-        let IoError::Log {
-            offset, message, ..
-        } = &err
-        else {
-            panic!("{err:?}")
-        };
+        let IoError::Log { offset, message, .. } = &err else { panic!("{err:?}") };
         assert_eq!(*offset, Some(cut as u64), "{text}");
         assert!(
             message.contains(&format!("byte {cut}")) && message.contains("truncated"),
@@ -110,33 +93,17 @@ fn a_kind_mismatch_is_refused_both_ways() {
 
     let e = LogReader::open(&truth_file.0).unwrap_err();
     match &e {
-        IoError::LogKind {
-            expected,
-            found,
-            path,
-        } => {
+        IoError::LogKind { expected, found, path } => {
             assert_eq!((*expected, found.as_str()), ("sensor_log", "truth"));
             assert_eq!(path, &truth_file.0);
         }
         other => panic!("{other:?}"),
     }
-    assert!(
-        e.to_string().contains("truth") && e.to_string().contains("TruthReader"),
-        "{e}"
-    );
+    assert!(e.to_string().contains("truth") && e.to_string().contains("TruthReader"), "{e}");
     assert!(infraloc_io::log::read_all(&truth_file.0).is_err());
 
     let e = TruthReader::open(&log.0).unwrap_err();
-    assert!(
-        matches!(
-            e,
-            IoError::LogKind {
-                expected: "truth",
-                ..
-            }
-        ),
-        "{e:?}"
-    );
+    assert!(matches!(e, IoError::LogKind { expected: "truth", .. }), "{e:?}");
     assert!(TruthReader::open(&truth_file.0).is_ok());
 }
 
@@ -150,16 +117,10 @@ struct Crafted {
 
 impl Crafted {
     fn new() -> Self {
-        Crafted {
-            kind: "sensor_log",
-            metadata: true,
-            channels: Vec::new(),
-            messages: Vec::new(),
-        }
+        Crafted { kind: "sensor_log", metadata: true, channels: Vec::new(), messages: Vec::new() }
     }
     fn channel(&mut self, topic: &str, schema: &str, text: &str, encoding: &str) -> usize {
-        self.channels
-            .push((topic.into(), schema.into(), text.into(), encoding.into()));
+        self.channels.push((topic.into(), schema.into(), text.into(), encoding.into()));
         self.channels.len() - 1
     }
     fn write(&self, path: &Path) {
@@ -179,11 +140,8 @@ impl Crafted {
             m.insert("origin_lat_rad".to_string(), "0.5".to_string());
             m.insert("origin_lon_rad".to_string(), "-1.5".to_string());
             m.insert("origin_height_m".to_string(), "10".to_string());
-            w.write_metadata(&mcap::records::Metadata {
-                name: "infraloc".into(),
-                metadata: m,
-            })
-            .unwrap();
+            w.write_metadata(&mcap::records::Metadata { name: "infraloc".into(), metadata: m })
+                .unwrap();
         }
         let ids: Vec<u16> = self
             .channels
@@ -220,12 +178,9 @@ fn wheel_speed_payload(speed: f64) -> Vec<u8> {
 
 fn log_error(e: &IoError) -> (Option<&str>, Option<u64>, &str) {
     match e {
-        IoError::Log {
-            channel,
-            offset,
-            message,
-            ..
-        } => (channel.as_deref(), *offset, message.as_str()),
+        IoError::Log { channel, offset, message, .. } => {
+            (channel.as_deref(), *offset, message.as_str())
+        }
         other => panic!("{other:?}"),
     }
 }
@@ -237,20 +192,12 @@ fn bad_payloads_name_the_channel_offset_and_message() {
 
     // A good file first: the crafted files are readable at all.
     let mut c = Crafted::new();
-    let ch = c.channel(
-        "/can/wheel_speed",
-        ws.schema_name(),
-        &ws.schema_text(),
-        "cdr",
-    );
+    let ch = c.channel("/can/wheel_speed", ws.schema_name(), &ws.schema_text(), "cdr");
     c.messages.push((ch, 1, wheel_speed_payload(3.0)));
     c.write(&file.0);
     let (frames, err) = read_damaged(&file.0);
     assert!(err.is_none(), "{err:?}");
-    assert_eq!(
-        frames[0].data,
-        FrameData::WheelSpeed(WheelSpeed { speed_mps: 3.0 })
-    );
+    assert_eq!(frames[0].data, FrameData::WheelSpeed(WheelSpeed { speed_mps: 3.0 }));
 
     // NaN where a finite number is required.
     c.messages.push((ch, 2, wheel_speed_payload(f64::NAN)));
@@ -287,10 +234,7 @@ fn bad_payloads_name_the_channel_offset_and_message() {
     let err = read_damaged(&file.0).1.unwrap();
     let (channel, _, message) = log_error(&err);
     assert_eq!(channel, Some("/radar/objects"));
-    assert!(
-        message.contains("field `objects[1].point.range_rate`: inf"),
-        "{err}"
-    );
+    assert!(message.contains("field `objects[1].point.range_rate`: inf"), "{err}");
 
     // Payload too short, at every length.
     let good = wheel_speed_payload(3.0);
@@ -344,27 +288,15 @@ fn foreign_schemas_and_encodings_are_refused() {
             "cdr",
             "does not parse",
         ),
-        (
-            ws.schema_name(),
-            ws.schema_text(),
-            "json",
-            "message encoding",
-        ),
-        (
-            MsgKind::Odometry.schema_name(),
-            MsgKind::Odometry.schema_text(),
-            "cdr",
-            "ground truth",
-        ),
+        (ws.schema_name(), ws.schema_text(), "json", "message encoding"),
+        (MsgKind::Odometry.schema_name(), MsgKind::Odometry.schema_text(), "cdr", "ground truth"),
     ];
     for (schema, text, enc, want) in cases {
         let mut c = Crafted::new();
         let ch = c.channel("/x/y", schema, &text, enc);
         c.messages.push((ch, 1, wheel_speed_payload(1.0)));
         c.write(&file.0);
-        let err = read_damaged(&file.0)
-            .1
-            .unwrap_or_else(|| panic!("{schema}: no error"));
+        let err = read_damaged(&file.0).1.unwrap_or_else(|| panic!("{schema}: no error"));
         let (channel, offset, message) = log_error(&err);
         assert_eq!(channel, Some("/x/y"));
         assert!(offset.is_some());
@@ -378,12 +310,7 @@ fn files_without_infraloc_metadata_are_refused() {
     let mut c = Crafted::new();
     c.metadata = false;
     let ws = MsgKind::WheelSpeed;
-    let ch = c.channel(
-        "/can/wheel_speed",
-        ws.schema_name(),
-        &ws.schema_text(),
-        "cdr",
-    );
+    let ch = c.channel("/can/wheel_speed", ws.schema_name(), &ws.schema_text(), "cdr");
     c.messages.push((ch, 1, wheel_speed_payload(1.0)));
     c.write(&file.0);
     let err = LogReader::open(&file.0).unwrap_err();
@@ -399,10 +326,7 @@ fn files_without_infraloc_metadata_are_refused() {
     c.kind = "sensor_log";
     c.write(&file.0);
     let mut bytes = std::fs::read(&file.0).unwrap();
-    let at = bytes
-        .windows(14)
-        .position(|w| w == b"format_version")
-        .unwrap();
+    let at = bytes.windows(14).position(|w| w == b"format_version").unwrap();
     let digit = at + 14 + 4;
     assert_eq!(bytes[digit], b'1');
     bytes[digit] = b'9';
@@ -412,11 +336,7 @@ fn files_without_infraloc_metadata_are_refused() {
 }
 
 fn cases() -> ProptestConfig {
-    ProptestConfig {
-        cases: 96,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
+    ProptestConfig { cases: 96, failure_persistence: None, ..ProptestConfig::default() }
 }
 
 proptest! {

@@ -62,9 +62,7 @@ fn default_radar_scan_rounds_to_float32_and_lossless_option_does_not() {
     let file = temp_file("radar32");
     write_log(&file.0, &LogWriteOptions::default(), &frames);
     let (_, back) = log::read_all(&file.0).unwrap();
-    let FrameData::RadarPoints(p) = &back[0].data else {
-        panic!("kind")
-    };
+    let FrameData::RadarPoints(p) = &back[0].data else { panic!("kind") };
     assert_eq!(p[0].range_m, f64::from(exact as f32));
     assert_eq!(p[0].azimuth_rad, f64::from(-exact as f32));
     assert_eq!(p[0].range_rate_mps, f64::from(0.1_f32));
@@ -72,11 +70,7 @@ fn default_radar_scan_rounds_to_float32_and_lossless_option_does_not() {
     assert!((p[0].range_m - exact).abs() < 1e-7);
 
     let file = temp_file("radar64");
-    write_log(
-        &file.0,
-        &LogWriteOptions::default().lossless_radar_points(true),
-        &frames,
-    );
+    write_log(&file.0, &LogWriteOptions::default().lossless_radar_points(true), &frames);
     let (_, back) = log::read_all(&file.0).unwrap();
     assert_bitwise_eq(&back, &frames);
 }
@@ -92,11 +86,7 @@ fn topics_are_per_sensor_and_kind() {
         .values()
         .map(|c| {
             let s = c.schema.as_ref().unwrap();
-            (
-                c.topic.clone(),
-                s.name.clone(),
-                format!("{}/{}", s.encoding, c.message_encoding),
-            )
+            (c.topic.clone(), s.name.clone(), format!("{}/{}", s.encoding, c.message_encoding))
         })
         .collect();
     topics.sort();
@@ -107,18 +97,12 @@ fn topics_are_per_sensor_and_kind() {
         ("/imu/imu", "sensor_msgs/msg/Imu"),
         ("/radar_front/objects", "infraloc_msgs/msg/RadarObjectArray"),
         ("/radar_front/points", "radar_msgs/msg/RadarScan"),
-        (
-            "/rsu1_camera/detections",
-            "vision_msgs/msg/Detection2DArray",
-        ),
+        ("/rsu1_camera/detections", "vision_msgs/msg/Detection2DArray"),
         ("/sign_camera/signs", "infraloc_msgs/msg/SignDetectionArray"),
     ];
     assert_eq!(topics.len(), want.len());
     for ((topic, schema, enc), (wt, ws)) in topics.iter().zip(want) {
-        assert_eq!(
-            (topic.as_str(), schema.as_str(), enc.as_str()),
-            (wt, ws, "ros2msg/cdr")
-        );
+        assert_eq!((topic.as_str(), schema.as_str(), enc.as_str()), (wt, ws, "ros2msg/cdr"));
     }
     // MCAP log time = publish time = the stamp; the header says profile ros2.
     let mut stream = mcap::MessageStream::new(&bytes).unwrap();
@@ -128,10 +112,7 @@ fn topics_are_per_sensor_and_kind() {
         .unwrap()
         .map(|m| m.map(|m| (m.log_time, m.publish_time)).unwrap())
         .collect();
-    let stamps: Vec<u64> = every_kind()
-        .iter()
-        .map(|f| f.stamp.as_nanos() as u64)
-        .collect();
+    let stamps: Vec<u64> = every_kind().iter().map(|f| f.stamp.as_nanos() as u64).collect();
     assert_eq!(times.iter().map(|t| t.0).collect::<Vec<_>>(), stamps);
     assert!(times.iter().all(|(l, p)| l == p));
     assert_eq!(&bytes[0..8], mcap::MAGIC);
@@ -184,22 +165,12 @@ fn writer_refuses_bad_frames_and_keeps_going() {
     let nan = frame(
         10,
         "can",
-        FrameData::WheelSpeed(infraloc_core::stream::WheelSpeed {
-            speed_mps: f64::NAN,
-        }),
+        FrameData::WheelSpeed(infraloc_core::stream::WheelSpeed { speed_mps: f64::NAN }),
     );
     let e = w.write(&nan).unwrap_err();
-    let IoError::Log {
-        channel, message, ..
-    } = &e
-    else {
-        panic!("{e:?}")
-    };
+    let IoError::Log { channel, message, .. } = &e else { panic!("{e:?}") };
     assert_eq!(channel.as_deref(), Some("/can/wheel_speed"));
-    assert!(
-        message.contains("speed") && message.contains("NaN"),
-        "{message}"
-    );
+    assert!(message.contains("speed") && message.contains("NaN"), "{message}");
     assert!(e.to_string().contains(file.0.to_str().unwrap()));
 
     let inf_box = frame(
@@ -217,35 +188,16 @@ fn writer_refuses_bad_frames_and_keeps_going() {
         "can",
         FrameData::WheelSpeed(infraloc_core::stream::WheelSpeed { speed_mps: 1.0 }),
     );
-    assert!(
-        w.write(&negative)
-            .unwrap_err()
-            .to_string()
-            .contains("negative")
-    );
+    assert!(w.write(&negative).unwrap_err().to_string().contains("negative"));
     let too_late = frame(
         i64::MAX,
         "can",
         FrameData::WheelSpeed(infraloc_core::stream::WheelSpeed { speed_mps: 1.0 }),
     );
-    assert!(
-        w.write(&too_late)
-            .unwrap_err()
-            .to_string()
-            .contains("int32")
-    );
+    assert!(w.write(&too_late).unwrap_err().to_string().contains("int32"));
     let bad_id = frame(1, "front radar", FrameData::RadarPoints(vec![]));
-    assert!(
-        w.write(&bad_id)
-            .unwrap_err()
-            .to_string()
-            .contains("sensor id")
-    );
-    let huge = frame(
-        1,
-        "radar",
-        FrameData::RadarPoints(vec![point(1e300, 0.0, 0.0, 0.0)]),
-    );
+    assert!(w.write(&bad_id).unwrap_err().to_string().contains("sensor id"));
+    let huge = frame(1, "radar", FrameData::RadarPoints(vec![point(1e300, 0.0, 0.0, 0.0)]));
     assert!(w.write(&huge).unwrap_err().to_string().contains("float32"));
     let nan_third = frame(
         1,
@@ -257,18 +209,9 @@ fn writer_refuses_bad_frames_and_keeps_going() {
         ]),
     );
     let text = w.write(&nan_third).unwrap_err().to_string();
-    assert!(
-        text.contains("field `returns[2].doppler_velocity`"),
-        "{text}"
-    );
-    let neg_sigma = frame(
-        1,
-        "gnss",
-        FrameData::Gnss(GnssFix {
-            position: origin(),
-            horizontal_sigma_m: -1.0,
-        }),
-    );
+    assert!(text.contains("field `returns[2].doppler_velocity`"), "{text}");
+    let neg_sigma =
+        frame(1, "gnss", FrameData::Gnss(GnssFix { position: origin(), horizontal_sigma_m: -1.0 }));
     assert!(w.write(&neg_sigma).is_err());
     let nul = frame(
         1,
@@ -291,11 +234,7 @@ fn writer_refuses_bad_frames_and_keeps_going() {
     // Refused frames left no channel behind.
     let bytes = std::fs::read(&file.0).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-    let topics: Vec<&str> = summary
-        .channels
-        .values()
-        .map(|c| c.topic.as_str())
-        .collect();
+    let topics: Vec<&str> = summary.channels.values().map(|c| c.topic.as_str()).collect();
     assert_eq!(topics.len(), 8, "{topics:?}");
     assert!(
         !topics.contains(&"/cam/detections") && !topics.contains(&"/radar/points"),
@@ -313,9 +252,7 @@ fn missing_file_is_an_error_naming_it() {
         "{e:?}"
     );
     assert_eq!(e.path(), Some(file.0.as_path()));
-    let dir = std::env::temp_dir()
-        .join("infraloc-no-such-dir")
-        .join("x.mcap");
+    let dir = std::env::temp_dir().join("infraloc-no-such-dir").join("x.mcap");
     assert!(matches!(
         LogWriter::create(&dir, &LogMetadata::new(origin())),
         Err(IoError::Io { .. })
@@ -332,10 +269,7 @@ fn truth_path_convention() {
 }
 
 fn f64_any() -> impl Strategy<Value = f64> {
-    prop_oneof![
-        -1e6..1e6_f64,
-        any::<f64>().prop_filter("finite", |v| v.is_finite()),
-    ]
+    prop_oneof![-1e6..1e6_f64, any::<f64>().prop_filter("finite", |v| v.is_finite()),]
 }
 
 proptest! {

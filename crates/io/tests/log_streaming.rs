@@ -46,10 +46,7 @@ fn a_100k_frame_log_streams_with_bounded_memory() {
     }
     w.finish().unwrap();
     let file_size = std::fs::metadata(&file.0).unwrap().len();
-    assert!(
-        file_size > 8 * 1024 * 1024,
-        "file is only {file_size} bytes"
-    );
+    assert!(file_size > 8 * 1024 * 1024, "file is only {file_size} bytes");
 
     // Read it all, keeping nothing: the peak RSS must stay far below the file size (the
     // frames decoded into memory would take more than the file).
@@ -84,12 +81,7 @@ fn a_100k_frame_log_streams_with_bounded_memory() {
     let first = reader.next_frame().unwrap().unwrap();
     assert_bitwise_eq(&first, &frames().next().unwrap());
     let cut = file_size / 10;
-    std::fs::OpenOptions::new()
-        .write(true)
-        .open(&file.0)
-        .unwrap()
-        .set_len(cut)
-        .unwrap();
+    std::fs::OpenOptions::new().write(true).open(&file.0).unwrap().set_len(cut).unwrap();
     let mut more = 0;
     let err = loop {
         match reader.next_frame() {
@@ -99,8 +91,6 @@ fn a_100k_frame_log_streams_with_bounded_memory() {
         }
     };
     assert!(more + 1 < FRAMES / 5, "read {more} frames past the cut");
-    let IoError::Log { offset, .. } = &err else {
-        panic!("{err:?}")
-    };
+    let IoError::Log { offset, .. } = &err else { panic!("{err:?}") };
     assert_eq!(*offset, Some(cut), "{err}");
 }

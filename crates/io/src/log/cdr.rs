@@ -247,11 +247,7 @@ impl<'a> CdrReader<'a> {
                 });
             }
         };
-        Ok(CdrReader {
-            data: payload,
-            pos: HEADER_LEN,
-            big_endian,
-        })
+        Ok(CdrReader { data: payload, pos: HEADER_LEN, big_endian })
     }
 
     /// Current byte offset, counted from the start of the encapsulation header.
@@ -265,10 +261,7 @@ impl<'a> CdrReader<'a> {
     }
 
     fn err(&self, field: &str, what: &str) -> CdrError {
-        CdrError {
-            offset: self.pos,
-            message: format!("field `{field}`: {what}"),
-        }
+        CdrError { offset: self.pos, message: format!("field `{field}`: {what}") }
     }
 
     fn too_short(&self, field: &str, need: usize) -> CdrError {

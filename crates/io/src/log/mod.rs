@@ -50,11 +50,7 @@ pub struct LogMetadata {
 impl LogMetadata {
     /// Metadata for a new log with this ENU origin, the current format version and no extras.
     pub fn new(origin: Geodetic) -> Self {
-        LogMetadata {
-            origin,
-            format_version: FORMAT_VERSION,
-            extra: BTreeMap::new(),
-        }
+        LogMetadata { origin, format_version: FORMAT_VERSION, extra: BTreeMap::new() }
     }
 
     /// The key/value pairs of the `infraloc` metadata record for a file of `kind`.
@@ -67,18 +63,9 @@ impl LogMetadata {
         m.insert("origin_lon_rad".into(), self.origin.lon_rad.to_string());
         m.insert("origin_height_m".into(), self.origin.height_m.to_string());
         // For people and other tools only; the reader uses the radians.
-        m.insert(
-            "origin_lat_deg".into(),
-            self.origin.lat_rad.to_degrees().to_string(),
-        );
-        m.insert(
-            "origin_lon_deg".into(),
-            self.origin.lon_rad.to_degrees().to_string(),
-        );
-        m.insert(
-            "writer".into(),
-            concat!("infraloc-io/", env!("CARGO_PKG_VERSION")).into(),
-        );
+        m.insert("origin_lat_deg".into(), self.origin.lat_rad.to_degrees().to_string());
+        m.insert("origin_lon_deg".into(), self.origin.lon_rad.to_degrees().to_string());
+        m.insert("writer".into(), concat!("infraloc-io/", env!("CARGO_PKG_VERSION")).into());
         for (k, v) in &self.extra {
             m.insert(format!("extra.{k}"), v.clone());
         }
@@ -88,8 +75,7 @@ impl LogMetadata {
     /// Parses the `infraloc` metadata record: returns the file's kind and its metadata.
     pub(crate) fn from_record(m: &BTreeMap<String, String>) -> Result<(String, Self), String> {
         let get = |k: &str| {
-            m.get(k)
-                .ok_or_else(|| format!("metadata record `{METADATA_NAME}` lacks key `{k}`"))
+            m.get(k).ok_or_else(|| format!("metadata record `{METADATA_NAME}` lacks key `{k}`"))
         };
         let kind = get("kind")?.clone();
         let version: u32 = get("format_version")?
@@ -103,14 +89,8 @@ impl LogMetadata {
         }
         let num = |k: &str| -> Result<f64, String> {
             let s = get(k)?;
-            let v: f64 = s
-                .parse()
-                .map_err(|_| format!("key `{k}` = {s:?} is not a number"))?;
-            if v.is_finite() {
-                Ok(v)
-            } else {
-                Err(format!("key `{k}` = {s:?} is not finite"))
-            }
+            let v: f64 = s.parse().map_err(|_| format!("key `{k}` = {s:?} is not a number"))?;
+            if v.is_finite() { Ok(v) } else { Err(format!("key `{k}` = {s:?} is not finite")) }
         };
         let origin = Geodetic {
             lat_rad: num("origin_lat_rad")?,
@@ -121,14 +101,7 @@ impl LogMetadata {
             .iter()
             .filter_map(|(k, v)| k.strip_prefix("extra.").map(|k| (k.to_string(), v.clone())))
             .collect();
-        Ok((
-            kind,
-            LogMetadata {
-                origin,
-                format_version: version,
-                extra,
-            },
-        ))
+        Ok((kind, LogMetadata { origin, format_version: version, extra }))
     }
 }
 
@@ -140,10 +113,7 @@ impl LogMetadata {
 /// assert_eq!(truth_path(Path::new("out/run.mcap")), Path::new("out/run.truth.mcap"));
 /// ```
 pub fn truth_path(sensor_log: &Path) -> PathBuf {
-    let stem = sensor_log
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let stem = sensor_log.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     sensor_log.with_file_name(format!("{stem}.truth.mcap"))
 }
 

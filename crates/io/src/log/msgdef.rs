@@ -170,10 +170,8 @@ impl Schema {
             let lineno = i + 1;
             let t = line.trim();
             if t.len() >= 3 && t.chars().all(|c| c == '=') {
-                sections.push((
-                    std::mem::take(&mut current_name),
-                    std::mem::take(&mut current_lines),
-                ));
+                sections
+                    .push((std::mem::take(&mut current_name), std::mem::take(&mut current_lines)));
                 expect_msg_line = true;
                 continue;
             }
@@ -239,10 +237,7 @@ impl Schema {
             out.push_str(ty);
             return Ok(());
         }
-        let def = self
-            .defs
-            .get(ty)
-            .ok_or_else(|| format!("type {ty} is not defined"))?;
+        let def = self.defs.get(ty).ok_or_else(|| format!("type {ty} is not defined"))?;
         out.push('{');
         for (i, f) in def.fields.iter().enumerate() {
             if i > 0 {
@@ -362,9 +357,8 @@ pub(crate) fn parse_definition(name: &str, lines: &[(usize, &str)]) -> Result<Me
         if code.is_empty() {
             continue;
         }
-        let (type_tok, rest) = code
-            .split_once(char::is_whitespace)
-            .ok_or_else(|| err("expected `TYPE NAME`"))?;
+        let (type_tok, rest) =
+            code.split_once(char::is_whitespace).ok_or_else(|| err("expected `TYPE NAME`"))?;
         let rest = rest.trim();
         // Constants: `TYPE NAME=VALUE` (spaces around '=' allowed).
         if let Some((cname, _value)) = rest.split_once('=') {
@@ -382,9 +376,8 @@ pub(crate) fn parse_definition(name: &str, lines: &[(usize, &str)]) -> Result<Me
         let (base, array) = match type_tok.find('[') {
             None => (type_tok, ArrayKind::Single),
             Some(open) => {
-                let inner = type_tok[open + 1..]
-                    .strip_suffix(']')
-                    .ok_or_else(|| err("unclosed `[`"))?;
+                let inner =
+                    type_tok[open + 1..].strip_suffix(']').ok_or_else(|| err("unclosed `[`"))?;
                 let array = if inner.is_empty() {
                     ArrayKind::Unbounded
                 } else if let Some(n) = inner.strip_prefix("<=") {
@@ -418,16 +411,9 @@ pub(crate) fn parse_definition(name: &str, lines: &[(usize, &str)]) -> Result<Me
         if fields.iter().any(|f| f.name == field_name) {
             return Err(err("duplicate field name"));
         }
-        fields.push(Field {
-            name: field_name.to_string(),
-            type_name,
-            array,
-        });
+        fields.push(Field { name: field_name.to_string(), type_name, array });
     }
-    Ok(MessageDef {
-        name: name.to_string(),
-        fields,
-    })
+    Ok(MessageDef { name: name.to_string(), fields })
 }
 
 #[cfg(test)]

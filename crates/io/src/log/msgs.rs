@@ -26,32 +26,14 @@ pub const TRUTH_TOPIC: &str = "/truth/odometry";
 /// standard ones give the ROS 2 (Humble and later) field layout, without upstream comments.
 const DEFINITIONS: &[(&str, &str)] = &[
     ("builtin_interfaces/Time", "int32 sec\nuint32 nanosec\n"),
-    (
-        "std_msgs/Header",
-        "builtin_interfaces/Time stamp\nstring frame_id\n",
-    ),
+    ("std_msgs/Header", "builtin_interfaces/Time stamp\nstring frame_id\n"),
     ("geometry_msgs/Vector3", "float64 x\nfloat64 y\nfloat64 z\n"),
     ("geometry_msgs/Point", "float64 x\nfloat64 y\nfloat64 z\n"),
-    (
-        "geometry_msgs/Quaternion",
-        "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
-    ),
-    (
-        "geometry_msgs/Pose",
-        "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n",
-    ),
-    (
-        "geometry_msgs/PoseWithCovariance",
-        "geometry_msgs/Pose pose\nfloat64[36] covariance\n",
-    ),
-    (
-        "geometry_msgs/Twist",
-        "geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n",
-    ),
-    (
-        "geometry_msgs/TwistWithCovariance",
-        "geometry_msgs/Twist twist\nfloat64[36] covariance\n",
-    ),
+    ("geometry_msgs/Quaternion", "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n"),
+    ("geometry_msgs/Pose", "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n"),
+    ("geometry_msgs/PoseWithCovariance", "geometry_msgs/Pose pose\nfloat64[36] covariance\n"),
+    ("geometry_msgs/Twist", "geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n"),
+    ("geometry_msgs/TwistWithCovariance", "geometry_msgs/Twist twist\nfloat64[36] covariance\n"),
     (
         "sensor_msgs/Imu",
         "std_msgs/Header header\n\
@@ -93,23 +75,11 @@ const DEFINITIONS: &[(&str, &str)] = &[
         "radar_msgs/RadarReturn",
         "float32 range\nfloat32 azimuth\nfloat32 elevation\nfloat32 doppler_velocity\nfloat32 amplitude\n",
     ),
-    (
-        "radar_msgs/RadarScan",
-        "std_msgs/Header header\nradar_msgs/RadarReturn[] returns\n",
-    ),
+    ("radar_msgs/RadarScan", "std_msgs/Header header\nradar_msgs/RadarReturn[] returns\n"),
     ("vision_msgs/Point2D", "float64 x\nfloat64 y\n"),
-    (
-        "vision_msgs/Pose2D",
-        "vision_msgs/Point2D position\nfloat64 theta\n",
-    ),
-    (
-        "vision_msgs/BoundingBox2D",
-        "vision_msgs/Pose2D center\nfloat64 size_x\nfloat64 size_y\n",
-    ),
-    (
-        "vision_msgs/ObjectHypothesis",
-        "string class_id\nfloat64 score\n",
-    ),
+    ("vision_msgs/Pose2D", "vision_msgs/Point2D position\nfloat64 theta\n"),
+    ("vision_msgs/BoundingBox2D", "vision_msgs/Pose2D center\nfloat64 size_x\nfloat64 size_y\n"),
+    ("vision_msgs/ObjectHypothesis", "string class_id\nfloat64 score\n"),
     (
         "vision_msgs/ObjectHypothesisWithPose",
         "vision_msgs/ObjectHypothesis hypothesis\ngeometry_msgs/PoseWithCovariance pose\n",
@@ -132,10 +102,7 @@ const DEFINITIONS: &[(&str, &str)] = &[
          geometry_msgs/PoseWithCovariance pose\n\
          geometry_msgs/TwistWithCovariance twist\n",
     ),
-    (
-        "infraloc_msgs/WheelSpeed",
-        include_str!("../../../../msgs/infraloc_msgs/msg/WheelSpeed.msg"),
-    ),
+    ("infraloc_msgs/WheelSpeed", include_str!("../../../../msgs/infraloc_msgs/msg/WheelSpeed.msg")),
     (
         "infraloc_msgs/SteeringAngle",
         include_str!("../../../../msgs/infraloc_msgs/msg/SteeringAngle.msg"),
@@ -148,10 +115,7 @@ const DEFINITIONS: &[(&str, &str)] = &[
         "infraloc_msgs/SignDetectionArray",
         include_str!("../../../../msgs/infraloc_msgs/msg/SignDetectionArray.msg"),
     ),
-    (
-        "infraloc_msgs/RadarPoint",
-        include_str!("../../../../msgs/infraloc_msgs/msg/RadarPoint.msg"),
-    ),
+    ("infraloc_msgs/RadarPoint", include_str!("../../../../msgs/infraloc_msgs/msg/RadarPoint.msg")),
     (
         "infraloc_msgs/RadarPointArray",
         include_str!("../../../../msgs/infraloc_msgs/msg/RadarPointArray.msg"),
@@ -261,10 +225,7 @@ impl MsgKind {
 }
 
 fn definition(name: &str) -> Option<&'static str> {
-    DEFINITIONS
-        .iter()
-        .find(|(n, _)| *n == name)
-        .map(|(_, t)| *t)
+    DEFINITIONS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
 }
 
 fn concatenated_schema(root: &str) -> String {
@@ -326,14 +287,7 @@ impl From<CdrError> for EncodeError {
 impl EncodeError {
     /// Places the error inside element `index` of `prefix` (see [`CdrError::within`]).
     fn within(self, prefix: &str, index: usize) -> Self {
-        EncodeError(
-            CdrError {
-                offset: 0,
-                message: self.0,
-            }
-            .within(prefix, index)
-            .message,
-        )
+        EncodeError(CdrError { offset: 0, message: self.0 }.within(prefix, index).message)
     }
 }
 
@@ -341,9 +295,7 @@ fn finite(v: f64, field: &str) -> Result<f64, EncodeError> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(EncodeError(format!(
-            "field `{field}` is {v}; a finite number is required"
-        )))
+        Err(EncodeError(format!("field `{field}` is {v}; a finite number is required")))
     }
 }
 
@@ -368,9 +320,7 @@ fn join_stamp(sec: i32, nanosec: u32, at: usize) -> Result<Timestamp, CdrError> 
             message: format!("field `header.stamp.nanosec`: {nanosec} is not below 1e9"),
         });
     }
-    Ok(Timestamp::from_nanos(
-        i64::from(sec) * 1_000_000_000 + i64::from(nanosec),
-    ))
+    Ok(Timestamp::from_nanos(i64::from(sec) * 1_000_000_000 + i64::from(nanosec)))
 }
 
 fn write_header(w: &mut CdrWriter, stamp: Timestamp, frame_id: &str) -> Result<(), EncodeError> {
@@ -440,9 +390,7 @@ fn f32_finite(v: f64, field: &str) -> Result<f32, EncodeError> {
     if f.is_finite() {
         Ok(f)
     } else {
-        Err(EncodeError(format!(
-            "field `{field}` = {v} overflows float32"
-        )))
+        Err(EncodeError(format!("field `{field}` = {v} overflows float32")))
     }
 }
 
@@ -631,10 +579,7 @@ fn read_pixel_box(r: &mut CdrReader<'_>) -> Result<PixelBox, CdrError> {
 }
 
 fn read_sign(r: &mut CdrReader<'_>) -> Result<SignDetection, CdrError> {
-    Ok(SignDetection {
-        code_id: r.string("code_id")?,
-        bbox: read_pixel_box(r)?,
-    })
+    Ok(SignDetection { code_id: r.string("code_id")?, bbox: read_pixel_box(r)? })
 }
 
 fn read_radar_point(r: &mut CdrReader<'_>) -> Result<RadarPoint, CdrError> {
@@ -665,12 +610,7 @@ fn read_radar_return(r: &mut CdrReader<'_>) -> Result<RadarPoint, CdrError> {
     r.f32("elevation")?;
     let range_rate_mps = finite_f32(r, "doppler_velocity")?;
     let snr_db = finite_f32(r, "amplitude")?;
-    Ok(RadarPoint {
-        range_m,
-        azimuth_rad,
-        range_rate_mps,
-        snr_db,
-    })
+    Ok(RadarPoint { range_m, azimuth_rad, range_rate_mps, snr_db })
 }
 
 fn read_radar_object(r: &mut CdrReader<'_>) -> Result<RadarObject, CdrError> {
@@ -690,10 +630,7 @@ fn skip_f64s(r: &mut CdrReader<'_>, n: usize, field: &str) -> Result<(), CdrErro
 }
 
 fn bad(r: &CdrReader<'_>, message: String) -> CdrError {
-    CdrError {
-        offset: r.position(),
-        message,
-    }
+    CdrError { offset: r.position(), message }
 }
 
 /// Minimum CDR sizes of sequence elements, bytes (guards pre-allocation against corrupt counts).
@@ -767,9 +704,9 @@ pub(crate) fn decode_frame(kind: MsgKind, payload: &[u8]) -> Result<SensorFrame,
     let mut r = CdrReader::new(payload)?;
     let (stamp, frame_id) = read_header(&mut r)?;
     let data = match kind {
-        MsgKind::WheelSpeed => FrameData::WheelSpeed(WheelSpeed {
-            speed_mps: r.finite_f64("speed")?,
-        }),
+        MsgKind::WheelSpeed => {
+            FrameData::WheelSpeed(WheelSpeed { speed_mps: r.finite_f64("speed")? })
+        }
         MsgKind::SteeringAngle => FrameData::Steering(Steering {
             steering_wheel_angle_rad: r.finite_f64("steering_wheel_angle")?,
         }),
@@ -787,10 +724,7 @@ pub(crate) fn decode_frame(kind: MsgKind, payload: &[u8]) -> Result<SensorFrame,
                 r.finite_f64("linear_acceleration.z")?,
             ];
             skip_f64s(&mut r, 9, "linear_acceleration_covariance")?;
-            FrameData::Imu(Imu {
-                accel_mps2: accel,
-                gyro_radps: gyro,
-            })
+            FrameData::Imu(Imu { accel_mps2: accel, gyro_radps: gyro })
         }
         MsgKind::SignDetections => FrameData::SignDetections(read_seq(
             &mut r,
@@ -804,12 +738,9 @@ pub(crate) fn decode_frame(kind: MsgKind, payload: &[u8]) -> Result<SensorFrame,
             MIN_RADAR_RETURN,
             read_radar_return,
         )?),
-        MsgKind::RadarPointArray => FrameData::RadarPoints(read_seq(
-            &mut r,
-            "points",
-            MIN_RADAR_POINT,
-            read_radar_point,
-        )?),
+        MsgKind::RadarPointArray => {
+            FrameData::RadarPoints(read_seq(&mut r, "points", MIN_RADAR_POINT, read_radar_point)?)
+        }
         MsgKind::RadarObjects => FrameData::RadarObjects(read_seq(
             &mut r,
             "objects",
@@ -867,11 +798,7 @@ pub(crate) fn decode_frame(kind: MsgKind, payload: &[u8]) -> Result<SensorFrame,
         }
     };
     r.finish()?;
-    Ok(SensorFrame {
-        stamp,
-        sensor: SensorId(frame_id),
-        data,
-    })
+    Ok(SensorFrame { stamp, sensor: SensorId(frame_id), data })
 }
 
 /// Decodes a `nav_msgs/msg/Odometry` ground-truth payload.
@@ -886,10 +813,7 @@ pub(crate) fn decode_truth(payload: &[u8]) -> Result<TruthState, CdrError> {
     if !(q[2].is_finite() && q[3].is_finite()) || (q[2] == 0.0 && q[3] == 0.0) {
         return Err(bad(
             &r,
-            format!(
-                "field `pose.pose.orientation`: z = {}, w = {} is not a valid yaw",
-                q[2], q[3]
-            ),
+            format!("field `pose.pose.orientation`: z = {}, w = {} is not a valid yaw", q[2], q[3]),
         ));
     }
     skip_f64s(&mut r, 36, "pose.covariance")?;
@@ -904,12 +828,5 @@ pub(crate) fn decode_truth(payload: &[u8]) -> Result<TruthState, CdrError> {
     } else if yaw_rad > std::f64::consts::PI {
         yaw_rad -= 2.0 * std::f64::consts::PI;
     }
-    Ok(TruthState {
-        stamp,
-        x_m,
-        y_m,
-        yaw_rad,
-        speed_mps,
-        yaw_rate_radps,
-    })
+    Ok(TruthState { stamp, x_m, y_m, yaw_rad, speed_mps, yaw_rate_radps })
 }

@@ -86,10 +86,7 @@ impl RecordTracker {
                     self.pos += n;
                     data = &data[n as usize..];
                     if *left == 0 {
-                        self.state = TrackState::Head {
-                            have: 0,
-                            buf: [0; 9],
-                        };
+                        self.state = TrackState::Head { have: 0, buf: [0; 9] };
                     }
                 }
                 TrackState::Head { have, buf } => {
@@ -130,10 +127,7 @@ impl RecordTracker {
         if opcode == op::FOOTER {
             TrackState::Magic { left: 8 }
         } else {
-            TrackState::Head {
-                have: 0,
-                buf: [0; 9],
-            }
+            TrackState::Head { have: 0, buf: [0; 9] }
         }
     }
 
@@ -188,10 +182,8 @@ enum Event {
 
 impl McapSource {
     fn open(path: &Path) -> Result<Self, IoError> {
-        let file = File::open(path).map_err(|source| IoError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let file =
+            File::open(path).map_err(|source| IoError::Io { path: path.to_path_buf(), source })?;
         let options = LinearReaderOptions::default()
             .with_prevalidate_chunk_crcs(true)
             .with_validate_data_section_crc(true)
@@ -244,10 +236,7 @@ impl McapSource {
             McapError::BadChunkCrc { .. } => self.error(
                 None,
                 Some(self.tracker.record_start),
-                format!(
-                    "corrupt {}: {e}; none of its messages were read",
-                    self.tracker.describe()
-                ),
+                format!("corrupt {}: {e}; none of its messages were read", self.tracker.describe()),
             ),
             other => self.error(
                 None,
@@ -273,9 +262,7 @@ impl McapSource {
             ));
         }
         let Some(schema) = self.schemas.get(&schema_id) else {
-            return Err(format!(
-                "the channel's schema (id {schema_id}) is not in the file"
-            ));
+            return Err(format!("the channel's schema (id {schema_id}) is not in the file"));
         };
         if schema.encoding != "ros2msg" {
             return Err(format!(
@@ -295,9 +282,7 @@ impl McapSource {
             .map_err(|_| format!("schema {} text is not UTF-8", schema.name))?;
         let parsed = Schema::parse(&schema.name, text)
             .map_err(|e| format!("schema {} does not parse: {e}", schema.name))?;
-        let layout = parsed
-            .layout()
-            .map_err(|e| format!("schema {}: {e}", schema.name))?;
+        let layout = parsed.layout().map_err(|e| format!("schema {}: {e}", schema.name))?;
         let expected = self.layouts.entry(kind).or_insert_with(|| kind.layout());
         if layout != *expected {
             return Err(format!(
@@ -398,13 +383,7 @@ impl McapSource {
                         }
                         Record::Channel(ch) => {
                             let kind = self.resolve_channel(ch.schema_id, &ch.message_encoding);
-                            self.channels.insert(
-                                ch.id,
-                                ChannelInfo {
-                                    topic: ch.topic,
-                                    kind,
-                                },
-                            );
+                            self.channels.insert(ch.id, ChannelInfo { topic: ch.topic, kind });
                         }
                         Record::Metadata(m) => {
                             return Some(Ok(Event::Metadata(m.name, m.metadata)));
@@ -479,10 +458,7 @@ impl McapSource {
             let (channel_id, log_time) = match self.next_event()? {
                 Err(e) => return Some(Err(e)),
                 Ok(Event::Metadata(..)) | Ok(Event::DataEnd) => continue,
-                Ok(Event::Message {
-                    channel_id,
-                    log_time,
-                }) => (channel_id, log_time),
+                Ok(Event::Message { channel_id, log_time }) => (channel_id, log_time),
             };
             let index = self.messages - 1;
             let Some(ch) = self.channels.get(&channel_id) else {
@@ -578,11 +554,7 @@ fn open_kind(path: &Path, expected: &'static str) -> Result<(McapSource, LogMeta
     let mut src = McapSource::open(path)?;
     let (kind, meta) = src.read_metadata()?;
     if kind != expected {
-        return Err(IoError::LogKind {
-            path: path.to_path_buf(),
-            expected,
-            found: kind,
-        });
+        return Err(IoError::LogKind { path: path.to_path_buf(), expected, found: kind });
     }
     Ok((src, meta))
 }
@@ -610,11 +582,9 @@ impl LogReader {
         self.src.next_decoded(
             |kind| {
                 if kind == MsgKind::Odometry {
-                    Err(
-                        "ground-truth odometry in a sensor log: estimators must not read \
+                    Err("ground-truth odometry in a sensor log: estimators must not read \
                          ground truth"
-                            .into(),
-                    )
+                        .into())
                 } else {
                     Ok(())
                 }

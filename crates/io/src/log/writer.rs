@@ -89,10 +89,8 @@ impl McapSink {
             offset: None,
             message,
         };
-        let file = File::create(path).map_err(|source| IoError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let file = File::create(path)
+            .map_err(|source| IoError::Io { path: path.to_path_buf(), source })?;
         let options = mcap::WriteOptions::new()
             .profile(MCAP_PROFILE)
             .library(concat!("infraloc-io/", env!("CARGO_PKG_VERSION")))
@@ -179,12 +177,7 @@ impl McapSink {
         let seq = self.sequences.entry(channel_id).or_insert(0);
         let sequence = *seq;
         *seq = seq.wrapping_add(1);
-        let header = MessageHeader {
-            channel_id,
-            sequence,
-            log_time: time,
-            publish_time: time,
-        };
+        let header = MessageHeader { channel_id, sequence, log_time: time, publish_time: time };
         let result = self.writer()?.write_to_known_channel(&header, payload);
         if let Err(e) = result {
             self.writer = None;
@@ -197,8 +190,7 @@ impl McapSink {
         let Some(mut w) = self.writer.take() else {
             return Err(self.err(None, "the writer has already failed".into()));
         };
-        w.finish()
-            .map_err(|e| self.err(None, format!("cannot finish the MCAP file: {e}")))?;
+        w.finish().map_err(|e| self.err(None, format!("cannot finish the MCAP file: {e}")))?;
         w.into_inner()
             .into_inner()
             .map_err(|e| self.err(None, format!("cannot flush: {}", e.error())))?;
@@ -263,10 +255,7 @@ fn check_sensor_id(id: &str) -> Result<(), String> {
     if id.is_empty() {
         return Err("the sensor id is empty".into());
     }
-    if let Some(c) = id
-        .chars()
-        .find(|c| *c == '/' || c.is_whitespace() || c.is_control())
-    {
+    if let Some(c) = id.chars().find(|c| *c == '/' || c.is_whitespace() || c.is_control()) {
         return Err(format!(
             "sensor id {id:?} contains {c:?}; it must be usable as a topic name component"
         ));
@@ -322,11 +311,7 @@ impl LogWriter {
             Ok(()) => self.write_payload(sensor, kind, frame, &payload),
             Err(e) => Err(self.sink.err(
                 Some(&format!("/{sensor}/{}", kind.topic_suffix())),
-                format!(
-                    "frame at {} ns not written: {}",
-                    frame.stamp.as_nanos(),
-                    e.0
-                ),
+                format!("frame at {} ns not written: {}", frame.stamp.as_nanos(), e.0),
             )),
         };
         self.sink.scratch = payload;
@@ -340,21 +325,14 @@ impl LogWriter {
         frame: &SensorFrame,
         payload: &[u8],
     ) -> Result<(), IoError> {
-        let known = self
-            .channels
-            .get(sensor)
-            .and_then(|by_kind| by_kind.get(&kind))
-            .copied();
+        let known = self.channels.get(sensor).and_then(|by_kind| by_kind.get(&kind)).copied();
         let channel_id = match known {
             Some(id) => id,
             None => {
                 let topic = format!("/{sensor}/{}", kind.topic_suffix());
                 check_sensor_id(sensor).map_err(|m| self.sink.err(Some(&topic), m))?;
                 let id = self.sink.add_channel(kind, &topic)?;
-                self.channels
-                    .entry(sensor.to_string())
-                    .or_default()
-                    .insert(kind, id);
+                self.channels.entry(sensor.to_string()).or_default().insert(kind, id);
                 self.topics.insert(id, topic);
                 id
             }
@@ -402,9 +380,7 @@ pub struct TruthWriter {
 
 impl std::fmt::Debug for TruthWriter {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("TruthWriter")
-            .field("path", &self.sink.path)
-            .finish_non_exhaustive()
+        f.debug_struct("TruthWriter").field("path", &self.sink.path).finish_non_exhaustive()
     }
 }
 
@@ -441,11 +417,7 @@ impl TruthWriter {
             Ok(()) => self.write_payload(state, &payload),
             Err(e) => Err(self.sink.err(
                 Some(TRUTH_TOPIC),
-                format!(
-                    "state at {} ns not written: {}",
-                    state.stamp.as_nanos(),
-                    e.0
-                ),
+                format!("state at {} ns not written: {}", state.stamp.as_nanos(), e.0),
             )),
         };
         self.sink.scratch = payload;

@@ -23,10 +23,9 @@ impl Drop for TempFile {
 pub fn temp_file(name: &str) -> TempFile {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    TempFile(std::env::temp_dir().join(format!(
-        "infraloc-test-{}-{name}-{n}.mcap",
-        std::process::id()
-    )))
+    TempFile(
+        std::env::temp_dir().join(format!("infraloc-test-{}-{name}-{n}.mcap", std::process::id())),
+    )
 }
 
 pub fn origin() -> Geodetic {
@@ -38,29 +37,15 @@ pub fn origin() -> Geodetic {
 }
 
 pub fn frame(ns: i64, sensor: &str, data: FrameData) -> SensorFrame {
-    SensorFrame {
-        stamp: Timestamp::from_nanos(ns),
-        sensor: SensorId::new(sensor),
-        data,
-    }
+    SensorFrame { stamp: Timestamp::from_nanos(ns), sensor: SensorId::new(sensor), data }
 }
 
 pub fn pbox(u_min: f64, v_min: f64, u_max: f64, v_max: f64) -> PixelBox {
-    PixelBox {
-        u_min,
-        v_min,
-        u_max,
-        v_max,
-    }
+    PixelBox { u_min, v_min, u_max, v_max }
 }
 
 pub fn point(range_m: f64, azimuth_rad: f64, range_rate_mps: f64, snr_db: f64) -> RadarPoint {
-    RadarPoint {
-        range_m,
-        azimuth_rad,
-        range_rate_mps,
-        snr_db,
-    }
+    RadarPoint { range_m, azimuth_rad, range_rate_mps, snr_db }
 }
 
 /// One frame of every kind (the golden files in `tests/data/log/` hold exactly these: do not
@@ -70,24 +55,12 @@ pub fn point(range_m: f64, azimuth_rad: f64, range_rate_mps: f64, snr_db: f64) -
 pub fn every_kind() -> Vec<SensorFrame> {
     let third = 1.0 / 3.0;
     vec![
-        frame(
-            0,
-            "can",
-            FrameData::WheelSpeed(WheelSpeed {
-                speed_mps: 13.411_2,
-            }),
-        ),
-        frame(
-            1,
-            "can",
-            FrameData::WheelSpeed(WheelSpeed { speed_mps: -0.0 }),
-        ),
+        frame(0, "can", FrameData::WheelSpeed(WheelSpeed { speed_mps: 13.411_2 })),
+        frame(1, "can", FrameData::WheelSpeed(WheelSpeed { speed_mps: -0.0 })),
         frame(
             999_999_999,
             "can",
-            FrameData::Steering(Steering {
-                steering_wheel_angle_rad: -third,
-            }),
+            FrameData::Steering(Steering { steering_wheel_angle_rad: -third }),
         ),
         frame(
             1_000_000_000,
@@ -105,28 +78,16 @@ pub fn every_kind() -> Vec<SensorFrame> {
                     code_id: "0a1b2c".into(),
                     bbox: pbox(third, 0.1, 640.7, 480.123_456_789),
                 },
-                SignDetection {
-                    code_id: "".into(),
-                    bbox: pbox(-0.0, 1e-12, 1e9, 7.0),
-                },
+                SignDetection { code_id: "".into(), bbox: pbox(-0.0, 1e-12, 1e9, 7.0) },
             ]),
         ),
-        frame(
-            1_600_000_000,
-            "sign_camera",
-            FrameData::SignDetections(vec![]),
-        ),
+        frame(1_600_000_000, "sign_camera", FrameData::SignDetections(vec![])),
         frame(
             1_700_000_000,
             "radar_front",
             FrameData::RadarPoints(vec![
                 point(42.5, 0.125, -8.75, 21.5),
-                point(
-                    f64::from(80.1_f32),
-                    f64::from(-0.6_f32),
-                    0.0,
-                    f64::from(3.3_f32),
-                ),
+                point(f64::from(80.1_f32), f64::from(-0.6_f32), 0.0, f64::from(3.3_f32)),
             ]),
         ),
         frame(1_700_000_001, "radar_front", FrameData::RadarPoints(vec![])),
@@ -134,25 +95,15 @@ pub fn every_kind() -> Vec<SensorFrame> {
             1_800_000_000,
             "radar_front",
             FrameData::RadarObjects(vec![
-                RadarObject {
-                    id: 7,
-                    point: point(12.0 + third, -0.1, 3.0e-5, 15.0),
-                },
-                RadarObject {
-                    id: u32::MAX,
-                    point: point(0.0, -0.0, -third, -3.5),
-                },
+                RadarObject { id: 7, point: point(12.0 + third, -0.1, 3.0e-5, 15.0) },
+                RadarObject { id: u32::MAX, point: point(0.0, -0.0, -third, -3.5) },
             ]),
         ),
         frame(
             2_000_000_000,
             "gnss",
             FrameData::Gnss(GnssFix {
-                position: Geodetic {
-                    lat_rad: 0.5,
-                    lon_rad: -1.25,
-                    height_m: 96.123,
-                },
+                position: Geodetic { lat_rad: 0.5, lon_rad: -1.25, height_m: 96.123 },
                 horizontal_sigma_m: 2.5,
             }),
         ),
@@ -172,11 +123,7 @@ pub fn every_kind() -> Vec<SensorFrame> {
                 },
             ]),
         ),
-        frame(
-            2_200_000_000,
-            "rsu1_camera",
-            FrameData::CameraDetections(vec![]),
-        ),
+        frame(2_200_000_000, "rsu1_camera", FrameData::CameraDetections(vec![])),
         frame(
             i64::from(i32::MAX) * 1_000_000_000 + 999_999_999,
             "can",
