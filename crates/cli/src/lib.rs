@@ -4,3 +4,4 @@
 pub mod bench;
 pub mod crosscheck;
 pub mod demo;
+pub mod passive;

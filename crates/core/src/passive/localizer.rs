@@ -10,9 +10,8 @@ use crate::frames::{BodyFromSensor, Point2};
 use crate::gaussian::{Gaussian, Innovation, Matrix, Vector};
 use crate::geo::{Geodetic, LocalTangentPlane};
 use crate::models::bicycle::{self, KinematicBicycle};
-use crate::models::{
-    PoseLayout, PositionSensor, RangeBearing, RangeBearingRate, ScalarSensor, SensorModel,
-};
+use crate::models::motion::MotionModel;
+use crate::models::{PoseLayout, PositionSensor, RangeBearing, RangeBearingRate, SensorModel};
 use crate::passive::config::{FilterKind, LocalizerConfig, RadarInput, YawSource};
 use crate::passive::frontend::{
     BoxReject, RadarCluster, camera_fix, check_box, cluster_points, mount_pose,
@@ -47,13 +46,89 @@ impl Method {
 }
 
 /// One output estimate: the bicycle state `[x, y, v, psi]` (ENU m, m/s, rad CCW from East) and
-/// its covariance at `stamp`.
+/// its covariance at `stamp`, plus the estimated wheel-speed scale factor.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PoseEstimate {
     /// Time, ns.
     pub stamp: Timestamp,
-    /// State estimate.
+    /// State estimate `[x, y, v, psi]` (the pose block of the filter state).
     pub state: Gaussian<4>,
+    /// Estimated wheel-speed scale (measured / true speed).
+    pub wheel_speed_scale: f64,
+}
+
+/// Index of the wheel-speed scale factor in the localizer's filter state
+/// `[x, y, v, psi, scale]`.
+pub const SCALE: usize = 4;
+
+/// The kinematic bicycle augmented with a wheel-speed scale factor `s` (CAN speed = s * v):
+/// state `[x, y, v, psi, s]`, `s` a slow random walk. Odometry scale errors of about 1 % are
+/// normal (tyre wear and pressure; the comma2k19 car reads 0.9 % low); estimating `s` from the
+/// sign fixes removes the systematic lag a fixed scale would cause.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScaledBicycle {
+    /// The bicycle model.
+    pub bike: KinematicBicycle,
+    /// Random-walk density of the scale, 1/sqrt(s).
+    pub scale_walk: f64,
+}
+
+impl MotionModel<5, 2> for ScaledBicycle {
+    const ANGLES: &'static [usize] = &[bicycle::PSI];
+    fn transition(&self, x: &Vector<5>, u: &Vector<2>, dt: f64) -> Vector<5> {
+        let p = self.bike.transition(&x.fixed_rows::<4>(0).into_owned(), u, dt);
+        Vector::<5>::new(p[0], p[1], p[2], p[3], x[SCALE])
+    }
+    fn jacobian_state(&self, x: &Vector<5>, u: &Vector<2>, dt: f64) -> Matrix<5, 5> {
+        let mut f = Matrix::<5, 5>::identity();
+        f.fixed_view_mut::<4, 4>(0, 0).copy_from(&self.bike.jacobian_state(
+            &x.fixed_rows::<4>(0).into_owned(),
+            u,
+            dt,
+        ));
+        f
+    }
+    fn jacobian_input(&self, x: &Vector<5>, u: &Vector<2>, dt: f64) -> Matrix<5, 2> {
+        let mut b = Matrix::<5, 2>::zeros();
+        b.fixed_view_mut::<4, 2>(0, 0).copy_from(&self.bike.jacobian_input(
+            &x.fixed_rows::<4>(0).into_owned(),
+            u,
+            dt,
+        ));
+        b
+    }
+    fn process_noise(&self, x: &Vector<5>, u: &Vector<2>, dt: f64) -> Matrix<5, 5> {
+        let mut q = Matrix::<5, 5>::zeros();
+        q.fixed_view_mut::<4, 4>(0, 0).copy_from(&self.bike.process_noise(
+            &x.fixed_rows::<4>(0).into_owned(),
+            u,
+            dt,
+        ));
+        q[(SCALE, SCALE)] = self.scale_walk.powi(2) * dt;
+        q
+    }
+}
+
+/// CAN wheel speed of the scaled bicycle: `z = s v`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WheelSpeedSensor {
+    /// Measurement variance, (m/s)^2.
+    pub var: f64,
+}
+
+impl SensorModel<5, 1> for WheelSpeedSensor {
+    fn measure(&self, x: &Vector<5>) -> Vector<1> {
+        Vector::<1>::new(x[SCALE] * x[bicycle::V])
+    }
+    fn jacobian(&self, x: &Vector<5>) -> Matrix<1, 5> {
+        let mut h = Matrix::<1, 5>::zeros();
+        h[(0, bicycle::V)] = x[SCALE];
+        h[(0, SCALE)] = x[bicycle::V];
+        h
+    }
+    fn noise_covariance(&self, _x: &Vector<5>) -> Matrix<1, 1> {
+        Matrix::<1, 1>::new(self.var)
+    }
 }
 
 /// Counters of everything the localizer saw, used, rejected or recovered from.
@@ -142,8 +217,9 @@ pub struct Localizer {
     map: SignMap,
     ltp: LocalTangentPlane,
     bike: KinematicBicycle,
+    model: ScaledBicycle,
     ukf: Ukf,
-    est: Gaussian<4>,
+    est: Gaussian<5>,
     t: Option<Timestamp>,
     /// Held input `[a, delta]`.
     u: Vector<2>,
@@ -158,7 +234,6 @@ pub struct Localizer {
     rejections: u32,
     gyro_bias: (f64, u64),
     last_wheel_speed: f64,
-    gate1: f64,
     gate2: f64,
     gate3: f64,
 }
@@ -195,20 +270,27 @@ impl Localizer {
                 })
             })?;
         let enu = ltp.enu_from_geodetic(&prior_geo);
-        let mean =
-            Vector::<4>::new(enu.x(), enu.y(), p.speed_mps, wrap_angle(p.yaw_deg.to_radians()));
-        let cov = Matrix::<4, 4>::from_diagonal(&Vector::<4>::new(
+        let mean = Vector::<5>::from_column_slice(&[
+            enu.x(),
+            enu.y(),
+            p.speed_mps,
+            wrap_angle(p.yaw_deg.to_radians()),
+            1.0,
+        ]);
+        let cov = Matrix::<5, 5>::from_diagonal(&Vector::<5>::from_column_slice(&[
             p.sigma_pos_m.powi(2),
             p.sigma_pos_m.powi(2),
             p.sigma_speed_mps.powi(2),
             p.sigma_yaw_deg.to_radians().powi(2),
-        ));
+            cfg.can.speed_scale_sigma.max(1e-4).powi(2),
+        ]));
         let est = Gaussian::new(mean, cov).map_err(LocalizerError::Prior)?;
         let q = |dof| chi2_quantile(f.gate_probability, dof).unwrap_or(f64::INFINITY);
+        // The scale drifts slowly (tyre temperature and pressure): 1e-4 per sqrt(s).
+        let cfg_scale_walk = 1e-4;
         Ok(Self {
             reorder: ReorderBuffer::new(Duration::from_secs_f64(f.reorder_window_s)),
             output_period: Duration::from_secs_f64(1.0 / f.output_rate_hz),
-            gate1: q(1),
             gate2: q(2),
             gate3: q(3),
             camera_seen: vec![None; map.len()],
@@ -216,6 +298,7 @@ impl Localizer {
             method,
             map,
             ltp: *ltp,
+            model: ScaledBicycle { bike, scale_walk: cfg_scale_walk },
             bike,
             ukf: Ukf::default(),
             est,
@@ -236,9 +319,21 @@ impl Localizer {
         &self.ltp
     }
 
-    /// The current estimate (at the time of the last processed frame).
-    pub fn estimate(&self) -> &Gaussian<4> {
+    /// The current filter estimate `[x, y, v, psi, wheel-speed scale]` (at the time of the last
+    /// processed frame).
+    pub fn estimate(&self) -> &Gaussian<5> {
         &self.est
+    }
+
+    fn pose_estimate(&self, stamp: Timestamp) -> PoseEstimate {
+        PoseEstimate {
+            stamp,
+            state: Gaussian {
+                mean: self.est.mean.fixed_rows::<4>(0).into_owned(),
+                cov: self.est.cov.fixed_view::<4, 4>(0, 0).into_owned(),
+            },
+            wheel_speed_scale: self.est.mean[SCALE],
+        }
     }
 
     /// What the localizer counted so far.
@@ -312,7 +407,7 @@ impl Localizer {
         // Emit the estimates due up to this frame, then predict to its stamp.
         while let Some(next) = self.next_output.filter(|n| *n <= ts) {
             self.predict_to(next);
-            out.push(PoseEstimate { stamp: next, state: self.est });
+            out.push(self.pose_estimate(next));
             self.next_output = Some(next + self.output_period);
         }
         self.predict_to(ts);
@@ -365,8 +460,8 @@ impl Localizer {
         let dt = total / steps as f64;
         for _ in 0..steps {
             let next = match self.cfg.filter.kind {
-                FilterKind::Ekf => ekf::predict(&self.bike, &self.est, &self.u, dt),
-                FilterKind::Ukf => self.ukf.predict(&self.bike, &self.est, &self.u, dt),
+                FilterKind::Ekf => ekf::predict(&self.model, &self.est, &self.u, dt),
+                FilterKind::Ukf => self.ukf.predict(&self.model, &self.est, &self.u, dt),
             };
             match next {
                 Ok(g) => self.est = g,
@@ -381,7 +476,7 @@ impl Localizer {
 
     /// An update gated at `gate` (squared Mahalanobis distance): `Ok(Some(innovation))` when
     /// fused, `Ok(None)` when gated out.
-    fn update<const M: usize, S: SensorModel<4, M>>(
+    fn update<const M: usize, S: SensorModel<5, M>>(
         &mut self,
         s: &S,
         z: &Vector<M>,
@@ -413,9 +508,9 @@ impl Localizer {
         self.last_wheel_speed = v;
         let c = &self.cfg.can;
         let var = c.sigma_speed_mps.powi(2) + (c.speed_scale_sigma * v).powi(2);
-        let s = ScalarSensor { index: bicycle::V, var };
-        // A wheel-speed glitch is gated out rather than fused.
-        let _ = self.update(&s, &Vector::<1>::new(v), self.gate1.max(25.0));
+        // The wheel speed is the primary speed sensor: always fused (not gated), so the filter
+        // follows hard acceleration and braking that the held input does not predict.
+        let _ = self.update(&WheelSpeedSensor { var }, &Vector::<1>::new(v), f64::INFINITY);
     }
 
     fn on_imu(&mut self, accel: [f64; 3], gyro: [f64; 3]) {
@@ -508,7 +603,13 @@ impl Localizer {
             } else {
                 self.stats.camera_gated += 1;
                 self.rejections += 1;
-                if self.rejections >= self.cfg.filter.reinit_after_rejections {
+                // Re-initialise only while the filter is still on its coarse prior (no sign fix
+                // accepted yet, or the position has become that uncertain again): a converged
+                // filter rejecting an outlier keeps its estimate.
+                let pos_sd = self.est.cov[(0, 0)].max(self.est.cov[(1, 1)]).sqrt();
+                let unconverged = self.stats.camera_fixes + self.stats.radar_fixes == 0
+                    || pos_sd > self.cfg.prior.sigma_pos_m;
+                if unconverged && self.rejections >= self.cfg.filter.reinit_after_rejections {
                     self.reinitialise(&landmark, range, bearing + cam_yaw, &mount);
                 }
             }
@@ -545,11 +646,12 @@ impl Localizer {
         let var_pos = (0.05 * range).powi(2) + range * range * var_yaw + 1.0;
         self.est.mean[bicycle::X] = z[0];
         self.est.mean[bicycle::Y] = z[1];
-        let mut cov = Matrix::<4, 4>::zeros();
+        let mut cov = Matrix::<5, 5>::zeros();
         cov[(0, 0)] = var_pos;
         cov[(1, 1)] = var_pos;
         cov[(2, 2)] = self.est.cov[(2, 2)];
         cov[(3, 3)] = var_yaw;
+        cov[(SCALE, SCALE)] = self.est.cov[(SCALE, SCALE)];
         self.est.cov = cov;
         self.rejections = 0;
         self.stats.reinitialisations += 1;

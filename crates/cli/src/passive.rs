@@ -1,0 +1,173 @@
+//! The passive experiments (thesis section 3.2, Table 3.1): simulate a scenario, run a
+//! localization method on the sensor log, evaluate against the ground truth.
+//!
+//! The estimator sees only the sensor frames, the sign map and a coarse prior; the truth is
+//! used for the simulated prior draw (a "last GNSS fix" perturbed by the prior's own sigmas,
+//! seeded) and for evaluation.
+
+use anyhow::{Context, Result};
+use infraloc_core::geo::LocalTangentPlane;
+use infraloc_core::metrics::{ErrorAccumulator, ErrorStats, interpolate_truth};
+use infraloc_core::passive::{
+    Localizer, LocalizerConfig, LocalizerStats, Method, PoseEstimate, SignMap,
+};
+use infraloc_core::stream::TruthState;
+use infraloc_core::time::Timestamp;
+use infraloc_sim::{Scenario, SimOutput, simulate};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+/// The estimator configuration the demo uses for the embedded passive scenarios
+/// (`examples/config/passive.toml`, every key documented there).
+pub const PASSIVE_CONFIG_TOML: &str = include_str!("../../../examples/config/passive.toml");
+
+/// The embedded estimator configuration, parsed and validated.
+pub fn default_config() -> Result<LocalizerConfig> {
+    let cfg: LocalizerConfig =
+        toml::from_str(PASSIVE_CONFIG_TOML).context("examples/config/passive.toml")?;
+    cfg.validate().context("examples/config/passive.toml")?;
+    Ok(cfg)
+}
+
+/// The result of one run.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunResult {
+    /// Scenario name.
+    pub scenario: String,
+    /// Method.
+    pub method: Method,
+    /// Seed.
+    pub seed: u64,
+    /// Errors over the evaluation window (from passing the first sign to the end of the run).
+    pub errors: ErrorStats,
+    /// Start of the evaluation window, s.
+    pub eval_start_s: Option<f64>,
+    /// What the localizer counted.
+    pub stats: LocalizerStats,
+}
+
+/// Draws the coarse prior around the first truth state with the configuration's own sigmas
+/// (a simulated last GNSS fix before the outage) and writes it into `cfg.prior`.
+pub fn draw_prior(
+    cfg: &mut LocalizerConfig,
+    ltp: &LocalTangentPlane,
+    first: &TruthState,
+    seed: u64,
+) -> Result<()> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5052_494f_5200_0000);
+    let p = cfg.prior;
+    let pos = Normal::new(0.0, p.sigma_pos_m)?;
+    let yaw = Normal::new(0.0, p.sigma_yaw_deg)?;
+    let spd = Normal::new(0.0, p.sigma_speed_mps)?;
+    let enu = infraloc_core::frames::Point3::new(
+        first.x_m + pos.sample(&mut rng),
+        first.y_m + pos.sample(&mut rng),
+        0.0,
+    );
+    let g = ltp.geodetic_from_enu(&enu);
+    cfg.prior.lat_deg = g.lat_deg();
+    cfg.prior.lon_deg = g.lon_deg();
+    cfg.prior.yaw_deg = first.yaw_rad.to_degrees() + yaw.sample(&mut rng);
+    cfg.prior.speed_mps = (first.speed_mps + spd.sample(&mut rng)).max(0.0);
+    Ok(())
+}
+
+/// The start of the evaluation window: the moment the vehicle passes its first sign (closest
+/// approach). It depends only on the truth and the map, so every method is scored over the same
+/// window; the acquisition from the cold prior before it is excluded (the thesis reports errors
+/// along the sign section).
+pub fn evaluation_start(
+    truth: &[TruthState],
+    signs: &[infraloc_core::stream::SignLandmark],
+) -> Option<Timestamp> {
+    signs
+        .iter()
+        .filter_map(|s| {
+            let d2 = |t: &TruthState| {
+                (t.x_m - s.position_enu_m[0]).powi(2) + (t.y_m - s.position_enu_m[1]).powi(2)
+            };
+            truth.iter().min_by(|a, b| d2(a).total_cmp(&d2(b))).map(|t| t.stamp)
+        })
+        .min()
+}
+
+/// Evaluates estimates against the truth from `start` on.
+pub fn evaluate(
+    estimates: &[PoseEstimate],
+    truth: &[TruthState],
+    start: Option<Timestamp>,
+) -> ErrorStats {
+    let mut acc = ErrorAccumulator::default();
+    for e in estimates {
+        if start.is_some_and(|s| e.stamp < s) {
+            continue;
+        }
+        if let Some(t) = interpolate_truth(truth, e.stamp) {
+            let cov = e.state.cov.fixed_view::<2, 2>(0, 0).into_owned();
+            acc.add(e.state.mean[0], e.state.mean[1], &cov, &t);
+        }
+    }
+    acc.stats()
+}
+
+/// Runs `method` on a simulated log and also returns the estimates.
+pub fn run_on_with_estimates(
+    out: &SimOutput,
+    scenario: &str,
+    seed: u64,
+    method: Method,
+    base: &LocalizerConfig,
+) -> Result<(RunResult, Vec<PoseEstimate>)> {
+    let ltp = LocalTangentPlane::new(out.origin);
+    let mut cfg = base.clone();
+    let first = out.truth.first().context("simulation produced no truth")?;
+    draw_prior(&mut cfg, &ltp, first, seed)?;
+    let map =
+        SignMap::new(out.signs.clone()).map_err(|id| anyhow::anyhow!("duplicate sign id {id}"))?;
+    let mut loc = Localizer::new(cfg, map, &ltp, method)?;
+    let estimates = loc.run(out.frames.iter().cloned());
+    let eval_start = evaluation_start(&out.truth, &out.signs);
+    let r = RunResult {
+        scenario: scenario.to_string(),
+        method,
+        seed,
+        errors: evaluate(&estimates, &out.truth, eval_start),
+        eval_start_s: eval_start.map(|t| t.as_secs_f64()),
+        stats: loc.stats().clone(),
+    };
+    Ok((r, estimates))
+}
+
+/// Runs `method` on a simulated log.
+pub fn run_on(
+    out: &SimOutput,
+    scenario: &str,
+    seed: u64,
+    method: Method,
+    base: &LocalizerConfig,
+) -> Result<RunResult> {
+    run_on_with_estimates(out, scenario, seed, method, base).map(|(r, _)| r)
+}
+
+/// Simulates the embedded scenario `name` with `seed` and runs each method on the same log.
+pub fn run_scenario(
+    name: &str,
+    seed: u64,
+    methods: &[Method],
+    cfg: &LocalizerConfig,
+) -> Result<Vec<RunResult>> {
+    let scenario = Scenario::embedded(name)?.with_seed(seed);
+    let out = simulate(&scenario);
+    methods.iter().map(|m| run_on(&out, name, seed, *m, cfg)).collect()
+}
+
+/// Median of a slice (NaN-free); 0 for an empty slice.
+pub fn median(values: &mut [f64]) -> f64 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n % 2 == 1 { values[n / 2] } else { 0.5 * (values[n / 2 - 1] + values[n / 2]) }
+}
