@@ -25,6 +25,10 @@
 //!   out at 30-40 mph, Doppler aliasing above the chirp's unambiguous speed);
 //! - latency / jitter (frames out of stamp order) and sensor dropouts.
 //!
+//! [`bound_schedule`] lists the measurements the sensors could deliver along the true trajectory,
+//! with the simulator's own noise model and detection probabilities: the ingredients of a
+//! posterior Cramer-Rao bound ([`bound`]).
+//!
 //! ```
 //! use infraloc_core::stream::FrameData;
 //! use infraloc_sim::{Scenario, simulate};
@@ -46,6 +50,7 @@
 
 #![deny(missing_docs)]
 
+pub mod bound;
 pub mod config;
 mod error;
 mod rng;
@@ -56,6 +61,10 @@ mod sim;
 mod trajectory;
 mod world;
 
+pub use bound::{
+    BoundOptions, BoundSchedule, BoundStep, MeasurementKind, PossibleMeasurement, RangeRatePolicy,
+    bound_schedule,
+};
 pub use config::ScenarioConfig;
 pub use error::SimError;
 pub use scenario::{Scenario, embedded_scenarios};

@@ -100,6 +100,26 @@ impl SimOutput {
     }
 }
 
+/// The number of truth samples after time 0 and the end of the log, s: the log ends at the last
+/// truth sample, so every frame has truth around it.
+pub(crate) fn log_end(world: &World, cfg: &crate::ScenarioConfig) -> (u64, f64) {
+    let n = (world.traj.end_time * cfg.truth_rate_hz + 1e-9).floor() as u64;
+    (n, n as f64 / cfg.truth_rate_hz)
+}
+
+/// The ground truth at time `t`, s.
+pub(crate) fn truth_state(world: &World, t: f64) -> TruthState {
+    let st = world.traj.sample(t);
+    TruthState {
+        stamp: Timestamp::from_secs_f64(t),
+        x_m: st.x,
+        y_m: st.y,
+        yaw_rad: wrap_angle(st.psi),
+        speed_mps: st.v,
+        yaw_rate_radps: st.r,
+    }
+}
+
 struct Pending {
     received: Timestamp,
     gen_index: usize,
@@ -157,9 +177,7 @@ impl Simulation {
     pub fn new(scenario: &Scenario) -> Self {
         let cfg = scenario.config();
         let world = World::build(cfg);
-        // The log ends at the last truth sample, so every frame has truth around it.
-        let n = (world.traj.end_time * cfg.truth_rate_hz + 1e-9).floor() as u64;
-        let end = n as f64 / cfg.truth_rate_hz;
+        let (n, end) = log_end(&world, cfg);
         let seed = cfg.seed;
         let mut gens = Vec::new();
         let mut sensors = Vec::new();
@@ -180,20 +198,7 @@ impl Simulation {
             gens.push(Generator::Radar(Box::new(radar::RadarGen::new(c, end, seed))));
             sensors.push(SensorId::new(c.name.clone()));
         }
-        let truth = (0..=n)
-            .map(|k| {
-                let t = k as f64 / cfg.truth_rate_hz;
-                let st = world.traj.sample(t);
-                TruthState {
-                    stamp: Timestamp::from_secs_f64(t),
-                    x_m: st.x,
-                    y_m: st.y,
-                    yaw_rad: wrap_angle(st.psi),
-                    speed_mps: st.v,
-                    yaw_rate_radps: st.r,
-                }
-            })
-            .collect();
+        let truth = (0..=n).map(|k| truth_state(&world, k as f64 / cfg.truth_rate_hz)).collect();
         let info = LogInfo {
             scenario: cfg.name.clone(),
             seed,

@@ -26,7 +26,7 @@ use infraloc_core::stream::{FrameData, RadarObject, RadarPoint, SensorFrame, Sen
 use super::{Arrived, Clock, SensorPose, sensor_pose};
 use crate::config::{RadarConfig, RadarOutput};
 use crate::rng::{self, SimRng};
-use crate::world::{World, sign_rcs_dbsm};
+use crate::world::{SignTruth, World, sign_rcs_dbsm};
 
 /// A physical radar target at one instant.
 #[derive(Debug, Clone, Copy)]
@@ -81,6 +81,9 @@ pub(crate) struct RadarModel {
     pub snr50_db: f64,
     knee_lin: f64,
 }
+
+/// Each point's own error, as a fraction of the per-target common error's sigma.
+pub(crate) const POINT_SIGMA_FRACTION: f64 = 0.5;
 
 /// Wraps a radial speed into [-vmax, vmax) (no-op for vmax == 0).
 pub(crate) fn alias(x: f64, vmax: f64) -> f64 {
@@ -140,6 +143,12 @@ impl RadarModel {
         )
     }
 
+    /// Mean of the Poisson number of extra points (beyond the first) of a detected target with
+    /// mean SNR `snr_db`.
+    pub(crate) fn extra_points_mean(&self, snr_db: f64) -> f64 {
+        self.cfg.points_per_10db * ((snr_db - self.snr50_db) / 10.0).max(0.0)
+    }
+
     /// Draws the detection and points of one target (`None` when missed or out of view).
     pub(crate) fn observe(
         &self,
@@ -158,10 +167,7 @@ impl RadarModel {
         }
         let (sr, sa, sd) = self.sigmas(snr_db, g.az, ego_speed);
         let (er, ea, ed) = (rng::normal(rng, sr), rng::normal(rng, sa), rng::normal(rng, sd));
-        let extra = rng::poisson(
-            rng,
-            self.cfg.points_per_10db * ((snr_db - self.snr50_db) / 10.0).max(0.0),
-        );
+        let extra = rng::poisson(rng, self.extra_points_mean(snr_db));
         let n = (1 + extra).min(self.cfg.max_points_per_target);
         let (ax, ay) = (t.axis_yaw.cos(), t.axis_yaw.sin());
         let mut pts = Vec::with_capacity(n as usize);
@@ -170,10 +176,10 @@ impl RadarModel {
             let p = [t.pos[0] + u * ax, t.pos[1] + u * ay, t.pos[2]];
             let gp = polar(pose, p, t.vel);
             pts.push(RadarPoint {
-                range_m: (gp.range + er + rng::normal(rng, 0.5 * sr)).max(0.0),
-                azimuth_rad: gp.az + ea + rng::normal(rng, 0.5 * sa),
+                range_m: (gp.range + er + rng::normal(rng, POINT_SIGMA_FRACTION * sr)).max(0.0),
+                azimuth_rad: gp.az + ea + rng::normal(rng, POINT_SIGMA_FRACTION * sa),
                 range_rate_mps: alias(
-                    gp.rdot + ed + rng::normal(rng, 0.5 * sd),
+                    gp.rdot + ed + rng::normal(rng, POINT_SIGMA_FRACTION * sd),
                     self.cfg.max_unambiguous_speed_mps,
                 ),
                 snr_db: snr_db + rng::normal(rng, self.cfg.snr_sigma_db) - 2.0 * i as f64,
@@ -218,6 +224,20 @@ fn centroid(pts: &[RadarPoint]) -> RadarPoint {
     }
 }
 
+/// A sign as a radar target seen from `pose`: its RCS towards the radar depends on the
+/// incidence angle (flat-plate fall-off, optional retro-reflector).
+pub(crate) fn sign_target(world: &World, pose: &SensorPose, s: &SignTruth) -> Target {
+    let inc = (pose.pos[1] - s.pos[1]).atan2(pose.pos[0] - s.pos[0]) - s.normal_yaw;
+    let inc = infraloc_core::angle::wrap_angle(inc);
+    Target {
+        pos: s.pos,
+        vel: [0.0, 0.0],
+        rcs_dbsm: sign_rcs_dbsm(&world.rcs, inc, s.retro),
+        extent: s.width,
+        axis_yaw: s.normal_yaw + std::f64::consts::FRAC_PI_2,
+    }
+}
+
 pub(crate) struct RadarGen {
     pub(crate) clock: Clock,
     id: SensorId,
@@ -255,15 +275,7 @@ impl RadarGen {
         let mut out =
             Vec::with_capacity(world.signs.len() + world.clutter.len() + world.cars.len());
         for s in &world.signs {
-            let inc = (pose.pos[1] - s.pos[1]).atan2(pose.pos[0] - s.pos[0]) - s.normal_yaw;
-            let inc = infraloc_core::angle::wrap_angle(inc);
-            out.push(Target {
-                pos: s.pos,
-                vel: [0.0, 0.0],
-                rcs_dbsm: sign_rcs_dbsm(&world.rcs, inc, s.retro),
-                extent: s.width,
-                axis_yaw: s.normal_yaw + std::f64::consts::FRAC_PI_2,
-            });
+            out.push(sign_target(world, pose, s));
         }
         for c in &world.clutter {
             out.push(Target {
