@@ -6,10 +6,17 @@
 //! Jacobians of a nearly deterministic trajectory hardly vary over the posterior, so the
 //! expectation is replaced by the value at the truth), started from
 //! `J_0 = P_0^-1 + (measurement information at t = 0)` with `P_0` the estimator's prior covariance.
+//! [`position_bound_riccati`] is the same recursion in covariance form (a numerical cross-check),
+//! [`position_bound_augmented`] the covariance form with static nuisance parameters.
 //!
 //! - **State** `[x, y, v, psi]` (ENU m, m/s, rad). The localizer also estimates the wheel-speed
-//!   scale; here it is taken as *known* (`1 + speed_scale_error`, the simulator's value): less
-//!   to estimate, so the bound is lower, i.e. conservative for the ratio RMSE / bound.
+//!   scale; by default the bound takes it as *known* (`1 + speed_scale_error`, the simulator's
+//!   value), and the signs' positions as known exactly: less to estimate, so the bound is lower,
+//!   i.e. conservative for the ratio RMSE / bound. [`BoundConfig::for_estimator`] instead adds
+//!   both as static unknowns ([`position_bound_augmented`]): the scale with the localizer's prior
+//!   sigma and each sign's survey error with the scenario's `survey_sigma_m`. That bound is
+//!   tighter and the one to read the ratios against: with 1 cm surveys the lateral bound is
+//!   about the map's own error (section "Values" below).
 //! - **Process**: the scenario's true kinematic bicycle ([`KinematicBicycle`] with the
 //!   simulator's `lf`, `lr`), linearised at the truth with the true inputs: acceleration from the
 //!   trajectory, steering from [`KinematicBicycle::steering_for_yaw_rate`] of the true speed and
@@ -21,8 +28,8 @@
 //!   independent measurement of the same input: `1 / S_d = 1 / S_steer + (dr/d delta)^2 / S_gyro`
 //!   (biases taken as known). `B` has rank 2, so Q is made positive definite by the additive
 //!   floor [`BoundConfig::q_floor`] (default `[1e-8 m^2, 1e-8 m^2, 1e-8 (m/s)^2, 1e-10 rad^2]`
-//!   per second: over a 100 s run 1 mm of position, well below every bound here, and far below
-//!   the true yaw-rate noise even at standstill's neighbourhood).
+//!   per second: over a 100 s run 1 mm of position, well below every bound here; the yaw floor
+//!   is below the steering's own yaw noise at every speed above 0.35 m/s).
 //! - **Measurements**: every possible measurement of [`infraloc_sim::bound_schedule`] (sign camera
 //!   `[range, bearing]`, radar `[range, azimuth(, range rate)]`, CAN wheel speed) in the
 //!   **information-reduction-factor** form: each contributes `q H^T R^-1 H` with `q` its
@@ -32,10 +39,11 @@
 //!   is the Jacobian of the localizer's own models ([`RangeBearing`], [`RangeBearingRate`]) at the
 //!   true state.
 //!
-//! Not counted, each making the bound lower (conservative): the wheel-speed scale, gyro and
-//! accelerometer biases, the sign survey errors and installation yaw errors, clutter, false
-//! alarms and association errors, the standstill reading of exactly 0 (counted as an ordinary
-//! noisy reading), the box height as a second range cue.
+//! Not counted, each making the bound lower (conservative): gyro and accelerometer biases, the
+//! signs' installation yaw errors (they bias the camera range through the foreshortening),
+//! clutter, false alarms and association errors, the standstill reading of exactly 0 (counted as
+//! an ordinary noisy reading), the box height as a second range cue; by default also the
+//! wheel-speed scale and the survey errors (see above).
 //!
 //! **Ratio.** [`crlb_rms`] is the bound on the longitudinal / lateral RMSE over the evaluation
 //! window: `sqrt(mean_k e^T C_k e)` over the grid steps (10 Hz, the localizer's output times) with
@@ -44,6 +52,17 @@
 //! `sqrt(rmse_long^2 + rmse_lat^2) / sqrt(b_long^2 + b_lat^2)`: the ratio of the horizontal RMSE to
 //! the bound on it (which the per-axis ratios can each exceed or undercut; a ratio of 1 is an
 //! efficient estimator, below 1 is impossible up to the noise of one run).
+//!
+//! **Values** (seed 1, default [`BoundOptions`]; `cargo test -p infraloc --test crlb --
+//! --ignored --nocapture` prints them): bound on the longitudinal / lateral RMSE, m, with the
+//! default [`BoundConfig`] / with [`BoundConfig::for_estimator`]:
+//!
+//! | scenario      | default         | for_estimator   |
+//! |---------------|-----------------|-----------------|
+//! | passive-10mph | 0.0060 / 0.0018 | 0.0094 / 0.0071 |
+//! | passive-20mph | 0.0057 / 0.0023 | 0.0102 / 0.0074 |
+//! | passive-30mph | 0.0062 / 0.0027 | 0.0119 / 0.0078 |
+//! | passive-40mph | 0.0063 / 0.0029 | 0.0130 / 0.0080 |
 
 use anyhow::{Context, Result, bail};
 use infraloc_core::frames::{BodyFromSensor, Point2};
@@ -57,6 +76,7 @@ use infraloc_core::time::Timestamp;
 use infraloc_sim::bound::{BoundStep, InputNoise};
 use infraloc_sim::config::MountConfig;
 use infraloc_sim::{BoundOptions, BoundSchedule, MeasurementKind, Scenario, SimOutput};
+use nalgebra::{DMatrix, DVector};
 
 /// Tuning of the bound computation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,6 +91,26 @@ pub struct BoundConfig {
     pub accel_psd_without_imu: f64,
     /// Steering-input PSD when the scenario has neither CAN steering nor gyro, rad^2 s.
     pub steering_psd_without_sensor: f64,
+    /// Count the map's survey errors ([`position_bound_augmented`]). Default false: the signs'
+    /// positions are known exactly (a lower, looser bound).
+    pub map_errors: bool,
+    /// Estimate the wheel-speed scale with this prior sigma ([`position_bound_augmented`]; the
+    /// localizer's `can.speed_scale_sigma`). Default `None`: the scale is known (lower bound).
+    pub wheel_speed_scale_sigma: Option<f64>,
+}
+
+impl BoundConfig {
+    /// The bound of the estimation problem the localizer with configuration `cfg` faces: the
+    /// defaults plus the map's survey errors and the wheel-speed scale estimated with the
+    /// localizer's own prior sigma (`can.speed_scale_sigma`). Tighter (higher) than the default,
+    /// still a lower bound.
+    pub fn for_estimator(cfg: &LocalizerConfig) -> Self {
+        Self {
+            map_errors: true,
+            wheel_speed_scale_sigma: Some(cfg.can.speed_scale_sigma.max(1e-4)),
+            ..Self::default()
+        }
+    }
 }
 
 impl Default for BoundConfig {
@@ -80,6 +120,8 @@ impl Default for BoundConfig {
             use_gyro: true,
             accel_psd_without_imu: 1.0,
             steering_psd_without_sensor: 1e-3,
+            map_errors: false,
+            wheel_speed_scale_sigma: None,
         }
     }
 }
@@ -143,13 +185,22 @@ fn state_of(t: &TruthState) -> Vector<4> {
     Vector::<4>::new(t.x_m, t.y_m, t.speed_mps, t.yaw_rad)
 }
 
-/// The information `sum_i q_i H_i^T R_i^-1 H_i` of the possible measurements of one step, with
-/// the Jacobians at the step's true state.
-pub fn step_information(step: &BoundStep) -> Result<Matrix<4, 4>> {
+/// One scalar measurement component: `z = h x + N(0, r)`, detected with probability `q`, of the
+/// sign `sign` (every measurement model here has a diagonal noise covariance, so a measurement
+/// is the sum of its independent components).
+struct Row<'a> {
+    h: Matrix<1, 4>,
+    r: f64,
+    q: f64,
+    sign: Option<&'a str>,
+    /// Derivative with respect to the wheel-speed scale (the true speed for the wheel speed).
+    dscale: f64,
+}
+
+fn rows<'a>(step: &'a BoundStep, out: &mut Vec<Row<'a>>) {
     let x = state_of(&step.truth);
     let layout = PoseLayout::BICYCLE;
-    let mut info = Matrix::<4, 4>::zeros();
-    let bad = |what: &str| anyhow::anyhow!("{what} noise at {} is not positive", step.stamp);
+    out.clear();
     for m in &step.measurements {
         match &m.kind {
             MeasurementKind::Camera(c) => {
@@ -157,45 +208,84 @@ pub fn step_information(step: &BoundStep) -> Result<Matrix<4, 4>> {
                     layout,
                     mount: mount_pose(&c.mount),
                     landmark: Point2::new(c.landmark_enu_m[0], c.landmark_enu_m[1]),
-                    cov: Matrix::<2, 2>::from_diagonal(&Vector::<2>::new(
-                        c.sigma_range_m.powi(2),
-                        c.sigma_bearing_rad.powi(2),
-                    )),
+                    cov: Matrix::<2, 2>::identity(),
                 };
                 let h: Matrix<2, 4> = model.jacobian(&x);
-                info += measurement_information(&h, &model.cov, c.detection_probability)
-                    .ok_or_else(|| bad("camera"))?;
+                let sign = Some(c.sign_id.as_str());
+                let q = c.detection_probability;
+                out.push(Row {
+                    h: h.fixed_rows::<1>(0).into_owned(),
+                    r: c.sigma_range_m.powi(2),
+                    q,
+                    sign,
+                    dscale: 0.0,
+                });
+                out.push(Row {
+                    h: h.fixed_rows::<1>(1).into_owned(),
+                    r: c.sigma_bearing_rad.powi(2),
+                    q,
+                    sign,
+                    dscale: 0.0,
+                });
             }
             MeasurementKind::Radar(r) => {
+                let model = RangeBearingRate {
+                    layout,
+                    mount: mount_pose(&r.mount),
+                    landmark: Point2::new(r.landmark_enu_m[0], r.landmark_enu_m[1]),
+                    cov: Matrix::<3, 3>::identity(),
+                };
+                let h: Matrix<3, 4> = model.jacobian(&x);
+                let sign = Some(r.sign_id.as_str());
                 let q = r.detection_probability * r.centroid_information_factor;
-                let mount = mount_pose(&r.mount);
-                let landmark = Point2::new(r.landmark_enu_m[0], r.landmark_enu_m[1]);
+                out.push(Row {
+                    h: h.fixed_rows::<1>(0).into_owned(),
+                    r: r.sigma_range_m.powi(2),
+                    q,
+                    sign,
+                    dscale: 0.0,
+                });
+                out.push(Row {
+                    h: h.fixed_rows::<1>(1).into_owned(),
+                    r: r.sigma_azimuth_rad.powi(2),
+                    q,
+                    sign,
+                    dscale: 0.0,
+                });
                 if r.range_rate_usable {
-                    let cov = Matrix::<3, 3>::from_diagonal(&Vector::<3>::new(
-                        r.sigma_range_m.powi(2),
-                        r.sigma_azimuth_rad.powi(2),
-                        r.sigma_range_rate_mps.powi(2),
-                    ));
-                    let model = RangeBearingRate { layout, mount, landmark, cov };
-                    let h: Matrix<3, 4> = model.jacobian(&x);
-                    info += measurement_information(&h, &cov, q).ok_or_else(|| bad("radar"))?;
-                } else {
-                    let cov = Matrix::<2, 2>::from_diagonal(&Vector::<2>::new(
-                        r.sigma_range_m.powi(2),
-                        r.sigma_azimuth_rad.powi(2),
-                    ));
-                    let model = RangeBearing { layout, mount, landmark, cov };
-                    let h: Matrix<2, 4> = model.jacobian(&x);
-                    info += measurement_information(&h, &cov, q).ok_or_else(|| bad("radar"))?;
+                    out.push(Row {
+                        h: h.fixed_rows::<1>(2).into_owned(),
+                        r: r.sigma_range_rate_mps.powi(2),
+                        q,
+                        sign,
+                        dscale: 0.0,
+                    });
                 }
             }
             MeasurementKind::WheelSpeed(w) => {
                 let mut h = Matrix::<1, 4>::zeros();
                 h[(0, bicycle::V)] = w.scale;
-                let r = Matrix::<1, 1>::new(w.sigma_mps.powi(2));
-                info += measurement_information(&h, &r, 1.0).ok_or_else(|| bad("wheel speed"))?;
+                out.push(Row {
+                    h,
+                    r: w.sigma_mps.powi(2),
+                    q: 1.0,
+                    sign: None,
+                    dscale: step.truth.speed_mps,
+                });
             }
         }
+    }
+}
+
+/// The information `sum_i q_i H_i^T R_i^-1 H_i` of the possible measurements of one step (IRF
+/// form, [`measurement_information`]), with the Jacobians at the step's true state.
+pub fn step_information(step: &BoundStep) -> Result<Matrix<4, 4>> {
+    let mut info = Matrix::<4, 4>::zeros();
+    let mut rs = Vec::new();
+    rows(step, &mut rs);
+    for row in &rs {
+        info += measurement_information(&row.h, &Matrix::<1, 1>::new(row.r), row.q)
+            .with_context(|| format!("measurement noise at {} is not positive", step.stamp))?;
     }
     Ok(info)
 }
@@ -233,6 +323,22 @@ fn process_model(
     (bike, Vector::<2>::new(step.accel_mps2, delta))
 }
 
+/// `(F, Q)` of the step from `a` to `b`.
+fn transition(
+    schedule: &BoundSchedule,
+    cfg: &BoundConfig,
+    a: &BoundStep,
+    b: &BoundStep,
+) -> Result<(Matrix<4, 4>, Matrix<4, 4>)> {
+    let dt = b.stamp.secs_since(a.stamp);
+    if dt <= 0.0 {
+        bail!("bound steps out of order at {}", b.stamp);
+    }
+    let (bike, u) = process_model(schedule, cfg, a, dt);
+    let x = state_of(&a.truth);
+    Ok((bike.jacobian_state(&x, &u, dt), bike.process_noise(&x, &u, dt)))
+}
+
 /// The `(F, Q, information)` of each step after the first, and the information of the first.
 #[allow(clippy::type_complexity)]
 fn assemble(
@@ -243,18 +349,8 @@ fn assemble(
     let info0 = step_information(first)?;
     let mut steps = Vec::with_capacity(schedule.steps.len());
     for w in schedule.steps.windows(2) {
-        let (a, b) = (&w[0], &w[1]);
-        let dt = b.stamp.secs_since(a.stamp);
-        if dt <= 0.0 {
-            bail!("bound steps out of order at {}", b.stamp);
-        }
-        let (bike, u) = process_model(schedule, cfg, a, dt);
-        let x = state_of(&a.truth);
-        steps.push((
-            bike.jacobian_state(&x, &u, dt),
-            bike.process_noise(&x, &u, dt),
-            step_information(b)?,
-        ));
+        let (f, q) = transition(schedule, cfg, &w[0], &w[1])?;
+        steps.push((f, q, step_information(&w[1])?));
     }
     Ok((info0, steps))
 }
@@ -265,12 +361,17 @@ fn inverse(j: &Matrix<4, 4>, stamp: Timestamp) -> Result<Matrix<4, 4>> {
 }
 
 /// The PCRB at every step of `schedule` (see the module docs), from the estimator's prior
-/// covariance `prior_cov` of `[x, y, v, psi]`.
+/// covariance `prior_cov` of `[x, y, v, psi]`. With [`BoundConfig::map_errors`] (and a
+/// non-zero survey sigma) or [`BoundConfig::wheel_speed_scale_sigma`] this is
+/// [`position_bound_augmented`].
 pub fn position_bound(
     schedule: &BoundSchedule,
     prior_cov: &Matrix<4, 4>,
     cfg: &BoundConfig,
 ) -> Result<Vec<PositionBound>> {
+    if (cfg.map_errors && schedule.survey_sigma_m > 0.0) || cfg.wheel_speed_scale_sigma.is_some() {
+        return position_bound_augmented(schedule, prior_cov, cfg);
+    }
     let prior_info = prior_cov.cholesky().context("the prior covariance is singular")?.inverse();
     let (info0, steps) = assemble(schedule, cfg)?;
     let js = pcrb_sequence(&(prior_info + info0), steps)?;
@@ -317,6 +418,94 @@ pub fn position_bound_riccati(
         p = inverse(&j, s.stamp)?;
         p = (p + p.transpose()) * 0.5;
         push(&p, s, &mut out);
+    }
+    Ok(out)
+}
+
+/// The PCRB with static nuisance parameters added to the state: the wheel-speed scale
+/// ([`BoundConfig::wheel_speed_scale_sigma`]: prior `N(true scale, sigma^2)`, measured through
+/// `z = s v`) and / or the horizontal error of each observed sign's surveyed position
+/// ([`BoundConfig::map_errors`]: prior `N(0, survey_sigma^2 I)`,
+/// [`BoundSchedule::survey_sigma_m`]; an estimator that uses the map cannot locate itself better
+/// relative to the world than the signs are known). Each measurement of a sign depends on the
+/// vehicle position only through `landmark - sensor`, so its Jacobian with respect to the sign's
+/// error is minus that with respect to `(x, y)`. Computed in covariance form with one scalar
+/// update per measurement component (every noise covariance here is diagonal): exact for the
+/// linearised model, and no inverse of the larger information matrix is needed.
+pub fn position_bound_augmented(
+    schedule: &BoundSchedule,
+    prior_cov: &Matrix<4, 4>,
+    cfg: &BoundConfig,
+) -> Result<Vec<PositionBound>> {
+    let mut ids: Vec<&str> = Vec::new();
+    if cfg.map_errors {
+        for m in schedule.steps.iter().flat_map(|s| &s.measurements) {
+            let id = match &m.kind {
+                MeasurementKind::Camera(c) => c.sign_id.as_str(),
+                MeasurementKind::Radar(r) => r.sign_id.as_str(),
+                MeasurementKind::WheelSpeed(_) => continue,
+            };
+            if !ids.contains(&id) {
+                ids.push(id);
+            }
+        }
+    }
+    let scale = cfg.wheel_speed_scale_sigma.map(|_| 4usize);
+    let first_sign = 4 + usize::from(scale.is_some());
+    let n = first_sign + 2 * ids.len();
+    let mut p = DMatrix::<f64>::zeros(n, n);
+    p.view_mut((0, 0), (4, 4)).copy_from(prior_cov);
+    if let (Some(i), Some(sd)) = (scale, cfg.wheel_speed_scale_sigma) {
+        p[(i, i)] = sd * sd;
+    }
+    for i in first_sign..n {
+        p[(i, i)] = schedule.survey_sigma_m.powi(2);
+    }
+    let mut out = Vec::with_capacity(schedule.steps.len());
+    let mut rs = Vec::new();
+    let mut h = DVector::<f64>::zeros(n);
+    for (k, step) in schedule.steps.iter().enumerate() {
+        if k > 0 {
+            // The nuisance parameters are static: only the pose block and its cross-covariances
+            // move.
+            let (f, q) = transition(schedule, cfg, &schedule.steps[k - 1], step)?;
+            let ppp: Matrix<4, 4> = p.fixed_view::<4, 4>(0, 0).into_owned();
+            p.fixed_view_mut::<4, 4>(0, 0).copy_from(&(f * ppp * f.transpose() + q));
+            for j in 4..n {
+                let col: Vector<4> = f * p.fixed_view::<4, 1>(0, j);
+                p.fixed_view_mut::<4, 1>(0, j).copy_from(&col);
+                p.fixed_view_mut::<1, 4>(j, 0).copy_from(&col.transpose());
+            }
+        }
+        rows(step, &mut rs);
+        for row in rs.iter().filter(|r| r.q > 0.0) {
+            if !(row.r > 0.0) {
+                bail!("measurement noise at {} is not positive", step.stamp);
+            }
+            h.fill(0.0);
+            for i in 0..4 {
+                h[i] = row.h[(0, i)];
+            }
+            if let Some(i) = scale {
+                h[i] = row.dscale;
+            }
+            if let Some(i) = row.sign.and_then(|id| ids.iter().position(|x| *x == id)) {
+                h[first_sign + 2 * i] = -row.h[(0, 0)];
+                h[first_sign + 2 * i + 1] = -row.h[(0, 1)];
+            }
+            let ph = &p * &h;
+            let s = h.dot(&ph) + row.r / row.q;
+            p.ger(-1.0 / s, &ph, &ph, 1.0);
+        }
+        let sym = (&p + p.transpose()) * 0.5;
+        p = sym;
+        let cov: Matrix<4, 4> = p.fixed_view::<4, 4>(0, 0).into_owned();
+        out.push(PositionBound {
+            stamp: step.stamp,
+            cov_xy: cov.fixed_view::<2, 2>(0, 0).into_owned(),
+            cov,
+            on_grid: step.on_grid,
+        });
     }
     Ok(out)
 }
@@ -491,6 +680,36 @@ mod tests {
         }
         // Positive definite throughout.
         assert!(a.iter().all(|p| p.cov_xy.cholesky().is_some()));
+    }
+
+    #[test]
+    fn augmented_bound_reduces_to_the_pose_bound_without_nuisances() {
+        let sc = Scenario::embedded("passive-20mph").unwrap();
+        let mut schedule = infraloc_sim::bound_schedule(&sc, &BoundOptions::default());
+        let p0 = prior_covariance(&crate::passive::default_config().unwrap());
+        let base = position_bound(&schedule, &p0, &BoundConfig::default()).unwrap();
+        let out = infraloc_sim::simulate(&sc);
+        let start = crate::passive::evaluation_start(&out.truth, &out.signs).unwrap();
+        let check = |a: &[PositionBound], tol: f64| {
+            for (x, y) in a.iter().zip(&base).filter(|(x, _)| x.stamp >= start) {
+                let rel = (x.cov_xy - y.cov_xy).norm() / y.cov_xy.norm();
+                assert!(rel < tol, "{}: {rel:e}", x.stamp);
+            }
+        };
+        // Map errors counted but the survey exact; the scale known to 1e-9.
+        schedule.survey_sigma_m = 0.0;
+        let cfg = BoundConfig { map_errors: true, ..Default::default() };
+        let a = position_bound_augmented(&schedule, &p0, &cfg).unwrap();
+        check(&a, 1e-6);
+        let cfg = BoundConfig { wheel_speed_scale_sigma: Some(1e-9), ..Default::default() };
+        check(&position_bound(&schedule, &p0, &cfg).unwrap(), 1e-4);
+        // Unknowns only raise the bound.
+        schedule.survey_sigma_m = 0.01;
+        let cfg = BoundConfig { map_errors: true, wheel_speed_scale_sigma: Some(0.01), ..cfg };
+        let full = position_bound(&schedule, &p0, &cfg).unwrap();
+        for (x, y) in full.iter().zip(&base).filter(|(x, _)| x.stamp >= start) {
+            assert!((x.cov_xy - y.cov_xy).symmetric_eigen().eigenvalues.min() > -1e-12);
+        }
     }
 
     #[test]

@@ -5,13 +5,21 @@ use infraloc::passive::{default_config, run_on};
 use infraloc_core::passive::Method;
 use infraloc_sim::{BoundOptions, RangeRatePolicy, Scenario, SimOutput, simulate};
 
-fn bound_of(name: &str, seed: u64, opts: &BoundOptions) -> (SimOutput, ScenarioBound) {
+fn bound_with(
+    name: &str,
+    seed: u64,
+    opts: &BoundOptions,
+    bc: &BoundConfig,
+) -> (SimOutput, ScenarioBound) {
     let sc = Scenario::embedded(name).unwrap().with_seed(seed);
     let out = simulate(&sc);
     let cfg = default_config().unwrap();
-    let b =
-        scenario_bound(&sc, &out, &prior_covariance(&cfg), opts, &BoundConfig::default()).unwrap();
+    let b = scenario_bound(&sc, &out, &prior_covariance(&cfg), opts, bc).unwrap();
     (out, b)
+}
+
+fn bound_of(name: &str, seed: u64, opts: &BoundOptions) -> (SimOutput, ScenarioBound) {
+    bound_with(name, seed, opts, &BoundConfig::default())
 }
 
 #[test]
@@ -24,8 +32,14 @@ fn bound_is_positive_and_below_the_localizer_rmse_at_10mph() {
     // Every step's bound is a covariance.
     assert!(b.bound.iter().all(|p| p.cov_xy.cholesky().is_some()));
     let cfg = default_config().unwrap();
+    // The tighter bound with the map's survey errors and the wheel-speed scale as unknowns.
+    let (_, full) =
+        bound_with(name, 1, &BoundOptions::default(), &BoundConfig::for_estimator(&cfg));
+    assert!(full.long_m > b.long_m && full.lat_m > b.lat_m, "{full:?}");
     for m in [Method::Infraloc, Method::Thesis] {
         let r = run_on(&out, name, 1, m, &cfg).unwrap();
+        let q = crlb_ratio(&r.errors, (full.long_m, full.lat_m));
+        assert!(q.long >= 0.8 && q.lat >= 0.8 && q.horizontal >= 0.8, "{m:?} (full): {q:?}");
         let q = crlb_ratio(&r.errors, (b.long_m, b.lat_m));
         // An estimator cannot beat the bound (up to the noise of one run).
         assert!(q.long >= 0.8 && q.lat >= 0.8 && q.horizontal >= 0.8, "{m:?}: {q:?}");
@@ -61,28 +75,34 @@ fn evaluation_grid_rate_does_not_change_the_exact_bound() {
 #[ignore = "prints the bound of every passive scenario and the ratios of one seed"]
 fn report_passive_bounds() {
     let cfg = default_config().unwrap();
+    let full = BoundConfig::for_estimator(&cfg);
     for name in ["passive-10mph", "passive-20mph", "passive-30mph", "passive-40mph"] {
         let (out, b) = bound_of(name, 1, &BoundOptions::default());
-        let (_, un) = bound_of(
-            name,
-            1,
-            &BoundOptions { range_rate: RangeRatePolicy::Unaliased, ..Default::default() },
-        );
+        let unaliased =
+            BoundOptions { range_rate: RangeRatePolicy::Unaliased, ..Default::default() };
+        let (_, un) = bound_of(name, 1, &unaliased);
+        let (_, f) = bound_with(name, 1, &BoundOptions::default(), &full);
         println!(
-            "{name}: bound long {:.4} m lat {:.4} m (Doppler only unaliased: {:.4} {:.4})",
-            b.long_m, b.lat_m, un.long_m, un.lat_m
+            "{name}: bound long {:.4} m lat {:.4} m (Doppler only unaliased: {:.4} {:.4}); \
+             for_estimator {:.4} {:.4}",
+            b.long_m, b.lat_m, un.long_m, un.lat_m, f.long_m, f.lat_m
         );
         for m in [Method::Infraloc, Method::Thesis] {
             let r = run_on(&out, name, 1, m, &cfg).unwrap();
             let q = crlb_ratio(&r.errors, (b.long_m, b.lat_m));
+            let qf = crlb_ratio(&r.errors, (f.long_m, f.lat_m));
             println!(
-                "  {:<8} rmse long {:.4} lat {:.4}  crlb_ratio long {:.2} lat {:.2} horizontal {:.2}",
+                "  {:<8} rmse long {:.4} lat {:.4}  crlb_ratio long {:.2} lat {:.2} horizontal \
+                 {:.2} | for_estimator {:.2} {:.2} {:.2}",
                 m.name(),
                 r.errors.rmse_long_m,
                 r.errors.rmse_lat_m,
                 q.long,
                 q.lat,
-                q.horizontal
+                q.horizontal,
+                qf.long,
+                qf.lat,
+                qf.horizontal
             );
         }
     }

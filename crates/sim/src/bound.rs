@@ -211,6 +211,9 @@ pub struct BoundSchedule {
     pub lf_m: f64,
     /// True centre of mass to rear axle, m.
     pub lr_m: f64,
+    /// 1-sigma horizontal error (each axis) of the surveyed sign positions in the map, m: the
+    /// estimator's landmarks are the true positions plus this noise.
+    pub survey_sigma_m: f64,
 }
 
 /// The possible measurements of `scenario` along its true trajectory (see the module docs).
@@ -397,7 +400,13 @@ pub fn bound_schedule(scenario: &Scenario, opts: &BoundOptions) -> BoundSchedule
         }),
         gyro_psd: sensors.imu.as_ref().map(|c| c.gyro_sigma_radps.powi(2) / c.rate_hz),
     };
-    BoundSchedule { steps, input_noise, lf_m: cfg.vehicle.lf_m, lr_m: cfg.vehicle.lr_m }
+    BoundSchedule {
+        steps,
+        input_noise,
+        lf_m: cfg.vehicle.lf_m,
+        lr_m: cfg.vehicle.lr_m,
+        survey_sigma_m: cfg.signs.survey_sigma_m,
+    }
 }
 
 /// `E[1 / (1 + f^2 / n)]` for the simulator's point count `n = min(1 + Poisson(lambda), max)`.
