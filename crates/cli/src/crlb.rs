@@ -479,7 +479,7 @@ pub fn position_bound_augmented(
         }
         rows(step, &mut rs);
         for row in rs.iter().filter(|r| r.q > 0.0) {
-            if !(row.r > 0.0) {
+            if row.r.is_nan() || row.r <= 0.0 {
                 bail!("measurement noise at {} is not positive", step.stamp);
             }
             h.fill(0.0);
