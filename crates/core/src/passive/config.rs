@@ -82,6 +82,9 @@ pub struct FilterConfig {
     pub reinit_after_rejections: u32,
     /// A sensor silent for longer than this is reported, s.
     pub silence_warning_s: f64,
+    /// Horizontal uncertainty of the surveyed sign positions, m (1 sigma; RTK about 0.01 m),
+    /// added to every sign measurement's noise.
+    pub map_sigma_m: f64,
 }
 
 impl Default for FilterConfig {
@@ -98,6 +101,7 @@ impl Default for FilterConfig {
             gate_probability: 0.999,
             reinit_after_rejections: 3,
             silence_warning_s: 10.0,
+            map_sigma_m: 0.02,
         }
     }
 }
@@ -378,6 +382,7 @@ impl LocalizerConfig {
             });
         }
         positive("filter.silence_warning_s", f.silence_warning_s)?;
+        non_negative("filter.map_sigma_m", f.map_sigma_m)?;
         let p = &self.prior;
         if !(p.lat_deg.is_finite() && (-90.0..=90.0).contains(&p.lat_deg)) {
             return Err(ConfigError {

@@ -49,45 +49,70 @@ pub struct CameraFix {
     pub cov: Matrix<2, 2>,
 }
 
-/// Builds the infraloc camera measurement of `sign` from box `b`.
+/// Builds the infraloc camera measurement of `sign` from box `b`, seen from the predicted
+/// camera pose `camera = (east m, north m, boresight yaw rad)` (`vehicle_yaw` resolves a sign
+/// that is "perpendicular to the road": it then faces the oncoming vehicle).
 ///
-/// - Bearing from the pinhole model: `theta = atan2(cx - u_centre, fx)`, sigma
-///   `(sigma_px / sqrt 2) cos^2(theta) / fx`.
-/// - Range from the box width with foreshortening: a code of width `w` whose normal makes the
-///   angle `alpha` with the line of sight spans `w |cos alpha|` across it and projects to
-///   `w_p = fx w |cos alpha| / (d cos^2 theta)` pixels, so `d = fx w |cos alpha| / (w_p cos^2 theta)`.
-///   Sigma: `d * sqrt(2) sigma_px / w_p` (so it grows as `d^2 sigma_px / (fx w)`) plus the facing
+/// The code's left and right edges are projected through the pinhole at the predicted pose,
+/// which models foreshortening (a code whose normal makes the angle `alpha` with the line of
+/// sight spans `w |cos alpha|` across it) and perspective (the nearer half of a slanted code
+/// looks wider, so the box centre is not the image of the code centre) exactly. The measured box
+/// then becomes a measurement of the code centre:
+/// - bearing: the predicted bearing plus the measured-minus-predicted shift of the box centre,
+///   sigma `(sigma_px / sqrt 2) cos^2(theta) / fx`;
+/// - range: the predicted range scaled by predicted / measured box width, sigma
+///   `d sqrt(2) sigma_px / w_p` (it grows as `d^2 sigma_px / (fx w)`) plus the facing
 ///   uncertainty `d tan(alpha) sigma_normal`.
 ///
-/// `los_yaw` is the predicted ENU direction from the camera to the sign and `vehicle_yaw` the
-/// predicted yaw (used when the sign's facing is "perpendicular to the road": it then faces the
-/// oncoming vehicle).
+/// Returns `None` when the predicted code is behind the camera or seen edge-on.
 pub fn camera_fix(
     b: &PixelBox,
     sign: &SignLandmark,
     cam: &SignCameraConfig,
-    los_yaw: f64,
+    camera: (f64, f64, f64),
     vehicle_yaw: f64,
-) -> CameraFix {
+) -> Option<CameraFix> {
     let fx = cam.fx();
+    let cx = cam.cx();
+    let (px, py, yaw) = camera;
+    let normal = sign.normal_yaw_rad.unwrap_or(vehicle_yaw + core::f64::consts::PI);
+    let (sc, cc) = yaw.sin_cos();
+    let project = |ex: f64, ey: f64| -> Option<f64> {
+        let (rx, ry) = (ex - px, ey - py);
+        let xc = rx * cc + ry * sc;
+        let yc = -rx * sc + ry * cc;
+        (xc > 0.1).then(|| cx - fx * yc / xc)
+    };
+    let [sx, sy, _] = sign.position_enu_m;
+    let half = 0.5 * sign.code_width_m;
+    let (tx, ty) = (-normal.sin() * half, normal.cos() * half);
+    let u1 = project(sx + tx, sy + ty)?;
+    let u2 = project(sx - tx, sy - ty)?;
+    let w_pred = (u1 - u2).abs();
+    if w_pred < 1e-3 {
+        return None;
+    }
+    let u_pred = 0.5 * (u1 + u2);
+    let (dx, dy) = (sx - px, sy - py);
+    let range_pred = (dx * dx + dy * dy).sqrt();
+    let theta_pred = wrap_angle(dy.atan2(dx) - yaw);
     let (uc, _) = b.center();
     let wp = b.width();
-    let theta = (cam.cx() - uc).atan2(fx);
+    let theta = theta_pred + ((cx - uc).atan2(fx) - (cx - u_pred).atan2(fx));
+    let range = range_pred * w_pred / wp;
     let c2 = theta.cos().powi(2);
-    let normal = sign.normal_yaw_rad.unwrap_or(vehicle_yaw + core::f64::consts::PI);
-    let alpha = wrap_angle(normal - (los_yaw + core::f64::consts::PI));
+    let alpha = wrap_angle(normal - (dy.atan2(dx) + core::f64::consts::PI));
     let cos_a = alpha.cos().abs().max(0.1);
-    let range = fx * sign.code_width_m * cos_a / (wp * c2);
     let sigma_theta = cam.sigma_px / core::f64::consts::SQRT_2 * c2 / fx;
     let sigma_range_px = range * core::f64::consts::SQRT_2 * cam.sigma_px / wp;
     let sigma_range_facing =
         range * alpha.sin().abs() / cos_a * cam.sign_normal_sigma_deg.to_radians();
     let var_r = sigma_range_px.powi(2) + sigma_range_facing.powi(2);
-    CameraFix {
+    Some(CameraFix {
         range_m: range,
         bearing_rad: theta,
         cov: Matrix::<2, 2>::new(var_r, 0.0, 0.0, sigma_theta.powi(2)),
-    }
+    })
 }
 
 /// The thesis' camera range and bearing, as printed: `d = f w / w_p` (eq. 3.1, no

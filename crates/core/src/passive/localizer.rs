@@ -579,9 +579,18 @@ impl Localizer {
             let (cx, cy, cam_yaw) = self.sensor_position(&mount);
             let (range, bearing, fused) = match self.method {
                 Method::Infraloc => {
-                    let los = (landmark.y() - cy).atan2(landmark.x() - cx);
-                    let fix = camera_fix(&d.bbox, &sign, &cam, los, self.est.mean[bicycle::PSI]);
-                    let model = RangeBearing { layout: LAYOUT, mount, landmark, cov: fix.cov };
+                    let Some(fix) = camera_fix(
+                        &d.bbox,
+                        &sign,
+                        &cam,
+                        (cx, cy, cam_yaw),
+                        self.est.mean[bicycle::PSI],
+                    ) else {
+                        self.stats.camera_gated += 1;
+                        continue;
+                    };
+                    let cov = fix.cov + self.map_noise(fix.range_m);
+                    let model = RangeBearing { layout: LAYOUT, mount, landmark, cov };
                     let z = Vector::<2>::new(fix.range_m, fix.bearing_rad);
                     (fix.range_m, fix.bearing_rad, self.update(&model, &z, self.gate2).is_some())
                 }
@@ -659,6 +668,12 @@ impl Localizer {
             "sign fixes disagree with the estimate: re-initialised at ({:.1}, {:.1}) m",
             z[0], z[1]
         ));
+    }
+
+    /// The sign-survey uncertainty as `[range, bearing]` noise at `range` metres.
+    fn map_noise(&self, range: f64) -> Matrix<2, 2> {
+        let v = self.cfg.filter.map_sigma_m.powi(2);
+        Matrix::<2, 2>::new(v, 0.0, 0.0, v / range.max(1.0).powi(2))
     }
 
     fn on_radar_points(&mut self, ts: Timestamp, points: &[RadarPoint]) {
@@ -743,9 +758,15 @@ impl Localizer {
             radar.sigma_range_rate_mps.powi(2),
         ));
         let window = radar.camera_confirm_window_s;
+        let map_var = self.cfg.filter.map_sigma_m.powi(2);
+        let (rx0, ry0) = (rx, ry);
         let model = |i: usize, map: &SignMap| {
             let p = map.signs()[i].position_enu_m;
-            RangeBearingRate { layout: LAYOUT, mount, landmark: Point2::new(p[0], p[1]), cov }
+            let d2 = ((p[0] - rx0).powi(2) + (p[1] - ry0).powi(2)).max(1.0);
+            let mut c = cov;
+            c[(0, 0)] += map_var;
+            c[(1, 1)] += map_var / d2;
+            RangeBearingRate { layout: LAYOUT, mount, landmark: Point2::new(p[0], p[1]), cov: c }
         };
         let z_of = |c: &RadarCluster| Vector::<3>::new(c.range_m, c.azimuth_rad, c.range_rate_mps);
         let gate = self.gate3;
