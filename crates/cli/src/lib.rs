@@ -2,6 +2,7 @@
 //! tests, examples and benchmarks call exactly what the command line runs.
 
 pub mod bench;
+pub mod commands;
 pub mod crosscheck;
 pub mod demo;
 pub mod passive;

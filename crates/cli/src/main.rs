@@ -1,7 +1,10 @@
 //! `infraloc`: localize vehicles where GPS fails, using the road's own infrastructure.
 
+use std::path::PathBuf;
+
 use anyhow::Result;
 use clap::{Parser, Subcommand};
+use infraloc_core::passive::Method;
 
 #[derive(Parser)]
 #[command(
@@ -22,6 +25,50 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Simulate a scenario: writes the sensor log LOG, its ground truth LOG.truth.mcap and the
+    /// sign database LOG.signs.gpkg.
+    Simulate {
+        /// An embedded scenario (passive-10mph, passive-20mph, passive-30mph, passive-40mph,
+        /// passive-retroreflector, passive-curve) or a scenario TOML file.
+        scenario: String,
+        /// Output sensor log (MCAP).
+        #[arg(long)]
+        out: PathBuf,
+        /// Override the scenario's seed.
+        #[arg(long)]
+        seed: Option<u64>,
+    },
+    /// Localize from a sensor log (GPS-denied) and write the estimates as CSV.
+    Locate {
+        /// Sensor log (MCAP).
+        log: PathBuf,
+        /// Sign database (.gpkg, .geojson or .csv).
+        #[arg(long)]
+        signs: PathBuf,
+        /// Localizer configuration (TOML, see examples/config/passive.toml); default: that file.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Method: `infraloc` (default) or `thesis` (the thesis as printed).
+        #[arg(long, default_value = "infraloc")]
+        method: MethodArg,
+        /// Output CSV (columns documented in README.md).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Evaluate an estimate CSV against ground truth.
+    Eval {
+        /// Estimates written by `locate`.
+        estimates: PathBuf,
+        /// Ground truth (LOG.truth.mcap).
+        #[arg(long)]
+        truth: PathBuf,
+        /// Score only estimates from this time on, s.
+        #[arg(long)]
+        from_s: Option<f64>,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
     /// Sign database tools.
     Signs {
         #[command(subcommand)]
@@ -38,6 +85,12 @@ enum Command {
     },
 }
 
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum MethodArg {
+    Infraloc,
+    Thesis,
+}
+
 #[derive(Subcommand)]
 enum SignsCommand {
     /// Read a sign database (GeoJSON, CSV or GeoPackage) and write it as a GeoPackage that QGIS
@@ -52,9 +105,65 @@ enum SignsCommand {
 }
 
 fn main() -> Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("error")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
     let cli = Cli::parse();
     match cli.command {
         Command::Demo { json } => infraloc::demo::run(json),
+        Command::Simulate { scenario, out, seed } => {
+            let (log, truth, signs) = infraloc::commands::simulate_to(&scenario, seed, &out)?;
+            eprintln!("wrote {}, {} and {}", log.display(), truth.display(), signs.display());
+            Ok(())
+        }
+        Command::Locate { log, signs, config, method, out } => {
+            let method = match method {
+                MethodArg::Infraloc => Method::Infraloc,
+                MethodArg::Thesis => Method::Thesis,
+            };
+            let stats = infraloc::commands::locate(&log, &signs, config.as_deref(), method, &out)?;
+            eprintln!("wrote {}", out.display());
+            eprintln!(
+                "frames {} (late {}, invalid {}), camera fixes {} (gated {}), radar fixes {}, unknown sign ids {:?}, re-initialisations {}",
+                stats.frames_processed,
+                stats.late_frames,
+                stats.invalid_frames,
+                stats.camera_fixes,
+                stats.camera_gated,
+                stats.radar_fixes,
+                stats.unknown_sign_ids,
+                stats.reinitialisations
+            );
+            for (sensor, from, to) in &stats.silences {
+                eprintln!(
+                    "warning: sensor {sensor} was silent from {from:.1} s to {to:.1} s (dead reckoning)"
+                );
+            }
+            Ok(())
+        }
+        Command::Eval { estimates, truth, from_s, json } => {
+            let s = infraloc::commands::eval(&estimates, &truth, from_s)?;
+            if json {
+                println!("{}", serde_json::to_string(&s)?);
+            } else {
+                println!(
+                    "samples {}  RMSE long {:.3} m  lat {:.3} m  max long {:.3} m  lat {:.3} m  mean NEES {:.2} (95 % band {:.2}-{:.2})",
+                    s.samples,
+                    s.rmse_long_m,
+                    s.rmse_lat_m,
+                    s.max_long_m,
+                    s.max_lat_m,
+                    s.nees_mean,
+                    s.nees_band.0,
+                    s.nees_band.1
+                );
+            }
+            Ok(())
+        }
         Command::Signs { command: SignsCommand::Import { file, out } } => {
             let db = infraloc_io::signs::SignDatabase::from_path(&file)?;
             db.write_gpkg(&out)?;

@@ -1,0 +1,248 @@
+//! The file-based subcommands: `simulate`, `locate`, `eval`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use infraloc_core::angle::heading_deg_from_yaw;
+use infraloc_core::frames::Point3;
+use infraloc_core::geo::{Geodetic, LocalTangentPlane};
+use infraloc_core::metrics::{ErrorAccumulator, ErrorStats, interpolate_truth};
+use infraloc_core::passive::{Localizer, LocalizerConfig, LocalizerStats, Method, SignMap};
+use infraloc_core::stream::{SignLandmark, TruthState};
+use infraloc_core::time::Timestamp;
+use infraloc_io::log::{LogMetadata, LogReader, LogWriter, TruthReader, TruthWriter, truth_path};
+use infraloc_io::signs::{Facing, SignDatabase, SignRecord};
+use infraloc_sim::{Scenario, simulate};
+
+/// Loads a scenario: an embedded name (`passive-10mph`, ...) or a TOML file.
+pub fn load_scenario(spec: &str) -> Result<Scenario> {
+    if Path::new(spec).exists() {
+        Scenario::from_path(spec).with_context(|| format!("scenario file {spec}"))
+    } else {
+        Scenario::embedded(spec).with_context(|| {
+            let names: Vec<&str> =
+                infraloc_sim::embedded_scenarios().iter().map(|(n, _)| *n).collect();
+            format!("`{spec}` is neither a file nor an embedded scenario ({})", names.join(", "))
+        })
+    }
+}
+
+/// Loads and validates a localizer configuration file (unknown keys are an error naming the
+/// key and line).
+pub fn load_config(path: Option<&Path>) -> Result<LocalizerConfig> {
+    let Some(path) = path else { return crate::passive::default_config() };
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let cfg: LocalizerConfig =
+        toml::from_str(&text).with_context(|| format!("in {}", path.display()))?;
+    cfg.validate().with_context(|| format!("in {}", path.display()))?;
+    Ok(cfg)
+}
+
+/// The sign database record of a simulated landmark (ENU about `ltp` -> WGS84).
+pub fn record_from_landmark(s: &SignLandmark, ltp: &LocalTangentPlane) -> SignRecord {
+    let [x, y, z] = s.position_enu_m;
+    let g = ltp.geodetic_from_enu(&Point3::new(x, y, z));
+    SignRecord {
+        id: s.id.clone(),
+        lat_deg: g.lat_deg(),
+        lon_deg: g.lon_deg(),
+        height_m: g.height_m,
+        code_width_m: s.code_width_m,
+        code_height_m: s.code_height_m,
+        facing: match s.normal_yaw_rad {
+            Some(yaw_rad) => Facing::Yaw { yaw_rad },
+            None => Facing::PerpendicularToRoad,
+        },
+        sign_type: "smartcode".into(),
+        retroreflector: s.retroreflector,
+    }
+}
+
+/// The landmark of a sign database record in the ENU frame of `ltp`.
+pub fn landmark_from_record(r: &SignRecord, ltp: &LocalTangentPlane) -> Result<SignLandmark> {
+    let g = Geodetic::from_degrees(r.lat_deg, r.lon_deg, r.height_m)
+        .with_context(|| format!("sign {}", r.id))?;
+    let p = ltp.enu_from_geodetic(&g);
+    Ok(SignLandmark {
+        id: r.id.clone(),
+        position_enu_m: [p.x(), p.y(), p.z()],
+        code_width_m: r.code_width_m,
+        code_height_m: r.code_height_m,
+        normal_yaw_rad: r.facing.yaw_rad(),
+        retroreflector: r.retroreflector,
+    })
+}
+
+/// `infraloc simulate`: writes the sensor log, its ground truth beside it (`LOG.truth.mcap`) and
+/// the sign database (`LOG.signs.gpkg`). Returns the three paths.
+pub fn simulate_to(
+    spec: &str,
+    seed: Option<u64>,
+    out: &Path,
+) -> Result<(PathBuf, PathBuf, PathBuf)> {
+    let mut scenario = load_scenario(spec)?;
+    if let Some(s) = seed {
+        scenario = scenario.with_seed(s);
+    }
+    let sim = simulate(&scenario);
+    let meta = LogMetadata::new(sim.origin);
+    let mut w = LogWriter::create(out, &meta)?;
+    for f in &sim.frames {
+        w.write(f)?;
+    }
+    w.finish()?;
+    let tpath = truth_path(out);
+    let mut tw = TruthWriter::create(&tpath, &meta)?;
+    for t in &sim.truth {
+        tw.write(t)?;
+    }
+    tw.finish()?;
+    let ltp = LocalTangentPlane::new(sim.origin);
+    let db = SignDatabase::new(sim.signs.iter().map(|s| record_from_landmark(s, &ltp)).collect())?;
+    let spath = out.with_extension("signs.gpkg");
+    db.write_gpkg(&spath)?;
+    Ok((out.to_path_buf(), tpath, spath))
+}
+
+/// One row of the estimate CSV (`infraloc locate --out`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EstimateRow {
+    /// Time, ns (the log's clock).
+    pub t_ns: i64,
+    /// East position of the centre of mass, m (ENU about the log origin).
+    pub x_m: f64,
+    /// North position, m.
+    pub y_m: f64,
+    /// Latitude, deg (WGS84).
+    pub lat_deg: f64,
+    /// Longitude, deg.
+    pub lon_deg: f64,
+    /// Yaw, deg counter-clockwise from East.
+    pub yaw_deg: f64,
+    /// Compass heading, deg clockwise from North.
+    pub heading_deg: f64,
+    /// Speed, m/s.
+    pub speed_mps: f64,
+    /// Position covariance xx, m^2.
+    pub var_x_m2: f64,
+    /// Position covariance xy, m^2.
+    pub cov_xy_m2: f64,
+    /// Position covariance yy, m^2.
+    pub var_y_m2: f64,
+    /// Speed variance, (m/s)^2.
+    pub var_speed: f64,
+    /// Yaw variance, rad^2.
+    pub var_yaw_rad2: f64,
+    /// Estimated wheel-speed scale (CAN / true speed).
+    pub wheel_speed_scale: f64,
+}
+
+/// `infraloc locate`: reads the log (streaming), runs the localizer, writes the estimate CSV.
+pub fn locate(
+    log: &Path,
+    signs: &Path,
+    config: Option<&Path>,
+    method: Method,
+    out: &Path,
+) -> Result<LocalizerStats> {
+    let cfg = load_config(config)?;
+    let mut reader = LogReader::open(log)?;
+    let ltp = LocalTangentPlane::new(reader.metadata().origin);
+    let db = SignDatabase::from_path(signs)?;
+    let landmarks =
+        db.records().iter().map(|r| landmark_from_record(r, &ltp)).collect::<Result<Vec<_>>>()?;
+    let map = SignMap::new(landmarks)
+        .map_err(|id| anyhow::anyhow!("{}: duplicate sign id {id}", signs.display()))?;
+    let mut loc = Localizer::new(cfg, map, &ltp, method)?;
+    let mut w =
+        csv::Writer::from_path(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut write = |e: &infraloc_core::passive::PoseEstimate| -> Result<()> {
+        let m = &e.state.mean;
+        let c = &e.state.cov;
+        let g = ltp.geodetic_from_enu(&Point3::new(m[0], m[1], 0.0));
+        w.serialize(EstimateRow {
+            t_ns: e.stamp.as_nanos(),
+            x_m: m[0],
+            y_m: m[1],
+            lat_deg: g.lat_deg(),
+            lon_deg: g.lon_deg(),
+            yaw_deg: m[3].to_degrees(),
+            heading_deg: heading_deg_from_yaw(m[3]),
+            speed_mps: m[2],
+            var_x_m2: c[(0, 0)],
+            cov_xy_m2: c[(0, 1)],
+            var_y_m2: c[(1, 1)],
+            var_speed: c[(2, 2)],
+            var_yaw_rad2: c[(3, 3)],
+            wheel_speed_scale: e.wheel_speed_scale,
+        })?;
+        Ok(())
+    };
+    for frame in reader.frames() {
+        let frame = frame?;
+        for e in loc.push(frame) {
+            write(&e)?;
+        }
+    }
+    for e in loc.finish() {
+        write(&e)?;
+    }
+    w.flush()?;
+    Ok(loc.stats().clone())
+}
+
+/// Reads an estimate CSV written by `locate`; errors name the file and line.
+pub fn read_estimates(path: &Path) -> Result<Vec<EstimateRow>> {
+    let mut r =
+        csv::Reader::from_path(path).with_context(|| format!("opening {}", path.display()))?;
+    let mut rows = Vec::new();
+    let mut last: Option<i64> = None;
+    for (i, rec) in r.deserialize::<EstimateRow>().enumerate() {
+        let line = i + 2;
+        let row = rec.with_context(|| format!("{}: line {line}", path.display()))?;
+        if [row.x_m, row.y_m, row.var_x_m2, row.var_y_m2, row.cov_xy_m2]
+            .iter()
+            .any(|v| !v.is_finite())
+        {
+            bail!("{}: line {line}: a position or covariance field is not finite", path.display());
+        }
+        if last.is_some_and(|t| row.t_ns < t) {
+            bail!(
+                "{}: line {line}: time goes backwards ({} ns after {} ns)",
+                path.display(),
+                row.t_ns,
+                last.unwrap_or(0)
+            );
+        }
+        last = Some(row.t_ns);
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+/// `infraloc eval`: errors of an estimate CSV against a truth file, from `from_s` on.
+pub fn eval(est: &Path, truth: &Path, from_s: Option<f64>) -> Result<ErrorStats> {
+    let rows = read_estimates(est)?;
+    let mut tr = TruthReader::open(truth)?;
+    let states: Vec<TruthState> = tr.states().collect::<Result<_, _>>()?;
+    if states.is_empty() {
+        bail!("{} holds no truth states", truth.display());
+    }
+    let truth = states;
+    let mut acc = ErrorAccumulator::default();
+    for r in &rows {
+        let t = Timestamp::from_nanos(r.t_ns);
+        if from_s.is_some_and(|f| t.as_secs_f64() < f) {
+            continue;
+        }
+        if let Some(s) = interpolate_truth(&truth, t) {
+            let cov = nalgebra::Matrix2::new(r.var_x_m2, r.cov_xy_m2, r.cov_xy_m2, r.var_y_m2);
+            acc.add(r.x_m, r.y_m, &cov, &s);
+        }
+    }
+    if acc.stats().samples == 0 {
+        bail!("no estimate of {} falls inside the truth's time span", est.display());
+    }
+    Ok(acc.stats())
+}
