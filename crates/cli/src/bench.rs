@@ -126,6 +126,35 @@ pub fn median_ns(batches: usize, per_batch: usize, mut f: impl FnMut()) -> f64 {
     samples[samples.len() / 2]
 }
 
+/// Seconds of sensor log processed per second of wall time by the passive localizer (method
+/// infraloc, EKF) on the 40 mph scenario, median over `runs` runs. The log is simulated once
+/// beforehand; only localization is timed.
+pub fn passive_realtime_factor(runs: usize) -> f64 {
+    let Ok(scenario) = infraloc_sim::Scenario::embedded("passive-40mph") else { return f64::NAN };
+    let out = infraloc_sim::simulate(&scenario);
+    let Ok(cfg) = crate::passive::default_config() else { return f64::NAN };
+    let span = match (out.frames.first(), out.frames.last()) {
+        (Some(a), Some(b)) => b.stamp.secs_since(a.stamp),
+        _ => return f64::NAN,
+    };
+    let mut factors: Vec<f64> = (0..runs.max(1))
+        .map(|_| {
+            let t0 = Instant::now();
+            let r = crate::passive::run_on(
+                &out,
+                "bench",
+                1,
+                infraloc_core::passive::Method::Infraloc,
+                &cfg,
+            );
+            let wall = t0.elapsed().as_secs_f64();
+            black_box(r.ok());
+            span / wall
+        })
+        .collect();
+    crate::passive::median(&mut factors)
+}
+
 /// Runs the short benchmarks and returns one JSON object (see the README for the keys).
 ///
 /// `quick` shrinks every batch (for tests); figures are then noisier.
@@ -153,7 +182,9 @@ pub fn run(quick: bool) -> serde_json::Value {
         });
         gnn.insert(n.to_string(), serde_json::json!(ns / 1000.0));
     }
+    let realtime = passive_realtime_factor(if quick { 1 } else { 5 });
     serde_json::json!({
+        "passive_realtime_factor": realtime,
         "gnn_assign_us": gnn,
         "kf_cv_step_ns": kf_ns,
         "ekf_bicycle_step_ns": ekf_ns,
