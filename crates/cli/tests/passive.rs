@@ -82,8 +82,7 @@ fn run_frames(
 #[test]
 fn nan_fields_zero_width_boxes_and_unknown_ids_are_counted_not_fatal() {
     let (out, frames) = frames_with("passive-20mph", 3, |f| {
-        let mut k = 0;
-        for fr in f.iter_mut() {
+        for (k, fr) in f.iter_mut().enumerate() {
             match &mut fr.data {
                 FrameData::WheelSpeed(w) if k % 50 == 0 => w.speed_mps = f64::NAN,
                 FrameData::Imu(i) if k % 70 == 0 => i.gyro_radps[2] = f64::INFINITY,
@@ -99,7 +98,6 @@ fn nan_fields_zero_width_boxes_and_unknown_ids_are_counted_not_fatal() {
                 }
                 _ => {}
             }
-            k += 1;
         }
     });
     let (errors, stats) = run_frames(&out, frames);
