@@ -42,3 +42,19 @@ fn malformed_fixture_is_a_clear_error() {
     let err = infraloc::crosscheck::run(&csv, &json).unwrap_err();
     assert!(format!("{err:#}").contains("unknown fixture state layout"));
 }
+
+/// Fixtures made by `tools/filterpy_fixtures.py` with another seed, step size and noise values
+/// (and a time-varying steering input for the bicycle): the replay is not tuned to the shipped
+/// pair.
+#[test]
+fn other_seeds_steps_and_noise_match_filterpy_too() {
+    for name in ["kf_cv_seed7", "ekf_bicycle_seed7"] {
+        let r = infraloc::crosscheck::run(
+            &data(&format!("{name}.csv")),
+            &data(&format!("{name}.csv.json")),
+        )
+        .unwrap();
+        assert_eq!(r.rows, 300);
+        assert!(r.max_abs_state_diff < 1e-6 && r.max_abs_cov_diff < 1e-6, "{name}: {r:?}");
+    }
+}
