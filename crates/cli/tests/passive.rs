@@ -198,3 +198,40 @@ fn the_evaluation_window_is_the_same_for_both_methods() {
     // The first sign is at station 200 m; the car passes it after accelerating and cruising.
     assert!(s.as_secs_f64() > 10.0 && s.as_secs_f64() < 30.0, "{s}");
 }
+
+/// The UKF runs the same localizer (`filter.kind = "ukf"`) and recovers the trajectory too.
+#[test]
+fn the_ukf_variant_recovers_the_trajectory() {
+    let mut cfg = default_config().unwrap();
+    cfg.filter.kind = infraloc_core::passive::config::FilterKind::Ukf;
+    let r = &run_scenario("passive-20mph", 2, &[Method::Infraloc], &cfg).unwrap()[0];
+    assert!(r.errors.rmse_long_m < 0.1 && r.errors.rmse_lat_m < 0.1, "{:?}", r.errors);
+    assert_eq!(r.stats.filter_errors, 0);
+}
+
+/// A prior 25 m off (beyond what its own sigma admits) is re-initialised from the first sign
+/// observations and the filter converges.
+#[test]
+fn a_wrong_prior_is_reinitialised_from_the_signs() {
+    let cfg = default_config().unwrap();
+    let out = simulate(&Scenario::embedded("passive-20mph").unwrap().with_seed(3));
+    let ltp = infraloc_core::geo::LocalTangentPlane::new(out.origin);
+    let mut c = cfg.clone();
+    let first = out.truth[0];
+    infraloc::passive::draw_prior(&mut c, &ltp, &first, 3).unwrap();
+    // Move the prior 25 m along the road.
+    let g = ltp.geodetic_from_enu(&infraloc_core::frames::Point3::new(
+        first.x_m + 25.0,
+        first.y_m,
+        0.0,
+    ));
+    c.prior.lat_deg = g.lat_deg();
+    c.prior.lon_deg = g.lon_deg();
+    let map = SignMap::new(out.signs.clone()).unwrap();
+    let mut loc = Localizer::new(c, map, &ltp, Method::Infraloc).unwrap();
+    let est = loc.run(out.frames.iter().cloned());
+    assert!(loc.stats().reinitialisations >= 1, "{:?}", loc.stats());
+    let start = evaluation_start(&out.truth, &out.signs);
+    let e = evaluate(&est, &out.truth, start);
+    assert!(e.rmse_long_m < 0.2 && e.rmse_lat_m < 0.1, "{e:?}");
+}

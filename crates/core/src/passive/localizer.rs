@@ -612,12 +612,14 @@ impl Localizer {
             } else {
                 self.stats.camera_gated += 1;
                 self.rejections += 1;
-                // Re-initialise only while the filter is still on its coarse prior (no sign fix
-                // accepted yet, or the position has become that uncertain again): a converged
-                // filter rejecting an outlier keeps its estimate.
+                // Re-initialise only while the filter has not yet accepted an id-confirmed
+                // (camera) fix, or its position has become as uncertain as the prior again: a
+                // converged filter rejecting an outlier keeps its estimate. Radar fixes do not
+                // count: a radar return carries no id, so a wrong prior can make it match the
+                // wrong sign.
                 let pos_sd = self.est.cov[(0, 0)].max(self.est.cov[(1, 1)]).sqrt();
-                let unconverged = self.stats.camera_fixes + self.stats.radar_fixes == 0
-                    || pos_sd > self.cfg.prior.sigma_pos_m;
+                let unconverged =
+                    self.stats.camera_fixes == 0 || pos_sd > self.cfg.prior.sigma_pos_m;
                 if unconverged && self.rejections >= self.cfg.filter.reinit_after_rejections {
                     self.reinitialise(&landmark, range, bearing + cam_yaw, &mount);
                 }
