@@ -6,7 +6,10 @@ use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use infraloc_core::passive::Method;
 
-use crate::passive::{RunResult, default_config, median, run_scenario};
+use infraloc_sim::{BoundOptions, Scenario, simulate};
+
+use crate::crlb::{BoundConfig, crlb_ratio, prior_covariance, scenario_bound};
+use crate::passive::{RunResult, default_config, median, run_on};
 
 /// The embedded passive scenarios with their speed (mph) and the thesis' Table 3.1 RMSE
 /// (longitudinal, lateral), m.
@@ -41,7 +44,10 @@ pub struct PassiveRow {
     pub nees_mean: f64,
     /// 95 % band of that mean for independent samples.
     pub nees_band: (f64, f64),
-    /// Median over seeds of RMSE / posterior Cramer-Rao bound (None until computed).
+    /// Median over seeds of the horizontal RMSE / posterior Cramer-Rao bound
+    /// (`sqrt(rmse_long^2 + rmse_lat^2) / sqrt(b_long^2 + b_lat^2)`, the bound computed along the
+    /// true trajectory with the simulator's noise model, detection probabilities in the
+    /// information-reduction-factor form, sign survey error and wheel-speed scale unknown).
     pub crlb_ratio: Option<f64>,
     /// The thesis' published longitudinal RMSE, m.
     pub thesis_rmse_long_m: f64,
@@ -68,13 +74,22 @@ pub fn passive_rows(seeds: u64, progress: bool) -> Result<Vec<PassiveRow>> {
     for (name, mph, th_long, th_lat) in PASSIVE_SCENARIOS {
         bar.set_message(name);
         let mut runs: Vec<Vec<RunResult>> = vec![Vec::new(); methods.len()];
+        let mut ratios: Vec<Vec<f64>> = vec![Vec::new(); methods.len()];
+        let bound_cfg = BoundConfig::for_estimator(&cfg);
+        let prior_cov = prior_covariance(&cfg);
         for seed in 1..=seeds {
-            for (i, r) in run_scenario(name, seed, &methods, &cfg)?.into_iter().enumerate() {
+            let scenario = Scenario::embedded(name)?.with_seed(seed);
+            let out = simulate(&scenario);
+            let bound =
+                scenario_bound(&scenario, &out, &prior_cov, &BoundOptions::default(), &bound_cfg)?;
+            for (i, m) in methods.iter().enumerate() {
+                let r = run_on(&out, name, seed, *m, &cfg)?;
+                ratios[i].push(crlb_ratio(&r.errors, (bound.long_m, bound.lat_m)).horizontal);
                 runs[i].push(r);
             }
             bar.inc(1);
         }
-        for (m, rs) in methods.iter().zip(runs) {
+        for ((m, rs), mut ratio) in methods.iter().zip(runs).zip(ratios) {
             let col =
                 |f: &dyn Fn(&RunResult) -> f64| median(&mut rs.iter().map(f).collect::<Vec<_>>());
             let nees = rs.iter().map(|r| r.errors.nees_mean).sum::<f64>() / rs.len().max(1) as f64;
@@ -90,7 +105,7 @@ pub fn passive_rows(seeds: u64, progress: bool) -> Result<Vec<PassiveRow>> {
                 nees_mean: nees,
                 nees_band: infraloc_core::assoc::nees_mean_band(2, k.max(1), 0.95)
                     .unwrap_or((f64::NAN, f64::NAN)),
-                crlb_ratio: None,
+                crlb_ratio: Some(median(&mut ratio)),
                 thesis_rmse_long_m: th_long,
                 thesis_rmse_lat_m: th_lat,
                 seeds,
@@ -133,13 +148,10 @@ fn print_table(rows: &[PassiveRow]) {
     line("Lateral error, infraloc", ours.iter().map(|r| r.rmse_lat_m).collect(), 3);
     line("Mean NEES (2 dof), thesis method", thesis.iter().map(|r| r.nees_mean).collect(), 2);
     line("Mean NEES (2 dof), infraloc", ours.iter().map(|r| r.nees_mean).collect(), 2);
-    if ours.iter().all(|r| r.crlb_ratio.is_some()) {
-        line(
-            "RMSE / PCRB, infraloc",
-            ours.iter().map(|r| r.crlb_ratio.unwrap_or(f64::NAN)).collect(),
-            2,
-        );
-    }
+    let ratio =
+        |rows: &[&PassiveRow]| rows.iter().map(|r| r.crlb_ratio.unwrap_or(f64::NAN)).collect();
+    line("RMSE / PCRB (horizontal), thesis method", ratio(&thesis), 2);
+    line("RMSE / PCRB (horizontal), infraloc", ratio(&ours), 2);
     println!(
         "Errors are scored from the moment the car passes the first sign to the end of the run; longitudinal"
     );
