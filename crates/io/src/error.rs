@@ -121,6 +121,17 @@ pub enum IoError {
         message: String,
     },
 
+    /// A NumPy `.npy` file is malformed, truncated or of an unsupported dtype / version
+    /// (see [`crate::npy`]), or a `.npy` array of a dataset has the wrong shape or content.
+    #[error("{}: invalid .npy array: {message}", path.display())]
+    Npy {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, e.g. `data truncated: shape [4974] of <f8 needs 39792 bytes, the
+        /// file has 39789`.
+        message: String,
+    },
+
     /// A log of the wrong kind was opened: a ground-truth file given to the sensor-log reader
     /// (estimators must never read ground truth), or a sensor log given to the truth reader.
     #[error("{}: is a {found} file, not a {expected} file{}", path.display(), kind_hint(expected))]
@@ -146,7 +157,8 @@ impl IoError {
             | IoError::Json { path, .. }
             | IoError::Csv { path, .. }
             | IoError::Log { path, .. }
-            | IoError::LogKind { path, .. } => Some(path),
+            | IoError::LogKind { path, .. }
+            | IoError::Npy { path, .. } => Some(path),
             IoError::InvalidArgument { .. } => None,
         }
     }

@@ -8,6 +8,7 @@
 
 pub mod error;
 pub mod log;
+pub mod npy;
 pub mod signs;
 
 pub use error::IoError;
