@@ -200,10 +200,19 @@ fn quat_rotate(q: [f64; 4], v: [f64; 3]) -> Vector3<f64> {
     Vector3::from_fn(|i, _| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2])
 }
 
+/// The reference pose as loaded.
+struct Reference {
+    origin: Geodetic,
+    states: Vec<TruthState>,
+    device_yaw: Vec<f64>,
+    /// `frame_times`, for messages.
+    times_path: PathBuf,
+    /// First and last time, s.
+    span: (f64, f64),
+}
+
 /// Loads the reference pose of `dir/global_pose`.
-fn load_reference(
-    dir: &Path,
-) -> Result<(Geodetic, Vec<TruthState>, Vec<f64>, PathBuf, (f64, f64)), IoError> {
+fn load_reference(dir: &Path) -> Result<Reference, IoError> {
     let g = dir.join("global_pose");
     let tp = g.join("frame_times");
     let t = read_times(&tp)?;
@@ -270,7 +279,7 @@ fn load_reference(
             yaw_rate_radps: rate(i.saturating_sub(1), (i + 1).min(n - 1)),
         })
         .collect();
-    Ok((origin, reference, device_yaw, tp, (t[0], t[n - 1])))
+    Ok(Reference { origin, states: reference, device_yaw, times_path: tp, span: (t[0], t[n - 1]) })
 }
 
 /// Checks that a sensor's time span lies within the reference's (one clock).
@@ -304,7 +313,9 @@ fn check_clock(
 /// span.
 pub fn load_segment(dir: impl AsRef<Path>) -> Result<Comma2k19Segment, IoError> {
     let dir = dir.as_ref();
-    let (origin, reference, device_yaw_rad, pose_t, span) = load_reference(dir)?;
+    let Reference { origin, states: reference, device_yaw: device_yaw_rad, times_path, span } =
+        load_reference(dir)?;
+    let pose_t = times_path;
     let log = dir.join("processed_log");
     let can_id = SensorId::new(CAN_SENSOR);
     let imu_id = SensorId::new(IMU_SENSOR);

@@ -448,7 +448,7 @@ mod tests {
         // numpy pads the header with spaces and a newline to a multiple of 64 bytes.
         let pre = if version == 1 { 10 } else { 12 };
         let mut h = header.to_string();
-        while (pre + h.len() + 1) % 64 != 0 {
+        while !(pre + h.len() + 1).is_multiple_of(64) {
             h.push(' ');
         }
         h.push('\n');
