@@ -1151,6 +1151,89 @@ fn check_rate(v: &V, k: &str, x: f64) -> Result<(), SimError> {
     Ok(())
 }
 
+impl CameraConfig {
+    /// Checks every key of a camera section whose dotted path is `prefix`.
+    pub(crate) fn check(&self, prefix: &str) -> Result<(), SimError> {
+        let cv = V { prefix };
+        check_name(&cv, &self.name)?;
+        check_mount(&cv, &self.mount)?;
+        check_rate(&cv, "rate_hz", self.rate_hz)?;
+        check_timing(&cv, self.start_offset_s, self.latency_s, self.jitter_s, &self.dropouts)?;
+        if self.image_width_px < 2 {
+            return Err(cv.fail("image_width_px", "must be >= 2"));
+        }
+        if self.image_height_px < 2 {
+            return Err(cv.fail("image_height_px", "must be >= 2"));
+        }
+        cv.open_range("hfov_deg", self.hfov_deg, 0.0, 170.0)?;
+        cv.positive("max_range_m", self.max_range_m)?;
+        cv.non_negative("min_box_width_px", self.min_box_width_px)?;
+        cv.non_negative("edge_sigma_px", self.edge_sigma_px)?;
+        cv.range("detection_probability", self.detection_probability, 0.0, 1.0)?;
+        cv.range("misread_probability", self.misread_probability, 0.0, 1.0)?;
+        cv.range("unknown_id_probability", self.unknown_id_probability, 0.0, 1.0)?;
+        if self.misread_probability + self.unknown_id_probability > 1.0 {
+            return Err(cv.fail(
+                "unknown_id_probability",
+                "misread_probability + unknown_id_probability must be <= 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl RadarConfig {
+    /// Checks every key of a radar section whose dotted path is `prefix`.
+    pub(crate) fn check(&self, prefix: &str) -> Result<(), SimError> {
+        let rv = V { prefix };
+        check_name(&rv, &self.name)?;
+        check_mount(&rv, &self.mount)?;
+        check_rate(&rv, "rate_hz", self.rate_hz)?;
+        check_timing(&rv, self.start_offset_s, self.latency_s, self.jitter_s, &self.dropouts)?;
+        rv.open_range("hfov_deg", self.hfov_deg, 0.0, 180.0)?;
+        rv.open_range("vfov_deg", self.vfov_deg, 0.0, 180.0)?;
+        rv.non_negative("min_range_m", self.min_range_m)?;
+        rv.positive("max_range_m", self.max_range_m)?;
+        if self.max_range_m <= self.min_range_m {
+            return Err(rv.fail("max_range_m", "must be above `min_range_m`"));
+        }
+        rv.finite("snr_1m_0dbsm_db", self.snr_1m_0dbsm_db)?;
+        rv.non_negative("edge_loss_db", self.edge_loss_db)?;
+        rv.open_range("pfa", self.pfa, 0.0, 1.0)?;
+        rv.non_negative("snr_sigma_db", self.snr_sigma_db)?;
+        rv.non_negative("range_sigma_m", self.range_sigma_m)?;
+        rv.non_negative("range_sigma_per_mps", self.range_sigma_per_mps)?;
+        rv.non_negative("azimuth_sigma_deg", self.azimuth_sigma_deg)?;
+        rv.non_negative("doppler_sigma_mps", self.doppler_sigma_mps)?;
+        rv.non_negative("doppler_sigma_per_mps", self.doppler_sigma_per_mps)?;
+        rv.finite("low_snr_knee_db", self.low_snr_knee_db)?;
+        rv.non_negative("max_unambiguous_speed_mps", self.max_unambiguous_speed_mps)?;
+        rv.non_negative("pd_speed_knee_mps", self.pd_speed_knee_mps)?;
+        rv.positive("pd_speed_width_mps", self.pd_speed_width_mps)?;
+        rv.range("pd_high_speed_factor", self.pd_high_speed_factor, 0.0, 1.0)?;
+        rv.non_negative("points_per_10db", self.points_per_10db)?;
+        if self.max_points_per_target == 0 {
+            return Err(rv.fail("max_points_per_target", "must be >= 1"));
+        }
+        rv.range("false_alarms_per_frame", self.false_alarms_per_frame, 0.0, 1000.0)?;
+        rv.non_negative("track_timeout_s", self.track_timeout_s)?;
+        Ok(())
+    }
+}
+
+impl SignRcsConfig {
+    /// Checks every key of a sign-RCS section whose dotted path is `prefix`.
+    pub(crate) fn check(&self, prefix: &str) -> Result<(), SimError> {
+        let rc = V { prefix };
+        rc.finite("plate_peak_dbsm", self.plate_peak_dbsm)?;
+        rc.range("plate_edge_deg", self.plate_edge_deg, 0.0, 90.0)?;
+        rc.positive("plate_edge_width_deg", self.plate_edge_width_deg)?;
+        rc.non_negative("plate_depth_db", self.plate_depth_db)?;
+        rc.finite("retro_peak_dbsm", self.retro_peak_dbsm)?;
+        rc.positive("retro_3db_deg", self.retro_3db_deg)
+    }
+}
+
 fn cruise_speed(t: &TrackConfig) -> Result<f64, SimError> {
     let v = V { prefix: "vehicle.track" };
     match (t.cruise_speed_mph, t.cruise_speed_mps) {
@@ -1294,14 +1377,7 @@ impl ScenarioConfig {
             lv.positive("code_height_m", l.code_height_m)?;
             check_facing(&lv, "facing", l.facing)?;
         }
-        let rc = V { prefix: "signs.rcs" };
-        let rcs = &self.signs.rcs;
-        rc.finite("plate_peak_dbsm", rcs.plate_peak_dbsm)?;
-        rc.range("plate_edge_deg", rcs.plate_edge_deg, 0.0, 90.0)?;
-        rc.positive("plate_edge_width_deg", rcs.plate_edge_width_deg)?;
-        rc.non_negative("plate_depth_db", rcs.plate_depth_db)?;
-        rc.finite("retro_peak_dbsm", rcs.retro_peak_dbsm)?;
-        rc.positive("retro_3db_deg", rcs.retro_3db_deg)?;
+        self.signs.rcs.check("signs.rcs")?;
 
         // Vehicle.
         let vv = V { prefix: "vehicle" };
@@ -1377,64 +1453,10 @@ impl ScenarioConfig {
 
         // Sensors.
         if let Some(c) = &self.sensors.sign_camera {
-            let cv = V { prefix: "sensors.sign_camera" };
-            check_name(&cv, &c.name)?;
-            check_mount(&cv, &c.mount)?;
-            check_rate(&cv, "rate_hz", c.rate_hz)?;
-            check_timing(&cv, c.start_offset_s, c.latency_s, c.jitter_s, &c.dropouts)?;
-            if c.image_width_px < 2 {
-                return Err(cv.fail("image_width_px", "must be >= 2"));
-            }
-            if c.image_height_px < 2 {
-                return Err(cv.fail("image_height_px", "must be >= 2"));
-            }
-            cv.open_range("hfov_deg", c.hfov_deg, 0.0, 170.0)?;
-            cv.positive("max_range_m", c.max_range_m)?;
-            cv.non_negative("min_box_width_px", c.min_box_width_px)?;
-            cv.non_negative("edge_sigma_px", c.edge_sigma_px)?;
-            cv.range("detection_probability", c.detection_probability, 0.0, 1.0)?;
-            cv.range("misread_probability", c.misread_probability, 0.0, 1.0)?;
-            cv.range("unknown_id_probability", c.unknown_id_probability, 0.0, 1.0)?;
-            if c.misread_probability + c.unknown_id_probability > 1.0 {
-                return Err(cv.fail(
-                    "unknown_id_probability",
-                    "misread_probability + unknown_id_probability must be <= 1",
-                ));
-            }
+            c.check("sensors.sign_camera")?;
         }
         if let Some(rd) = &self.sensors.radar {
-            let rv = V { prefix: "sensors.radar" };
-            check_name(&rv, &rd.name)?;
-            check_mount(&rv, &rd.mount)?;
-            check_rate(&rv, "rate_hz", rd.rate_hz)?;
-            check_timing(&rv, rd.start_offset_s, rd.latency_s, rd.jitter_s, &rd.dropouts)?;
-            rv.open_range("hfov_deg", rd.hfov_deg, 0.0, 180.0)?;
-            rv.open_range("vfov_deg", rd.vfov_deg, 0.0, 180.0)?;
-            rv.non_negative("min_range_m", rd.min_range_m)?;
-            rv.positive("max_range_m", rd.max_range_m)?;
-            if rd.max_range_m <= rd.min_range_m {
-                return Err(rv.fail("max_range_m", "must be above `min_range_m`"));
-            }
-            rv.finite("snr_1m_0dbsm_db", rd.snr_1m_0dbsm_db)?;
-            rv.non_negative("edge_loss_db", rd.edge_loss_db)?;
-            rv.open_range("pfa", rd.pfa, 0.0, 1.0)?;
-            rv.non_negative("snr_sigma_db", rd.snr_sigma_db)?;
-            rv.non_negative("range_sigma_m", rd.range_sigma_m)?;
-            rv.non_negative("range_sigma_per_mps", rd.range_sigma_per_mps)?;
-            rv.non_negative("azimuth_sigma_deg", rd.azimuth_sigma_deg)?;
-            rv.non_negative("doppler_sigma_mps", rd.doppler_sigma_mps)?;
-            rv.non_negative("doppler_sigma_per_mps", rd.doppler_sigma_per_mps)?;
-            rv.finite("low_snr_knee_db", rd.low_snr_knee_db)?;
-            rv.non_negative("max_unambiguous_speed_mps", rd.max_unambiguous_speed_mps)?;
-            rv.non_negative("pd_speed_knee_mps", rd.pd_speed_knee_mps)?;
-            rv.positive("pd_speed_width_mps", rd.pd_speed_width_mps)?;
-            rv.range("pd_high_speed_factor", rd.pd_high_speed_factor, 0.0, 1.0)?;
-            rv.non_negative("points_per_10db", rd.points_per_10db)?;
-            if rd.max_points_per_target == 0 {
-                return Err(rv.fail("max_points_per_target", "must be >= 1"));
-            }
-            rv.range("false_alarms_per_frame", rd.false_alarms_per_frame, 0.0, 1000.0)?;
-            rv.non_negative("track_timeout_s", rd.track_timeout_s)?;
+            rd.check("sensors.radar")?;
         }
         if let Some(c) = &self.sensors.can {
             let cv = V { prefix: "sensors.can" };

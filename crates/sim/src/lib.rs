@@ -25,6 +25,9 @@
 //!   out at 30-40 mph, Doppler aliasing above the chirp's unambiguous speed);
 //! - latency / jitter (frames out of stamp order) and sensor dropouts.
 //!
+//! [`observe::observe_along`] runs the same sign-camera and radar models along a given
+//! trajectory (e.g. a real drive's reference pose).
+//!
 //! ```
 //! use infraloc_core::stream::FrameData;
 //! use infraloc_sim::{Scenario, simulate};
@@ -48,6 +51,7 @@
 
 pub mod config;
 mod error;
+pub mod observe;
 mod rng;
 mod road;
 mod scenario;

@@ -160,26 +160,15 @@ impl Simulation {
         // The log ends at the last truth sample, so every frame has truth around it.
         let n = (world.traj.end_time * cfg.truth_rate_hz + 1e-9).floor() as u64;
         let end = n as f64 / cfg.truth_rate_hz;
-        let seed = cfg.seed;
-        let mut gens = Vec::new();
-        let mut sensors = Vec::new();
-        if let Some(c) = &cfg.sensors.imu {
-            gens.push(Generator::Imu(imu::ImuGen::new(c, end, seed)));
-            sensors.push(SensorId::new(c.name.clone()));
-        }
-        if let Some(c) = &cfg.sensors.can {
-            gens.push(Generator::CanSpeed(can::CanSpeedGen::new(c, end, seed)));
-            gens.push(Generator::CanSteering(can::CanSteeringGen::new(c, end, seed)));
-            sensors.push(SensorId::new(c.name.clone()));
-        }
-        if let Some(c) = &cfg.sensors.sign_camera {
-            gens.push(Generator::Camera(camera::CameraGen::new(c, end, seed)));
-            sensors.push(SensorId::new(c.name.clone()));
-        }
-        if let Some(c) = &cfg.sensors.radar {
-            gens.push(Generator::Radar(Box::new(radar::RadarGen::new(c, end, seed))));
-            sensors.push(SensorId::new(c.name.clone()));
-        }
+        let s = &cfg.sensors;
+        let (gens, sensors) = generators(
+            s.imu.as_ref(),
+            s.can.as_ref(),
+            s.sign_camera.as_ref(),
+            s.radar.as_ref(),
+            end,
+            cfg.seed,
+        );
         let truth = (0..=n)
             .map(|k| {
                 let t = k as f64 / cfg.truth_rate_hz;
@@ -196,11 +185,22 @@ impl Simulation {
             .collect();
         let info = LogInfo {
             scenario: cfg.name.clone(),
-            seed,
+            seed: cfg.seed,
             start: Timestamp::ZERO,
             end: Timestamp::from_secs_f64(end),
             sensors,
         };
+        Simulation::from_world(world, gens, truth, info)
+    }
+
+    /// A simulation of `world` observed by `gens` (shared by [`Simulation::new`] and
+    /// [`crate::observe::observe_along`]).
+    pub(crate) fn from_world(
+        world: World,
+        gens: Vec<Generator>,
+        truth: Vec<TruthState>,
+        info: LogInfo,
+    ) -> Self {
         Simulation {
             world,
             gens,
@@ -266,6 +266,39 @@ impl Iterator for Simulation {
             }
         }
     }
+}
+
+/// The generators of the configured sensors (in the fixed order IMU, CAN, camera, radar, which
+/// is also the tie-break order of frames arriving together) and their sensor ids, for a run
+/// ending at `end` s.
+pub(crate) fn generators(
+    imu_cfg: Option<&crate::config::ImuConfig>,
+    can_cfg: Option<&crate::config::CanConfig>,
+    camera_cfg: Option<&crate::config::CameraConfig>,
+    radar_cfg: Option<&crate::config::RadarConfig>,
+    end: f64,
+    seed: u64,
+) -> (Vec<Generator>, Vec<SensorId>) {
+    let mut gens = Vec::new();
+    let mut sensors = Vec::new();
+    if let Some(c) = imu_cfg {
+        gens.push(Generator::Imu(imu::ImuGen::new(c, end, seed)));
+        sensors.push(SensorId::new(c.name.clone()));
+    }
+    if let Some(c) = can_cfg {
+        gens.push(Generator::CanSpeed(can::CanSpeedGen::new(c, end, seed)));
+        gens.push(Generator::CanSteering(can::CanSteeringGen::new(c, end, seed)));
+        sensors.push(SensorId::new(c.name.clone()));
+    }
+    if let Some(c) = camera_cfg {
+        gens.push(Generator::Camera(camera::CameraGen::new(c, end, seed)));
+        sensors.push(SensorId::new(c.name.clone()));
+    }
+    if let Some(c) = radar_cfg {
+        gens.push(Generator::Radar(Box::new(radar::RadarGen::new(c, end, seed))));
+        sensors.push(SensorId::new(c.name.clone()));
+    }
+    (gens, sensors)
 }
 
 /// Runs a scenario to the end: every frame in arrival order, the truth, the sign map.

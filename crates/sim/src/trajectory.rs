@@ -261,6 +261,63 @@ impl Trajectory {
         out
     }
 
+    /// A trajectory that replays sampled states (e.g. a real drive's reference pose), resampled
+    /// at the internal 500 Hz by linear interpolation (yaw through its wrapped difference). Each
+    /// sample is `(t s from the first sample, x m, y m, yaw rad, speed m/s, yaw rate rad/s)`,
+    /// with `yaw` the body yaw (as the simulator's own truth has it); the road-wheel angle is
+    /// the one the kinematic bicycle needs for the yaw rate (`sin(beta) = r lr / v`). Samples
+    /// must be in strictly increasing time order, starting at t = 0 (the caller checks).
+    pub(crate) fn replay(samples: &[[f64; 6]], lf: f64, lr: f64) -> Self {
+        let k = lr / (lf + lr);
+        let end_time = samples.last().map_or(0.0, |s| s[0]);
+        let n = (end_time / DT + 1e-9).floor() as usize + 1;
+        let mut out = Trajectory {
+            x: Vec::with_capacity(n),
+            y: Vec::with_capacity(n),
+            psi: Vec::with_capacity(n),
+            v: Vec::with_capacity(n),
+            delta: Vec::with_capacity(n),
+            a: Vec::with_capacity(n),
+            ddelta: Vec::with_capacity(n),
+            lf,
+            lr,
+            end_time: (n - 1) as f64 * DT,
+        };
+        // Unwrapped yaw of the samples.
+        let mut yaw = Vec::with_capacity(samples.len());
+        for (i, s) in samples.iter().enumerate() {
+            yaw.push(if i == 0 {
+                s[3]
+            } else {
+                yaw[i - 1] + infraloc_core::angle::wrap_angle(s[3] - samples[i - 1][3])
+            });
+        }
+        let mut j = 0;
+        for step in 0..n {
+            let t = step as f64 * DT;
+            while j + 2 < samples.len() && samples[j + 1][0] <= t {
+                j += 1;
+            }
+            let (a, b) = (&samples[j], &samples[(j + 1).min(samples.len() - 1)]);
+            let f = if b[0] > a[0] { ((t - a[0]) / (b[0] - a[0])).clamp(0.0, 1.0) } else { 0.0 };
+            let lerp = |p: f64, q: f64| p + f * (q - p);
+            let v = lerp(a[4], b[4]).max(0.0);
+            let r = lerp(a[5], b[5]);
+            let beta = if v > 0.1 { (r * lr / v).clamp(-0.9, 0.9).asin() } else { 0.0 };
+            out.x.push(lerp(a[1], b[1]));
+            out.y.push(lerp(a[2], b[2]));
+            out.psi.push(lerp(yaw[j], yaw[(j + 1).min(samples.len() - 1)]));
+            out.v.push(v);
+            out.delta.push((beta.tan() / k).atan());
+        }
+        for i in 0..n {
+            let next = (i + 1).min(n - 1);
+            out.a.push((out.v[next] - out.v[i]) / DT);
+            out.ddelta.push((out.delta[next] - out.delta[i]) / DT);
+        }
+        out
+    }
+
     /// The state at time `t` (clamped to the trajectory), interpolated between 500 Hz samples.
     pub(crate) fn sample(&self, t: f64) -> VehicleState {
         let n = self.x.len();

@@ -197,6 +197,36 @@ impl World {
         }
     }
 
+    /// A world that replays a given trajectory past given signs (exact: the map is the truth),
+    /// with no clutter and no other traffic; the road is a placeholder (only traffic uses it).
+    pub(crate) fn replay(
+        origin: Geodetic,
+        traj: Trajectory,
+        signs: Vec<SignTruth>,
+        map: Vec<SignLandmark>,
+        rcs: SignRcsConfig,
+        cg_height: f64,
+    ) -> World {
+        let road = Road::new(&crate::config::RoadConfig {
+            lanes: 1,
+            lane_width_m: 3.66,
+            start_heading_deg: 90.0,
+            segments: Vec::new(),
+        });
+        World {
+            origin,
+            road,
+            traj,
+            signs,
+            map,
+            clutter: Vec::new(),
+            cars: Vec::new(),
+            rcs,
+            cg_height,
+            steering_ratio: 1.0,
+        }
+    }
+
     /// A car's position (ENU, horizontal), velocity and heading at time `t`.
     pub(crate) fn car_state(&self, car: &Car, t: f64) -> ([f64; 2], [f64; 2], f64) {
         let s = car.s0 + car.speed * t;
