@@ -2,5 +2,6 @@
 //! tests, examples and benchmarks call exactly what the command line runs.
 
 pub mod bench;
+pub mod comma;
 pub mod crosscheck;
 pub mod demo;

@@ -1,0 +1,362 @@
+//! The `passive-comma2k19` experiment: "a real drive, GPS-denied".
+//!
+//! 60 s of a real Toyota RAV4 on I-280 (comma2k19, `tests/data/comma2k19/`): the car's own CAN
+//! speed and steering and its IMU are real; virtual coded signs stand every 42 m along the real
+//! route, 4 m to the right, and the sign camera and radar that see them are synthesised from the
+//! fused reference pose with the simulator's sensor models
+//! ([`infraloc_sim::observe::observe_along`], configured by `config/comma2k19-sensors.toml`).
+//! The passive localizer ([`Localizer`], configured by `config/comma2k19.toml`) starts from the
+//! first reference pose perturbed by seeded noise (2 m, 2 degrees: the last GNSS fix before the
+//! outage) and never sees the reference or the GNSS afterwards. Its estimates are compared with
+//! the reference pose, beside dead reckoning (the same localizer with the sign camera and radar
+//! removed from its configuration) and beside the car's own u-blox fixes.
+//!
+//! ```no_run
+//! use infraloc::comma::run_comma2k19;
+//! use infraloc_core::passive::Method;
+//! let dir = std::path::Path::new("tests/data/comma2k19");
+//! let r = run_comma2k19(dir, Method::Infraloc, 1)?;
+//! println!("{:.3} m with signs, {:.1} m dead reckoning, {:.2} m u-blox",
+//!     r.with_signs.rmse_m, r.dead_reckoning.rmse_m, r.ublox.rmse_m);
+//! # Ok::<(), anyhow::Error>(())
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use infraloc_core::angle::wrap_angle;
+use infraloc_core::geo::LocalTangentPlane;
+use infraloc_core::metrics::{ErrorAccumulator, interpolate_truth};
+use infraloc_core::passive::config::YawSource;
+use infraloc_core::passive::{
+    Localizer, LocalizerConfig, LocalizerStats, Method, PoseEstimate, SignMap,
+};
+use infraloc_core::stream::{FrameData, SensorFrame, SignLandmark, TruthState};
+use infraloc_io::comma2k19::{Comma2k19Segment, load_segment};
+use infraloc_sim::observe::{ObserveConfig, observe_along};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+/// The estimator configuration of the experiment (TOML, parsed into [`LocalizerConfig`]).
+pub const ESTIMATOR_CONFIG: &str = include_str!("../config/comma2k19.toml");
+/// The virtual signs and synthetic sensor models of the experiment (TOML).
+pub const SENSORS_CONFIG: &str = include_str!("../config/comma2k19-sensors.toml");
+/// The segment shipped in `tests/data/comma2k19/`.
+pub const SEGMENT: &str = "b0c9d2329ad1606b_2018-08-02--08-34-47_seg40";
+
+/// Seed-stream tags (so the prior and the synthetic sensors draw independent noise).
+const PRIOR_STREAM: u64 = 0x7072_696f_72;
+const SURVEY_STREAM: u64 = 0x7375_7276_6579;
+
+/// Placement of the virtual signs along the reference route (`[signs]` of the sensors file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VirtualSigns {
+    /// Path length from the start of the drive to the first sign, m.
+    pub first_m: f64,
+    /// Path length between signs, m.
+    pub spacing_m: f64,
+    /// Lateral offset to the right of the reference path, m.
+    pub offset_right_m: f64,
+    /// Height of the code centre above the road, m.
+    pub center_height_m: f64,
+    /// Code width, m.
+    pub code_width_m: f64,
+    /// Code height, m.
+    pub code_height_m: f64,
+    /// Whether the signs carry a trihedral radar retro-reflector.
+    pub retroreflector: bool,
+    /// Lower-case hex id prefix; sign k (from 0) is `format!("{prefix}{:04x}", k + 1)`.
+    pub id_prefix: String,
+    /// 1-sigma horizontal error of the surveyed positions in the estimator's map, m.
+    pub survey_sigma_m: f64,
+}
+
+/// The sensors file: virtual signs and the synthetic sensor models.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorsFile {
+    /// Where the virtual signs stand.
+    pub signs: VirtualSigns,
+    /// The sign camera and radar models (the simulator's).
+    pub observe: ObserveConfig,
+}
+
+/// Errors of one estimate stream against the reference pose.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct RunErrors {
+    /// Estimates compared (10 Hz over the drive).
+    pub samples: usize,
+    /// Horizontal RMSE, m (`sqrt(long^2 + lat^2)`).
+    pub rmse_m: f64,
+    /// Longitudinal RMSE (along the reference heading), m.
+    pub rmse_long_m: f64,
+    /// Lateral RMSE, m.
+    pub rmse_lat_m: f64,
+    /// Largest horizontal error, m.
+    pub max_m: f64,
+    /// Horizontal error of the last estimate, m.
+    pub final_m: f64,
+    /// Mean position NEES (2 dof; a consistent filter gives about 2).
+    pub nees_mean: f64,
+}
+
+/// The car's own u-blox fixes against the reference pose.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct UbloxErrors {
+    /// Fixes compared.
+    pub fixes: usize,
+    /// RMS horizontal error, m, each fix compared with the reference at its log time.
+    pub rmse_m: f64,
+    /// Largest horizontal error, m.
+    pub max_m: f64,
+}
+
+/// What the experiment measured (serialisable).
+#[derive(Debug, Clone, Serialize)]
+pub struct CommaResult {
+    /// The localization method.
+    pub method: Method,
+    /// The seed (prior perturbation, survey error and synthetic sensor noise).
+    pub seed: u64,
+    /// Heading source of the estimator.
+    pub yaw_source: YawSource,
+    /// Length of the drive, s.
+    pub duration_s: f64,
+    /// Path length of the drive, m.
+    pub distance_m: f64,
+    /// Virtual signs along the route.
+    pub signs: usize,
+    /// Horizontal error of the prior, m.
+    pub prior_error_m: f64,
+    /// Yaw error of the prior, degrees.
+    pub prior_yaw_error_deg: f64,
+    /// The localizer with the sign camera and radar (GPS-denied).
+    pub with_signs: RunErrors,
+    /// The same localizer without the sign camera and radar: CAN + IMU dead reckoning.
+    pub dead_reckoning: RunErrors,
+    /// The car's u-blox GNSS.
+    pub ublox: UbloxErrors,
+    /// The localizer's counters on the run with signs.
+    pub stats: LocalizerStats,
+}
+
+/// The estimator configuration embedded in the binary ([`ESTIMATOR_CONFIG`]), validated.
+pub fn comma2k19_config() -> Result<LocalizerConfig> {
+    let cfg: LocalizerConfig = toml::from_str(ESTIMATOR_CONFIG).context("config/comma2k19.toml")?;
+    cfg.validate().context("config/comma2k19.toml")?;
+    Ok(cfg)
+}
+
+/// The virtual signs and synthetic sensor models embedded in the binary ([`SENSORS_CONFIG`]).
+pub fn comma2k19_sensors() -> Result<SensorsFile> {
+    let f: SensorsFile = toml::from_str(SENSORS_CONFIG).context("config/comma2k19-sensors.toml")?;
+    f.observe.validate().context("config/comma2k19-sensors.toml [observe]")?;
+    Ok(f)
+}
+
+/// The segment folder: `dir` itself when it holds `global_pose/`, else `dir/`[`SEGMENT`].
+pub fn segment_dir(dir: &Path) -> PathBuf {
+    if dir.join("global_pose").is_dir() { dir.to_path_buf() } else { dir.join(SEGMENT) }
+}
+
+/// Signs every `spacing_m` of path length along `reference`, `offset_right_m` to its right,
+/// facing the oncoming car (against the direction of travel there). Returns the true signs.
+pub fn place_signs(reference: &[TruthState], p: &VirtualSigns) -> Vec<SignLandmark> {
+    let mut out = Vec::new();
+    if reference.len() < 2 || !(p.spacing_m > 0.0) {
+        return out;
+    }
+    let mut next = p.first_m;
+    let mut s0 = 0.0;
+    for w in reference.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        let len = (b.x_m - a.x_m).hypot(b.y_m - a.y_m);
+        while len > 0.0 && next <= s0 + len {
+            let f = (next - s0) / len;
+            let x = a.x_m + f * (b.x_m - a.x_m);
+            let y = a.y_m + f * (b.y_m - a.y_m);
+            let yaw = (b.y_m - a.y_m).atan2(b.x_m - a.x_m);
+            let (s, c) = yaw.sin_cos();
+            let k = out.len();
+            out.push(SignLandmark {
+                id: format!("{}{:04x}", p.id_prefix, k + 1),
+                position_enu_m: [
+                    x + p.offset_right_m * s,
+                    y - p.offset_right_m * c,
+                    p.center_height_m,
+                ],
+                code_width_m: p.code_width_m,
+                code_height_m: p.code_height_m,
+                normal_yaw_rad: Some(wrap_angle(yaw + std::f64::consts::PI)),
+                retroreflector: p.retroreflector,
+            });
+            next += p.spacing_m;
+        }
+        s0 += len;
+    }
+    out
+}
+
+/// Path length of a trajectory, m.
+fn path_length(reference: &[TruthState]) -> f64 {
+    reference.windows(2).map(|w| (w[1].x_m - w[0].x_m).hypot(w[1].y_m - w[0].y_m)).sum()
+}
+
+/// Errors of `estimates` against `reference` (interpolated at each estimate's stamp).
+pub fn evaluate(estimates: &[PoseEstimate], reference: &[TruthState]) -> RunErrors {
+    let mut acc = ErrorAccumulator::default();
+    let (mut max, mut last) = (0.0f64, f64::NAN);
+    for e in estimates {
+        let Some(t) = interpolate_truth(reference, e.stamp) else { continue };
+        let (x, y) = (e.state.mean[0], e.state.mean[1]);
+        let cov = e.state.cov.fixed_view::<2, 2>(0, 0).into_owned();
+        acc.add(x, y, &cov, &t);
+        let err = (x - t.x_m).hypot(y - t.y_m);
+        max = max.max(err);
+        last = err;
+    }
+    let s = acc.stats();
+    RunErrors {
+        samples: s.samples,
+        rmse_m: s.rmse_long_m.hypot(s.rmse_lat_m),
+        rmse_long_m: s.rmse_long_m,
+        rmse_lat_m: s.rmse_lat_m,
+        max_m: max,
+        final_m: last,
+        nees_mean: s.nees_mean,
+    }
+}
+
+/// The u-blox fixes against the reference, each at its log time.
+pub fn ublox_errors(seg: &Comma2k19Segment) -> UbloxErrors {
+    let ltp = seg.tangent_plane();
+    let (mut se, mut n, mut max) = (0.0, 0usize, 0.0f64);
+    for f in &seg.gnss {
+        let FrameData::Gnss(fix) = &f.data else { continue };
+        let Some(t) = interpolate_truth(&seg.reference, f.stamp) else { continue };
+        let p = ltp.enu_from_geodetic(&fix.position);
+        let e = (p.x() - t.x_m).hypot(p.y() - t.y_m);
+        se += e * e;
+        n += 1;
+        max = max.max(e);
+    }
+    UbloxErrors {
+        fixes: n,
+        rmse_m: if n > 0 { (se / n as f64).sqrt() } else { f64::NAN },
+        max_m: max,
+    }
+}
+
+/// Sets the prior of `cfg` to the first reference pose perturbed by seeded noise with the
+/// configured sigmas (the last GNSS fix before the outage), the speed from the first CAN speed
+/// frame. Returns the horizontal and yaw (degrees) errors of the prior.
+fn set_prior(
+    cfg: &mut LocalizerConfig,
+    seg: &Comma2k19Segment,
+    ltp: &LocalTangentPlane,
+    seed: u64,
+) -> Result<(f64, f64)> {
+    let r0 = seg.reference.first().context("empty reference")?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ PRIOR_STREAM);
+    let unit = Normal::new(0.0, 1.0)?;
+    let (ex, ey) = (
+        cfg.prior.sigma_pos_m * unit.sample(&mut rng),
+        cfg.prior.sigma_pos_m * unit.sample(&mut rng),
+    );
+    let eyaw = cfg.prior.sigma_yaw_deg.to_radians() * unit.sample(&mut rng);
+    let p =
+        ltp.geodetic_from_enu(&infraloc_core::frames::Point3::new(r0.x_m + ex, r0.y_m + ey, 0.0));
+    cfg.prior.lat_deg = p.lat_deg();
+    cfg.prior.lon_deg = p.lon_deg();
+    cfg.prior.yaw_deg = wrap_angle(r0.yaw_rad + eyaw).to_degrees();
+    cfg.prior.speed_mps = seg
+        .can
+        .iter()
+        .find_map(|f| match f.data {
+            FrameData::WheelSpeed(w) if w.speed_mps.is_finite() => Some(w.speed_mps),
+            _ => None,
+        })
+        .unwrap_or(0.0);
+    Ok((ex.hypot(ey), eyaw.to_degrees()))
+}
+
+/// The estimator's sign map: the true signs with the survey error of `p`.
+fn surveyed_map(signs: &[SignLandmark], p: &VirtualSigns, seed: u64) -> Result<SignMap> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ SURVEY_STREAM);
+    let n = Normal::new(0.0, p.survey_sigma_m.max(0.0))?;
+    let surveyed = signs
+        .iter()
+        .map(|s| {
+            let mut m = s.clone();
+            m.position_enu_m[0] += n.sample(&mut rng);
+            m.position_enu_m[1] += n.sample(&mut rng);
+            m
+        })
+        .collect();
+    SignMap::new(surveyed).map_err(|id| anyhow::anyhow!("duplicate sign id {id}"))
+}
+
+/// Runs the experiment with the embedded configurations: the localizer (`method`) on real CAN +
+/// IMU and synthetic sign camera + radar, dead reckoning, and the u-blox comparison. `data_dir`
+/// is the segment folder or the folder holding it (`tests/data/comma2k19`).
+pub fn run_comma2k19(data_dir: &Path, method: Method, seed: u64) -> Result<CommaResult> {
+    run_comma2k19_with(data_dir, method, seed, comma2k19_config()?)
+}
+
+/// [`run_comma2k19`] with another estimator configuration (its prior's position, yaw and speed
+/// are replaced; its sigmas are used).
+pub fn run_comma2k19_with(
+    data_dir: &Path,
+    method: Method,
+    seed: u64,
+    mut cfg: LocalizerConfig,
+) -> Result<CommaResult> {
+    let sensors = comma2k19_sensors()?;
+    let seg = load_segment(segment_dir(data_dir))?;
+    let ltp = seg.tangent_plane();
+    let (prior_error_m, prior_yaw_error_deg) = set_prior(&mut cfg, &seg, &ltp, seed)?;
+    let signs = place_signs(&seg.reference, &sensors.signs);
+    if signs.is_empty() {
+        bail!("the drive is shorter than the first sign");
+    }
+    let map = surveyed_map(&signs, &sensors.signs, seed)?;
+
+    // The frame stream: real CAN + IMU, synthetic camera + radar (from the reference pose),
+    // merged in time order (ties: real frames first).
+    let synthetic = observe_along(&seg.reference, &signs, &sensors.observe, seed)?;
+    let mut frames: Vec<SensorFrame> = seg.sensor_frames();
+    frames.extend(synthetic);
+    frames.sort_by_key(|f| f.stamp);
+
+    let mut loc = Localizer::new(cfg.clone(), map.clone(), &ltp, method)?;
+    let est = loc.run(frames.iter().cloned());
+    let stats = loc.stats().clone();
+    let with_signs = evaluate(&est, &seg.reference);
+
+    let mut dr_cfg = cfg.clone();
+    dr_cfg.sign_camera = None;
+    dr_cfg.radar = None;
+    let mut dr = Localizer::new(dr_cfg, map, &ltp, method)?;
+    let dr_est = dr.run(seg.sensor_frames());
+    let dead_reckoning = evaluate(&dr_est, &seg.reference);
+
+    let first = seg.reference.first().map(|r| r.stamp).unwrap_or_default();
+    let last = seg.reference.last().map(|r| r.stamp).unwrap_or_default();
+    Ok(CommaResult {
+        method,
+        seed,
+        yaw_source: cfg.filter.yaw_source,
+        duration_s: last.secs_since(first),
+        distance_m: path_length(&seg.reference),
+        signs: signs.len(),
+        prior_error_m,
+        prior_yaw_error_deg,
+        with_signs,
+        dead_reckoning,
+        ublox: ublox_errors(&seg),
+        stats,
+    })
+}
