@@ -47,7 +47,7 @@ pub const SENSORS_CONFIG: &str = include_str!("../config/comma2k19-sensors.toml"
 pub const SEGMENT: &str = "b0c9d2329ad1606b_2018-08-02--08-34-47_seg40";
 
 /// Seed-stream tags (so the prior and the synthetic sensors draw independent noise).
-const PRIOR_STREAM: u64 = 0x7072_696f_72;
+const PRIOR_STREAM: u64 = 0x0070_7269_6f72;
 const SURVEY_STREAM: u64 = 0x7375_7276_6579;
 
 /// Placement of the virtual signs along the reference route (`[signs]` of the sensors file).
@@ -166,7 +166,7 @@ pub fn segment_dir(dir: &Path) -> PathBuf {
 /// facing the oncoming car (against the direction of travel there). Returns the true signs.
 pub fn place_signs(reference: &[TruthState], p: &VirtualSigns) -> Vec<SignLandmark> {
     let mut out = Vec::new();
-    if reference.len() < 2 || !(p.spacing_m > 0.0) {
+    if reference.len() < 2 || p.spacing_m.is_nan() || p.spacing_m <= 0.0 {
         return out;
     }
     let mut next = p.first_m;
