@@ -11,13 +11,14 @@
 //! the reference pose, beside dead reckoning (the same localizer with the sign camera and radar
 //! removed from its configuration) and beside the car's own u-blox fixes.
 //!
-//! ```no_run
+//! ```
 //! use infraloc::comma::run_comma2k19;
 //! use infraloc_core::passive::Method;
-//! let dir = std::path::Path::new("tests/data/comma2k19");
-//! let r = run_comma2k19(dir, Method::Infraloc, 1)?;
+//! let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/data/comma2k19");
+//! let r = run_comma2k19(std::path::Path::new(dir), Method::Infraloc, 1)?;
 //! println!("{:.3} m with signs, {:.1} m dead reckoning, {:.2} m u-blox",
 //!     r.with_signs.rmse_m, r.dead_reckoning.rmse_m, r.ublox.rmse_m);
+//! assert!(r.with_signs.rmse_m < r.ublox.rmse_m && r.ublox.rmse_m < r.dead_reckoning.rmse_m);
 //! # Ok::<(), anyhow::Error>(())
 //! ```
 

@@ -41,10 +41,19 @@
 //! Non-finite values in the time arrays or the reference pose are errors; non-finite sensor
 //! values are passed through (the estimators count and drop them).
 //!
-//! ```no_run
+//! ```
 //! use infraloc_io::comma2k19::load_segment;
-//! let seg = load_segment("tests/data/comma2k19/b0c9d2329ad1606b_2018-08-02--08-34-47_seg40")?;
-//! println!("{} reference states, {} sensor frames", seg.reference.len(), seg.sensor_frames().len());
+//! let dir = concat!(
+//!     env!("CARGO_MANIFEST_DIR"),
+//!     "/../../tests/data/comma2k19/b0c9d2329ad1606b_2018-08-02--08-34-47_seg40"
+//! );
+//! let seg = load_segment(dir)?;
+//! assert_eq!(seg.reference.len(), 1200); // 60 s at 20 Hz
+//! assert_eq!(seg.sensor_frames().len(), 2 * 4974 + 6256); // CAN speed + steering, IMU
+//! assert_eq!(seg.gnss.len(), 579);
+//! // A missing folder is an error naming the file it looked for.
+//! let err = load_segment("/nonexistent").unwrap_err();
+//! assert!(err.to_string().contains("frame_times"));
 //! # Ok::<(), infraloc_io::IoError>(())
 //! ```
 
