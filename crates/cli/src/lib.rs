@@ -3,5 +3,7 @@
 
 pub mod bench;
 pub mod comma;
+pub mod commands;
 pub mod crosscheck;
 pub mod demo;
+pub mod passive;
