@@ -24,8 +24,13 @@ fn real_drive_gps_denied_meets_the_target() {
     assert_eq!(r.signs, 24);
     assert!((r.distance_m - 1011.0).abs() < 3.0, "{}", r.distance_m);
     assert_eq!(w.samples, 600); // 10 Hz over 60 s
-    // The target: 0.3 m horizontal RMS over the whole drive, prior transient included.
+    // The target: 0.3 m horizontal RMS over the whole drive, the acquisition from the
+    // 2 m / 2 degree prior included (0.140 m measured with seed 1; 0.168 m mean over seeds 1-20).
     assert!(w.rmse_m <= 0.3, "horizontal RMSE {:.3} m", w.rmse_m);
+    // Once the first sign is passed (3.9 s in): 0.061 m measured.
+    let a = r.with_signs_after_first_sign;
+    assert!((r.first_sign_passed_s - 3.9).abs() < 0.2, "{}", r.first_sign_passed_s);
+    assert!(a.rmse_m <= 0.1, "after the first sign: {:.3} m", a.rmse_m);
     assert!(w.rmse_long_m.hypot(w.rmse_lat_m) - w.rmse_m < 1e-12);
     // The signs are what makes it work: dead reckoning from the same prior drifts by metres.
     assert!(dr.rmse_m > 10.0 * w.rmse_m, "dead reckoning {:.2} m", dr.rmse_m);
