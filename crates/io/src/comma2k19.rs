@@ -35,8 +35,10 @@
 //!   y left, z up, so y and z are negated (for gyro and accelerometer). `gyro` is comma's
 //!   calibrated rate (`gyro_bias` already removed).
 //! - **GNSS**: `value` rows are [lat deg, lon deg, speed m/s, UTC ms, altitude m, bearing deg];
-//!   the fix is stamped with its log time `t`. The processed log carries no accuracy figure;
-//!   [`UBLOX_HORIZONTAL_SIGMA_M`] is used.
+//!   the fix is stamped with its log time `t` (on the shipped segment the fixes are logged
+//!   about 0.1 s after the epoch they describe). Rows without a valid position are skipped
+//!   (counted in [`Comma2k19Segment::gnss_invalid`]). The processed log carries no accuracy
+//!   figure; [`UBLOX_HORIZONTAL_SIGMA_M`] is used.
 //!
 //! Non-finite values in the time arrays or the reference pose are errors; non-finite sensor
 //! values are passed through (the estimators count and drop them).
@@ -108,6 +110,9 @@ pub struct Comma2k19Segment {
     pub imu: Vec<SensorFrame>,
     /// The car's own u-blox fixes, in time order (kept apart: estimators run GPS-denied).
     pub gnss: Vec<SensorFrame>,
+    /// u-blox rows skipped for want of a valid position (non-finite or out-of-range latitude,
+    /// longitude or altitude).
+    pub gnss_invalid: usize,
     /// The gyro bias comma's calibration removed from `gyro`, ISO 8855 body axes, rad/s (its
     /// mean over the segment).
     pub gyro_bias_radps: [f64; 3],
@@ -386,9 +391,13 @@ pub fn load_segment(dir: impl AsRef<Path>) -> Result<Comma2k19Segment, IoError> 
     check_clock(&gnss_dir.join("t"), &tn, &pose_t, span)?;
     let gnss_id = SensorId::new(GNSS_SENSOR);
     let mut gnss = Vec::with_capacity(fixes.len());
-    for (i, (&t, r)) in tn.iter().zip(&fixes).enumerate() {
-        let position = Geodetic::from_degrees(r[0], r[1], r[4])
-            .map_err(|e| bad(&gnss_dir.join("value"), format!("row [{i}]: {e}")))?;
+    let mut gnss_invalid = 0;
+    for (&t, r) in tn.iter().zip(&fixes) {
+        // A row without a valid position (no fix: NaN or out-of-range coordinates) is skipped.
+        let Ok(position) = Geodetic::from_degrees(r[0], r[1], r[4]) else {
+            gnss_invalid += 1;
+            continue;
+        };
         gnss.push(SensorFrame {
             stamp: Timestamp::from_secs_f64(t),
             sensor: gnss_id.clone(),
@@ -407,6 +416,7 @@ pub fn load_segment(dir: impl AsRef<Path>) -> Result<Comma2k19Segment, IoError> 
         can,
         imu,
         gnss,
+        gnss_invalid,
         gyro_bias_radps,
     })
 }

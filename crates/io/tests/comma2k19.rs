@@ -60,6 +60,7 @@ fn shapes_origin_and_clock() {
     assert_eq!(s.can.len(), 2 * 4974);
     assert_eq!(s.imu.len(), 6256);
     assert_eq!(s.gnss.len(), 579);
+    assert_eq!(s.gnss_invalid, 0);
     assert!(
         (s.origin.lat_deg() - 37.721).abs() < 1e-3 && (s.origin.lon_deg() + 122.4723).abs() < 1e-3
     );
