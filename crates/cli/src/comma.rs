@@ -17,7 +17,7 @@
 //! |---|---|---|
 //! | infraloc method, whole drive | 0.140 m (long 0.057, lat 0.128) | 0.168 m (0.326) |
 //! | infraloc method, after the first sign (3.9 s) | 0.061 m | 0.058 m (0.068) |
-//! | thesis method, whole drive | 2.74 m | 2.13 m (10.5) |
+//! | thesis method, whole drive | 0.564 m (long 0.431, lat 0.363) | 0.611 m (0.808) |
 //! | dead reckoning (CAN + gyro) | 29.0 m | 20.8 m |
 //! | the car's u-blox GNSS | 1.474 m | (no seed) |
 //!

@@ -54,6 +54,7 @@ fn the_thesis_method_runs_on_the_same_stream_and_is_worse() {
     assert!(t.with_signs.rmse_m.is_finite());
     // The same dead reckoning and GNSS (they do not depend on the method).
     assert!((1.3..=1.7).contains(&t.ublox.rmse_m));
+    // 0.564 m measured (seeds 1-20: 0.42 to 0.81 m); the infraloc method gets 0.140 m.
     assert!(t.with_signs.rmse_m > 0.3);
 }
 
