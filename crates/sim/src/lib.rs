@@ -29,6 +29,9 @@
 //! with the simulator's own noise model and detection probabilities: the ingredients of a
 //! posterior Cramer-Rao bound ([`bound`]).
 //!
+//! [`observe::observe_along`] runs the same sign-camera and radar models along a given
+//! trajectory (e.g. a real drive's reference pose).
+//!
 //! ```
 //! use infraloc_core::stream::FrameData;
 //! use infraloc_sim::{Scenario, simulate};
@@ -53,6 +56,7 @@
 pub mod bound;
 pub mod config;
 mod error;
+pub mod observe;
 mod rng;
 mod road;
 mod scenario;
