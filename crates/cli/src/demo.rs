@@ -158,13 +158,90 @@ fn print_table(rows: &[PassiveRow]) {
     println!("and lateral along the true heading. A consistent filter has mean NEES near 2.");
 }
 
+/// The comma2k19 segment shipped in the repository (`tests/data/comma2k19/`, MIT licence).
+pub const COMMA2K19_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/data/comma2k19");
+
+/// The real drive (`passive-comma2k19`): real CAN + IMU of a Toyota RAV4 on I-280, virtual signs
+/// every 42 m with synthetic camera and radar observations, both methods over `seeds` seeds, as
+/// demo rows (RMSE over the whole drive, the acquisition from the prior included), plus the
+/// medians of dead reckoning and the car's own u-blox GPS. `None` when the data is not there
+/// (an installed binary away from the repository).
+pub fn comma_rows(seeds: u64) -> Result<Option<(Vec<PassiveRow>, f64, f64)>> {
+    let dir = std::path::Path::new(COMMA2K19_DIR);
+    if !dir.exists() {
+        return Ok(None);
+    }
+    let mut rows = Vec::new();
+    let (mut dr, mut ublox) = (Vec::new(), Vec::new());
+    for m in [Method::Thesis, Method::Infraloc] {
+        let mut rs = Vec::new();
+        for seed in 1..=seeds {
+            rs.push(crate::comma::run_comma2k19(dir, m, seed)?);
+        }
+        let col = |f: &dyn Fn(&crate::comma::CommaResult) -> f64| {
+            median(&mut rs.iter().map(f).collect::<Vec<_>>())
+        };
+        if m == Method::Infraloc {
+            dr = rs.iter().map(|r| r.dead_reckoning.rmse_m).collect();
+            ublox = rs.iter().map(|r| r.ublox.rmse_m).collect();
+        }
+        let mph = rs.first().map_or(0.0, |r| r.distance_m / r.duration_s / 0.44704);
+        rows.push(PassiveRow {
+            scenario: "passive-comma2k19".into(),
+            speed_mph: mph,
+            method: m.name().into(),
+            rmse_long_m: col(&|r| r.with_signs.rmse_long_m),
+            rmse_lat_m: col(&|r| r.with_signs.rmse_lat_m),
+            max_long_m: f64::NAN,
+            max_lat_m: f64::NAN,
+            nees_mean: rs.iter().map(|r| r.with_signs.nees_mean).sum::<f64>() / seeds.max(1) as f64,
+            nees_band: (f64::NAN, f64::NAN),
+            crlb_ratio: None,
+            thesis_rmse_long_m: f64::NAN,
+            thesis_rmse_lat_m: f64::NAN,
+            seeds,
+        });
+    }
+    Ok(Some((rows, median(&mut dr), median(&mut ublox))))
+}
+
 /// Runs the demo and prints the table (or one JSON object with `json`).
 pub fn run(json: bool) -> Result<()> {
-    let rows = passive_rows(SEEDS, !json)?;
+    let mut rows = passive_rows(SEEDS, !json)?;
+    let comma = comma_rows(SEEDS)?;
     if json {
-        println!("{}", serde_json::json!({ "passive": rows }));
+        let mut extra = serde_json::Map::new();
+        if let Some((c, dr, ublox)) = &comma {
+            rows.extend(c.iter().cloned());
+            extra.insert("comma2k19_dead_reckoning_rmse_m".into(), serde_json::json!(dr));
+            extra.insert("comma2k19_ublox_rmse_m".into(), serde_json::json!(ublox));
+        }
+        let mut obj = serde_json::Map::new();
+        obj.insert("passive".into(), serde_json::to_value(&rows)?);
+        obj.extend(extra);
+        println!("{}", serde_json::Value::Object(obj));
     } else {
         print_table(&rows);
+        if let Some((c, dr, ublox)) = comma {
+            println!();
+            println!(
+                "A real drive, GPS-denied (passive-comma2k19): Toyota RAV4 on I-280, 60 s, 1 km, real CAN + IMU,"
+            );
+            println!(
+                "virtual signs every 42 m with synthetic camera/radar; horizontal RMSE over the whole drive (m), median of {SEEDS} seeds"
+            );
+            for r in &c {
+                println!(
+                    "  {:<28} {:.3}  (long {:.3}, lat {:.3})",
+                    format!("{} method", r.method),
+                    r.rmse_long_m.hypot(r.rmse_lat_m),
+                    r.rmse_long_m,
+                    r.rmse_lat_m
+                );
+            }
+            println!("  {:<28} {:.3}", "dead reckoning (CAN + IMU)", dr);
+            println!("  {:<28} {:.3}", "the car's u-blox GPS", ublox);
+        }
     }
     Ok(())
 }
