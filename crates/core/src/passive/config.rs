@@ -63,13 +63,17 @@ pub struct FilterConfig {
     pub kind: FilterKind,
     /// Heading source between fixes.
     pub yaw_source: YawSource,
-    /// Input noise on the longitudinal acceleration, m/s^2 (1 sigma).
+    /// Input noise on the longitudinal acceleration, m/s^2 (1 sigma) of an input held over
+    /// `max_step_s` (scaled by sqrt(max_step_s / dt) for shorter steps, so the accumulated
+    /// noise does not depend on the frame rate).
     pub sigma_accel_mps2: f64,
-    /// Input noise on the road-wheel angle, degrees (1 sigma).
+    /// Input noise on the road-wheel angle, degrees (1 sigma), held over `max_step_s` like
+    /// `sigma_accel_mps2`.
     pub sigma_steering_deg: f64,
     /// Additive Q floor per second, `[x m^2, y m^2, v (m/s)^2, yaw rad^2]`.
     pub q_floor: [f64; 4],
-    /// Longest single prediction step, s (longer gaps are split).
+    /// Longest single prediction step, s (longer gaps are split); also the hold time the input
+    /// sigmas refer to.
     pub max_step_s: f64,
     /// Reorder window for late measurements, s.
     pub reorder_window_s: f64,

@@ -456,12 +456,21 @@ impl Localizer {
         if total <= 0.0 {
             return;
         }
-        let steps = (total / self.cfg.filter.max_step_s).ceil().max(1.0) as usize;
+        let t_ref = self.cfg.filter.max_step_s;
+        let steps = (total / t_ref).ceil().max(1.0) as usize;
         let dt = total / steps as f64;
+        // The input sigmas are those of an input held over `max_step_s`; over a shorter step
+        // the held-input noise is scaled by sqrt(t_ref / dt), so that the noise accumulated over
+        // an interval does not depend on how many frames happen to split it (Q ~ B B^T ~ dt^2
+        // per step would otherwise shrink as frames get denser).
+        let scale = (t_ref / dt).sqrt();
+        let mut model = self.model;
+        model.bike.sigma_a *= scale;
+        model.bike.sigma_delta *= scale;
         for _ in 0..steps {
             let next = match self.cfg.filter.kind {
-                FilterKind::Ekf => ekf::predict(&self.model, &self.est, &self.u, dt),
-                FilterKind::Ukf => self.ukf.predict(&self.model, &self.est, &self.u, dt),
+                FilterKind::Ekf => ekf::predict(&model, &self.est, &self.u, dt),
+                FilterKind::Ukf => self.ukf.predict(&model, &self.est, &self.u, dt),
             };
             match next {
                 Ok(g) => self.est = g,
