@@ -129,3 +129,24 @@ fn cv_q_is_per_axis_block_diagonal() {
         assert_eq!(q[(i, j)], 0.0);
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// The localizer's augmented model: bicycle + wheel-speed scale + accelerometer bias.
+    #[test]
+    fn scaled_bicycle_jacobian(px in -50.0f64..50.0, py in -50.0f64..50.0, v in 0.0f64..40.0,
+                               psi in -3.0f64..3.0, s in 0.95f64..1.05, b in -0.2f64..0.2,
+                               a in -3.0f64..3.0, delta in -0.4f64..0.4, dt in 0.001f64..0.1,
+                               accel_input in any::<bool>()) {
+        use infraloc_core::passive::localizer::ScaledBicycle;
+        let m = ScaledBicycle {
+            bike: KinematicBicycle::new(1.2, 1.6, 0.5, 0.02).with_q_floor([1e-4; 4]),
+            scale_walk: 1e-4,
+            bias_walk: 1e-3,
+            accel_input,
+        };
+        let x = Vector::<6>::from_column_slice(&[px, py, v, psi, s, b]);
+        check_motion(&m, x, Vector::<2>::new(a, delta), dt);
+    }
+}

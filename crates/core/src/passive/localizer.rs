@@ -57,54 +57,101 @@ pub struct PoseEstimate {
     pub wheel_speed_scale: f64,
 }
 
-/// Index of the wheel-speed scale factor in the localizer's filter state
-/// `[x, y, v, psi, scale]`.
+/// Dimension of the localizer's filter state `[x, y, v, psi, scale, accel_bias]`.
+pub const STATE_DIM: usize = 6;
+/// Index of the wheel-speed scale factor in the filter state.
 pub const SCALE: usize = 4;
+/// Index of the accelerometer bias (m/s^2) in the filter state.
+pub const ACCEL_BIAS: usize = 5;
 
-/// The kinematic bicycle augmented with a wheel-speed scale factor `s` (CAN speed = s * v):
-/// state `[x, y, v, psi, s]`, `s` a slow random walk. Odometry scale errors of about 1 % are
-/// normal (tyre wear and pressure; the comma2k19 car reads 0.9 % low); estimating `s` from the
-/// sign fixes removes the systematic lag a fixed scale would cause.
+/// The kinematic bicycle augmented with a wheel-speed scale factor `s` (CAN speed = s * v) and
+/// the forward accelerometer's bias `b` (the acceleration input is `a_measured - b`): state
+/// `[x, y, v, psi, s, b]`, both slow random walks. Odometry scale errors of about 1 % are
+/// normal (tyre wear and pressure; the comma2k19 car reads 0.9 % low) and MEMS accelerometers
+/// carry biases of 0.05-0.1 m/s^2; estimating both from the sign fixes removes the systematic
+/// lag they would otherwise cause. Without an accelerometer input (`accel_input = false`) the
+/// bias state is inert.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScaledBicycle {
     /// The bicycle model.
     pub bike: KinematicBicycle,
     /// Random-walk density of the scale, 1/sqrt(s).
     pub scale_walk: f64,
+    /// Random-walk density of the accelerometer bias, m/s^2/sqrt(s).
+    pub bias_walk: f64,
+    /// Whether the acceleration input comes from the accelerometer (and so carries its bias).
+    pub accel_input: bool,
 }
 
-impl MotionModel<5, 2> for ScaledBicycle {
-    const ANGLES: &'static [usize] = &[bicycle::PSI];
-    fn transition(&self, x: &Vector<5>, u: &Vector<2>, dt: f64) -> Vector<5> {
-        let p = self.bike.transition(&x.fixed_rows::<4>(0).into_owned(), u, dt);
-        Vector::<5>::new(p[0], p[1], p[2], p[3], x[SCALE])
+impl ScaledBicycle {
+    fn pose(x: &Vector<STATE_DIM>) -> Vector<4> {
+        x.fixed_rows::<4>(0).into_owned()
     }
-    fn jacobian_state(&self, x: &Vector<5>, u: &Vector<2>, dt: f64) -> Matrix<5, 5> {
-        let mut f = Matrix::<5, 5>::identity();
+    fn input(&self, x: &Vector<STATE_DIM>, u: &Vector<2>) -> Vector<2> {
+        if self.accel_input {
+            Vector::<2>::new(u[bicycle::A] - x[ACCEL_BIAS], u[bicycle::DELTA])
+        } else {
+            *u
+        }
+    }
+}
+
+impl MotionModel<STATE_DIM, 2> for ScaledBicycle {
+    const ANGLES: &'static [usize] = &[bicycle::PSI];
+    fn transition(&self, x: &Vector<STATE_DIM>, u: &Vector<2>, dt: f64) -> Vector<STATE_DIM> {
+        let p = self.bike.transition(&Self::pose(x), &self.input(x, u), dt);
+        Vector::<STATE_DIM>::from_column_slice(&[p[0], p[1], p[2], p[3], x[SCALE], x[ACCEL_BIAS]])
+    }
+    fn jacobian_state(
+        &self,
+        x: &Vector<STATE_DIM>,
+        u: &Vector<2>,
+        dt: f64,
+    ) -> Matrix<STATE_DIM, STATE_DIM> {
+        let ue = self.input(x, u);
+        let mut f = Matrix::<STATE_DIM, STATE_DIM>::identity();
         f.fixed_view_mut::<4, 4>(0, 0).copy_from(&self.bike.jacobian_state(
-            &x.fixed_rows::<4>(0).into_owned(),
-            u,
+            &Self::pose(x),
+            &ue,
             dt,
         ));
+        if self.accel_input {
+            let b = self.bike.jacobian_input(&Self::pose(x), &ue, dt);
+            for r in 0..4 {
+                f[(r, ACCEL_BIAS)] = -b[(r, bicycle::A)];
+            }
+        }
         f
     }
-    fn jacobian_input(&self, x: &Vector<5>, u: &Vector<2>, dt: f64) -> Matrix<5, 2> {
-        let mut b = Matrix::<5, 2>::zeros();
+    fn jacobian_input(
+        &self,
+        x: &Vector<STATE_DIM>,
+        u: &Vector<2>,
+        dt: f64,
+    ) -> Matrix<STATE_DIM, 2> {
+        let mut b = Matrix::<STATE_DIM, 2>::zeros();
         b.fixed_view_mut::<4, 2>(0, 0).copy_from(&self.bike.jacobian_input(
-            &x.fixed_rows::<4>(0).into_owned(),
-            u,
+            &Self::pose(x),
+            &self.input(x, u),
             dt,
         ));
         b
     }
-    fn process_noise(&self, x: &Vector<5>, u: &Vector<2>, dt: f64) -> Matrix<5, 5> {
-        let mut q = Matrix::<5, 5>::zeros();
+    fn process_noise(
+        &self,
+        x: &Vector<STATE_DIM>,
+        u: &Vector<2>,
+        dt: f64,
+    ) -> Matrix<STATE_DIM, STATE_DIM> {
+        let mut q = Matrix::<STATE_DIM, STATE_DIM>::zeros();
         q.fixed_view_mut::<4, 4>(0, 0).copy_from(&self.bike.process_noise(
-            &x.fixed_rows::<4>(0).into_owned(),
-            u,
+            &Self::pose(x),
+            &self.input(x, u),
             dt,
         ));
         q[(SCALE, SCALE)] = self.scale_walk.powi(2) * dt;
+        q[(ACCEL_BIAS, ACCEL_BIAS)] =
+            if self.accel_input { self.bias_walk.powi(2) * dt } else { 1e-12 * dt };
         q
     }
 }
@@ -116,17 +163,17 @@ pub struct WheelSpeedSensor {
     pub var: f64,
 }
 
-impl SensorModel<5, 1> for WheelSpeedSensor {
-    fn measure(&self, x: &Vector<5>) -> Vector<1> {
+impl SensorModel<STATE_DIM, 1> for WheelSpeedSensor {
+    fn measure(&self, x: &Vector<STATE_DIM>) -> Vector<1> {
         Vector::<1>::new(x[SCALE] * x[bicycle::V])
     }
-    fn jacobian(&self, x: &Vector<5>) -> Matrix<1, 5> {
-        let mut h = Matrix::<1, 5>::zeros();
+    fn jacobian(&self, x: &Vector<STATE_DIM>) -> Matrix<1, STATE_DIM> {
+        let mut h = Matrix::<1, STATE_DIM>::zeros();
         h[(0, bicycle::V)] = x[SCALE];
         h[(0, SCALE)] = x[bicycle::V];
         h
     }
-    fn noise_covariance(&self, _x: &Vector<5>) -> Matrix<1, 1> {
+    fn noise_covariance(&self, _x: &Vector<STATE_DIM>) -> Matrix<1, 1> {
         Matrix::<1, 1>::new(self.var)
     }
 }
@@ -219,7 +266,7 @@ pub struct Localizer {
     bike: KinematicBicycle,
     model: ScaledBicycle,
     ukf: Ukf,
-    est: Gaussian<5>,
+    est: Gaussian<STATE_DIM>,
     t: Option<Timestamp>,
     /// Held input `[a, delta]`.
     u: Vector<2>,
@@ -270,20 +317,25 @@ impl Localizer {
                 })
             })?;
         let enu = ltp.enu_from_geodetic(&prior_geo);
-        let mean = Vector::<5>::from_column_slice(&[
+        let mean = Vector::<STATE_DIM>::from_column_slice(&[
             enu.x(),
             enu.y(),
             p.speed_mps,
             wrap_angle(p.yaw_deg.to_radians()),
             1.0,
+            0.0,
         ]);
-        let cov = Matrix::<5, 5>::from_diagonal(&Vector::<5>::from_column_slice(&[
-            p.sigma_pos_m.powi(2),
-            p.sigma_pos_m.powi(2),
-            p.sigma_speed_mps.powi(2),
-            p.sigma_yaw_deg.to_radians().powi(2),
-            cfg.can.speed_scale_sigma.max(1e-4).powi(2),
-        ]));
+        let accel_input = cfg.imu.is_some_and(|i| i.use_accel);
+        let cov = Matrix::<STATE_DIM, STATE_DIM>::from_diagonal(
+            &Vector::<STATE_DIM>::from_column_slice(&[
+                p.sigma_pos_m.powi(2),
+                p.sigma_pos_m.powi(2),
+                p.sigma_speed_mps.powi(2),
+                p.sigma_yaw_deg.to_radians().powi(2),
+                cfg.can.speed_scale_sigma.max(1e-4).powi(2),
+                if accel_input { 0.1f64.powi(2) } else { 1e-6 },
+            ]),
+        );
         let est = Gaussian::new(mean, cov).map_err(LocalizerError::Prior)?;
         let q = |dof| chi2_quantile(f.gate_probability, dof).unwrap_or(f64::INFINITY);
         // The scale drifts slowly (tyre temperature and pressure): 1e-4 per sqrt(s).
@@ -298,7 +350,7 @@ impl Localizer {
             method,
             map,
             ltp: *ltp,
-            model: ScaledBicycle { bike, scale_walk: cfg_scale_walk },
+            model: ScaledBicycle { bike, scale_walk: cfg_scale_walk, bias_walk: 1e-3, accel_input },
             bike,
             ukf: Ukf::default(),
             est,
@@ -319,9 +371,9 @@ impl Localizer {
         &self.ltp
     }
 
-    /// The current filter estimate `[x, y, v, psi, wheel-speed scale]` (at the time of the last
+    /// The current filter estimate `[x, y, v, psi, wheel-speed scale, accel bias]` (at the time of the last
     /// processed frame).
-    pub fn estimate(&self) -> &Gaussian<5> {
+    pub fn estimate(&self) -> &Gaussian<STATE_DIM> {
         &self.est
     }
 
@@ -485,7 +537,7 @@ impl Localizer {
 
     /// An update gated at `gate` (squared Mahalanobis distance): `Ok(Some(innovation))` when
     /// fused, `Ok(None)` when gated out.
-    fn update<const M: usize, S: SensorModel<5, M>>(
+    fn update<const M: usize, S: SensorModel<STATE_DIM, M>>(
         &mut self,
         s: &S,
         z: &Vector<M>,
@@ -666,7 +718,8 @@ impl Localizer {
         let var_pos = (0.05 * range).powi(2) + range * range * var_yaw + 1.0;
         self.est.mean[bicycle::X] = z[0];
         self.est.mean[bicycle::Y] = z[1];
-        let mut cov = Matrix::<5, 5>::zeros();
+        let mut cov = Matrix::<STATE_DIM, STATE_DIM>::zeros();
+        cov[(ACCEL_BIAS, ACCEL_BIAS)] = self.est.cov[(ACCEL_BIAS, ACCEL_BIAS)];
         cov[(0, 0)] = var_pos;
         cov[(1, 1)] = var_pos;
         cov[(2, 2)] = self.est.cov[(2, 2)];
