@@ -158,18 +158,7 @@ pub fn mul_t<const R: usize, const K: usize, const C: usize>(
     a: &Matrix<R, K>,
     b: &Matrix<C, K>,
 ) -> Matrix<R, C> {
-    let (a, b) = (a.as_slice(), b.as_slice());
-    let mut c = Matrix::<R, C>::zeros();
-    let cs = c.as_mut_slice();
-    for j in 0..C {
-        for k in 0..K {
-            let bjk = b[j + k * C];
-            for i in 0..R {
-                cs[i + j * R] += a[i + k * R] * bjk;
-            }
-        }
-    }
-    c
+    mul(a, &b.transpose())
 }
 
 /// `a * b * a^T`, the congruence every covariance propagation uses.

@@ -263,7 +263,6 @@ pub struct Localizer {
     method: Method,
     map: SignMap,
     ltp: LocalTangentPlane,
-    bike: KinematicBicycle,
     model: ScaledBicycle,
     ukf: Ukf,
     est: Gaussian<STATE_DIM>,
@@ -351,7 +350,6 @@ impl Localizer {
             map,
             ltp: *ltp,
             model: ScaledBicycle { bike, scale_walk: cfg_scale_walk, bias_walk: 1e-3, accel_input },
-            bike,
             ukf: Ukf::default(),
             est,
             t: None,
@@ -399,10 +397,10 @@ impl Localizer {
         let mut out = Vec::new();
         if let Err((stamp, f)) = self.reorder.push(frame.stamp, frame) {
             self.stats.late_frames += 1;
-            tracing_warn(&format!(
+            tracing::warn!(
                 "late frame from {} at {stamp} dropped (older than the reorder window)",
                 f.sensor
-            ));
+            );
         }
         while let Some((_, f)) = self.reorder.pop_ready() {
             self.process(f, &mut out);
@@ -440,7 +438,7 @@ impl Localizer {
             let gap = now.secs_since(prev);
             if gap > self.cfg.filter.silence_warning_s {
                 self.stats.silences.push((id.to_string(), prev.as_secs_f64(), now.as_secs_f64()));
-                tracing_warn(&format!("sensor {id} silent for {gap:.1} s (from {prev} to {now})"));
+                tracing::warn!("sensor {id} silent for {gap:.1} s (from {prev} to {now})");
             }
         }
         if update {
@@ -592,7 +590,7 @@ impl Localizer {
             if self.cfg.filter.yaw_source == YawSource::Gyro {
                 let rate = if standing { 0.0 } else { gyro[2] - self.gyro_bias.0 };
                 self.u[bicycle::DELTA] =
-                    self.bike.steering_for_yaw_rate(self.est.mean[bicycle::V], rate);
+                    self.model.bike.steering_for_yaw_rate(self.est.mean[bicycle::V], rate);
             }
         }
     }
@@ -657,6 +655,10 @@ impl Localizer {
                 }
                 Method::Thesis => {
                     let (range, bearing) = thesis_camera_range_bearing(&d.bbox, &sign, &cam);
+                    // Keep only observations young enough to pair with a radar frame, so the
+                    // list stays bounded even when no radar frame arrives.
+                    let window = self.cfg.radar.map_or(0.0, |r| r.camera_confirm_window_s);
+                    self.recent_camera.retain(|(t, ..)| ts.secs_since(*t) <= window);
                     self.recent_camera.push((ts, idx, range, bearing));
                     let z = self.thesis_position_fix(&landmark, range, bearing + cam_yaw, &mount);
                     let s = PositionSensor::new(
@@ -728,10 +730,11 @@ impl Localizer {
         self.est.cov = cov;
         self.rejections = 0;
         self.stats.reinitialisations += 1;
-        tracing_warn(&format!(
+        tracing::warn!(
             "sign fixes disagree with the estimate: re-initialised at ({:.1}, {:.1}) m",
-            z[0], z[1]
-        ));
+            z[0],
+            z[1]
+        );
     }
 
     /// The sign-survey uncertainty as `[range, bearing]` noise at `range` metres.
@@ -895,7 +898,6 @@ impl Localizer {
         let (sr, sb) = (2.0f64, 3.0f64.to_radians());
         let observations: Vec<(usize, f64, f64)> =
             self.recent_camera.iter().map(|(_, i, r, b)| (*i, *r, *b)).collect();
-        let mut used = 0u64;
         let (_, _, ryaw) = self.sensor_position(&mount);
         for (idx, r_cam, b_cam) in observations {
             let best = stationary
@@ -923,17 +925,8 @@ impl Localizer {
                 );
                 if self.update(&s, &z, self.gate2).is_some() {
                     self.stats.radar_fixes += 1;
-                    used += 1;
                 }
             }
         }
-        // Each camera observation is used once per radar frame; keep them for the next one.
-        let _ = used;
     }
-}
-
-/// Emits a warning through `tracing` (a no-op unless the binary installed a subscriber: the core
-/// itself does no I/O).
-fn tracing_warn(msg: &str) {
-    tracing::warn!("{msg}");
 }

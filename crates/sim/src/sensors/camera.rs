@@ -121,16 +121,7 @@ impl CameraGen {
     pub(crate) fn new(cfg: &CameraConfig, end_s: f64, seed: u64) -> Self {
         let tag = rng::stream::CAMERA;
         CameraGen {
-            clock: Clock::new(
-                cfg.rate_hz,
-                cfg.start_offset_s,
-                cfg.latency_s,
-                cfg.jitter_s,
-                &cfg.dropouts,
-                end_s,
-                seed,
-                tag,
-            ),
+            clock: super::sensor_clock!(cfg, cfg.rate_hz, end_s, seed, tag),
             id: SensorId::new(cfg.name.clone()),
             pinhole: Pinhole::from_config(cfg),
             cfg: cfg.clone(),

@@ -25,16 +25,7 @@ impl CanSpeedGen {
     pub(crate) fn new(cfg: &CanConfig, end_s: f64, seed: u64) -> Self {
         let tag = rng::stream::CAN_SPEED;
         CanSpeedGen {
-            clock: Clock::new(
-                cfg.speed_rate_hz,
-                cfg.start_offset_s,
-                cfg.latency_s,
-                cfg.jitter_s,
-                &cfg.dropouts,
-                end_s,
-                seed,
-                tag,
-            ),
+            clock: super::sensor_clock!(cfg, cfg.speed_rate_hz, end_s, seed, tag),
             id: SensorId::new(cfg.name.clone()),
             cfg: cfg.clone(),
             rng: rng::rng_for(seed, tag),
@@ -79,16 +70,7 @@ impl CanSteeringGen {
     pub(crate) fn new(cfg: &CanConfig, end_s: f64, seed: u64) -> Self {
         let tag = rng::stream::CAN_STEERING;
         CanSteeringGen {
-            clock: Clock::new(
-                cfg.steering_rate_hz,
-                cfg.start_offset_s,
-                cfg.latency_s,
-                cfg.jitter_s,
-                &cfg.dropouts,
-                end_s,
-                seed,
-                tag,
-            ),
+            clock: super::sensor_clock!(cfg, cfg.steering_rate_hz, end_s, seed, tag),
             id: SensorId::new(cfg.name.clone()),
             cfg: cfg.clone(),
             rng: rng::rng_for(seed, tag),

@@ -29,16 +29,7 @@ impl ImuGen {
     pub(crate) fn new(cfg: &ImuConfig, end_s: f64, seed: u64) -> Self {
         let tag = rng::stream::IMU;
         ImuGen {
-            clock: Clock::new(
-                cfg.rate_hz,
-                cfg.start_offset_s,
-                cfg.latency_s,
-                cfg.jitter_s,
-                &cfg.dropouts,
-                end_s,
-                seed,
-                tag,
-            ),
+            clock: super::sensor_clock!(cfg, cfg.rate_hz, end_s, seed, tag),
             id: SensorId::new(cfg.name.clone()),
             cfg: cfg.clone(),
             rng: rng::rng_for(seed, tag),

@@ -14,6 +14,24 @@ use crate::rng::{self, SimRng};
 use crate::trajectory::VehicleState;
 use crate::world::World;
 
+/// A [`Clock`] at `rate_hz` from a sensor config's shared timing keys (`start_offset_s`,
+/// `latency_s`, `jitter_s`, `dropouts`).
+macro_rules! sensor_clock {
+    ($cfg:expr, $rate_hz:expr, $end_s:expr, $seed:expr, $tag:expr) => {
+        $crate::sensors::Clock::new(
+            $rate_hz,
+            $cfg.start_offset_s,
+            $cfg.latency_s,
+            $cfg.jitter_s,
+            &$cfg.dropouts,
+            $end_s,
+            $seed,
+            $tag,
+        )
+    };
+}
+pub(crate) use sensor_clock;
+
 /// Sampling clock of one sensor stream: stamps, dropouts, arrival delay.
 #[derive(Debug, Clone)]
 pub(crate) struct Clock {
