@@ -10,6 +10,7 @@ use infraloc_sim::{BoundOptions, Scenario, simulate};
 
 use crate::crlb::{BoundConfig, crlb_ratio, prior_covariance, scenario_bound};
 use crate::passive::{RunResult, default_config, median, run_on};
+use infraloc_core::metrics::monte_carlo_nees;
 
 /// The embedded passive scenarios with their speed (mph) and the thesis' Table 3.1 RMSE
 /// (longitudinal, lateral), m.
@@ -40,10 +41,14 @@ pub struct PassiveRow {
     pub max_long_m: f64,
     /// Median over seeds of the largest lateral error, m.
     pub max_lat_m: f64,
-    /// Mean over seeds of the mean position NEES (2 dof).
+    /// Mean position NEES (2 dof): the time average of the NEES averaged over the seeds.
     pub nees_mean: f64,
-    /// 95 % band of that mean for independent samples.
+    /// 95 % band of the NEES averaged over the seeds at one time step, `chi2(2 seeds) / seeds`
+    /// (Bar-Shalom's Monte-Carlo test, [`infraloc_core::metrics::monte_carlo_nees`]).
     pub nees_band: (f64, f64),
+    /// Fraction of the evaluation time steps at which the seed-averaged NEES is inside
+    /// `nees_band` (about 0.95 for a consistent filter).
+    pub nees_in_band: f64,
     /// Median over seeds of the horizontal RMSE / posterior Cramer-Rao bound
     /// (`sqrt(rmse_long^2 + rmse_lat^2) / sqrt(b_long^2 + b_lat^2)`, the bound computed along the
     /// true trajectory with the simulator's noise model, detection probabilities in the
@@ -92,8 +97,8 @@ pub fn passive_rows(seeds: u64, progress: bool) -> Result<Vec<PassiveRow>> {
         for ((m, rs), mut ratio) in methods.iter().zip(runs).zip(ratios) {
             let col =
                 |f: &dyn Fn(&RunResult) -> f64| median(&mut rs.iter().map(f).collect::<Vec<_>>());
-            let nees = rs.iter().map(|r| r.errors.nees_mean).sum::<f64>() / rs.len().max(1) as f64;
-            let k: usize = rs.iter().map(|r| r.errors.samples).sum();
+            let series: Vec<Vec<f64>> = rs.iter().map(|r| r.nees_series.clone()).collect();
+            let mc = monte_carlo_nees(2, &series, 0.95).unwrap_or_default();
             rows.push(PassiveRow {
                 scenario: name.to_string(),
                 speed_mph: mph,
@@ -102,9 +107,9 @@ pub fn passive_rows(seeds: u64, progress: bool) -> Result<Vec<PassiveRow>> {
                 rmse_lat_m: col(&|r| r.errors.rmse_lat_m),
                 max_long_m: col(&|r| r.errors.max_long_m),
                 max_lat_m: col(&|r| r.errors.max_lat_m),
-                nees_mean: nees,
-                nees_band: infraloc_core::assoc::nees_mean_band(2, k.max(1), 0.95)
-                    .unwrap_or((f64::NAN, f64::NAN)),
+                nees_mean: mc.mean,
+                nees_band: mc.band,
+                nees_in_band: mc.in_band,
                 crlb_ratio: Some(median(&mut ratio)),
                 thesis_rmse_long_m: th_long,
                 thesis_rmse_lat_m: th_lat,
@@ -148,6 +153,16 @@ fn print_table(rows: &[PassiveRow]) {
     line("Lateral error, infraloc", ours.iter().map(|r| r.rmse_lat_m).collect(), 3);
     line("Mean NEES (2 dof), thesis method", thesis.iter().map(|r| r.nees_mean).collect(), 2);
     line("Mean NEES (2 dof), infraloc", ours.iter().map(|r| r.nees_mean).collect(), 2);
+    line(
+        "NEES over seeds in its 95 % band, thesis",
+        thesis.iter().map(|r| r.nees_in_band).collect(),
+        2,
+    );
+    line(
+        "NEES over seeds in its 95 % band, infraloc",
+        ours.iter().map(|r| r.nees_in_band).collect(),
+        2,
+    );
     let ratio =
         |rows: &[&PassiveRow]| rows.iter().map(|r| r.crlb_ratio.unwrap_or(f64::NAN)).collect();
     line("RMSE / PCRB (horizontal), thesis method", ratio(&thesis), 2);
@@ -155,7 +170,15 @@ fn print_table(rows: &[PassiveRow]) {
     println!(
         "Errors are scored from the moment the car passes the first sign to the end of the run; longitudinal"
     );
-    println!("and lateral along the true heading. A consistent filter has mean NEES near 2.");
+    if let Some(r) = ours.first() {
+        println!(
+            "and lateral along the true heading. A consistent filter has mean NEES near 2; the NEES averaged over the"
+        );
+        println!(
+            "{seeds} seeds lies in [{:.2}, {:.2}] at about 95 % of the time steps (Bar-Shalom's Monte-Carlo test).",
+            r.nees_band.0, r.nees_band.1
+        );
+    }
 }
 
 /// The comma2k19 segment shipped in the repository (`tests/data/comma2k19/`, MIT licence).
@@ -196,6 +219,7 @@ pub fn comma_rows(seeds: u64) -> Result<Option<(Vec<PassiveRow>, f64, f64)>> {
             max_lat_m: f64::NAN,
             nees_mean: rs.iter().map(|r| r.with_signs.nees_mean).sum::<f64>() / seeds.max(1) as f64,
             nees_band: (f64::NAN, f64::NAN),
+            nees_in_band: f64::NAN,
             crlb_ratio: None,
             thesis_rmse_long_m: f64::NAN,
             thesis_rmse_lat_m: f64::NAN,

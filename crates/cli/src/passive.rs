@@ -45,6 +45,10 @@ pub struct RunResult {
     pub eval_start_s: Option<f64>,
     /// What the localizer counted.
     pub stats: LocalizerStats,
+    /// Position NEES (2 dof) of each estimate in the evaluation window, in time order (the
+    /// input of the Monte-Carlo test, [`infraloc_core::metrics::monte_carlo_nees`]).
+    #[serde(skip)]
+    pub nees_series: Vec<f64>,
 }
 
 /// Draws the coarse prior around the first truth state with the configuration's own sigmas
@@ -111,6 +115,26 @@ pub fn evaluate(
     acc.stats()
 }
 
+/// The position NEES (2 dof) of each estimate from `start` on that has a truth to compare with.
+pub fn nees_series(
+    estimates: &[PoseEstimate],
+    truth: &[TruthState],
+    start: Option<Timestamp>,
+) -> Vec<f64> {
+    estimates
+        .iter()
+        .filter(|e| start.is_none_or(|s| e.stamp >= s))
+        .filter_map(|e| {
+            let t = interpolate_truth(truth, e.stamp)?;
+            let g = infraloc_core::gaussian::Gaussian {
+                mean: e.state.mean.fixed_rows::<2>(0).into_owned(),
+                cov: e.state.cov.fixed_view::<2, 2>(0, 0).into_owned(),
+            };
+            g.nees(&infraloc_core::gaussian::Vector::<2>::new(t.x_m, t.y_m), &[]).ok()
+        })
+        .collect()
+}
+
 /// Runs `method` on a simulated log and also returns the estimates.
 pub fn run_on_with_estimates(
     out: &SimOutput,
@@ -135,6 +159,7 @@ pub fn run_on_with_estimates(
         errors: evaluate(&estimates, &out.truth, eval_start),
         eval_start_s: eval_start.map(|t| t.as_secs_f64()),
         stats: loc.stats().clone(),
+        nees_series: nees_series(&estimates, &out.truth, eval_start),
     };
     Ok((r, estimates))
 }

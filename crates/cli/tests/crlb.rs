@@ -38,14 +38,39 @@ fn bound_is_positive_and_below_the_localizer_rmse_at_10mph() {
     assert!(full.long_m > b.long_m && full.lat_m > b.lat_m, "{full:?}");
     for m in [Method::Infraloc, Method::Thesis] {
         let r = run_on(&out, name, 1, m, &cfg).unwrap();
-        let q = crlb_ratio(&r.errors, (full.long_m, full.lat_m));
-        assert!(q.long >= 0.8 && q.lat >= 0.8 && q.horizontal >= 0.8, "{m:?} (full): {q:?}");
         let q = crlb_ratio(&r.errors, (b.long_m, b.lat_m));
         // An estimator cannot beat the bound (up to the noise of one run).
         assert!(q.long >= 0.8 && q.lat >= 0.8 && q.horizontal >= 0.8, "{m:?}: {q:?}");
         // ... and the bound is not uselessly loose either for infraloc's own method.
         if m == Method::Infraloc {
             assert!(q.horizontal < 20.0, "{q:?}");
+        }
+    }
+}
+
+#[test]
+fn no_method_beats_the_full_bound_over_seeds() {
+    // With the survey errors counted, one run's lateral error is mostly the survey errors of its
+    // eight signs, which one seed may draw small: compare the median over seeds.
+    let name = "passive-40mph";
+    let cfg = default_config().unwrap();
+    let full_cfg = BoundConfig::for_estimator(&cfg);
+    let mut ratios = [Vec::new(), Vec::new()];
+    for seed in 1..=5 {
+        let (out, full) = bound_with(name, seed, &BoundOptions::default(), &full_cfg);
+        for (k, m) in [Method::Infraloc, Method::Thesis].into_iter().enumerate() {
+            let r = run_on(&out, name, seed, m, &cfg).unwrap();
+            ratios[k].push(crlb_ratio(&r.errors, (full.long_m, full.lat_m)).horizontal);
+        }
+    }
+    for (k, mut r) in ratios.into_iter().enumerate() {
+        r.sort_by(f64::total_cmp);
+        assert!(r[2] >= 0.9, "method {k}: median ratio {} of {r:?}", r[2]);
+        // infraloc is near the bound, the thesis method far above it.
+        if k == 0 {
+            assert!(r[2] <= 1.3, "{r:?}"); // the target
+        } else {
+            assert!(r[2] > 2.0, "{r:?}");
         }
     }
 }

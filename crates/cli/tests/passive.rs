@@ -21,6 +21,7 @@ fn infraloc_meets_targets_and_beats_the_thesis_method() {
     let cfg = default_config().unwrap();
     for name in ["passive-10mph", "passive-40mph"] {
         let mut ours = (Vec::new(), Vec::new(), Vec::new());
+        let mut series = Vec::new();
         let mut theirs = (Vec::new(), Vec::new());
         for seed in 1..=4 {
             let r = run_scenario(name, seed, &METHODS, &cfg).unwrap();
@@ -29,6 +30,7 @@ fn infraloc_meets_targets_and_beats_the_thesis_method() {
             ours.0.push(r[1].errors.rmse_long_m);
             ours.1.push(r[1].errors.rmse_lat_m);
             ours.2.push(r[1].errors.nees_mean);
+            series.push(r[1].nees_series.clone());
             assert!(r[1].errors.samples > 100, "{name}: too few estimates scored");
         }
         let (ol, ot, on) = (median(ours.0), median(ours.1), median(ours.2));
@@ -36,6 +38,11 @@ fn infraloc_meets_targets_and_beats_the_thesis_method() {
         assert!(ol <= 0.10 && ot <= 0.10, "{name}: infraloc long {ol} lat {ot}");
         assert!(ol <= tl && ot <= tt, "{name}: infraloc ({ol}, {ot}) vs thesis ({tl}, {tt})");
         assert!(on < 6.0, "{name}: mean NEES {on} far from 2");
+        // Bar-Shalom's Monte-Carlo test over the seeds: the seed-averaged NEES inside its band
+        // on average and at most time steps.
+        let mc = infraloc_core::metrics::monte_carlo_nees(2, &series, 0.95).unwrap();
+        assert!(mc.band.0 <= mc.mean && mc.mean <= mc.band.1, "{name}: {mc:?}");
+        assert!(mc.in_band > 0.7, "{name}: {mc:?}");
         if name == "passive-40mph" {
             assert!(2.0 * ol <= tl, "40 mph: infraloc long {ol} not 2x better than thesis {tl}");
         }

@@ -121,6 +121,58 @@ impl ErrorAccumulator {
     }
 }
 
+/// Monte-Carlo consistency of a filter ([`monte_carlo_nees`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct MonteCarloNees {
+    /// Independent runs.
+    pub runs: usize,
+    /// Time steps compared (the shortest run's).
+    pub steps: usize,
+    /// Time average of the run-averaged NEES.
+    pub mean: f64,
+    /// Two-sided band of the run-averaged NEES at one time step: `chi2(runs dim) / runs` quantiles.
+    pub band: (f64, f64),
+    /// Fraction of the time steps whose run-averaged NEES lies inside `band` (about the band's
+    /// probability for a consistent filter).
+    pub in_band: f64,
+}
+
+/// The Monte-Carlo NEES test of Bar-Shalom, Li & Kirubarajan (2001, section 5.4.2): with `N`
+/// independent runs, the NEES averaged over the runs at time `k` is `chi2(N dim) / N` for a
+/// consistent filter, so each time step is checked against that band. The runs of one time step
+/// are independent even when each run's errors are correlated in time, which is why this test,
+/// and not a band for the time average of one run (whose samples are not independent), is the
+/// one to read. `runs[i][k]` is the NEES of run `i` at step `k` (the runs on a common time grid);
+/// steps beyond the shortest run are ignored. `None` without runs or steps.
+///
+/// ```
+/// use infraloc_core::metrics::monte_carlo_nees;
+/// let runs = vec![vec![2.0; 100]; 20];
+/// let mc = monte_carlo_nees(2, &runs, 0.95).unwrap();
+/// assert_eq!((mc.runs, mc.steps, mc.in_band), (20, 100, 1.0));
+/// assert!(mc.band.0 < 2.0 && 2.0 < mc.band.1);
+/// ```
+pub fn monte_carlo_nees(dim: usize, runs: &[Vec<f64>], prob: f64) -> Option<MonteCarloNees> {
+    let steps = runs.iter().map(Vec::len).min()?;
+    if steps == 0 {
+        return None;
+    }
+    let band = nees_mean_band(dim, runs.len(), prob).ok()?;
+    let (mut sum, mut inside) = (0.0, 0usize);
+    for k in 0..steps {
+        let m = runs.iter().map(|r| r[k]).sum::<f64>() / runs.len() as f64;
+        sum += m;
+        inside += usize::from(band.0 <= m && m <= band.1);
+    }
+    Some(MonteCarloNees {
+        runs: runs.len(),
+        steps,
+        mean: sum / steps as f64,
+        band,
+        in_band: inside as f64 / steps as f64,
+    })
+}
+
 /// One step of the posterior Cramer-Rao bound recursion (Tichavsky, Muravchik & Nehorai 1998)
 /// for additive Gaussian process noise, `x_{k+1} = f(x_k) + w`, `w ~ N(0, Q)`:
 ///
@@ -173,6 +225,38 @@ pub fn measurement_information<const N: usize, const M: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn monte_carlo_nees_accepts_a_consistent_filter_and_rejects_a_conservative_one() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        // 20 runs x 2000 steps of a 2-D error: NEES = e^T P^-1 e with e ~ N(0, s^2 P).
+        let draw = |s: f64, rng: &mut rand_chacha::ChaCha8Rng| -> Vec<Vec<f64>> {
+            (0..20)
+                .map(|_| {
+                    (0..2000)
+                        .map(|_| {
+                            let a: f64 = StandardNormal.sample(rng);
+                            let b: f64 = StandardNormal.sample(rng);
+                            s * s * (a * a + b * b)
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        let ok = monte_carlo_nees(2, &draw(1.0, &mut rng), 0.95).unwrap();
+        assert!((ok.mean - 2.0).abs() < 0.05, "{ok:?}");
+        assert!((ok.in_band - 0.95).abs() < 0.02, "{ok:?}");
+        // A filter whose covariance is twice too large (errors 1/sqrt 2 of what it claims).
+        let wide = monte_carlo_nees(2, &draw(0.5f64.sqrt(), &mut rng), 0.95).unwrap();
+        assert!((wide.mean - 1.0).abs() < 0.05 && wide.in_band < 0.2, "{wide:?}");
+        // Ragged runs: the shortest sets the steps; no runs or no steps give None.
+        let ragged = vec![vec![2.0; 5], vec![2.0; 3]];
+        assert_eq!(monte_carlo_nees(2, &ragged, 0.95).unwrap().steps, 3);
+        assert!(monte_carlo_nees(2, &[], 0.95).is_none());
+        assert!(monte_carlo_nees(2, &[vec![]], 0.95).is_none());
+    }
 
     fn ts(x: f64, yaw: f64, t: i64) -> TruthState {
         TruthState {

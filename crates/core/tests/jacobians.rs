@@ -95,6 +95,23 @@ proptest! {
         let rbr = RangeBearingRate { layout, mount, landmark, cov: Matrix::<3, 3>::identity() };
         let fd = fd_state(|x| SensorModel::<4, 3>::measure(&rbr, x), &x, &[1]);
         assert_close(&SensorModel::<4, 3>::jacobian(&rbr, &x), &fd, "range-bearing-rate");
+        // The same landmark with its survey error in the state [x, y, v, psi, dx, dy]: the
+        // Jacobian against finite differences, and the offset columns minus the position ones.
+        let x6 = Vector::<6>::from_column_slice(&[px, py, v, psi, 0.3 * lx, -0.2 * ly]);
+        let off = LandmarkOffset { inner: rbr, layout, offset: 4 };
+        let fd = fd_state(|x| SensorModel::<6, 3>::measure(&off, x), &x6, &[1]);
+        let h = SensorModel::<6, 3>::jacobian(&off, &x6);
+        assert_close(&h, &fd, "range-bearing-rate with landmark offset");
+        for r in 0..3 {
+            prop_assert!((h[(r, 4)] + h[(r, 0)]).abs() < 1e-12 && (h[(r, 5)] + h[(r, 1)]).abs() < 1e-12);
+        }
+        // Shifting the landmark by the offset is the same as the offset state.
+        let moved = RangeBearing {
+            layout, mount, landmark: Point2::new(sx + 0.3 * lx, sy - 0.2 * ly), cov: rb.cov,
+        };
+        let off_rb = LandmarkOffset { inner: rb, layout, offset: 4 };
+        let d = SensorModel::<6, 2>::measure(&off_rb, &x6) - SensorModel::<4, 2>::measure(&moved, &x);
+        prop_assert!(d.amax() < 1e-9);
         // Position sensor on a CTRV state.
         let ps = PositionSensor::new(0, 1, Matrix::<2, 2>::identity());
         let x5 = Vector::<5>::from_column_slice(&[px, py, v, psi, 0.1]);
@@ -133,7 +150,8 @@ fn cv_q_is_per_axis_block_diagonal() {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
 
-    /// The localizer's augmented model: bicycle + wheel-speed scale + accelerometer bias.
+    /// The localizer's augmented model: bicycle + wheel-speed scale + accelerometer bias + the
+    /// static sign offsets.
     #[test]
     fn scaled_bicycle_jacobian(px in -50.0f64..50.0, py in -50.0f64..50.0, v in 0.0f64..40.0,
                                psi in -3.0f64..3.0, s in 0.95f64..1.05, b in -0.2f64..0.2,
@@ -146,7 +164,16 @@ proptest! {
             bias_walk: 1e-3,
             accel_input,
         };
-        let x = Vector::<6>::from_column_slice(&[px, py, v, psi, s, b]);
-        check_motion(&m, x, Vector::<2>::new(a, delta), dt);
+        use infraloc_core::passive::localizer::{FIRST_SIGN_OFFSET, STATE_DIM};
+        let mut x = Vector::<STATE_DIM>::zeros();
+        x.fixed_rows_mut::<6>(0).copy_from_slice(&[px, py, v, psi, s, b]);
+        for i in FIRST_SIGN_OFFSET..STATE_DIM {
+            x[i] = 0.01 * (i as f64 - 8.0); // sign offsets: static
+        }
+        let u = Vector::<2>::new(a, delta);
+        check_motion(&m, x, u, dt);
+        let next = m.transition(&x, &u, dt);
+        prop_assert_eq!(next.rows(FIRST_SIGN_OFFSET, STATE_DIM - FIRST_SIGN_OFFSET),
+                        x.rows(FIRST_SIGN_OFFSET, STATE_DIM - FIRST_SIGN_OFFSET));
     }
 }

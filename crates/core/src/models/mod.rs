@@ -13,6 +13,6 @@ pub use ctrv::Ctrv;
 pub use cv::ConstantVelocity;
 pub use motion::{LinearMotionModel, MotionModel};
 pub use sensor::{
-    Bearing, LinearSensorModel, PoseLayout, PositionSensor, RangeBearing, RangeBearingRate,
-    ScalarSensor, SensorModel,
+    Bearing, LandmarkOffset, LinearSensorModel, PoseLayout, PositionSensor, RangeBearing,
+    RangeBearingRate, ScalarSensor, SensorModel,
 };

@@ -329,3 +329,75 @@ impl<const N: usize> LinearSensorModel<N, 1> for ScalarSensor {
         h
     }
 }
+
+/// A landmark measurement whose landmark position carries a survey error that is estimated in
+/// the state: the landmark is at `(surveyed position) + (x[offset], x[offset + 1])` (ENU m).
+///
+/// A surveyed sign is off by its survey error on *every* observation, so the error is static
+/// and cannot be averaged away: modelling it as white measurement noise would let a filter that
+/// sees the sign 20 times a second become far more confident than the map allows. As two state
+/// components per landmark the error is exact, and the filter's world-frame position covariance
+/// stays honest.
+///
+/// `inner` is any landmark model that depends on the sensor position only through
+/// `landmark - sensor` (every model here: [`RangeBearing`], [`Bearing`], [`RangeBearingRate`]).
+/// Moving the landmark by `d` is then the same as moving the vehicle by `-d`, so this model
+/// evaluates `inner` at the state with `(x, y)` shifted by minus the offset, and the Jacobian
+/// columns of the offset are minus those of the position.
+///
+/// ```
+/// use infraloc_core::frames::{BodyFromSensor, Point2};
+/// use infraloc_core::gaussian::{Matrix, Vector};
+/// use infraloc_core::models::{LandmarkOffset, PoseLayout, RangeBearing, SensorModel};
+/// let inner = RangeBearing {
+///     layout: PoseLayout::BICYCLE,
+///     mount: BodyFromSensor::identity(),
+///     landmark: Point2::new(10.0, 0.0),
+///     cov: Matrix::<2, 2>::identity() * 1e-2,
+/// };
+/// // State [x, y, v, psi, dx, dy]: the landmark is really 0.5 m further east.
+/// let m = LandmarkOffset { inner, layout: PoseLayout::BICYCLE, offset: 4 };
+/// let x = Vector::<6>::from_column_slice(&[0.0, 0.0, 5.0, 0.0, 0.5, 0.0]);
+/// assert!((m.measure(&x)[0] - 10.5).abs() < 1e-12);
+/// let h = m.jacobian(&x);
+/// assert_eq!(h[(0, 4)], -h[(0, 0)]); // d range / d offset = -d range / d x
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LandmarkOffset<S> {
+    /// The measurement model of the surveyed landmark.
+    pub inner: S,
+    /// Where the pose lives in the state (the position indices `inner` uses).
+    pub layout: PoseLayout,
+    /// Index of the landmark's east offset in the state; the north offset follows it.
+    pub offset: usize,
+}
+
+impl<S> LandmarkOffset<S> {
+    fn shifted<const N: usize>(&self, x: &Vector<N>) -> Vector<N> {
+        let mut xs = *x;
+        xs[self.layout.x] -= x[self.offset];
+        xs[self.layout.y] -= x[self.offset + 1];
+        xs
+    }
+}
+
+impl<const N: usize, const M: usize, S: SensorModel<N, M>> SensorModel<N, M> for LandmarkOffset<S> {
+    const ANGLES: &'static [usize] = S::ANGLES;
+    fn measure(&self, x: &Vector<N>) -> Vector<M> {
+        self.inner.measure(&self.shifted(x))
+    }
+    fn jacobian(&self, x: &Vector<N>) -> Matrix<M, N> {
+        let mut h = self.inner.jacobian(&self.shifted(x));
+        for r in 0..M {
+            h[(r, self.offset)] -= h[(r, self.layout.x)];
+            h[(r, self.offset + 1)] -= h[(r, self.layout.y)];
+        }
+        h
+    }
+    fn noise_covariance(&self, x: &Vector<N>) -> Matrix<M, M> {
+        self.inner.noise_covariance(&self.shifted(x))
+    }
+    fn residual(&self, z: &Vector<M>, z_pred: &Vector<M>) -> Vector<M> {
+        self.inner.residual(z, z_pred)
+    }
+}

@@ -177,6 +177,17 @@ fn default_thesis_camera_sigma() -> f64 {
     0.5
 }
 
+impl RadarConfig {
+    /// Range and radial-velocity sigmas (m, m/s) at the vehicle speed `speed_mps`.
+    pub fn sigmas_at(&self, speed_mps: f64) -> (f64, f64) {
+        let v = speed_mps.abs();
+        (
+            self.sigma_range_m + self.sigma_range_per_mps * v,
+            self.sigma_range_rate_mps + self.sigma_range_rate_per_mps * v,
+        )
+    }
+}
+
 impl SignCameraConfig {
     /// Focal length, px.
     pub fn fx(&self) -> f64 {
@@ -217,12 +228,20 @@ pub struct RadarConfig {
     pub fov_deg: f64,
     /// Maximum range, m.
     pub max_range_m: f64,
-    /// Range noise, m (1 sigma).
+    /// Range noise at standstill, m (1 sigma).
     pub sigma_range_m: f64,
+    /// Growth of the range sigma with the vehicle's speed, m per m/s (thesis A.2: the
+    /// detections spread more at 40 mph). Default 0.
+    #[serde(default)]
+    pub sigma_range_per_mps: f64,
     /// Azimuth noise, degrees (1 sigma).
     pub sigma_azimuth_deg: f64,
-    /// Radial-velocity noise, m/s (1 sigma).
+    /// Radial-velocity noise at standstill, m/s (1 sigma).
     pub sigma_range_rate_mps: f64,
+    /// Growth of the radial-velocity sigma with the vehicle's speed, m/s per m/s (thesis A.3:
+    /// the velocity error grows with speed). Default 0.
+    #[serde(default)]
+    pub sigma_range_rate_per_mps: f64,
     /// Maximum unambiguous radial speed of the chirp configuration, m/s (0 = unknown). The
     /// infraloc method unwraps aliased Doppler of stationary reflectors with it; the thesis
     /// method does not.
@@ -273,9 +292,18 @@ fn default_thesis_radar_sigma() -> f64 {
 pub struct CanConfig {
     /// Wheel-speed noise, m/s (1 sigma).
     pub sigma_speed_mps: f64,
-    /// Relative wheel-speed scale uncertainty (e.g. 0.01 = 1 %), added in quadrature.
+    /// Prior sigma of the wheel-speed scale factor (e.g. 0.01 = 1 %), which the filter
+    /// estimates.
     #[serde(default)]
     pub speed_scale_sigma: f64,
+    /// Random-walk density of the scale factor, 1/sqrt(s) (tyre temperature and pressure drift
+    /// slowly). Default 1e-4.
+    #[serde(default = "default_scale_walk")]
+    pub speed_scale_walk_per_sqrt_s: f64,
+}
+
+fn default_scale_walk() -> f64 {
+    1e-4
 }
 
 /// The IMU.
@@ -434,6 +462,8 @@ impl LocalizerConfig {
             positive("radar.sigma_range_m", r.sigma_range_m)?;
             positive("radar.sigma_azimuth_deg", r.sigma_azimuth_deg)?;
             positive("radar.sigma_range_rate_mps", r.sigma_range_rate_mps)?;
+            non_negative("radar.sigma_range_per_mps", r.sigma_range_per_mps)?;
+            non_negative("radar.sigma_range_rate_per_mps", r.sigma_range_rate_per_mps)?;
             non_negative("radar.max_unambiguous_speed_mps", r.max_unambiguous_speed_mps)?;
             positive("radar.dbscan_eps_m", r.dbscan_eps_m)?;
             if r.dbscan_min_points == 0 {
@@ -449,6 +479,7 @@ impl LocalizerConfig {
         }
         positive("can.sigma_speed_mps", self.can.sigma_speed_mps)?;
         non_negative("can.speed_scale_sigma", self.can.speed_scale_sigma)?;
+        non_negative("can.speed_scale_walk_per_sqrt_s", self.can.speed_scale_walk_per_sqrt_s)?;
         if let Some(i) = &self.imu {
             positive("imu.sigma_gyro_radps", i.sigma_gyro_radps)?;
         }
@@ -490,8 +521,10 @@ impl LocalizerConfig {
                 max_unambiguous_speed_mps: 0.0,
                 max_range_m: 80.0,
                 sigma_range_m: 0.1,
+                sigma_range_per_mps: 0.0,
                 sigma_azimuth_deg: 1.0,
                 sigma_range_rate_mps: 0.1,
+                sigma_range_rate_per_mps: 0.0,
                 dbscan_eps_m: 1.0,
                 dbscan_min_points: 1,
                 stationary_gate_sigma: 3.0,
@@ -499,7 +532,11 @@ impl LocalizerConfig {
                 thesis_velocity_threshold_mps: 0.5,
                 thesis_sigma_m: 0.2,
             }),
-            can: CanConfig { sigma_speed_mps: 0.05, speed_scale_sigma: 0.01 },
+            can: CanConfig {
+                sigma_speed_mps: 0.05,
+                speed_scale_sigma: 0.01,
+                speed_scale_walk_per_sqrt_s: default_scale_walk(),
+            },
             imu: Some(ImuConfig { use_accel: false, sigma_gyro_radps: 0.01 }),
         }
     }

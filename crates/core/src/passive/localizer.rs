@@ -11,7 +11,9 @@ use crate::gaussian::{Gaussian, Innovation, Matrix, Vector};
 use crate::geo::{Geodetic, LocalTangentPlane};
 use crate::models::bicycle::{self, KinematicBicycle};
 use crate::models::motion::MotionModel;
-use crate::models::{PoseLayout, PositionSensor, RangeBearing, RangeBearingRate, SensorModel};
+use crate::models::{
+    LandmarkOffset, PoseLayout, PositionSensor, RangeBearing, RangeBearingRate, SensorModel,
+};
 use crate::passive::config::{FilterKind, LocalizerConfig, RadarInput, YawSource};
 use crate::passive::frontend::{
     BoxReject, RadarCluster, camera_fix, check_box, cluster_points, mount_pose,
@@ -57,12 +59,22 @@ pub struct PoseEstimate {
     pub wheel_speed_scale: f64,
 }
 
-/// Dimension of the localizer's filter state `[x, y, v, psi, scale, accel_bias]`.
-pub const STATE_DIM: usize = 6;
+/// How many signs' survey errors the filter carries at once: the signs it is observing (with
+/// a 80 m radar and signs 42 m apart, two ahead plus the one being passed). A further sign takes
+/// the slot of the one used least recently.
+pub const SIGN_SLOTS: usize = 3;
+/// Index of the first sign-offset slot `[dx, dy]` (ENU m) in the filter state.
+pub const FIRST_SIGN_OFFSET: usize = 6;
+/// Dimension of the localizer's filter state `[x, y, v, psi, scale, accel_bias]` followed by
+/// [`SIGN_SLOTS`] sign offsets `[dx, dy]`.
+pub const STATE_DIM: usize = FIRST_SIGN_OFFSET + 2 * SIGN_SLOTS;
 /// Index of the wheel-speed scale factor in the filter state.
 pub const SCALE: usize = 4;
 /// Index of the accelerometer bias (m/s^2) in the filter state.
 pub const ACCEL_BIAS: usize = 5;
+/// Survey sigmas below this (m) are raised to it, so the sign-offset states stay well
+/// conditioned next to a metre-level prior.
+const MIN_MAP_SIGMA_M: f64 = 1e-3;
 
 /// The kinematic bicycle augmented with a wheel-speed scale factor `s` (CAN speed = s * v) and
 /// the forward accelerometer's bias `b` (the acceleration input is `a_measured - b`): state
@@ -70,7 +82,8 @@ pub const ACCEL_BIAS: usize = 5;
 /// normal (tyre wear and pressure; the comma2k19 car reads 0.9 % low) and MEMS accelerometers
 /// carry biases of 0.05-0.1 m/s^2; estimating both from the sign fixes removes the systematic
 /// lag they would otherwise cause. Without an accelerometer input (`accel_input = false`) the
-/// bias state is inert.
+/// bias state is inert. The sign offsets after them are static (identity transition, no
+/// process noise).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScaledBicycle {
     /// The bicycle model.
@@ -100,7 +113,9 @@ impl MotionModel<STATE_DIM, 2> for ScaledBicycle {
     const ANGLES: &'static [usize] = &[bicycle::PSI];
     fn transition(&self, x: &Vector<STATE_DIM>, u: &Vector<2>, dt: f64) -> Vector<STATE_DIM> {
         let p = self.bike.transition(&Self::pose(x), &self.input(x, u), dt);
-        Vector::<STATE_DIM>::from_column_slice(&[p[0], p[1], p[2], p[3], x[SCALE], x[ACCEL_BIAS]])
+        let mut next = *x;
+        next.fixed_rows_mut::<4>(0).copy_from(&p);
+        next
     }
     fn jacobian_state(
         &self,
@@ -280,11 +295,22 @@ pub struct Localizer {
     rejections: u32,
     gyro_bias: (f64, u64),
     last_wheel_speed: f64,
+    /// Which sign each sign-offset slot carries, and when it was last used.
+    slots: [Option<SignSlot>; SIGN_SLOTS],
     gate2: f64,
     gate3: f64,
 }
 
 const LAYOUT: PoseLayout = PoseLayout::BICYCLE;
+
+/// The sign a sign-offset slot carries.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SignSlot {
+    /// Index of the sign in the map.
+    sign: usize,
+    /// Last time a measurement of the sign was fused or gated.
+    last_used: Timestamp,
+}
 
 impl Localizer {
     /// A localizer for `map` (ENU about `ltp`) running `method`. The configuration is validated
@@ -316,29 +342,24 @@ impl Localizer {
                 })
             })?;
         let enu = ltp.enu_from_geodetic(&prior_geo);
-        let mean = Vector::<STATE_DIM>::from_column_slice(&[
-            enu.x(),
-            enu.y(),
-            p.speed_mps,
-            wrap_angle(p.yaw_deg.to_radians()),
-            1.0,
-            0.0,
-        ]);
+        let mut mean = Vector::<STATE_DIM>::zeros();
+        mean[bicycle::X] = enu.x();
+        mean[bicycle::Y] = enu.y();
+        mean[bicycle::V] = p.speed_mps;
+        mean[bicycle::PSI] = wrap_angle(p.yaw_deg.to_radians());
+        mean[SCALE] = 1.0;
         let accel_input = cfg.imu.is_some_and(|i| i.use_accel);
-        let cov = Matrix::<STATE_DIM, STATE_DIM>::from_diagonal(
-            &Vector::<STATE_DIM>::from_column_slice(&[
-                p.sigma_pos_m.powi(2),
-                p.sigma_pos_m.powi(2),
-                p.sigma_speed_mps.powi(2),
-                p.sigma_yaw_deg.to_radians().powi(2),
-                cfg.can.speed_scale_sigma.max(1e-4).powi(2),
-                if accel_input { 0.1f64.powi(2) } else { 1e-6 },
-            ]),
-        );
+        let mut var = Vector::<STATE_DIM>::from_element(map_variance(&cfg));
+        var[bicycle::X] = p.sigma_pos_m.powi(2);
+        var[bicycle::Y] = p.sigma_pos_m.powi(2);
+        var[bicycle::V] = p.sigma_speed_mps.powi(2);
+        var[bicycle::PSI] = p.sigma_yaw_deg.to_radians().powi(2);
+        var[SCALE] = cfg.can.speed_scale_sigma.max(1e-4).powi(2);
+        var[ACCEL_BIAS] = if accel_input { 0.1f64.powi(2) } else { 1e-6 };
+        let cov = Matrix::<STATE_DIM, STATE_DIM>::from_diagonal(&var);
         let est = Gaussian::new(mean, cov).map_err(LocalizerError::Prior)?;
         let q = |dof| chi2_quantile(f.gate_probability, dof).unwrap_or(f64::INFINITY);
-        // The scale drifts slowly (tyre temperature and pressure): 1e-4 per sqrt(s).
-        let cfg_scale_walk = 1e-4;
+        let scale_walk = cfg.can.speed_scale_walk_per_sqrt_s;
         Ok(Self {
             reorder: ReorderBuffer::new(Duration::from_secs_f64(f.reorder_window_s)),
             output_period: Duration::from_secs_f64(1.0 / f.output_rate_hz),
@@ -349,7 +370,7 @@ impl Localizer {
             method,
             map,
             ltp: *ltp,
-            model: ScaledBicycle { bike, scale_walk: cfg_scale_walk, bias_walk: 1e-3, accel_input },
+            model: ScaledBicycle { bike, scale_walk, bias_walk: 1e-3, accel_input },
             ukf: Ukf::default(),
             est,
             t: None,
@@ -361,6 +382,7 @@ impl Localizer {
             rejections: 0,
             gyro_bias: (0.0, 0),
             last_wheel_speed: f64::NAN,
+            slots: [None; SIGN_SLOTS],
         })
     }
 
@@ -369,8 +391,8 @@ impl Localizer {
         &self.ltp
     }
 
-    /// The current filter estimate `[x, y, v, psi, wheel-speed scale, accel bias]` (at the time of the last
-    /// processed frame).
+    /// The current filter estimate `[x, y, v, psi, wheel-speed scale, accel bias, sign offsets]`
+    /// (at the time of the last processed frame; see [`STATE_DIM`]).
     pub fn estimate(&self) -> &Gaussian<STATE_DIM> {
         &self.est
     }
@@ -566,7 +588,9 @@ impl Localizer {
         }
         self.last_wheel_speed = v;
         let c = &self.cfg.can;
-        let var = c.sigma_speed_mps.powi(2) + (c.speed_scale_sigma * v).powi(2);
+        // The scale error is a state (`SCALE`), not noise: added to R as well it would be
+        // counted twice and, at speed, drown the speed information in the reading.
+        let var = c.sigma_speed_mps.powi(2);
         // The wheel speed is the primary speed sensor: always fused (not gated), so the filter
         // follows hard acceleration and braking that the held input does not predict.
         let _ = self.update(&WheelSpeedSensor { var }, &Vector::<1>::new(v), f64::INFINITY);
@@ -638,9 +662,14 @@ impl Localizer {
             let (cx, cy, cam_yaw) = self.sensor_position(&mount);
             let (range, bearing, fused) = match self.method {
                 Method::Infraloc => {
+                    // The front-end sees the sign where the filter currently believes it is.
+                    let offset = self.sign_offset_index(idx, ts);
+                    let mut believed = sign.clone();
+                    believed.position_enu_m[0] += self.est.mean[offset];
+                    believed.position_enu_m[1] += self.est.mean[offset + 1];
                     let Some(fix) = camera_fix(
                         &d.bbox,
-                        &sign,
+                        &believed,
                         &cam,
                         (cx, cy, cam_yaw),
                         self.est.mean[bicycle::PSI],
@@ -648,8 +677,8 @@ impl Localizer {
                         self.stats.camera_gated += 1;
                         continue;
                     };
-                    let cov = fix.cov + self.map_noise(fix.range_m);
-                    let model = RangeBearing { layout: LAYOUT, mount, landmark, cov };
+                    let inner = RangeBearing { layout: LAYOUT, mount, landmark, cov: fix.cov };
+                    let model = LandmarkOffset { inner, layout: LAYOUT, offset };
                     let z = Vector::<2>::new(fix.range_m, fix.bearing_rad);
                     (fix.range_m, fix.bearing_rad, self.update(&model, &z, self.gate2).is_some())
                 }
@@ -727,6 +756,12 @@ impl Localizer {
         cov[(2, 2)] = self.est.cov[(2, 2)];
         cov[(3, 3)] = var_yaw;
         cov[(SCALE, SCALE)] = self.est.cov[(SCALE, SCALE)];
+        // Start the sign offsets afresh: the new position owes nothing to them.
+        for i in FIRST_SIGN_OFFSET..STATE_DIM {
+            self.est.mean[i] = 0.0;
+            cov[(i, i)] = map_variance(&self.cfg);
+        }
+        self.slots = [None; SIGN_SLOTS];
         self.est.cov = cov;
         self.rejections = 0;
         self.stats.reinitialisations += 1;
@@ -737,10 +772,35 @@ impl Localizer {
         );
     }
 
-    /// The sign-survey uncertainty as `[range, bearing]` noise at `range` metres.
-    fn map_noise(&self, range: f64) -> Matrix<2, 2> {
-        let v = self.cfg.filter.map_sigma_m.powi(2);
-        Matrix::<2, 2>::new(v, 0.0, 0.0, v / range.max(1.0).powi(2))
+    /// The slot of the sign with map index `sign`, if the filter carries its survey error.
+    fn slot_of(&self, sign: usize) -> Option<usize> {
+        self.slots.iter().position(|s| s.is_some_and(|s| s.sign == sign))
+    }
+
+    /// The state index of the east survey offset of the sign `sign` (the north one follows),
+    /// claiming a slot for it if it has none: a free one, else the least recently used. The
+    /// sign that held it is marginalised out (dropping its two states is exact
+    /// marginalisation) and the slot restarts as the new sign's survey error, `N(0,
+    /// map_sigma^2 I)`, independent of everything estimated so far.
+    fn sign_offset_index(&mut self, sign: usize, ts: Timestamp) -> usize {
+        let k = self.slot_of(sign).unwrap_or_else(|| {
+            let k = self.slots.iter().position(Option::is_none).unwrap_or_else(|| {
+                let last =
+                    |k: usize| self.slots[k].map_or(Timestamp::from_nanos(0), |s| s.last_used);
+                (0..SIGN_SLOTS).min_by_key(|&k| last(k)).unwrap_or(0)
+            });
+            let var = map_variance(&self.cfg);
+            let i = FIRST_SIGN_OFFSET + 2 * k;
+            for j in i..i + 2 {
+                self.est.mean[j] = 0.0;
+                self.est.cov.row_mut(j).fill(0.0);
+                self.est.cov.column_mut(j).fill(0.0);
+                self.est.cov[(j, j)] = var;
+            }
+            k
+        });
+        self.slots[k] = Some(SignSlot { sign, last_used: ts });
+        FIRST_SIGN_OFFSET + 2 * k
     }
 
     fn on_radar_points(&mut self, ts: Timestamp, points: &[RadarPoint]) {
@@ -766,6 +826,7 @@ impl Localizer {
         let v = self.est.mean[bicycle::V];
         let var_v = self.est.cov[(bicycle::V, bicycle::V)];
         let sig_az = radar.sigma_azimuth_deg.to_radians();
+        let (sig_range, sig_range_rate) = radar.sigmas_at(v);
         // Doppler of a stationary reflector at azimuth az: rdot = -v cos(az + mount yaw). With a
         // known unambiguous interval, an aliased reading is unwrapped to the candidate nearest
         // that prediction before the velocity filter.
@@ -788,7 +849,7 @@ impl Localizer {
             .filter(|c| {
                 let a = c.azimuth_rad + mount.yaw;
                 let expected = -v * a.cos();
-                let var = radar.sigma_range_rate_mps.powi(2)
+                let var = sig_range_rate.powi(2)
                     + a.cos().powi(2) * var_v
                     + (v * a.sin() * sig_az).powi(2);
                 let keep =
@@ -820,26 +881,39 @@ impl Localizer {
             return;
         }
         let cov = Matrix::<3, 3>::from_diagonal(&Vector::<3>::new(
-            radar.sigma_range_m.powi(2),
+            sig_range.powi(2),
             sig_az.powi(2),
-            radar.sigma_range_rate_mps.powi(2),
+            sig_range_rate.powi(2),
         ));
         let window = radar.camera_confirm_window_s;
-        let map_var = self.cfg.filter.map_sigma_m.powi(2);
+        let map_var = map_variance(&self.cfg);
         let (rx0, ry0) = (rx, ry);
         let model = |i: usize, map: &SignMap| {
             let p = map.signs()[i].position_enu_m;
-            let d2 = ((p[0] - rx0).powi(2) + (p[1] - ry0).powi(2)).max(1.0);
-            let mut c = cov;
-            c[(0, 0)] += map_var;
-            c[(1, 1)] += map_var / d2;
-            RangeBearingRate { layout: LAYOUT, mount, landmark: Point2::new(p[0], p[1]), cov: c }
+            RangeBearingRate { layout: LAYOUT, mount, landmark: Point2::new(p[0], p[1]), cov }
         };
         let z_of = |c: &RadarCluster| Vector::<3>::new(c.range_m, c.azimuth_rad, c.range_rate_mps);
+        // The innovation of a measurement of sign `i`: through its offset state when the filter
+        // carries it; otherwise its survey error (not yet correlated with anything) as extra
+        // range and bearing noise, the same innovation covariance to first order.
+        let innovation = |i: usize, z: &Vector<3>| match self.slot_of(i) {
+            Some(k) => {
+                let offset = FIRST_SIGN_OFFSET + 2 * k;
+                let m = LandmarkOffset { inner: model(i, &self.map), layout: LAYOUT, offset };
+                ekf::innovation(&m, &self.est, z)
+            }
+            None => {
+                let mut m = model(i, &self.map);
+                let p = self.map.signs()[i].position_enu_m;
+                let d2 = ((p[0] - rx0).powi(2) + (p[1] - ry0).powi(2)).max(1.0);
+                m.cov[(0, 0)] += map_var;
+                m.cov[(1, 1)] += map_var / d2;
+                ekf::innovation(&m, &self.est, z)
+            }
+        };
         let gate = self.gate3;
         let costs = CostMatrix::from_fn(candidates.len(), stationary.len(), |i, j| {
-            let m = model(candidates[i], &self.map);
-            match ekf::innovation(&m, &self.est, &z_of(stationary[j])) {
+            match innovation(candidates[i], &z_of(stationary[j])) {
                 Ok(inn) if inn.nis <= gate => {
                     // A sign the camera saw recently is the likelier source.
                     let confirmed =
@@ -860,7 +934,9 @@ impl Localizer {
         let pairs: Vec<(usize, usize)> = assignment.pairs().collect();
         self.stats.radar_unassociated += (stationary.len() - pairs.len()) as u64;
         for (i, j) in pairs {
-            let m = model(candidates[i], &self.map);
+            let offset = self.sign_offset_index(candidates[i], ts);
+            let m =
+                LandmarkOffset { inner: model(candidates[i], &self.map), layout: LAYOUT, offset };
             if self.update(&m, &z_of(stationary[j]), gate).is_some() {
                 self.stats.radar_fixes += 1;
             }
@@ -929,4 +1005,10 @@ impl Localizer {
             }
         }
     }
+}
+
+/// The variance of a sign's surveyed position per horizontal axis, m^2 (`filter.map_sigma_m`,
+/// at least [`MIN_MAP_SIGMA_M`]).
+fn map_variance(cfg: &LocalizerConfig) -> f64 {
+    cfg.filter.map_sigma_m.max(MIN_MAP_SIGMA_M).powi(2)
 }
