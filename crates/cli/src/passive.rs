@@ -116,6 +116,31 @@ pub fn evaluate(
 }
 
 /// The position NEES (2 dof) of each estimate from `start` on that has a truth to compare with.
+///
+/// ```
+/// use infraloc::passive::nees_series;
+/// use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
+/// use infraloc_core::passive::PoseEstimate;
+/// use infraloc_core::stream::TruthState;
+/// use infraloc_core::time::Timestamp;
+/// let at = |k: i64| Timestamp::from_nanos(k * 100_000_000);
+/// let truth: Vec<TruthState> = (0..3)
+///     .map(|k| TruthState { stamp: at(k), x_m: k as f64, y_m: 0.0, yaw_rad: 0.0,
+///                           speed_mps: 10.0, yaw_rate_radps: 0.0 })
+///     .collect();
+/// // 0.1 m off to the north with a 0.1 m sigma per axis: NEES 1.
+/// let est: Vec<PoseEstimate> = (0..3)
+///     .map(|k| PoseEstimate {
+///         stamp: at(k),
+///         state: Gaussian { mean: Vector::<4>::new(k as f64, 0.1, 10.0, 0.0),
+///                           cov: Matrix::<4, 4>::identity() * 0.01 },
+///         wheel_speed_scale: 1.0,
+///     })
+///     .collect();
+/// let n = nees_series(&est, &truth, Some(at(1)));
+/// assert_eq!(n.len(), 2);
+/// assert!(n.iter().all(|v| (v - 1.0).abs() < 1e-9));
+/// ```
 pub fn nees_series(
     estimates: &[PoseEstimate],
     truth: &[TruthState],

@@ -178,7 +178,19 @@ fn default_thesis_camera_sigma() -> f64 {
 }
 
 impl RadarConfig {
-    /// Range and radial-velocity sigmas (m, m/s) at the vehicle speed `speed_mps`.
+    /// Range and radial-velocity sigmas (m, m/s) at the vehicle speed `speed_mps`:
+    /// `sigma + per_mps |v|` for each.
+    ///
+    /// ```
+    /// use infraloc_core::passive::LocalizerConfig;
+    /// let mut radar = LocalizerConfig::example().radar.unwrap();
+    /// radar.sigma_range_m = 0.10;
+    /// radar.sigma_range_per_mps = 0.003;
+    /// radar.sigma_range_rate_mps = 0.1;
+    /// radar.sigma_range_rate_per_mps = 0.02;
+    /// let (r, rr) = radar.sigmas_at(-10.0); // reversing at 10 m/s
+    /// assert!((r - 0.13).abs() < 1e-12 && (rr - 0.3).abs() < 1e-12);
+    /// ```
     pub fn sigmas_at(&self, speed_mps: f64) -> (f64, f64) {
         let v = speed_mps.abs();
         (
