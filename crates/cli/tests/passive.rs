@@ -2,7 +2,8 @@
 //! methods side by side, and every kind of bad input the localizer must survive.
 
 use infraloc::passive::{default_config, evaluate, evaluation_start, run_on, run_scenario};
-use infraloc_core::passive::{Localizer, LocalizerError, Method, SignMap};
+use infraloc_core::Error;
+use infraloc_core::passive::{Localizer, Method, SignMap};
 use infraloc_core::stream::{FrameData, PixelBox, SensorFrame, SignDetection};
 use infraloc_core::time::Timestamp;
 use infraloc_sim::{Scenario, simulate};
@@ -194,7 +195,7 @@ fn an_empty_sign_map_is_a_clear_error() {
     let ltp = infraloc_core::geo::LocalTangentPlane::new(out.origin);
     let err =
         Localizer::new(cfg, SignMap::new(vec![]).unwrap(), &ltp, Method::Infraloc).err().unwrap();
-    assert_eq!(err, LocalizerError::EmptyMap);
+    assert_eq!(err, Error::EmptyMap);
     assert!(err.to_string().contains("no signs"));
 }
 

@@ -3,7 +3,7 @@
 use nalgebra::{SMatrix, SVector};
 
 use crate::angle::wrap_angle;
-use crate::error::FilterError;
+use crate::error::Error;
 
 /// A column vector of `N` f64s (nalgebra `SVector`).
 pub type Vector<const N: usize> = SVector<f64, N>;
@@ -29,9 +29,9 @@ pub struct Gaussian<const N: usize> {
 impl<const N: usize> Gaussian<N> {
     /// A validated estimate: the mean must be finite and the covariance symmetric (to 1e-9
     /// relative) and positive definite.
-    pub fn new(mean: Vector<N>, cov: Matrix<N, N>) -> Result<Self, FilterError> {
+    pub fn new(mean: Vector<N>, cov: Matrix<N, N>) -> Result<Self, Error> {
         if !mean.iter().all(|v| v.is_finite()) {
-            return Err(FilterError::NonFinite { what: "state mean" });
+            return Err(Error::NonFinite { what: "state mean" });
         }
         check_spd(&cov, "state covariance P")?;
         Ok(Self { mean, cov })
@@ -53,15 +53,13 @@ impl<const N: usize> Gaussian<N> {
     /// let nees = g.nees(&Vector::<2>::new(2.0, 0.0), &[]).unwrap();
     /// assert!((nees - 1.0).abs() < 1e-12);
     /// ```
-    pub fn nees(&self, truth: &Vector<N>, angles: &[usize]) -> Result<f64, FilterError> {
+    pub fn nees(&self, truth: &Vector<N>, angles: &[usize]) -> Result<f64, Error> {
         let mut e = self.mean - truth;
         for &i in angles {
             e[i] = wrap_angle(e[i]);
         }
-        let chol = self
-            .cov
-            .cholesky()
-            .ok_or(FilterError::NotPositiveDefinite { what: "state covariance P" })?;
+        let chol =
+            self.cov.cholesky().ok_or(Error::NotPositiveDefinite { what: "state covariance P" })?;
         Ok(e.dot(&chol.solve(&e)))
     }
 }
@@ -105,19 +103,16 @@ pub struct Updated<const N: usize, const M: usize> {
 }
 
 /// Checks that `m` is finite, symmetric (to 1e-9 relative) and positive definite.
-pub(crate) fn check_spd<const N: usize>(
-    m: &Matrix<N, N>,
-    what: &'static str,
-) -> Result<(), FilterError> {
+pub(crate) fn check_spd<const N: usize>(m: &Matrix<N, N>, what: &'static str) -> Result<(), Error> {
     if !m.iter().all(|v| v.is_finite()) {
-        return Err(FilterError::NonFinite { what });
+        return Err(Error::NonFinite { what });
     }
     let scale = m.amax().max(f64::MIN_POSITIVE);
     if (m - m.transpose()).amax() > 1e-9 * scale {
-        return Err(FilterError::NotSymmetric { what });
+        return Err(Error::NotSymmetric { what });
     }
     if m.cholesky().is_none() {
-        return Err(FilterError::NotPositiveDefinite { what });
+        return Err(Error::NotPositiveDefinite { what });
     }
     Ok(())
 }

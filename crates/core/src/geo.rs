@@ -6,6 +6,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::error::Error;
 use crate::frames::{Enu, Point3};
 
 /// WGS84 semi-major axis, metres.
@@ -38,32 +39,17 @@ pub struct Geodetic {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ecef(pub Vector3<f64>);
 
-/// Why a geodetic coordinate was rejected.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum GeoError {
-    /// Latitude outside [-90, 90] degrees or not finite.
-    #[error("latitude {0} deg is outside [-90, 90] or not finite")]
-    Latitude(f64),
-    /// Longitude outside [-180, 180] degrees or not finite.
-    #[error("longitude {0} deg is outside [-180, 180] or not finite")]
-    Longitude(f64),
-    /// Height not finite.
-    #[error("height {0} m is not finite")]
-    Height(f64),
-}
-
 impl Geodetic {
     /// From degrees and metres, validated.
-    pub fn from_degrees(lat_deg: f64, lon_deg: f64, height_m: f64) -> Result<Self, GeoError> {
+    pub fn from_degrees(lat_deg: f64, lon_deg: f64, height_m: f64) -> Result<Self, Error> {
         if !(lat_deg.is_finite() && (-90.0..=90.0).contains(&lat_deg)) {
-            return Err(GeoError::Latitude(lat_deg));
+            return Err(Error::Latitude(lat_deg));
         }
         if !(lon_deg.is_finite() && (-180.0..=180.0).contains(&lon_deg)) {
-            return Err(GeoError::Longitude(lon_deg));
+            return Err(Error::Longitude(lon_deg));
         }
         if !height_m.is_finite() {
-            return Err(GeoError::Height(height_m));
+            return Err(Error::Height(height_m));
         }
         Ok(Self { lat_rad: lat_deg.to_radians(), lon_rad: lon_deg.to_radians(), height_m })
     }

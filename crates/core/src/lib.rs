@@ -48,4 +48,4 @@ pub mod reorder;
 pub mod stream;
 pub mod time;
 
-pub use error::FilterError;
+pub use error::Error;

@@ -1,7 +1,7 @@
 //! Filter properties: KF = EKF = UKF on linear models, covariance stays symmetric positive
 //! definite over long random runs, typed errors instead of NaN, NEES/NIS consistency.
 
-use infraloc_core::FilterError;
+use infraloc_core::Error;
 use infraloc_core::filter::{ekf, kf, ukf::Ukf};
 use infraloc_core::frames::{BodyFromSensor, Point2};
 use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
@@ -88,21 +88,18 @@ fn errors_are_typed_not_nan() {
     let cv = ConstantVelocity::new(1.0);
     let prior = Gaussian::new(Vector::<4>::zeros(), Matrix::<4, 4>::identity()).unwrap();
     let u = Vector::<0>::zeros();
-    assert_eq!(kf::predict(&cv, &prior, &u, -0.1), Err(FilterError::BadTimeStep { dt_s: -0.1 }));
-    assert!(matches!(
-        ekf::predict(&cv, &prior, &u, f64::NAN),
-        Err(FilterError::BadTimeStep { .. })
-    ));
+    assert_eq!(kf::predict(&cv, &prior, &u, -0.1), Err(Error::BadTimeStep { dt_s: -0.1 }));
+    assert!(matches!(ekf::predict(&cv, &prior, &u, f64::NAN), Err(Error::BadTimeStep { .. })));
     let gps = PositionSensor::new(0, 2, Matrix::<2, 2>::identity());
     assert!(matches!(
         kf::update(&gps, &prior, &Vector::<2>::new(f64::NAN, 0.0)),
-        Err(FilterError::NonFinite { .. })
+        Err(Error::NonFinite { .. })
     ));
     // An indefinite R makes S indefinite: a typed error, not a panic.
     let bad = PositionSensor::new(0, 2, Matrix::<2, 2>::identity() * -5.0);
     assert_eq!(
         ekf::update(&bad, &prior, &Vector::<2>::zeros()).unwrap_err(),
-        FilterError::NotPositiveDefinite { what: "innovation covariance S" }
+        Error::NotPositiveDefinite { what: "innovation covariance S" }
     );
     assert!(Ukf::default().update(&bad, &prior, &Vector::<2>::zeros()).is_err());
     // A non-PD prior is rejected by the UKF's sigma points and by Gaussian::new.

@@ -1292,8 +1292,8 @@ impl ScenarioConfig {
         )
         .map_err(|e| {
             let k = match e {
-                infraloc_core::geo::GeoError::Latitude(_) => "lat_deg",
-                infraloc_core::geo::GeoError::Longitude(_) => "lon_deg",
+                infraloc_core::Error::Latitude(_) => "lat_deg",
+                infraloc_core::Error::Longitude(_) => "lon_deg",
                 _ => "height_m",
             };
             o.fail(k, e.to_string())

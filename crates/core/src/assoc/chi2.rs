@@ -20,7 +20,7 @@
 //! Checked against a 40-digit reference for dof 1…10⁵ and probabilities
 //! 1e-10…1−1e-10: the quantile's relative error is below 2e-15.
 
-use super::AssocError;
+use crate::error::Error;
 
 /// `ln(2π)/2`.
 const HALF_LN_2PI: f64 = 0.918_938_533_204_672_8;
@@ -121,21 +121,21 @@ fn gamma_pq(a: f64, x: f64) -> (f64, f64, f64) {
     }
 }
 
-fn check_dof(dof: usize) -> Result<f64, AssocError> {
-    if dof == 0 { Err(AssocError::InvalidDof(dof)) } else { Ok(dof as f64) }
+fn check_dof(dof: usize) -> Result<f64, Error> {
+    if dof == 0 { Err(Error::InvalidDof(dof)) } else { Ok(dof as f64) }
 }
 
-fn check_open_probability(name: &'static str, p: f64) -> Result<(), AssocError> {
+fn check_open_probability(name: &'static str, p: f64) -> Result<(), Error> {
     if p > 0.0 && p < 1.0 {
         Ok(())
     } else {
-        Err(AssocError::InvalidProbability { name, value: p, expected: "strictly between 0 and 1" })
+        Err(Error::InvalidProbability { name, value: p, expected: "strictly between 0 and 1" })
     }
 }
 
-fn check_x(x: f64) -> Result<(), AssocError> {
+fn check_x(x: f64) -> Result<(), Error> {
     if x.is_nan() {
-        Err(AssocError::InvalidParameter { name: "x", value: x, expected: "not NaN" })
+        Err(Error::InvalidParameter { name: "x", value: x, expected: "not NaN" })
     } else {
         Ok(())
     }
@@ -146,7 +146,7 @@ fn check_x(x: f64) -> Result<(), AssocError> {
 /// `x ≤ 0` gives 0 and `x = +∞` gives 1.
 ///
 /// # Errors
-/// [`AssocError::InvalidDof`] if `dof == 0`, [`AssocError::InvalidParameter`]
+/// [`Error::InvalidDof`] if `dof == 0`, [`Error::InvalidParameter`]
 /// if `x` is NaN.
 ///
 /// # Example
@@ -155,9 +155,9 @@ fn check_x(x: f64) -> Result<(), AssocError> {
 /// // 95 % of a 1-D chi-square lies below 3.841458821.
 /// let p = chi2_cdf(3.841_458_821, 1)?;
 /// assert!((p - 0.95).abs() < 1e-9);
-/// # Ok::<(), infraloc_core::assoc::AssocError>(())
+/// # Ok::<(), infraloc_core::Error>(())
 /// ```
-pub fn chi2_cdf(x: f64, dof: usize) -> Result<f64, AssocError> {
+pub fn chi2_cdf(x: f64, dof: usize) -> Result<f64, Error> {
     let k = check_dof(dof)?;
     check_x(x)?;
     if x == f64::INFINITY {
@@ -170,7 +170,7 @@ pub fn chi2_cdf(x: f64, dof: usize) -> Result<f64, AssocError> {
 /// computed directly (accurate far in the upper tail, e.g. for p-values).
 ///
 /// # Errors
-/// [`AssocError::InvalidDof`] if `dof == 0`, [`AssocError::InvalidParameter`]
+/// [`Error::InvalidDof`] if `dof == 0`, [`Error::InvalidParameter`]
 /// if `x` is NaN.
 ///
 /// # Example
@@ -179,9 +179,9 @@ pub fn chi2_cdf(x: f64, dof: usize) -> Result<f64, AssocError> {
 /// // p-value of a 2-D innovation with d² = 9.21034037: 1 %.
 /// let p = chi2_sf(9.210_340_372, 2)?;
 /// assert!((p - 0.01).abs() < 1e-10);
-/// # Ok::<(), infraloc_core::assoc::AssocError>(())
+/// # Ok::<(), infraloc_core::Error>(())
 /// ```
-pub fn chi2_sf(x: f64, dof: usize) -> Result<f64, AssocError> {
+pub fn chi2_sf(x: f64, dof: usize) -> Result<f64, Error> {
     let k = check_dof(dof)?;
     check_x(x)?;
     if x == f64::INFINITY {
@@ -249,8 +249,8 @@ fn normal_quantile(p: f64) -> f64 {
 /// quantiles such as `prob = 1 − 1e-12` stay accurate.
 ///
 /// # Errors
-/// [`AssocError::InvalidDof`] if `dof == 0`,
-/// [`AssocError::InvalidProbability`] if `prob` is NaN or not in `(0, 1)`.
+/// [`Error::InvalidDof`] if `dof == 0`,
+/// [`Error::InvalidProbability`] if `prob` is NaN or not in `(0, 1)`.
 ///
 /// # Example
 /// ```rust
@@ -258,9 +258,9 @@ fn normal_quantile(p: f64) -> f64 {
 /// // The classic 99 % gate for a 2-D position measurement.
 /// let gamma = chi2_quantile(0.99, 2)?;
 /// assert!((gamma - 9.210_340_372).abs() < 1e-8);
-/// # Ok::<(), infraloc_core::assoc::AssocError>(())
+/// # Ok::<(), infraloc_core::Error>(())
 /// ```
-pub fn chi2_quantile(prob: f64, dof: usize) -> Result<f64, AssocError> {
+pub fn chi2_quantile(prob: f64, dof: usize) -> Result<f64, Error> {
     let k = check_dof(dof)?;
     check_open_probability("prob", prob)?;
     let a = 0.5 * k;
@@ -340,8 +340,8 @@ fn ln_gamma_or_stirling(a: f64) -> f64 {
 /// Bar-Shalom's normalized-error tests (Monte-Carlo runs or time averages).
 ///
 /// # Errors
-/// [`AssocError::InvalidDof`] if `n == 0`, `k == 0` or `n·k` overflows;
-/// [`AssocError::InvalidProbability`] if `prob` is not in `(0, 1)`.
+/// [`Error::InvalidDof`] if `n == 0`, `k == 0` or `n·k` overflows;
+/// [`Error::InvalidProbability`] if `prob` is not in `(0, 1)`.
 ///
 /// # Example
 /// ```rust
@@ -350,14 +350,14 @@ fn ln_gamma_or_stirling(a: f64) -> f64 {
 /// // roughly [1.484, 2.591] with 95 % probability.
 /// let (lo, hi) = nees_mean_band(2, 50, 0.95)?;
 /// assert!((lo - 1.484_439).abs() < 1e-6 && (hi - 2.591_224).abs() < 1e-6);
-/// # Ok::<(), infraloc_core::assoc::AssocError>(())
+/// # Ok::<(), infraloc_core::Error>(())
 /// ```
-pub fn nees_mean_band(n: usize, k: usize, prob: f64) -> Result<(f64, f64), AssocError> {
+pub fn nees_mean_band(n: usize, k: usize, prob: f64) -> Result<(f64, f64), Error> {
     check_open_probability("prob", prob)?;
     if n == 0 || k == 0 {
-        return Err(AssocError::InvalidDof(0));
+        return Err(Error::InvalidDof(0));
     }
-    let dof = n.checked_mul(k).ok_or(AssocError::InvalidDof(usize::MAX))?;
+    let dof = n.checked_mul(k).ok_or(Error::InvalidDof(usize::MAX))?;
     let kf = k as f64;
     let lo = chi2_quantile(0.5 * (1.0 - prob), dof)? / kf;
     let hi = chi2_quantile(0.5 * (1.0 + prob), dof)? / kf;
@@ -380,7 +380,7 @@ pub fn nees_mean_band(n: usize, k: usize, prob: f64) -> Result<(f64, f64), Assoc
 /// assert!(gate.accepts(3.0));
 /// assert!(!gate.accepts(12.0));
 /// assert!(!gate.accepts(f64::INFINITY));
-/// # Ok::<(), infraloc_core::assoc::AssocError>(())
+/// # Ok::<(), infraloc_core::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -395,17 +395,17 @@ impl Gate {
     /// (threshold `γ = chi2_quantile(prob, dof)`).
     ///
     /// # Errors
-    /// [`AssocError::InvalidDof`] if `dof == 0`,
-    /// [`AssocError::InvalidProbability`] if `prob` is not in `(0, 1)`.
+    /// [`Error::InvalidDof`] if `dof == 0`,
+    /// [`Error::InvalidProbability`] if `prob` is not in `(0, 1)`.
     ///
     /// # Example
     /// ```rust
     /// use infraloc_core::assoc::Gate;
     /// let gate = Gate::new(3, 0.95)?;
     /// assert!((gate.threshold() - 7.814_727_903).abs() < 1e-8);
-    /// # Ok::<(), infraloc_core::assoc::AssocError>(())
+    /// # Ok::<(), infraloc_core::Error>(())
     /// ```
-    pub fn new(dof: usize, prob: f64) -> Result<Self, AssocError> {
+    pub fn new(dof: usize, prob: f64) -> Result<Self, Error> {
         let threshold = chi2_quantile(prob, dof)?;
         Ok(Self { dof, probability: prob, threshold })
     }
@@ -414,8 +414,8 @@ impl Gate {
     /// probability is then `chi2_cdf(γ, dof)`.
     ///
     /// # Errors
-    /// [`AssocError::InvalidDof`] if `dof == 0`,
-    /// [`AssocError::InvalidParameter`] if `threshold` is not finite and
+    /// [`Error::InvalidDof`] if `dof == 0`,
+    /// [`Error::InvalidParameter`] if `threshold` is not finite and
     /// positive.
     ///
     /// # Example
@@ -423,11 +423,11 @@ impl Gate {
     /// use infraloc_core::assoc::Gate;
     /// let gate = Gate::with_threshold(1, 3.841_458_821)?;
     /// assert!((gate.probability() - 0.95).abs() < 1e-9);
-    /// # Ok::<(), infraloc_core::assoc::AssocError>(())
+    /// # Ok::<(), infraloc_core::Error>(())
     /// ```
-    pub fn with_threshold(dof: usize, threshold: f64) -> Result<Self, AssocError> {
+    pub fn with_threshold(dof: usize, threshold: f64) -> Result<Self, Error> {
         if !(threshold > 0.0 && threshold.is_finite()) {
-            return Err(AssocError::InvalidParameter {
+            return Err(Error::InvalidParameter {
                 name: "threshold",
                 value: threshold,
                 expected: "finite and > 0",
@@ -464,7 +464,7 @@ impl Gate {
     /// Useful for the non-parametric clutter density `λ = m / V` of PDA/JPDA.
     ///
     /// # Errors
-    /// [`AssocError::InvalidParameter`] if `det_s` is NaN, negative or
+    /// [`Error::InvalidParameter`] if `det_s` is NaN, negative or
     /// infinite.
     ///
     /// # Example
@@ -474,11 +474,11 @@ impl Gate {
     /// // Unit covariance, γ = 4: a disc of radius 2.
     /// let v = gate.volume(1.0)?;
     /// assert!((v - std::f64::consts::PI * 4.0).abs() < 1e-12);
-    /// # Ok::<(), infraloc_core::assoc::AssocError>(())
+    /// # Ok::<(), infraloc_core::Error>(())
     /// ```
-    pub fn volume(&self, det_s: f64) -> Result<f64, AssocError> {
+    pub fn volume(&self, det_s: f64) -> Result<f64, Error> {
         if !(det_s >= 0.0 && det_s.is_finite()) {
-            return Err(AssocError::InvalidParameter {
+            return Err(Error::InvalidParameter {
                 name: "det_s",
                 value: det_s,
                 expected: "finite and >= 0",
@@ -591,9 +591,9 @@ mod tests {
 
     #[test]
     fn invalid_inputs() {
-        assert!(matches!(chi2_quantile(0.5, 0), Err(AssocError::InvalidDof(0))));
+        assert!(matches!(chi2_quantile(0.5, 0), Err(Error::InvalidDof(0))));
         for p in [0.0, 1.0, -0.1, 1.5, f64::NAN] {
-            assert!(matches!(chi2_quantile(p, 2), Err(AssocError::InvalidProbability { .. })));
+            assert!(matches!(chi2_quantile(p, 2), Err(Error::InvalidProbability { .. })));
         }
         assert!(chi2_cdf(f64::NAN, 2).is_err());
         assert!(Gate::with_threshold(2, f64::NAN).is_err());

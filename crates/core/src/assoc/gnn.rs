@@ -40,7 +40,8 @@
 //! gated, sparse problems are much faster than dense ones. Worst case is
 //! `O(rows² · cols)`; all scratch memory lives in [`Assigner`] and is reused.
 
-use super::{AssocError, CostMatrix};
+use super::CostMatrix;
+use crate::error::Error;
 
 const NONE: usize = usize::MAX;
 
@@ -96,7 +97,7 @@ impl Assignment {
     /// let a = gnn_assign(&c, 5.0)?;
     /// assert_eq!(a.total_cost, 1.0);
     /// assert_eq!(a.objective(5.0), 6.0); // column 1 left unassigned
-    /// # Ok::<(), infraloc_core::assoc::AssocError>(())
+    /// # Ok::<(), infraloc_core::Error>(())
     /// ```
     pub fn objective(&self, unassigned_cost: f64) -> f64 {
         let k = self.assigned_count();
@@ -129,7 +130,7 @@ impl Assignment {
 ///     assert_eq!(out.assigned_count(), 3);
 ///     assert_eq!(out.total_cost, 0.0);
 /// }
-/// # Ok::<(), infraloc_core::assoc::AssocError>(())
+/// # Ok::<(), infraloc_core::Error>(())
 /// ```
 #[derive(Debug, Clone, Default)]
 pub struct Assigner {
@@ -162,7 +163,7 @@ impl Assigner {
     /// Solves the GNN problem and returns a fresh [`Assignment`].
     ///
     /// # Errors
-    /// [`AssocError::InvalidParameter`] if `unassigned_cost` is NaN or `-∞`,
+    /// [`Error::InvalidParameter`] if `unassigned_cost` is NaN or `-∞`,
     /// or if `unassigned_cost = +∞` and the finite costs are so large that
     /// no finite equivalent penalty exists.
     ///
@@ -173,13 +174,9 @@ impl Assigner {
     /// let a = Assigner::new().solve(&c, f64::INFINITY)?;
     /// assert_eq!(a.row_to_col, vec![Some(1), Some(0)]);
     /// assert_eq!(a.total_cost, 3.0);
-    /// # Ok::<(), infraloc_core::assoc::AssocError>(())
+    /// # Ok::<(), infraloc_core::Error>(())
     /// ```
-    pub fn solve(
-        &mut self,
-        cost: &CostMatrix,
-        unassigned_cost: f64,
-    ) -> Result<Assignment, AssocError> {
+    pub fn solve(&mut self, cost: &CostMatrix, unassigned_cost: f64) -> Result<Assignment, Error> {
         let mut out = Assignment::default();
         self.solve_into(cost, unassigned_cost, &mut out)?;
         Ok(out)
@@ -194,7 +191,7 @@ impl Assigner {
         cost: &CostMatrix,
         unassigned_cost: f64,
         out: &mut Assignment,
-    ) -> Result<(), AssocError> {
+    ) -> Result<(), Error> {
         let (n, m) = cost.shape();
         out.reset(n, m);
         let penalty = effective_penalty(cost, unassigned_cost)?;
@@ -361,9 +358,9 @@ impl Assigner {
 }
 
 /// The finite per-item penalty actually used by the solver.
-fn effective_penalty(cost: &CostMatrix, unassigned_cost: f64) -> Result<f64, AssocError> {
+fn effective_penalty(cost: &CostMatrix, unassigned_cost: f64) -> Result<f64, Error> {
     if unassigned_cost.is_nan() || unassigned_cost == f64::NEG_INFINITY {
-        return Err(AssocError::InvalidParameter {
+        return Err(Error::InvalidParameter {
             name: "unassigned_cost",
             value: unassigned_cost,
             expected: "not NaN and not -inf",
@@ -385,7 +382,7 @@ fn effective_penalty(cost: &CostMatrix, unassigned_cost: f64) -> Result<f64, Ass
     if (4.0 * big).is_finite() {
         Ok(big)
     } else {
-        Err(AssocError::InvalidParameter {
+        Err(Error::InvalidParameter {
             name: "unassigned_cost",
             value: unassigned_cost,
             expected: "finite when costs are this large (overflow)",
@@ -402,7 +399,7 @@ fn effective_penalty(cost: &CostMatrix, unassigned_cost: f64) -> Result<f64, Ass
 /// Convenience wrapper around [`Assigner::solve`] (which reuses buffers).
 ///
 /// # Errors
-/// [`AssocError::InvalidParameter`] if `unassigned_cost` is NaN or `-∞`.
+/// [`Error::InvalidParameter`] if `unassigned_cost` is NaN or `-∞`.
 ///
 /// # Example
 /// ```rust
@@ -414,9 +411,9 @@ fn effective_penalty(cost: &CostMatrix, unassigned_cost: f64) -> Result<f64, Ass
 /// let a = gnn_assign(&c, 5.0)?;
 /// assert_eq!(a.row_to_col, vec![Some(1), Some(0)]);
 /// assert_eq!(a.total_cost, 3.5);
-/// # Ok::<(), infraloc_core::assoc::AssocError>(())
+/// # Ok::<(), infraloc_core::Error>(())
 /// ```
-pub fn gnn_assign(cost: &CostMatrix, unassigned_cost: f64) -> Result<Assignment, AssocError> {
+pub fn gnn_assign(cost: &CostMatrix, unassigned_cost: f64) -> Result<Assignment, Error> {
     Assigner::new().solve(cost, unassigned_cost)
 }
 

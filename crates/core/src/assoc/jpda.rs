@@ -40,7 +40,8 @@
 //!    per iteration. Which method was used is reported per cluster
 //!    ([`JpdaMethod`]).
 
-use super::{AssocError, CostMatrix, Gate};
+use super::{CostMatrix, Gate};
+use crate::error::Error;
 
 /// Physical parameters of the JPDA model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,8 +63,8 @@ impl JpdaParams {
     /// Validated constructor.
     ///
     /// # Errors
-    /// [`AssocError::InvalidProbability`] if `pd` or `pg` is not in `(0, 1]`
-    /// or `pd · pg = 1`; [`AssocError::InvalidParameter`] if `lambda` is not
+    /// [`Error::InvalidProbability`] if `pd` or `pg` is not in `(0, 1]`
+    /// or `pd · pg = 1`; [`Error::InvalidParameter`] if `lambda` is not
     /// finite and positive.
     ///
     /// # Example
@@ -72,26 +73,26 @@ impl JpdaParams {
     /// let p = JpdaParams::new(0.9, 0.99, 1e-3)?;
     /// assert_eq!(p.detection_probability, 0.9);
     /// assert!(JpdaParams::new(1.0, 1.0, 1e-3).is_err());
-    /// # Ok::<(), infraloc_core::assoc::AssocError>(())
+    /// # Ok::<(), infraloc_core::Error>(())
     /// ```
-    pub fn new(pd: f64, pg: f64, lambda: f64) -> Result<Self, AssocError> {
+    pub fn new(pd: f64, pg: f64, lambda: f64) -> Result<Self, Error> {
         let p = Self { detection_probability: pd, gate_probability: pg, clutter_density: lambda };
         p.validate()?;
         Ok(p)
     }
 
-    fn validate(&self) -> Result<(), AssocError> {
+    fn validate(&self) -> Result<(), Error> {
         let unit = |name, v: f64| {
             if v > 0.0 && v <= 1.0 {
                 Ok(())
             } else {
-                Err(AssocError::InvalidProbability { name, value: v, expected: "in (0, 1]" })
+                Err(Error::InvalidProbability { name, value: v, expected: "in (0, 1]" })
             }
         };
         unit("detection_probability", self.detection_probability)?;
         unit("gate_probability", self.gate_probability)?;
         if self.detection_probability * self.gate_probability >= 1.0 {
-            return Err(AssocError::InvalidProbability {
+            return Err(Error::InvalidProbability {
                 name: "detection_probability * gate_probability",
                 value: self.detection_probability * self.gate_probability,
                 expected: "< 1",
@@ -99,7 +100,7 @@ impl JpdaParams {
         }
         let l = self.clutter_density;
         if !(l > 0.0 && l.is_finite()) {
-            return Err(AssocError::InvalidParameter {
+            return Err(Error::InvalidParameter {
                 name: "clutter_density",
                 value: l,
                 expected: "finite and > 0",
@@ -259,7 +260,7 @@ pub enum LnDetS<'a> {
 /// let total = r.beta_none(0).unwrap() + r.beta_row(0).unwrap().iter().sum::<f64>();
 /// assert!((total - 1.0).abs() < 1e-12);
 /// assert!(r.beta(0, 0).unwrap() > r.beta(0, 1).unwrap());
-/// # Ok::<(), infraloc_core::assoc::AssocError>(())
+/// # Ok::<(), infraloc_core::Error>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Jpda {
@@ -272,7 +273,7 @@ impl Jpda {
     ///
     /// # Errors
     /// As [`JpdaParams::new`].
-    pub fn new(params: JpdaParams) -> Result<Self, AssocError> {
+    pub fn new(params: JpdaParams) -> Result<Self, Error> {
         params.validate()?;
         Ok(Self { params, options: JpdaOptions::default() })
     }
@@ -286,7 +287,7 @@ impl Jpda {
     /// let jpda = Jpda::new(JpdaParams::new(0.9, 0.99, 1e-3)?)?
     ///     .with_options(JpdaOptions { max_exact_states: 2, ..Default::default() });
     /// assert_eq!(jpda.options().max_exact_states, 2);
-    /// # Ok::<(), infraloc_core::assoc::AssocError>(())
+    /// # Ok::<(), infraloc_core::Error>(())
     /// ```
     pub fn with_options(mut self, options: JpdaOptions) -> Self {
         self.options = options;
@@ -308,7 +309,7 @@ impl Jpda {
     /// [`JpdaParams::clutter_density`]). `g_ij = 0` marks a gated-out pair.
     ///
     /// # Errors
-    /// [`AssocError::InvalidEntry`] for a negative or infinite likelihood.
+    /// [`Error::InvalidEntry`] for a negative or infinite likelihood.
     ///
     /// # Example
     /// ```rust
@@ -319,16 +320,16 @@ impl Jpda {
     /// let r = jpda.solve_likelihoods(&g)?;
     /// assert!((r.beta(0, 0).unwrap() - r.beta(1, 0).unwrap()).abs() < 1e-15);
     /// assert_eq!(r.clusters().len(), 1);
-    /// # Ok::<(), infraloc_core::assoc::AssocError>(())
+    /// # Ok::<(), infraloc_core::Error>(())
     /// ```
-    pub fn solve_likelihoods(&self, likelihood: &CostMatrix) -> Result<JpdaResult, AssocError> {
+    pub fn solve_likelihoods(&self, likelihood: &CostMatrix) -> Result<JpdaResult, Error> {
         let (n, m) = likelihood.shape();
         let offset = self.params.log_offset();
         let mut edges = Vec::new();
         for i in 0..n {
             for (j, &g) in likelihood.row(i).iter().enumerate() {
                 if !(g >= 0.0 && g.is_finite()) {
-                    return Err(AssocError::InvalidEntry { row: i, col: j, value: g });
+                    return Err(Error::InvalidEntry { row: i, col: j, value: g });
                 }
                 if g > 0.0 {
                     edges.push(Edge { t: i, m: j, l: g.ln() + offset });
@@ -346,8 +347,8 @@ impl Jpda {
     /// variants of [`LnDetS`]), evaluated in log space (no underflow).
     ///
     /// # Errors
-    /// [`AssocError::ShapeMismatch`] if the `ln det S` input does not match
-    /// `d2`; [`AssocError::InvalidEntry`] for a negative `d²` or if a needed
+    /// [`Error::ShapeMismatch`] if the `ln det S` input does not match
+    /// `d2`; [`Error::InvalidEntry`] for a negative `d²` or if a needed
     /// `ln det S` is not finite.
     ///
     /// # Example
@@ -360,18 +361,18 @@ impl Jpda {
     /// let r = jpda.solve_mahalanobis(&d2, LnDetS::PerTrack(&ln_det), &gate)?;
     /// assert_eq!(r.beta(1, 0), Some(0.0)); // outside the gate
     /// assert!(r.beta(0, 0).unwrap() > 0.5);
-    /// # Ok::<(), infraloc_core::assoc::AssocError>(())
+    /// # Ok::<(), infraloc_core::Error>(())
     /// ```
     pub fn solve_mahalanobis(
         &self,
         d2: &CostMatrix,
         ln_det_s: LnDetS<'_>,
         gate: &Gate,
-    ) -> Result<JpdaResult, AssocError> {
+    ) -> Result<JpdaResult, Error> {
         let (n, m) = d2.shape();
         match ln_det_s {
             LnDetS::PerTrack(v) | LnDetS::PerTrack2Pi(v) if v.len() != n => {
-                return Err(AssocError::ShapeMismatch {
+                return Err(Error::ShapeMismatch {
                     expected_rows: n,
                     expected_cols: 1,
                     rows: v.len(),
@@ -379,7 +380,7 @@ impl Jpda {
                 });
             }
             LnDetS::PerEntry(s) | LnDetS::PerEntry2Pi(s) if s.shape() != (n, m) => {
-                return Err(AssocError::ShapeMismatch {
+                return Err(Error::ShapeMismatch {
                     expected_rows: n,
                     expected_cols: m,
                     rows: s.rows(),
@@ -395,7 +396,7 @@ impl Jpda {
         for i in 0..n {
             for (j, &d) in d2.row(i).iter().enumerate() {
                 if d < 0.0 {
-                    return Err(AssocError::InvalidEntry { row: i, col: j, value: d });
+                    return Err(Error::InvalidEntry { row: i, col: j, value: d });
                 }
                 if !gate.accepts(d) {
                     continue;
@@ -408,7 +409,7 @@ impl Jpda {
                     LnDetS::PerEntry2Pi(s) => (s.as_slice()[i * m + j], 0.0),
                 };
                 if !ld.is_finite() {
-                    return Err(AssocError::InvalidEntry { row: i, col: j, value: ld });
+                    return Err(Error::InvalidEntry { row: i, col: j, value: ld });
                 }
                 edges.push(Edge { t: i, m: j, l: offset - extra - 0.5 * d - 0.5 * ld });
             }
@@ -1215,7 +1216,7 @@ mod tests {
         let g = CostMatrix::from_row_slice(1, 2, &[0.1, -0.1]).unwrap();
         assert!(matches!(
             jpda.solve_likelihoods(&g),
-            Err(AssocError::InvalidEntry { row: 0, col: 1, .. })
+            Err(Error::InvalidEntry { row: 0, col: 1, .. })
         ));
         let g = CostMatrix::from_row_slice(1, 1, &[f64::INFINITY]).unwrap();
         assert!(jpda.solve_likelihoods(&g).is_err());
@@ -1223,13 +1224,13 @@ mod tests {
         let d2 = CostMatrix::filled(2, 2, 1.0).unwrap();
         assert!(matches!(
             jpda.solve_mahalanobis(&d2, LnDetS::PerTrack(&[0.0]), &gate),
-            Err(AssocError::ShapeMismatch { .. })
+            Err(Error::ShapeMismatch { .. })
         ));
         assert!(jpda.solve_mahalanobis(&d2, LnDetS::PerTrack(&[0.0, f64::NAN]), &gate).is_err());
         let neg = CostMatrix::from_row_slice(1, 1, &[-1.0]).unwrap();
         assert!(matches!(
             jpda.solve_mahalanobis(&neg, LnDetS::PerTrack(&[0.0]), &gate),
-            Err(AssocError::InvalidEntry { .. })
+            Err(Error::InvalidEntry { .. })
         ));
         let empty = jpda.solve_likelihoods(&CostMatrix::filled(0, 3, 0.0).unwrap()).unwrap();
         assert_eq!(empty.tracks(), 0);

@@ -4,7 +4,7 @@
 //! cost (usually the squared Mahalanobis distance `d²`) of pairing track `i`
 //! (row) with measurement `j` (column). `f64::INFINITY` marks an infeasible,
 //! *gated-out* pair; gating is an outcome, never an error. Errors
-//! ([`AssocError`]) are reserved for invalid input: NaN entries, shape
+//! ([`Error`](crate::Error)) are reserved for invalid input: NaN entries, shape
 //! mismatches, invalid probabilities.
 //!
 //! * [`chi2`]: chi-square CDF/quantile, [`Gate`], NEES consistency bands.
@@ -33,21 +33,21 @@
 //! // pair is worth assigning.
 //! let a = gnn_assign(&d2, gate.threshold() / 2.0)?;
 //! assert_eq!(a.row_to_col, vec![Some(0), Some(2)]);
-//! # Ok::<(), infraloc_core::assoc::AssocError>(())
+//! # Ok::<(), infraloc_core::Error>(())
 //! ```
 
 pub mod bench_support;
 pub mod chi2;
-mod error;
 pub mod gnn;
 pub mod jpda;
 pub mod nn;
 
 pub use chi2::{Gate, chi2_cdf, chi2_quantile, chi2_sf, nees_mean_band};
-pub use error::AssocError;
 pub use gnn::{Assigner, Assignment, gnn_assign};
 pub use jpda::{Jpda, JpdaCluster, JpdaMethod, JpdaOptions, JpdaParams, JpdaResult, LnDetS};
 pub use nn::{greedy_nearest_neighbour, nearest_neighbour, nearest_track_per_measurement};
+
+use crate::error::Error;
 
 /// Dense, row-major matrix of association costs: rows are tracks, columns
 /// are measurements.
@@ -64,7 +64,7 @@ pub use nn::{greedy_nearest_neighbour, nearest_neighbour, nearest_track_per_meas
 /// assert_eq!((c.rows(), c.cols()), (2, 3));
 /// assert_eq!(c.get(1, 2), Some(3.0));
 /// assert_eq!(c[(1, 2)], 3.0);
-/// # Ok::<(), infraloc_core::assoc::AssocError>(())
+/// # Ok::<(), infraloc_core::Error>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct CostMatrix {
@@ -73,9 +73,9 @@ pub struct CostMatrix {
     data: Vec<f64>,
 }
 
-fn check_entry(row: usize, col: usize, value: f64) -> Result<(), AssocError> {
+fn check_entry(row: usize, col: usize, value: f64) -> Result<(), Error> {
     if value.is_nan() || value == f64::NEG_INFINITY {
-        Err(AssocError::InvalidEntry { row, col, value })
+        Err(Error::InvalidEntry { row, col, value })
     } else {
         Ok(())
     }
@@ -85,8 +85,8 @@ impl CostMatrix {
     /// Builds a matrix from a row-major buffer of length `rows * cols`.
     ///
     /// # Errors
-    /// [`AssocError::LengthMismatch`] if `data.len() != rows * cols`;
-    /// [`AssocError::InvalidEntry`] for NaN or `-∞` entries.
+    /// [`Error::LengthMismatch`] if `data.len() != rows * cols`;
+    /// [`Error::InvalidEntry`] for NaN or `-∞` entries.
     ///
     /// # Example
     /// ```rust
@@ -94,16 +94,16 @@ impl CostMatrix {
     /// let c = CostMatrix::new(1, 2, vec![0.5, f64::INFINITY])?;
     /// assert!(!c.is_feasible(0, 1));
     /// assert!(CostMatrix::new(1, 2, vec![f64::NAN, 0.0]).is_err());
-    /// # Ok::<(), infraloc_core::assoc::AssocError>(())
+    /// # Ok::<(), infraloc_core::Error>(())
     /// ```
-    pub fn new(rows: usize, cols: usize, data: Vec<f64>) -> Result<Self, AssocError> {
+    pub fn new(rows: usize, cols: usize, data: Vec<f64>) -> Result<Self, Error> {
         let len = data.len();
         if rows.checked_mul(cols) != Some(len) {
-            return Err(AssocError::LengthMismatch { rows, cols, len });
+            return Err(Error::LengthMismatch { rows, cols, len });
         }
         if let Some(k) = data.iter().position(|v| v.is_nan() || *v == f64::NEG_INFINITY) {
             // `cols > 0` because the buffer is non-empty.
-            return Err(AssocError::InvalidEntry {
+            return Err(Error::InvalidEntry {
                 row: k / cols.max(1),
                 col: k % cols.max(1),
                 value: data[k],
@@ -122,9 +122,9 @@ impl CostMatrix {
     /// use infraloc_core::assoc::CostMatrix;
     /// let c = CostMatrix::from_row_slice(2, 2, &[1.0, 2.0, 3.0, 4.0])?;
     /// assert_eq!(c.row(1), &[3.0, 4.0]);
-    /// # Ok::<(), infraloc_core::assoc::AssocError>(())
+    /// # Ok::<(), infraloc_core::Error>(())
     /// ```
-    pub fn from_row_slice(rows: usize, cols: usize, data: &[f64]) -> Result<Self, AssocError> {
+    pub fn from_row_slice(rows: usize, cols: usize, data: &[f64]) -> Result<Self, Error> {
         Self::new(rows, cols, data.to_vec())
     }
 
@@ -132,19 +132,18 @@ impl CostMatrix {
     /// (e.g. `f64::INFINITY` for "everything gated out").
     ///
     /// # Errors
-    /// [`AssocError::LengthMismatch`] if `rows * cols` overflows;
-    /// [`AssocError::InvalidEntry`] if `value` is NaN or `-∞`.
+    /// [`Error::LengthMismatch`] if `rows * cols` overflows;
+    /// [`Error::InvalidEntry`] if `value` is NaN or `-∞`.
     ///
     /// # Example
     /// ```rust
     /// use infraloc_core::assoc::CostMatrix;
     /// let c = CostMatrix::filled(3, 0, 1.0)?;
     /// assert!(c.is_empty());
-    /// # Ok::<(), infraloc_core::assoc::AssocError>(())
+    /// # Ok::<(), infraloc_core::Error>(())
     /// ```
-    pub fn filled(rows: usize, cols: usize, value: f64) -> Result<Self, AssocError> {
-        let len =
-            rows.checked_mul(cols).ok_or(AssocError::LengthMismatch { rows, cols, len: 0 })?;
+    pub fn filled(rows: usize, cols: usize, value: f64) -> Result<Self, Error> {
+        let len = rows.checked_mul(cols).ok_or(Error::LengthMismatch { rows, cols, len: 0 })?;
         if len > 0 {
             check_entry(0, 0, value)?;
         }
@@ -164,15 +163,14 @@ impl CostMatrix {
     /// let meas = [0.5, 9.0, 20.0];
     /// let c = CostMatrix::from_fn(2, 3, |i, j| (tracks[i] - meas[j]).powi(2))?;
     /// assert_eq!(c[(1, 1)], 1.0);
-    /// # Ok::<(), infraloc_core::assoc::AssocError>(())
+    /// # Ok::<(), infraloc_core::Error>(())
     /// ```
     pub fn from_fn(
         rows: usize,
         cols: usize,
         mut f: impl FnMut(usize, usize) -> f64,
-    ) -> Result<Self, AssocError> {
-        let len =
-            rows.checked_mul(cols).ok_or(AssocError::LengthMismatch { rows, cols, len: 0 })?;
+    ) -> Result<Self, Error> {
+        let len = rows.checked_mul(cols).ok_or(Error::LengthMismatch { rows, cols, len: 0 })?;
         let mut data = Vec::with_capacity(len);
         for i in 0..rows {
             for j in 0..cols {
@@ -187,7 +185,7 @@ impl CostMatrix {
     /// Copies a `nalgebra::DMatrix` (rows = tracks, columns = measurements).
     ///
     /// # Errors
-    /// [`AssocError::InvalidEntry`] for NaN or `-∞` entries.
+    /// [`Error::InvalidEntry`] for NaN or `-∞` entries.
     ///
     /// # Example
     /// ```rust
@@ -197,9 +195,9 @@ impl CostMatrix {
     /// let c = CostMatrix::from_dmatrix(&m)?;
     /// assert_eq!(c[(0, 1)], 2.0);
     /// assert_eq!(c.to_dmatrix(), m);
-    /// # Ok::<(), infraloc_core::assoc::AssocError>(())
+    /// # Ok::<(), infraloc_core::Error>(())
     /// ```
-    pub fn from_dmatrix(m: &nalgebra::DMatrix<f64>) -> Result<Self, AssocError> {
+    pub fn from_dmatrix(m: &nalgebra::DMatrix<f64>) -> Result<Self, Error> {
         Self::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)])
     }
 
@@ -245,8 +243,8 @@ impl CostMatrix {
     /// Sets entry `(row, col)`.
     ///
     /// # Errors
-    /// [`AssocError::OutOfBounds`] for a bad index,
-    /// [`AssocError::InvalidEntry`] for NaN or `-∞`.
+    /// [`Error::OutOfBounds`] for a bad index,
+    /// [`Error::InvalidEntry`] for NaN or `-∞`.
     ///
     /// # Example
     /// ```rust
@@ -255,11 +253,11 @@ impl CostMatrix {
     /// c.set(0, 1, f64::INFINITY)?;
     /// assert!(!c.is_feasible(0, 1));
     /// assert!(c.set(0, 0, f64::NAN).is_err());
-    /// # Ok::<(), infraloc_core::assoc::AssocError>(())
+    /// # Ok::<(), infraloc_core::Error>(())
     /// ```
-    pub fn set(&mut self, row: usize, col: usize, value: f64) -> Result<(), AssocError> {
+    pub fn set(&mut self, row: usize, col: usize, value: f64) -> Result<(), Error> {
         if row >= self.rows || col >= self.cols {
-            return Err(AssocError::OutOfBounds { row, col, rows: self.rows, cols: self.cols });
+            return Err(Error::OutOfBounds { row, col, rows: self.rows, cols: self.cols });
         }
         check_entry(row, col, value)?;
         self.data[row * self.cols + col] = value;
@@ -332,22 +330,19 @@ mod tests {
 
     #[test]
     fn constructors_validate() {
-        assert!(matches!(
-            CostMatrix::new(2, 2, vec![0.0; 3]),
-            Err(AssocError::LengthMismatch { .. })
-        ));
+        assert!(matches!(CostMatrix::new(2, 2, vec![0.0; 3]), Err(Error::LengthMismatch { .. })));
         assert!(matches!(
             CostMatrix::new(usize::MAX, 2, vec![]),
-            Err(AssocError::LengthMismatch { .. })
+            Err(Error::LengthMismatch { .. })
         ));
         assert!(matches!(
             CostMatrix::from_fn(2, 2, |i, j| if i == 1 && j == 0 { f64::NAN } else { 0.0 }),
-            Err(AssocError::InvalidEntry { row: 1, col: 0, .. })
+            Err(Error::InvalidEntry { row: 1, col: 0, .. })
         ));
         assert!(CostMatrix::filled(2, 2, f64::NEG_INFINITY).is_err());
         assert!(CostMatrix::filled(0, 2, f64::NAN).is_ok());
         let mut c = CostMatrix::filled(2, 3, 1.0).unwrap();
-        assert!(matches!(c.set(2, 0, 1.0), Err(AssocError::OutOfBounds { .. })));
+        assert!(matches!(c.set(2, 0, 1.0), Err(Error::OutOfBounds { .. })));
         assert_eq!(c.get(0, 3), None);
         c.set(1, 2, 5.0).unwrap();
         let t = c.transpose();

@@ -30,7 +30,7 @@ use super::{Assignment, CostMatrix, Gate};
 ///     20.0, 15.0, // nothing inside the gate
 /// ])?;
 /// assert_eq!(nearest_neighbour(&d2, &gate), vec![Some(0), Some(0), None]);
-/// # Ok::<(), infraloc_core::assoc::AssocError>(())
+/// # Ok::<(), infraloc_core::Error>(())
 /// ```
 pub fn nearest_neighbour(cost: &CostMatrix, gate: &Gate) -> Vec<Option<usize>> {
     (0..cost.rows()).map(|i| argmin_gated(cost.row(i).iter().copied(), gate)).collect()
@@ -46,7 +46,7 @@ pub fn nearest_neighbour(cost: &CostMatrix, gate: &Gate) -> Vec<Option<usize>> {
 /// let gate = Gate::new(2, 0.99)?;
 /// let d2 = CostMatrix::from_row_slice(2, 3, &[1.0, 4.0, 50.0, 0.5, 2.0, 60.0])?;
 /// assert_eq!(nearest_track_per_measurement(&d2, &gate), vec![Some(1), Some(1), None]);
-/// # Ok::<(), infraloc_core::assoc::AssocError>(())
+/// # Ok::<(), infraloc_core::Error>(())
 /// ```
 pub fn nearest_track_per_measurement(cost: &CostMatrix, gate: &Gate) -> Vec<Option<usize>> {
     let data = cost.as_slice();
@@ -80,7 +80,7 @@ fn argmin_gated(values: impl Iterator<Item = f64>, gate: &Gate) -> Option<usize>
 /// // Takes (0,0) first; track 1 then has nothing left.
 /// assert_eq!(a.row_to_col, vec![Some(0), None]);
 /// assert_eq!(a.total_cost, 1.0);
-/// # Ok::<(), infraloc_core::assoc::AssocError>(())
+/// # Ok::<(), infraloc_core::Error>(())
 /// ```
 pub fn greedy_nearest_neighbour(cost: &CostMatrix, gate: &Gate) -> Assignment {
     let (n, m) = cost.shape();

@@ -1,6 +1,6 @@
 //! The extended Kalman filter.
 
-use crate::error::FilterError;
+use crate::error::Error;
 use crate::filter::{check_dt, check_finite_vec, innovation_with_chol, joseph_update, propagate};
 use crate::gaussian::{Gaussian, Innovation, Updated, Vector};
 use crate::models::{MotionModel, SensorModel};
@@ -22,7 +22,7 @@ pub fn predict<const N: usize, const U: usize, Mo: MotionModel<N, U>>(
     prior: &Gaussian<N>,
     u: &Vector<U>,
     dt: f64,
-) -> Result<Gaussian<N>, FilterError> {
+) -> Result<Gaussian<N>, Error> {
     check_dt(dt)?;
     check_finite_vec(u, "input u")?;
     let f = model.jacobian_state(&prior.mean, u, dt);
@@ -37,7 +37,7 @@ pub fn innovation<const N: usize, const M: usize, S: SensorModel<N, M>>(
     sensor: &S,
     prior: &Gaussian<N>,
     z: &Vector<M>,
-) -> Result<Innovation<M>, FilterError> {
+) -> Result<Innovation<M>, Error> {
     check_finite_vec(z, "measurement z")?;
     let y = sensor.residual(z, &sensor.measure(&prior.mean));
     let h = sensor.jacobian(&prior.mean);
@@ -64,7 +64,7 @@ pub fn update<const N: usize, const M: usize, S: SensorModel<N, M>>(
     sensor: &S,
     prior: &Gaussian<N>,
     z: &Vector<M>,
-) -> Result<Updated<N, M>, FilterError> {
+) -> Result<Updated<N, M>, Error> {
     check_finite_vec(z, "measurement z")?;
     let y = sensor.residual(z, &sensor.measure(&prior.mean));
     let h = sensor.jacobian(&prior.mean);

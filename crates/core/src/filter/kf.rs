@@ -1,6 +1,6 @@
 //! The linear Kalman filter.
 
-use crate::error::FilterError;
+use crate::error::Error;
 use crate::filter::{check_dt, check_finite_vec, innovation_with_chol, joseph_update, propagate};
 use crate::gaussian::{Gaussian, Innovation, Updated, Vector};
 use crate::linalg::mul_vec;
@@ -22,7 +22,7 @@ pub fn predict<const N: usize, const U: usize, Mo: LinearMotionModel<N, U>>(
     prior: &Gaussian<N>,
     u: &Vector<U>,
     dt: f64,
-) -> Result<Gaussian<N>, FilterError> {
+) -> Result<Gaussian<N>, Error> {
     check_dt(dt)?;
     check_finite_vec(u, "input u")?;
     let f = model.transition_matrix(dt);
@@ -35,7 +35,7 @@ pub fn innovation<const N: usize, const M: usize, S: LinearSensorModel<N, M>>(
     sensor: &S,
     prior: &Gaussian<N>,
     z: &Vector<M>,
-) -> Result<Innovation<M>, FilterError> {
+) -> Result<Innovation<M>, Error> {
     let h = sensor.matrix();
     let y = sensor.residual(z, &(h * prior.mean));
     innovation_with_chol(prior, &h, &sensor.noise_covariance(&prior.mean), y).map(|(i, _, _)| i)
@@ -57,7 +57,7 @@ pub fn update<const N: usize, const M: usize, S: LinearSensorModel<N, M>>(
     sensor: &S,
     prior: &Gaussian<N>,
     z: &Vector<M>,
-) -> Result<Updated<N, M>, FilterError> {
+) -> Result<Updated<N, M>, Error> {
     check_finite_vec(z, "measurement z")?;
     let h = sensor.matrix();
     let y = sensor.residual(z, &mul_vec(&h, &prior.mean));

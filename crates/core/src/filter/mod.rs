@@ -10,21 +10,21 @@
 //! NIS) which gating, association and consistency metrics reuse. Updates use the Joseph form
 //! `P = (I - K H) P (I - K H)^T + K R K^T` with `K` from a Cholesky solve of S (never an explicit
 //! inverse); a non-positive-definite S or a non-finite result is a typed
-//! [`crate::error::FilterError`], never a panic or a NaN estimate. Everything is on fixed-size
+//! [`crate::Error`], never a panic or a NaN estimate. Everything is on fixed-size
 //! nalgebra matrices: no heap allocation on the hot path.
 
 pub mod ekf;
 pub mod kf;
 pub mod ukf;
 
-use crate::error::FilterError;
+use crate::error::Error;
 use crate::gaussian::{Gaussian, Innovation, Matrix, Updated, Vector, symmetrize};
 use crate::linalg::{Chol, mul, mul_t, mul_vec, sandwich};
 
 /// Checks a time step.
 #[inline]
-pub(crate) fn check_dt(dt: f64) -> Result<(), FilterError> {
-    if dt.is_finite() && dt >= 0.0 { Ok(()) } else { Err(FilterError::BadTimeStep { dt_s: dt }) }
+pub(crate) fn check_dt(dt: f64) -> Result<(), Error> {
+    if dt.is_finite() && dt >= 0.0 { Ok(()) } else { Err(Error::BadTimeStep { dt_s: dt }) }
 }
 
 /// Checks that every entry of a vector is finite.
@@ -32,21 +32,21 @@ pub(crate) fn check_dt(dt: f64) -> Result<(), FilterError> {
 pub(crate) fn check_finite_vec<const M: usize>(
     v: &Vector<M>,
     what: &'static str,
-) -> Result<(), FilterError> {
-    if v.iter().all(|e| e.is_finite()) { Ok(()) } else { Err(FilterError::NonFinite { what }) }
+) -> Result<(), Error> {
+    if v.iter().all(|e| e.is_finite()) { Ok(()) } else { Err(Error::NonFinite { what }) }
 }
 
 /// Final sanity check of a posterior: finite, positive diagonal.
 #[inline]
-pub(crate) fn check_posterior<const N: usize>(g: &Gaussian<N>) -> Result<(), FilterError> {
+pub(crate) fn check_posterior<const N: usize>(g: &Gaussian<N>) -> Result<(), Error> {
     check_finite_vec(&g.mean, "posterior mean")?;
     for i in 0..N {
         let d = g.cov[(i, i)];
         if !d.is_finite() {
-            return Err(FilterError::NonFinite { what: "posterior covariance" });
+            return Err(Error::NonFinite { what: "posterior covariance" });
         }
         if d <= 0.0 {
-            return Err(FilterError::NotPositiveDefinite { what: "posterior covariance P" });
+            return Err(Error::NotPositiveDefinite { what: "posterior covariance P" });
         }
     }
     Ok(())
@@ -59,11 +59,11 @@ pub(crate) fn propagate<const N: usize>(
     prior_cov: &Matrix<N, N>,
     f: &Matrix<N, N>,
     q: &Matrix<N, N>,
-) -> Result<Gaussian<N>, FilterError> {
+) -> Result<Gaussian<N>, Error> {
     let g = Gaussian { mean, cov: symmetrize(&(sandwich(f, prior_cov) + q)) };
     check_finite_vec(&g.mean, "predicted mean")?;
     if !g.cov.iter().all(|v| v.is_finite()) {
-        return Err(FilterError::NonFinite { what: "predicted covariance" });
+        return Err(Error::NonFinite { what: "predicted covariance" });
     }
     Ok(g)
 }
@@ -76,12 +76,12 @@ pub(crate) fn innovation_with_chol<const N: usize, const M: usize>(
     h: &Matrix<M, N>,
     r: &Matrix<M, M>,
     y: Vector<M>,
-) -> Result<(Innovation<M>, Matrix<M, N>, Chol<M>), FilterError> {
+) -> Result<(Innovation<M>, Matrix<M, N>, Chol<M>), Error> {
     check_finite_vec(&y, "innovation (measurement or prediction)")?;
     let hp = mul(h, &prior.cov);
     let s = symmetrize(&(mul_t(&hp, h) + r));
-    let chol = Chol::new(&s)
-        .ok_or(FilterError::NotPositiveDefinite { what: "innovation covariance S" })?;
+    let chol =
+        Chol::new(&s).ok_or(Error::NotPositiveDefinite { what: "innovation covariance S" })?;
     let nis = chol.mahalanobis2(&y);
     Ok((Innovation { residual: y, cov: s, nis }, hp, chol))
 }
@@ -96,7 +96,7 @@ pub(crate) fn joseph_update<const N: usize, const M: usize>(
     h: &Matrix<M, N>,
     r: &Matrix<M, M>,
     y: Vector<M>,
-) -> Result<Updated<N, M>, FilterError> {
+) -> Result<Updated<N, M>, Error> {
     let (innovation, hp, chol) = innovation_with_chol(prior, h, r, y)?;
     // K = P H^T S^-1  <=>  K^T = S^-1 (H P)  (P, S symmetric).
     let kt = chol.solve(&hp);

@@ -1,7 +1,7 @@
 //! The unscented Kalman filter with scaled (Van der Merwe) sigma points.
 
 use crate::angle::wrap_angle;
-use crate::error::FilterError;
+use crate::error::Error;
 use crate::filter::{check_dt, check_finite_vec, check_posterior};
 use crate::gaussian::{Gaussian, Innovation, Matrix, Updated, Vector, symmetrize};
 use crate::linalg::Chol;
@@ -119,24 +119,24 @@ fn cross<const N: usize, const M: usize, const P: usize>(
 
 impl Ukf {
     /// Validated parameters: `alpha` in (0, 1], `beta` >= 0, finite `kappa`.
-    pub fn new(alpha: f64, beta: f64, kappa: f64) -> Result<Self, FilterError> {
+    pub fn new(alpha: f64, beta: f64, kappa: f64) -> Result<Self, Error> {
         if !(alpha > 0.0 && alpha <= 1.0) {
-            return Err(FilterError::BadParameter("UKF alpha must be in (0, 1]"));
+            return Err(Error::BadParameter("UKF alpha must be in (0, 1]"));
         }
         if !(beta >= 0.0 && beta.is_finite()) {
-            return Err(FilterError::BadParameter("UKF beta must be finite and >= 0"));
+            return Err(Error::BadParameter("UKF beta must be finite and >= 0"));
         }
         if !kappa.is_finite() {
-            return Err(FilterError::BadParameter("UKF kappa must be finite"));
+            return Err(Error::BadParameter("UKF kappa must be finite"));
         }
         Ok(Self { alpha, beta, kappa })
     }
 
-    fn weights(&self, n: usize) -> Result<(Weights, f64), FilterError> {
+    fn weights(&self, n: usize) -> Result<(Weights, f64), Error> {
         let n = n as f64;
         let lambda = self.alpha * self.alpha * (n + self.kappa) - n;
         if n + lambda <= 0.0 {
-            return Err(FilterError::BadParameter("UKF n + lambda must be positive"));
+            return Err(Error::BadParameter("UKF n + lambda must be positive"));
         }
         let m0 = lambda / (n + lambda);
         Ok((
@@ -152,10 +152,10 @@ impl Ukf {
     fn sigma_points<const N: usize>(
         &self,
         g: &Gaussian<N>,
-    ) -> Result<(SigmaPoints<N, N>, Weights), FilterError> {
+    ) -> Result<(SigmaPoints<N, N>, Weights), Error> {
         let (w, scale) = self.weights(N)?;
         let chol = Chol::new(&(g.cov * scale))
-            .ok_or(FilterError::NotPositiveDefinite { what: "state covariance P" })?;
+            .ok_or(Error::NotPositiveDefinite { what: "state covariance P" })?;
         let l = chol.l();
         let pts = SigmaPoints {
             center: g.mean,
@@ -173,7 +173,7 @@ impl Ukf {
         prior: &Gaussian<N>,
         u: &Vector<U>,
         dt: f64,
-    ) -> Result<Gaussian<N>, FilterError> {
+    ) -> Result<Gaussian<N>, Error> {
         check_dt(dt)?;
         check_finite_vec(u, "input u")?;
         let (pts, w) = self.sigma_points(prior)?;
@@ -185,7 +185,7 @@ impl Ukf {
         g.wrap_angles(Mo::ANGLES);
         check_finite_vec(&g.mean, "predicted mean")?;
         if !g.cov.iter().all(|v| v.is_finite()) {
-            return Err(FilterError::NonFinite { what: "predicted covariance" });
+            return Err(Error::NonFinite { what: "predicted covariance" });
         }
         Ok(g)
     }
@@ -196,7 +196,7 @@ impl Ukf {
         sensor: &S,
         prior: &Gaussian<N>,
         z: &Vector<M>,
-    ) -> Result<Innovation<M>, FilterError> {
+    ) -> Result<Innovation<M>, Error> {
         self.update(sensor, prior, z).map(|u| u.innovation)
     }
 
@@ -208,7 +208,7 @@ impl Ukf {
         sensor: &S,
         prior: &Gaussian<N>,
         z: &Vector<M>,
-    ) -> Result<Updated<N, M>, FilterError> {
+    ) -> Result<Updated<N, M>, Error> {
         check_finite_vec(z, "measurement z")?;
         let (pts, w) = self.sigma_points(prior)?;
         let zs = pts.map(|x| sensor.measure(x));
@@ -220,8 +220,8 @@ impl Ukf {
         let pxz = cross(&pts, &prior.mean, &[], &zs, &zm, S::ANGLES, &w);
         let y = sensor.residual(z, &zm);
         check_finite_vec(&y, "innovation (measurement or prediction)")?;
-        let chol = Chol::new(&s)
-            .ok_or(FilterError::NotPositiveDefinite { what: "innovation covariance S" })?;
+        let chol =
+            Chol::new(&s).ok_or(Error::NotPositiveDefinite { what: "innovation covariance S" })?;
         let nis = chol.mahalanobis2(&y);
         let k = chol.solve(&pxz.transpose()).transpose();
         let cov = symmetrize(&(prior.cov - k * s * k.transpose()));

@@ -4,6 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::Error;
+
 /// Which estimator runs the bicycle model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -350,47 +352,37 @@ pub struct LocalizerConfig {
     pub imu: Option<ImuConfig>,
 }
 
-/// A configuration value that fails validation: which key and why.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("config key `{key}`: {message}")]
-pub struct ConfigError {
-    /// Dotted key path, e.g. `radar.sigma_range_m`.
-    pub key: String,
-    /// What is wrong.
-    pub message: String,
-}
-
-fn positive(key: &str, v: f64) -> Result<(), ConfigError> {
+fn positive(key: &str, v: f64) -> Result<(), Error> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(ConfigError {
+        Err(Error::Config {
             key: key.into(),
             message: format!("must be a finite number > 0, got {v}"),
         })
     }
 }
 
-fn non_negative(key: &str, v: f64) -> Result<(), ConfigError> {
+fn non_negative(key: &str, v: f64) -> Result<(), Error> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(ConfigError {
+        Err(Error::Config {
             key: key.into(),
             message: format!("must be a finite number >= 0, got {v}"),
         })
     }
 }
 
-fn finite(key: &str, v: f64) -> Result<(), ConfigError> {
+fn finite(key: &str, v: f64) -> Result<(), Error> {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(ConfigError { key: key.into(), message: format!("must be finite, got {v}") })
+        Err(Error::Config { key: key.into(), message: format!("must be finite, got {v}") })
     }
 }
 
-fn mount(prefix: &str, m: &MountConfig) -> Result<(), ConfigError> {
+fn mount(prefix: &str, m: &MountConfig) -> Result<(), Error> {
     finite(&format!("{prefix}.mount.x_m"), m.x_m)?;
     finite(&format!("{prefix}.mount.y_m"), m.y_m)?;
     finite(&format!("{prefix}.mount.z_m"), m.z_m)?;
@@ -404,9 +396,10 @@ impl LocalizerConfig {
     /// let mut cfg = infraloc_core::passive::config::LocalizerConfig::example();
     /// assert!(cfg.validate().is_ok());
     /// cfg.vehicle.lr_m = -1.0;
-    /// assert_eq!(cfg.validate().unwrap_err().key, "vehicle.lr_m");
+    /// let err = cfg.validate().unwrap_err();
+    /// assert!(matches!(err, infraloc_core::Error::Config { ref key, .. } if key == "vehicle.lr_m"));
     /// ```
-    pub fn validate(&self) -> Result<(), ConfigError> {
+    pub fn validate(&self) -> Result<(), Error> {
         positive("vehicle.lf_m", self.vehicle.lf_m)?;
         positive("vehicle.lr_m", self.vehicle.lr_m)?;
         positive("vehicle.steering_ratio", self.vehicle.steering_ratio)?;
@@ -420,7 +413,7 @@ impl LocalizerConfig {
         non_negative("filter.reorder_window_s", f.reorder_window_s)?;
         positive("filter.output_rate_hz", f.output_rate_hz)?;
         if !(f.gate_probability > 0.0 && f.gate_probability < 1.0) {
-            return Err(ConfigError {
+            return Err(Error::Config {
                 key: "filter.gate_probability".into(),
                 message: format!("must be in (0, 1), got {}", f.gate_probability),
             });
@@ -429,13 +422,13 @@ impl LocalizerConfig {
         non_negative("filter.map_sigma_m", f.map_sigma_m)?;
         let p = &self.prior;
         if !(p.lat_deg.is_finite() && (-90.0..=90.0).contains(&p.lat_deg)) {
-            return Err(ConfigError {
+            return Err(Error::Config {
                 key: "prior.lat_deg".into(),
                 message: format!("must be in [-90, 90], got {}", p.lat_deg),
             });
         }
         if !(p.lon_deg.is_finite() && (-180.0..=180.0).contains(&p.lon_deg)) {
-            return Err(ConfigError {
+            return Err(Error::Config {
                 key: "prior.lon_deg".into(),
                 message: format!("must be in [-180, 180], got {}", p.lon_deg),
             });
@@ -450,7 +443,7 @@ impl LocalizerConfig {
             positive("sign_camera.image_width_px", c.image_width_px)?;
             positive("sign_camera.image_height_px", c.image_height_px)?;
             if !(c.hfov_deg > 0.0 && c.hfov_deg < 180.0) {
-                return Err(ConfigError {
+                return Err(Error::Config {
                     key: "sign_camera.hfov_deg".into(),
                     message: format!("must be in (0, 180), got {}", c.hfov_deg),
                 });
@@ -465,7 +458,7 @@ impl LocalizerConfig {
         if let Some(r) = &self.radar {
             mount("radar", &r.mount)?;
             if !(r.fov_deg > 0.0 && r.fov_deg <= 360.0) {
-                return Err(ConfigError {
+                return Err(Error::Config {
                     key: "radar.fov_deg".into(),
                     message: format!("must be in (0, 360], got {}", r.fov_deg),
                 });
@@ -479,7 +472,7 @@ impl LocalizerConfig {
             non_negative("radar.max_unambiguous_speed_mps", r.max_unambiguous_speed_mps)?;
             positive("radar.dbscan_eps_m", r.dbscan_eps_m)?;
             if r.dbscan_min_points == 0 {
-                return Err(ConfigError {
+                return Err(Error::Config {
                     key: "radar.dbscan_min_points".into(),
                     message: "must be >= 1".into(),
                 });

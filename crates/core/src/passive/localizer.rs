@@ -4,7 +4,7 @@ use std::collections::{BTreeMap, HashMap};
 
 use crate::angle::wrap_angle;
 use crate::assoc::{CostMatrix, chi2_quantile, gnn_assign};
-use crate::error::FilterError;
+use crate::error::Error;
 use crate::filter::{ekf, ukf::Ukf};
 use crate::frames::{BodyFromSensor, Point2};
 use crate::gaussian::{Gaussian, Innovation, Matrix, Vector};
@@ -236,21 +236,6 @@ pub struct LocalizerStats {
     pub silences: Vec<(String, f64, f64)>,
 }
 
-/// Why the localizer could not be built.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum LocalizerError {
-    /// A configuration value is invalid.
-    #[error(transparent)]
-    Config(#[from] crate::passive::config::ConfigError),
-    /// The sign map holds no signs.
-    #[error("the sign map holds no signs: nothing to localize against")]
-    EmptyMap,
-    /// The prior is not a valid Gaussian.
-    #[error("prior: {0}")]
-    Prior(FilterError),
-}
-
 /// The passive localizer. Push frames in arrival order; estimates come out at the configured
 /// rate, in time order.
 ///
@@ -320,10 +305,10 @@ impl Localizer {
         map: SignMap,
         ltp: &LocalTangentPlane,
         method: Method,
-    ) -> Result<Self, LocalizerError> {
+    ) -> Result<Self, Error> {
         cfg.validate()?;
         if map.is_empty() {
-            return Err(LocalizerError::EmptyMap);
+            return Err(Error::EmptyMap);
         }
         let f = &cfg.filter;
         let bike = KinematicBicycle::new(
@@ -335,12 +320,7 @@ impl Localizer {
         .with_q_floor(f.q_floor);
         let p = &cfg.prior;
         let prior_geo = Geodetic::from_degrees(p.lat_deg, p.lon_deg, ltp.origin().height_m)
-            .map_err(|e| {
-                LocalizerError::Config(crate::passive::config::ConfigError {
-                    key: "prior".into(),
-                    message: e.to_string(),
-                })
-            })?;
+            .map_err(|e| Error::Config { key: "prior".into(), message: e.to_string() })?;
         let enu = ltp.enu_from_geodetic(&prior_geo);
         let mut mean = Vector::<STATE_DIM>::zeros();
         mean[bicycle::X] = enu.x();
@@ -357,7 +337,7 @@ impl Localizer {
         var[SCALE] = cfg.can.speed_scale_sigma.max(1e-4).powi(2);
         var[ACCEL_BIAS] = if accel_input { 0.1f64.powi(2) } else { 1e-6 };
         let cov = Matrix::<STATE_DIM, STATE_DIM>::from_diagonal(&var);
-        let est = Gaussian::new(mean, cov).map_err(LocalizerError::Prior)?;
+        let est = Gaussian::new(mean, cov).map_err(|e| Error::Prior(Box::new(e)))?;
         let q = |dof| chi2_quantile(f.gate_probability, dof).unwrap_or(f64::INFINITY);
         let scale_walk = cfg.can.speed_scale_walk_per_sqrt_s;
         Ok(Self {

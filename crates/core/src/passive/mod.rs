@@ -25,5 +25,5 @@ pub mod localizer;
 pub mod map;
 
 pub use config::LocalizerConfig;
-pub use localizer::{Localizer, LocalizerError, LocalizerStats, Method, PoseEstimate};
+pub use localizer::{Localizer, LocalizerStats, Method, PoseEstimate};
 pub use map::SignMap;
