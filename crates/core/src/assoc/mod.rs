@@ -4,7 +4,7 @@
 //! cost (usually the squared Mahalanobis distance `d²`) of pairing track `i`
 //! (row) with measurement `j` (column). `f64::INFINITY` marks an infeasible,
 //! *gated-out* pair; gating is an outcome, never an error. Errors
-//! ([`Error`](crate::Error)) are reserved for invalid input: NaN entries, shape
+//! ([`Error`]) are reserved for invalid input: NaN entries, shape
 //! mismatches, invalid probabilities.
 //!
 //! * [`chi2`]: chi-square CDF/quantile, [`Gate`], NEES consistency bands.
