@@ -146,7 +146,6 @@
 //! ```
 
 mod csv_fmt;
-mod geo;
 mod geojson_fmt;
 mod gpkg;
 mod grid;
@@ -159,8 +158,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{IN_MEMORY, IoError};
-use geo::EnuFrame;
 use grid::GridIndex;
+use infraloc_core::geo::{Geodetic, LocalTangentPlane};
 
 /// The default [`SignRecord::sign_type`].
 pub const DEFAULT_SIGN_TYPE: &str = "smartcode";
@@ -443,7 +442,7 @@ pub struct SignDatabase {
     enu: Vec<Enu>,
     by_id: HashMap<String, usize>,
     origin: Option<GeodeticPosition>,
-    frame: Option<EnuFrame>,
+    frame: Option<LocalTangentPlane>,
     grid: GridIndex,
     options: SignDatabaseOptions,
 }
@@ -685,15 +684,12 @@ impl SignDatabase {
             }),
             Origin::Centroid => centroid(&records),
         };
-        let frame = origin.map(|o| EnuFrame::new(o.lat_deg, o.lon_deg, o.height_m));
+        let frame =
+            origin.map(|o| LocalTangentPlane::new(geodetic(o.lat_deg, o.lon_deg, o.height_m)));
         let enu: Vec<Enu> = match &frame {
-            Some(frame) => records
-                .iter()
-                .map(|r| {
-                    let [east_m, north_m, up_m] = frame.enu_of(r.lat_deg, r.lon_deg, r.height_m);
-                    Enu { east_m, north_m, up_m }
-                })
-                .collect(),
+            Some(frame) => {
+                records.iter().map(|r| enu_of(frame, r.lat_deg, r.lon_deg, r.height_m)).collect()
+            }
             None => Vec::new(),
         };
         let grid = GridIndex::new(options.grid_cell_m, enu.iter().map(|p| (p.east_m, p.north_m)));
@@ -800,10 +796,7 @@ impl SignDatabase {
     /// # Ok::<(), infraloc_io::IoError>(())
     /// ```
     pub fn to_enu(&self, lat_deg: f64, lon_deg: f64, height_m: f64) -> Option<Enu> {
-        self.frame.map(|f| {
-            let [east_m, north_m, up_m] = f.enu_of(lat_deg, lon_deg, height_m);
-            Enu { east_m, north_m, up_m }
-        })
+        self.frame.map(|f| enu_of(&f, lat_deg, lon_deg, height_m))
     }
 
     /// Signs whose horizontal distance to `(east_m, north_m)` in the local ENU
@@ -1012,9 +1005,33 @@ pub(crate) fn parse_facing_text(text: &str) -> Result<Facing, String> {
     }
 }
 
+/// A geodetic position from degrees, unchecked (the records are validated when read; `to_enu`
+/// projects whatever it is given).
+fn geodetic(lat_deg: f64, lon_deg: f64, height_m: f64) -> Geodetic {
+    Geodetic { lat_rad: lat_deg.to_radians(), lon_rad: lon_deg.to_radians(), height_m }
+}
+
+/// ENU coordinates of a geodetic point in the tangent plane `frame` (exact WGS84, core's geodesy).
+fn enu_of(frame: &LocalTangentPlane, lat_deg: f64, lon_deg: f64, height_m: f64) -> Enu {
+    let p = frame.enu_from_geodetic(&geodetic(lat_deg, lon_deg, height_m));
+    Enu { east_m: p.x(), north_m: p.y(), up_m: p.z() }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn enu_matches_proj_topocentric_reference() {
+        // Reference from PROJ 9.1: `cct +proj=pipeline +step +proj=cart +ellps=WGS84
+        // +step +proj=topocentric +ellps=WGS84 +lat_0=30.6 +lon_0=-96.3 +h_0=50`.
+        let frame = LocalTangentPlane::new(geodetic(30.6, -96.3, 50.0));
+        let p = enu_of(&frame, 30.6185, -96.3365, 100.0);
+        let expected = [-3_499.760_416, 2_051.561_016, 48.709_367];
+        for (got, want) in [p.east_m, p.north_m, p.up_m].into_iter().zip(expected) {
+            assert!((got - want).abs() < 1e-5, "{p:?} vs {expected:?}");
+        }
+    }
 
     #[test]
     fn wrapping() {
