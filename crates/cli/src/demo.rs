@@ -2,14 +2,17 @@
 //! section 3.2 (Table 3.1), both methods on the same simulated logs, over 20 seeds, beside the
 //! thesis' published numbers.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use infraloc_core::passive::Method;
 
 use infraloc_sim::{BoundOptions, Scenario, simulate};
 
 use crate::crlb::{BoundConfig, crlb_ratio, prior_covariance, scenario_bound};
-use crate::passive::{RunResult, default_config, median, run_on};
+use std::path::Path;
+
+use crate::passive::{RunResult, default_config, median, run_on_with_estimates};
+use crate::plot::{BoundTrace, ErrorTrace, error_plot};
 use infraloc_core::metrics::monte_carlo_nees;
 
 /// The embedded passive scenarios with their speed (mph) and the thesis' Table 3.1 RMSE
@@ -62,8 +65,10 @@ pub struct PassiveRow {
     pub seeds: u64,
 }
 
-/// Runs every passive scenario with both methods over `seeds` seeds.
-pub fn passive_rows(seeds: u64, progress: bool) -> Result<Vec<PassiveRow>> {
+/// Runs every passive scenario with both methods over `seeds` seeds. With `plots`, also writes
+/// `DIR/SCENARIO.png`: the errors of both methods on seed 1 over time, with each filter's
+/// ±2 sigma and the bound's ([`crate::plot::error_plot`]).
+pub fn passive_rows(seeds: u64, progress: bool, plots: Option<&Path>) -> Result<Vec<PassiveRow>> {
     let cfg = default_config()?;
     let methods = [Method::Thesis, Method::Infraloc];
     let bar = if progress {
@@ -87,10 +92,24 @@ pub fn passive_rows(seeds: u64, progress: bool) -> Result<Vec<PassiveRow>> {
             let out = simulate(&scenario);
             let bound =
                 scenario_bound(&scenario, &out, &prior_cov, &BoundOptions::default(), &bound_cfg)?;
+            let mut traces = Vec::new();
             for (i, m) in methods.iter().enumerate() {
-                let r = run_on(&out, name, seed, *m, &cfg)?;
+                let (r, est) = run_on_with_estimates(&out, name, seed, *m, &cfg)?;
+                if plots.is_some() && seed == 1 {
+                    let samples = est.iter().map(|e| {
+                        let xy = [e.state.mean[0], e.state.mean[1]];
+                        (e.stamp, xy, e.state.cov.fixed_view::<2, 2>(0, 0).into_owned())
+                    });
+                    let label = format!("{} method", m.name());
+                    traces.push(ErrorTrace::new(label, samples, &out.truth, bound.eval_start));
+                }
                 ratios[i].push(crlb_ratio(&r.errors, (bound.long_m, bound.lat_m)).horizontal);
                 runs[i].push(r);
+            }
+            if let Some(dir) = plots.filter(|_| seed == 1) {
+                let b = BoundTrace::new(&bound.bound, &out.truth, bound.eval_start);
+                let title = format!("{name}, seed 1: error along / across the true heading");
+                error_plot(&dir.join(format!("{name}.png")), &title, &traces, Some(&b))?;
             }
             bar.inc(1);
         }
@@ -229,9 +248,13 @@ pub fn comma_rows(seeds: u64) -> Result<Option<(Vec<PassiveRow>, f64, f64)>> {
     Ok(Some((rows, median(&mut dr), median(&mut ublox))))
 }
 
-/// Runs the demo and prints the table (or one JSON object with `json`).
-pub fn run(json: bool) -> Result<()> {
-    let mut rows = passive_rows(SEEDS, !json)?;
+/// Runs the demo and prints the table (or one JSON object with `json`); with `plots`, also
+/// writes one error plot per passive scenario into that directory (created if missing).
+pub fn run(json: bool, plots: Option<&Path>) -> Result<()> {
+    if let Some(dir) = plots {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let mut rows = passive_rows(SEEDS, !json, plots)?;
     let comma = comma_rows(SEEDS)?;
     if json {
         let mut extra = serde_json::Map::new();

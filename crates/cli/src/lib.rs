@@ -8,3 +8,4 @@ pub mod crlb;
 pub mod crosscheck;
 pub mod demo;
 pub mod passive;
+pub mod plot;

@@ -24,6 +24,9 @@ enum Command {
         /// Print one JSON object instead of the table.
         #[arg(long)]
         json: bool,
+        /// Also write one error plot per passive scenario (PNG) into this directory.
+        #[arg(long, value_name = "DIR")]
+        plots: Option<PathBuf>,
     },
     /// Simulate a scenario: writes the sensor log LOG, its ground truth LOG.truth.mcap and the
     /// sign database LOG.signs.gpkg.
@@ -68,6 +71,9 @@ enum Command {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
+        /// Also plot the errors over time with the filter's ±2 sigma (.png or .svg).
+        #[arg(long, value_name = "FILE")]
+        plot: Option<PathBuf>,
     },
     /// Sign database tools.
     Signs {
@@ -114,7 +120,13 @@ fn main() -> Result<()> {
         .init();
     let cli = Cli::parse();
     match cli.command {
-        Command::Demo { json } => infraloc::demo::run(json),
+        Command::Demo { json, plots } => {
+            infraloc::demo::run(json, plots.as_deref())?;
+            if let Some(dir) = plots {
+                eprintln!("wrote the error plots into {}", dir.display());
+            }
+            Ok(())
+        }
         Command::Simulate { scenario, out, seed } => {
             let (log, truth, signs) = infraloc::commands::simulate_to(&scenario, seed, &out)?;
             eprintln!("wrote {}, {} and {}", log.display(), truth.display(), signs.display());
@@ -145,13 +157,17 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
-        Command::Eval { estimates, truth, from_s, json } => {
+        Command::Eval { estimates, truth, from_s, json, plot } => {
             let s = infraloc::commands::eval(&estimates, &truth, from_s)?;
+            if let Some(p) = &plot {
+                infraloc::commands::eval_plot(&estimates, &truth, from_s, p)?;
+                eprintln!("wrote {}", p.display());
+            }
             if json {
                 println!("{}", serde_json::to_string(&s)?);
             } else {
                 println!(
-                    "samples {}  RMSE long {:.3} m  lat {:.3} m  max long {:.3} m  lat {:.3} m  mean NEES {:.2} (95 % band {:.2}-{:.2})",
+                    "samples {}  RMSE long {:.3} m  lat {:.3} m  max long {:.3} m  lat {:.3} m  mean NEES {:.2} (95 % band {:.2}-{:.2} if the samples were independent)",
                     s.samples,
                     s.rmse_long_m,
                     s.rmse_lat_m,

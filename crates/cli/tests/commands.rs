@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use infraloc::commands::{eval, load_config, locate, read_estimates, simulate_to};
+use infraloc::commands::{eval, eval_plot, load_config, locate, read_estimates, simulate_to};
 use infraloc_core::passive::Method;
 
 fn tmp(name: &str) -> PathBuf {
@@ -24,6 +24,10 @@ fn simulate_locate_eval_round_trip() {
     // Score the sign section only (the config's prior starts 3 m sigma around the origin).
     let s = eval(&est, &truth, Some(18.0)).unwrap();
     assert!(s.rmse_long_m < 0.15 && s.rmse_lat_m < 0.1, "{s:?}");
+    // ... and its plot.
+    let png = dir.join("errors.png");
+    eval_plot(&est, &truth, Some(18.0), &png).unwrap();
+    assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
     // The same log through the thesis method is worse longitudinally.
     let est_t = dir.join("est_thesis.csv");
     locate(&log, &signs, None, Method::Thesis, &est_t).unwrap();

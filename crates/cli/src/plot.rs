@@ -1,0 +1,329 @@
+//! Error plots: the longitudinal and lateral error of an estimate against the truth over time,
+//! with the filter's own ±2 sigma envelope and, when known, the ±2 sigma envelope of the posterior
+//! Cramer-Rao bound. The classic consistency picture: a consistent filter's error stays inside
+//! its envelope about 95 % of the time, and an efficient one's envelope hugs the bound's.
+//!
+//! PNG or SVG by the file extension. Text is drawn with a bundled subset of DejaVu Sans
+//! (`assets/fonts/`, Bitstream Vera licence), so no system font is needed.
+
+use std::path::Path;
+use std::sync::Once;
+
+use anyhow::{Context, Result, anyhow, bail};
+use infraloc_core::gaussian::{Matrix, Vector};
+use infraloc_core::metrics::{interpolate_truth, long_lat_error};
+use infraloc_core::stream::TruthState;
+use infraloc_core::time::Timestamp;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::crlb::PositionBound;
+
+static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans-subset.ttf");
+static REGISTER: Once = Once::new();
+
+fn register_font() -> Result<()> {
+    let mut ok = true;
+    REGISTER.call_once(|| {
+        ok = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_ok();
+    });
+    if ok { Ok(()) } else { bail!("the bundled plot font could not be loaded") }
+}
+
+/// The error of one estimate series against the truth, along and across the true heading.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ErrorTrace {
+    /// What the series is (a method name), for the panel titles.
+    pub label: String,
+    /// Time of each sample, s (the log's clock).
+    pub t_s: Vec<f64>,
+    /// Longitudinal error (estimate - truth, along the true heading), m.
+    pub long_m: Vec<f64>,
+    /// Lateral error (to the left of the true heading), m.
+    pub lat_m: Vec<f64>,
+    /// The estimate's own longitudinal sigma, m.
+    pub sd_long_m: Vec<f64>,
+    /// The estimate's own lateral sigma, m.
+    pub sd_lat_m: Vec<f64>,
+}
+
+/// Sigma of a 2x2 ENU covariance along and across the heading `yaw_rad`, m.
+fn along_across(cov: &Matrix<2, 2>, yaw_rad: f64) -> (f64, f64) {
+    let (s, c) = yaw_rad.sin_cos();
+    let along = Vector::<2>::new(c, s);
+    let across = Vector::<2>::new(-s, c);
+    let v = |e: &Vector<2>| (e.transpose() * cov * e)[(0, 0)].max(0.0).sqrt();
+    (v(&along), v(&across))
+}
+
+impl ErrorTrace {
+    /// The trace of `samples` (time, ENU position m, its 2x2 covariance m^2) against `truth`,
+    /// from `start` on; samples outside the truth's time span are skipped.
+    ///
+    /// ```
+    /// use infraloc::plot::ErrorTrace;
+    /// use infraloc_core::gaussian::Matrix;
+    /// use infraloc_core::stream::TruthState;
+    /// use infraloc_core::time::Timestamp;
+    /// let at = |k: i64| Timestamp::from_nanos(k * 100_000_000);
+    /// let truth: Vec<TruthState> = (0..10)
+    ///     .map(|k| TruthState { stamp: at(k), x_m: k as f64, y_m: 0.0, yaw_rad: 0.0,
+    ///                           speed_mps: 10.0, yaw_rate_radps: 0.0 })
+    ///     .collect();
+    /// // 0.2 m ahead of the truth and 0.1 m to its left, sigma 0.3 m along x (= along the road).
+    /// let cov = Matrix::<2, 2>::new(0.09, 0.0, 0.0, 0.01);
+    /// let samples = (0..10).map(|k| (at(k), [k as f64 + 0.2, 0.1], cov));
+    /// let tr = ErrorTrace::new("infraloc", samples, &truth, Some(at(5)));
+    /// assert_eq!(tr.t_s.len(), 5);
+    /// assert!((tr.long_m[0] - 0.2).abs() < 1e-9 && (tr.lat_m[0] - 0.1).abs() < 1e-9);
+    /// assert!((tr.sd_long_m[0] - 0.3).abs() < 1e-9);
+    /// ```
+    pub fn new(
+        label: impl Into<String>,
+        samples: impl IntoIterator<Item = (Timestamp, [f64; 2], Matrix<2, 2>)>,
+        truth: &[TruthState],
+        start: Option<Timestamp>,
+    ) -> Self {
+        let mut tr = ErrorTrace { label: label.into(), ..Default::default() };
+        for (stamp, p, cov) in samples {
+            if start.is_some_and(|s| stamp < s) {
+                continue;
+            }
+            let Some(t) = interpolate_truth(truth, stamp) else { continue };
+            let (el, et) = long_lat_error(p[0], p[1], t.x_m, t.y_m, t.yaw_rad);
+            let (sl, st) = along_across(&cov, t.yaw_rad);
+            tr.t_s.push(stamp.as_secs_f64());
+            tr.long_m.push(el);
+            tr.lat_m.push(et);
+            tr.sd_long_m.push(sl);
+            tr.sd_lat_m.push(st);
+        }
+        tr
+    }
+}
+
+/// The posterior Cramer-Rao bound along and across the true heading over time.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct BoundTrace {
+    /// Time, s.
+    pub t_s: Vec<f64>,
+    /// Bound on the longitudinal sigma, m.
+    pub sd_long_m: Vec<f64>,
+    /// Bound on the lateral sigma, m.
+    pub sd_lat_m: Vec<f64>,
+}
+
+impl BoundTrace {
+    /// The evaluation-grid steps of `bound` from `start` on, resolved along the true heading.
+    pub fn new(bound: &[PositionBound], truth: &[TruthState], start: Option<Timestamp>) -> Self {
+        let mut b = BoundTrace::default();
+        for p in bound.iter().filter(|p| p.on_grid && start.is_none_or(|s| p.stamp >= s)) {
+            let Some(t) = interpolate_truth(truth, p.stamp) else { continue };
+            let (sl, st) = along_across(&p.cov_xy, t.yaw_rad);
+            b.t_s.push(p.stamp.as_secs_f64());
+            b.sd_long_m.push(sl);
+            b.sd_lat_m.push(st);
+        }
+        b
+    }
+}
+
+const COLORS: [RGBColor; 4] =
+    [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
+
+/// Writes the error plot of `traces` (one column each: longitudinal on top, lateral below) to
+/// `path` (`.png` or `.svg`), with the bound's ±2 sigma when given.
+///
+/// ```no_run
+/// # use infraloc::plot::{ErrorTrace, error_plot};
+/// # let trace = ErrorTrace::default();
+/// error_plot(std::path::Path::new("errors.png"), "passive-40mph, seed 1", &[trace], None)?;
+/// # Ok::<(), anyhow::Error>(())
+/// ```
+pub fn error_plot(
+    path: &Path,
+    title: &str,
+    traces: &[ErrorTrace],
+    bound: Option<&BoundTrace>,
+) -> Result<()> {
+    if traces.is_empty() || traces.iter().all(|t| t.t_s.is_empty()) {
+        bail!("nothing to plot in {}: no estimate overlaps the truth", path.display());
+    }
+    register_font()?;
+    let size = (560 * traces.len() as u32 + 40, 720);
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("png") => {
+            draw(BitMapBackend::new(path, size).into_drawing_area(), title, traces, bound)
+        }
+        Some("svg") => draw(SVGBackend::new(path, size).into_drawing_area(), title, traces, bound),
+        _ => bail!("{}: the plot file must end in .png or .svg", path.display()),
+    }
+    .with_context(|| format!("drawing {}", path.display()))
+}
+
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    traces: &[ErrorTrace],
+    bound: Option<&BoundTrace>,
+) -> Result<()> {
+    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{err}");
+    root.fill(&WHITE).map_err(e)?;
+    let root = root.titled(title, ("sans-serif", 22)).map_err(e)?;
+    let panels = root.split_evenly((2, traces.len()));
+    for (col, tr) in traces.iter().enumerate() {
+        let color = COLORS[col % COLORS.len()];
+        for (row, (err, sd)) in
+            [(&tr.long_m, &tr.sd_long_m), (&tr.lat_m, &tr.sd_lat_m)].into_iter().enumerate()
+        {
+            let area = &panels[row * traces.len() + col];
+            let axis = if row == 0 { "longitudinal" } else { "lateral" };
+            let bsd = bound.map(|b| if row == 0 { &b.sd_long_m } else { &b.sd_lat_m });
+            panel(
+                area,
+                &format!("{}: {axis} error", tr.label),
+                &tr.t_s,
+                err,
+                sd,
+                bound,
+                bsd,
+                color,
+            )
+            .map_err(e)?;
+        }
+    }
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// The half-height of a panel: the largest |error|, or the 95th percentile of the 2 sigma
+/// envelope when that is larger (so a wide envelope during acquisition does not flatten the
+/// rest), at least 1 mm.
+fn half_range(err: &[f64], sd: &[f64]) -> f64 {
+    let max_err = err.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut two_sd: Vec<f64> = sd.iter().map(|s| 2.0 * s).filter(|v| v.is_finite()).collect();
+    two_sd.sort_by(f64::total_cmp);
+    let p95 = two_sd.get((two_sd.len() * 95) / 100).copied().unwrap_or(0.0);
+    1.15 * max_err.max(p95).max(1e-3)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    caption: &str,
+    t: &[f64],
+    err: &[f64],
+    sd: &[f64],
+    bound: Option<&BoundTrace>,
+    bound_sd: Option<&Vec<f64>>,
+    color: RGBColor,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let (t0, t1) = match (t.first(), t.last()) {
+        (Some(a), Some(b)) if b > a => (*a, *b),
+        (Some(a), _) => (*a, *a + 1.0),
+        _ => (0.0, 1.0),
+    };
+    let h = half_range(err, sd);
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 16))
+        .margin(8)
+        .x_label_area_size(34)
+        .y_label_area_size(58)
+        .build_cartesian_2d(t0..t1, -h..h)?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc("error (m)")
+        .label_style(("sans-serif", 12))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()?;
+    let clip = |v: f64| v.clamp(-h, h);
+    if let (Some(b), Some(bsd)) = (bound, bound_sd) {
+        let grey = RGBColor(140, 140, 140);
+        for sign in [1.0, -1.0] {
+            let s = chart.draw_series(LineSeries::new(
+                b.t_s.iter().zip(bsd).map(|(x, s)| (*x, clip(sign * 2.0 * s))),
+                grey.stroke_width(2),
+            ))?;
+            if sign > 0.0 {
+                s.label("±2σ bound (PCRB)").legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], grey.stroke_width(2))
+                });
+            }
+        }
+    }
+    for sign in [1.0, -1.0] {
+        let s = chart.draw_series(DashedLineSeries::new(
+            t.iter().zip(sd).map(|(x, s)| (*x, clip(sign * 2.0 * s))),
+            6,
+            4,
+            color.mix(0.7).stroke_width(1),
+        ))?;
+        if sign > 0.0 {
+            s.label("±2σ of the filter").legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.mix(0.7).stroke_width(1))
+            });
+        }
+    }
+    chart
+        .draw_series(LineSeries::new(t.iter().zip(err).map(|(x, v)| (*x, clip(*v))), &color))?
+        .label("error")
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color));
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", 12))
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(200, 200, 200))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn trace(label: &str, n: usize) -> ErrorTrace {
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.1).collect();
+        ErrorTrace {
+            label: label.into(),
+            long_m: t.iter().map(|x| 0.02 * x.sin()).collect(),
+            lat_m: t.iter().map(|x| 0.01 * x.cos()).collect(),
+            sd_long_m: vec![0.015; n],
+            sd_lat_m: vec![0.008; n],
+            t_s: t,
+        }
+    }
+
+    #[test]
+    fn writes_png_and_svg_and_refuses_other_extensions() {
+        let dir = tempfile::tempdir().unwrap();
+        let b = BoundTrace {
+            t_s: (0..50).map(|k| k as f64 * 0.1).collect(),
+            sd_long_m: vec![0.01; 50],
+            sd_lat_m: vec![0.007; 50],
+        };
+        let traces = [trace("thesis", 50), trace("infraloc", 50)];
+        let png = dir.path().join("e.png");
+        error_plot(&png, "test", &traces, Some(&b)).unwrap();
+        let bytes = std::fs::read(&png).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG");
+        let svg = dir.path().join("e.svg");
+        error_plot(&svg, "test", &traces[1..], None).unwrap();
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert!(text.contains("<svg") && text.contains("lateral error"));
+        let err = error_plot(&dir.path().join("e.jpg"), "t", &traces, None).unwrap_err();
+        assert!(err.to_string().contains(".png or .svg"), "{err}");
+        let err = error_plot(&png, "t", &[ErrorTrace::default()], None).unwrap_err();
+        assert!(err.to_string().contains("nothing to plot"), "{err}");
+    }
+
+    #[test]
+    fn the_range_ignores_a_wide_acquisition_envelope() {
+        let mut sd = vec![0.01; 100];
+        sd[0] = 3.0; // the prior
+        let h = half_range(&[0.005, -0.012], &sd);
+        assert!(h < 0.05, "{h}");
+    }
+}
