@@ -165,6 +165,30 @@ pub struct CommaResult {
     pub ublox: UbloxErrors,
     /// The localizer's counters on the run with signs.
     pub stats: LocalizerStats,
+    /// Horizontal error over time, `(s after the start of the drive, m)`, of the run with signs,
+    /// of dead reckoning and of the u-blox fixes (for plots; not serialised).
+    #[serde(skip)]
+    pub error_series: ErrorSeries,
+}
+
+/// Horizontal error over time of each stream of the experiment, `(s after the start, m)`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ErrorSeries {
+    /// The localizer with signs.
+    pub with_signs: Vec<(f64, f64)>,
+    /// CAN + IMU dead reckoning.
+    pub dead_reckoning: Vec<(f64, f64)>,
+    /// The u-blox fixes.
+    pub ublox: Vec<(f64, f64)>,
+}
+
+fn error_series(est: &[PoseEstimate], reference: &[TruthState], t0: Timestamp) -> Vec<(f64, f64)> {
+    est.iter()
+        .filter_map(|e| {
+            let t = interpolate_truth(reference, e.stamp)?;
+            Some((e.stamp.secs_since(t0), (e.state.mean[0] - t.x_m).hypot(e.state.mean[1] - t.y_m)))
+        })
+        .collect()
 }
 
 /// The estimator configuration embedded in the binary ([`ESTIMATOR_CONFIG`]), validated.
@@ -257,6 +281,19 @@ pub fn evaluate(
         final_m: last,
         nees_mean: s.nees_mean,
     }
+}
+
+fn ublox_error_series(seg: &Comma2k19Segment, t0: Timestamp) -> Vec<(f64, f64)> {
+    let ltp = seg.tangent_plane();
+    seg.gnss
+        .iter()
+        .filter_map(|f| {
+            let FrameData::Gnss(fix) = &f.data else { return None };
+            let t = interpolate_truth(&seg.reference, f.stamp)?;
+            let p = ltp.enu_from_geodetic(&fix.position);
+            Some((f.stamp.secs_since(t0), (p.x() - t.x_m).hypot(p.y() - t.y_m)))
+        })
+        .collect()
 }
 
 /// The u-blox fixes against the reference, each at its log time.
@@ -376,6 +413,11 @@ pub fn run_comma2k19_with(
 
     let first = seg.reference.first().map(|r| r.stamp).unwrap_or_default();
     let last = seg.reference.last().map(|r| r.stamp).unwrap_or_default();
+    let error_series = ErrorSeries {
+        with_signs: error_series(&est, &seg.reference, first),
+        dead_reckoning: error_series(&dr_est, &seg.reference, first),
+        ublox: ublox_error_series(&seg, first),
+    };
     Ok(CommaResult {
         method,
         seed,
@@ -391,5 +433,6 @@ pub fn run_comma2k19_with(
         dead_reckoning,
         ublox: ublox_errors(&seg),
         stats,
+        error_series,
     })
 }

@@ -12,7 +12,7 @@ use crate::crlb::{BoundConfig, crlb_ratio, prior_covariance, scenario_bound};
 use std::path::Path;
 
 use crate::passive::{RunResult, default_config, median, run_on_with_estimates};
-use crate::plot::{BoundTrace, ErrorTrace, error_plot};
+use crate::plot::{BoundTrace, ErrorTrace, Series, error_plot, series_plot};
 use infraloc_core::metrics::monte_carlo_nees;
 
 /// The embedded passive scenarios with their speed (mph) and the thesis' Table 3.1 RMSE
@@ -208,13 +208,14 @@ pub const COMMA2K19_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../test
 /// demo rows (RMSE over the whole drive, the acquisition from the prior included), plus the
 /// medians of dead reckoning and the car's own u-blox GPS. `None` when the data is not there
 /// (an installed binary away from the repository).
-pub fn comma_rows(seeds: u64) -> Result<Option<(Vec<PassiveRow>, f64, f64)>> {
+pub fn comma_rows(seeds: u64, plots: Option<&Path>) -> Result<Option<(Vec<PassiveRow>, f64, f64)>> {
     let dir = std::path::Path::new(COMMA2K19_DIR);
     if !dir.exists() {
         return Ok(None);
     }
     let mut rows = Vec::new();
     let (mut dr, mut ublox) = (Vec::new(), Vec::new());
+    let mut series = Vec::new();
     for m in [Method::Thesis, Method::Infraloc] {
         let mut rs = Vec::new();
         for seed in 1..=seeds {
@@ -226,6 +227,17 @@ pub fn comma_rows(seeds: u64) -> Result<Option<(Vec<PassiveRow>, f64, f64)>> {
         if m == Method::Infraloc {
             dr = rs.iter().map(|r| r.dead_reckoning.rmse_m).collect();
             ublox = rs.iter().map(|r| r.ublox.rmse_m).collect();
+        }
+        if let Some(r) = rs.first() {
+            let label = format!("{} method, signs, no GPS", m.name());
+            series.push(Series { label, points: r.error_series.with_signs.clone() });
+            if m == Method::Infraloc {
+                let e = &r.error_series;
+                let dr = "dead reckoning (CAN + IMU)".to_string();
+                series.push(Series { label: dr, points: e.dead_reckoning.clone() });
+                let gps = "the car's u-blox GPS".to_string();
+                series.push(Series { label: gps, points: e.ublox.clone() });
+            }
         }
         let mph = rs.first().map_or(0.0, |r| r.distance_m / r.duration_s / 0.44704);
         rows.push(PassiveRow {
@@ -245,6 +257,11 @@ pub fn comma_rows(seeds: u64) -> Result<Option<(Vec<PassiveRow>, f64, f64)>> {
             seeds,
         });
     }
+    if let Some(dir) = plots {
+        let title = "passive-comma2k19, seed 1: horizontal error against the reference pose";
+        let path = dir.join("passive-comma2k19.png");
+        series_plot(&path, title, ("time (s)", "error (m), log scale"), true, &series)?;
+    }
     Ok(Some((rows, median(&mut dr), median(&mut ublox))))
 }
 
@@ -255,7 +272,7 @@ pub fn run(json: bool, plots: Option<&Path>) -> Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     let mut rows = passive_rows(SEEDS, !json, plots)?;
-    let comma = comma_rows(SEEDS)?;
+    let comma = comma_rows(SEEDS, plots)?;
     if json {
         let mut extra = serde_json::Map::new();
         if let Some((c, dr, ublox)) = &comma {

@@ -280,9 +280,155 @@ fn panel<DB: DrawingBackend>(
     Ok(())
 }
 
+/// One named curve of a [`series_plot`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Series {
+    /// Legend label.
+    pub label: String,
+    /// `(x, y)` points in drawing order.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// Writes a plot of `series` (one colour each, a legend) to `path` (`.png` or `.svg`), with a
+/// logarithmic y axis when `log_y` (then only points with y > 0 are drawn): for quantities that
+/// span orders of magnitude, like the error of a localizer beside dead reckoning.
+///
+/// ```no_run
+/// use infraloc::plot::{Series, series_plot};
+/// let s = Series { label: "dead reckoning".into(), points: vec![(0.0, 0.1), (60.0, 50.0)] };
+/// series_plot(std::path::Path::new("drift.png"), "drift", ("time (s)", "error (m)"), true, &[s])?;
+/// # Ok::<(), anyhow::Error>(())
+/// ```
+pub fn series_plot(
+    path: &Path,
+    title: &str,
+    axes: (&str, &str),
+    log_y: bool,
+    series: &[Series],
+) -> Result<()> {
+    let keep = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0);
+    let pts: Vec<(f64, f64)> =
+        series.iter().flat_map(|s| s.points.iter().filter(keep)).copied().collect();
+    if pts.is_empty() {
+        bail!("nothing to plot in {}: no finite points", path.display());
+    }
+    register_font()?;
+    let size = (1000, 560);
+    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        Some("png") => draw_series(
+            BitMapBackend::new(path, size).into_drawing_area(),
+            title,
+            axes,
+            log_y,
+            series,
+            &pts,
+        ),
+        Some("svg") => draw_series(
+            SVGBackend::new(path, size).into_drawing_area(),
+            title,
+            axes,
+            log_y,
+            series,
+            &pts,
+        ),
+        _ => bail!("{}: the plot file must end in .png or .svg", path.display()),
+    }
+    .with_context(|| format!("drawing {}", path.display()))
+}
+
+fn draw_series<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    (x_desc, y_desc): (&str, &str),
+    log_y: bool,
+    series: &[Series],
+    pts: &[(f64, f64)],
+) -> Result<()> {
+    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{err}");
+    root.fill(&WHITE).map_err(e)?;
+    let fold = |f: fn(f64, f64) -> f64, init: f64, by: fn(&(f64, f64)) -> f64| {
+        pts.iter().map(by).fold(init, f)
+    };
+    let (x0, x1) =
+        (fold(f64::min, f64::INFINITY, |p| p.0), fold(f64::max, f64::NEG_INFINITY, |p| p.0));
+    let (y0, y1) =
+        (fold(f64::min, f64::INFINITY, |p| p.1), fold(f64::max, f64::NEG_INFINITY, |p| p.1));
+    let x1 = if x1 > x0 { x1 } else { x0 + 1.0 };
+    let mut builder = ChartBuilder::on(&root);
+    builder
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(64);
+    let keep = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0);
+    macro_rules! body {
+        ($chart:expr) => {{
+            let mut chart = $chart;
+            chart
+                .configure_mesh()
+                .x_desc(x_desc)
+                .y_desc(y_desc)
+                .label_style(("sans-serif", 13))
+                .light_line_style(RGBColor(235, 235, 235))
+                .draw()
+                .map_err(e)?;
+            for (i, s) in series.iter().enumerate() {
+                let color = COLORS[i % COLORS.len()];
+                chart
+                    .draw_series(LineSeries::new(
+                        s.points.iter().filter(keep).copied(),
+                        color.stroke_width(2),
+                    ))
+                    .map_err(e)?
+                    .label(s.label.as_str())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .label_font(("sans-serif", 13))
+                .background_style(WHITE.mix(0.85))
+                .border_style(RGBColor(200, 200, 200))
+                .position(SeriesLabelPosition::UpperLeft)
+                .draw()
+                .map_err(e)?;
+        }};
+    }
+    if log_y {
+        let (lo, hi) = (y0 / 1.5, (y1 * 1.5).max(y0 * 10.0));
+        body!(builder.build_cartesian_2d(x0..x1, (lo..hi).log_scale()).map_err(e)?);
+    } else {
+        let pad = 0.05 * (y1 - y0).max(1e-9);
+        body!(builder.build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad)).map_err(e)?);
+    }
+    root.present().map_err(e)?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn series_plot_draws_log_and_linear_axes() {
+        let dir = tempfile::tempdir().unwrap();
+        let s = [
+            Series {
+                label: "a".into(),
+                points: (1..50).map(|k| (k as f64, 0.01 * k as f64)).collect(),
+            },
+            Series { label: "b".into(), points: vec![(0.0, 0.0), (10.0, 40.0), (20.0, f64::NAN)] },
+        ];
+        for (name, log) in [("log.png", true), ("lin.svg", false)] {
+            let p = dir.path().join(name);
+            series_plot(&p, "t", ("x", "y"), log, &s).unwrap();
+            assert!(std::fs::metadata(&p).unwrap().len() > 1000);
+        }
+        let none = [Series { label: "z".into(), points: vec![(0.0, 0.0)] }];
+        assert!(series_plot(&dir.path().join("z.png"), "t", ("x", "y"), true, &none).is_err());
+    }
 
     fn trace(label: &str, n: usize) -> ErrorTrace {
         let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.1).collect();
