@@ -128,6 +128,26 @@ impl BoundTrace {
     }
 }
 
+/// Runs `draw(root)` on a PNG or SVG drawing area of `size` px at `path`, by its extension.
+macro_rules! on_backend {
+    ($path:expr, $size:expr, |$root:ident| $draw:expr) => {{
+        let path: &Path = $path;
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("png") => {
+                let $root = BitMapBackend::new(path, $size).into_drawing_area();
+                $draw
+            }
+            Some("svg") => {
+                let $root = SVGBackend::new(path, $size).into_drawing_area();
+                $draw
+            }
+            _ => bail!("{}: the plot file must end in .png or .svg", path.display()),
+        }
+        .with_context(|| format!("drawing {}", path.display()))
+    }};
+}
+
 const COLORS: [RGBColor; 4] =
     [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
 
@@ -151,15 +171,7 @@ pub fn error_plot(
     }
     register_font()?;
     let size = (560 * traces.len() as u32 + 40, 720);
-    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    match ext.as_deref() {
-        Some("png") => {
-            draw(BitMapBackend::new(path, size).into_drawing_area(), title, traces, bound)
-        }
-        Some("svg") => draw(SVGBackend::new(path, size).into_drawing_area(), title, traces, bound),
-        _ => bail!("{}: the plot file must end in .png or .svg", path.display()),
-    }
-    .with_context(|| format!("drawing {}", path.display()))
+    on_backend!(path, size, |root| draw(root, title, traces, bound))
 }
 
 fn draw<DB: DrawingBackend>(
@@ -314,27 +326,7 @@ pub fn series_plot(
     }
     register_font()?;
     let size = (1000, 560);
-    let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-    match ext.as_deref() {
-        Some("png") => draw_series(
-            BitMapBackend::new(path, size).into_drawing_area(),
-            title,
-            axes,
-            log_y,
-            series,
-            &pts,
-        ),
-        Some("svg") => draw_series(
-            SVGBackend::new(path, size).into_drawing_area(),
-            title,
-            axes,
-            log_y,
-            series,
-            &pts,
-        ),
-        _ => bail!("{}: the plot file must end in .png or .svg", path.display()),
-    }
-    .with_context(|| format!("drawing {}", path.display()))
+    on_backend!(path, size, |root| draw_series(root, title, axes, log_y, series, &pts))
 }
 
 fn draw_series<DB: DrawingBackend>(
