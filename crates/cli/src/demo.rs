@@ -40,6 +40,8 @@ pub struct PassiveRow {
     pub rmse_long_m: f64,
     /// Median over seeds of the lateral RMSE, m.
     pub rmse_lat_m: f64,
+    /// Median over seeds of the horizontal RMSE `sqrt(long^2 + lat^2)`, m.
+    pub rmse_horizontal_m: f64,
     /// Median over seeds of the largest longitudinal error, m.
     pub max_long_m: f64,
     /// Median over seeds of the largest lateral error, m.
@@ -124,6 +126,7 @@ pub fn passive_rows(seeds: u64, progress: bool, plots: Option<&Path>) -> Result<
                 method: m.name().to_string(),
                 rmse_long_m: col(&|r| r.errors.rmse_long_m),
                 rmse_lat_m: col(&|r| r.errors.rmse_lat_m),
+                rmse_horizontal_m: col(&|r| r.errors.rmse_long_m.hypot(r.errors.rmse_lat_m)),
                 max_long_m: col(&|r| r.errors.max_long_m),
                 max_lat_m: col(&|r| r.errors.max_lat_m),
                 nees_mean: mc.mean,
@@ -246,6 +249,7 @@ pub fn comma_rows(seeds: u64, plots: Option<&Path>) -> Result<Option<(Vec<Passiv
             method: m.name().into(),
             rmse_long_m: col(&|r| r.with_signs.rmse_long_m),
             rmse_lat_m: col(&|r| r.with_signs.rmse_lat_m),
+            rmse_horizontal_m: col(&|r| r.with_signs.rmse_m),
             max_long_m: f64::NAN,
             max_lat_m: f64::NAN,
             nees_mean: rs.iter().map(|r| r.with_signs.nees_mean).sum::<f64>() / seeds.max(1) as f64,
@@ -298,7 +302,7 @@ pub fn run(json: bool, plots: Option<&Path>) -> Result<()> {
                 println!(
                     "  {:<28} {:.3}  (long {:.3}, lat {:.3})",
                     format!("{} method", r.method),
-                    r.rmse_long_m.hypot(r.rmse_lat_m),
+                    r.rmse_horizontal_m,
                     r.rmse_long_m,
                     r.rmse_lat_m
                 );
