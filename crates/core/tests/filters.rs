@@ -18,6 +18,41 @@ fn is_spd<const N: usize>(p: &Matrix<N, N>) -> bool {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
+    /// The block predict for static trailing states equals the full predict on the localizer's
+    /// model (bicycle + scale + accelerometer bias + sign offsets), over a 200-step run with
+    /// correlated sign offsets.
+    #[test]
+    fn static_tail_predict_equals_the_full_predict(seed in 0u64..1000, dt in 0.005f64..0.05,
+                                                   accel_input in any::<bool>()) {
+        use infraloc_core::passive::localizer::{FIRST_SIGN_OFFSET, STATE_DIM, ScaledBicycle};
+        let m = ScaledBicycle {
+            bike: KinematicBicycle::new(1.2, 1.65, 0.1, 5e-4).with_q_floor([1e-6, 1e-6, 1e-5, 1e-7]),
+            scale_walk: 1e-4,
+            bias_walk: 1e-3,
+            accel_input,
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let n = Normal::new(0.0, 1.0).unwrap();
+        // A random SPD covariance with every block correlated.
+        let a = Matrix::<STATE_DIM, STATE_DIM>::from_fn(|_, _| 0.1 * n.sample(&mut rng));
+        let cov = a * a.transpose() + Matrix::<STATE_DIM, STATE_DIM>::identity() * 1e-3;
+        let mut mean = Vector::<STATE_DIM>::from_fn(|_, _| 0.01 * n.sample(&mut rng));
+        mean[2] = 12.0;
+        mean[4] = 1.0;
+        let mut full = Gaussian::new(mean, cov).unwrap();
+        let mut block = full;
+        for k in 0..200 {
+            let u = Vector::<2>::new(0.3 * (k as f64 * 0.05).sin(), 0.02 * (k as f64 * 0.03).cos());
+            full = ekf::predict(&m, &full, &u, dt).unwrap();
+            block = ekf::predict_static_tail::<STATE_DIM, 2, FIRST_SIGN_OFFSET, _>(&m, &block, &u, dt)
+                .unwrap();
+        }
+        let scale = full.cov.amax();
+        prop_assert!((full.cov - block.cov).amax() <= 1e-12 * scale, "{}", (full.cov - block.cov).amax());
+        prop_assert!((full.mean - block.mean).amax() <= 1e-12);
+        prop_assert!(block.cov.cholesky().is_some());
+    }
+
     /// The three filters agree to 1e-9 on a linear model (CV + position sensor).
     #[test]
     fn kf_ekf_ukf_agree_on_linear_model(seed in 0u64..10_000, q in 0.01f64..5.0, r in 0.01f64..4.0,

@@ -521,7 +521,10 @@ impl Localizer {
         model.bike.sigma_delta *= scale;
         for _ in 0..steps {
             let next = match self.cfg.filter.kind {
-                FilterKind::Ekf => ekf::predict(&model, &self.est, &self.u, dt),
+                // The sign offsets are static: only the first block moves.
+                FilterKind::Ekf => ekf::predict_static_tail::<STATE_DIM, 2, FIRST_SIGN_OFFSET, _>(
+                    &model, &self.est, &self.u, dt,
+                ),
                 FilterKind::Ukf => self.ukf.predict(&model, &self.est, &self.u, dt),
             };
             match next {
