@@ -995,3 +995,68 @@ impl Localizer {
 fn map_variance(cfg: &LocalizerConfig) -> f64 {
     cfg.filter.map_sigma_m.max(MIN_MAP_SIGMA_M).powi(2)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stream::SignLandmark;
+
+    fn localizer(signs: usize) -> Localizer {
+        let cfg = LocalizerConfig::example();
+        let origin = Geodetic::from_degrees(cfg.prior.lat_deg, cfg.prior.lon_deg, 100.0).unwrap();
+        let map = SignMap::new(
+            (0..signs)
+                .map(|k| SignLandmark {
+                    id: format!("c0de{k:02}"),
+                    position_enu_m: [40.0 * k as f64, -4.0, 1.4],
+                    code_width_m: 0.37,
+                    code_height_m: 0.37,
+                    normal_yaw_rad: None,
+                    retroreflector: false,
+                })
+                .collect(),
+        )
+        .unwrap();
+        Localizer::new(cfg, map, &LocalTangentPlane::new(origin), Method::Infraloc).unwrap()
+    }
+
+    #[test]
+    fn a_new_sign_takes_the_least_recently_used_slot_afresh() {
+        let mut loc = localizer(SIGN_SLOTS + 1);
+        let at = Timestamp::from_secs_f64;
+        let first: Vec<usize> =
+            (0..SIGN_SLOTS).map(|s| loc.sign_offset_index(s, at(s as f64))).collect();
+        // Distinct slots, and asking again returns the same one.
+        let mut sorted = first.clone();
+        sorted.dedup();
+        assert_eq!(sorted.len(), SIGN_SLOTS);
+        assert_eq!(loc.sign_offset_index(1, at(10.0)), first[1]);
+        // Give every slot a mean and correlations, as fusion would.
+        for i in FIRST_SIGN_OFFSET..STATE_DIM {
+            loc.est.mean[i] = 0.01;
+            for j in 0..STATE_DIM {
+                if i != j {
+                    loc.est.cov[(i, j)] = 1e-6;
+                    loc.est.cov[(j, i)] = 1e-6;
+                }
+            }
+        }
+        // Sign 0 was used longest ago: the new sign takes its slot, with the survey prior and no
+        // correlation with anything; the others keep theirs.
+        let k = loc.sign_offset_index(SIGN_SLOTS, at(11.0));
+        assert_eq!(k, first[0]);
+        let var = map_variance(&loc.cfg);
+        for i in k..k + 2 {
+            assert_eq!(loc.est.mean[i], 0.0);
+            assert_eq!(loc.est.cov[(i, i)], var);
+            for j in (0..STATE_DIM).filter(|&j| j != i) {
+                assert_eq!((loc.est.cov[(i, j)], loc.est.cov[(j, i)]), (0.0, 0.0), "({i}, {j})");
+            }
+        }
+        assert_eq!(loc.slot_of(0), None);
+        assert_eq!(loc.sign_offset_index(1, at(12.0)), first[1]);
+        assert_eq!(loc.est.mean[first[1]], 0.01);
+        // Still a covariance.
+        assert!(loc.est.cov.cholesky().is_some());
+    }
+}
