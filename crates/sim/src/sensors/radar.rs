@@ -205,21 +205,30 @@ impl RadarModel {
     }
 }
 
-/// Centroid of a target's points (Cartesian mean, as a clustering tracker reports).
-fn centroid(pts: &[RadarPoint]) -> RadarPoint {
+/// Centroid of a target's points (Cartesian mean, as a clustering tracker reports). The radial
+/// velocity is averaged on the circle of the unambiguous interval `[-vmax, vmax)` (`vmax` > 0):
+/// points of one target whose Doppler straddles the wrap (+12.9 and -12.9 m/s with vmax = 13) are
+/// the same velocity, and a plain mean of them (0 m/s) is what no tracker reports.
+fn centroid(pts: &[RadarPoint], vmax: f64) -> RadarPoint {
     let n = pts.len() as f64;
     let (mut x, mut y, mut rd, mut snr) = (0.0, 0.0, 0.0, f64::NEG_INFINITY);
+    let (mut c, mut s) = (0.0, 0.0);
     for p in pts {
         x += p.range_m * p.azimuth_rad.cos();
         y += p.range_m * p.azimuth_rad.sin();
         rd += p.range_rate_mps;
+        let phase = std::f64::consts::PI * p.range_rate_mps / vmax.max(f64::MIN_POSITIVE);
+        c += phase.cos();
+        s += phase.sin();
         snr = snr.max(p.snr_db);
     }
     let (x, y) = (x / n, y / n);
+    let range_rate_mps =
+        if vmax > 0.0 { alias(s.atan2(c) * vmax / std::f64::consts::PI, vmax) } else { rd / n };
     RadarPoint {
         range_m: (x * x + y * y).sqrt(),
         azimuth_rad: y.atan2(x),
-        range_rate_mps: rd / n,
+        range_rate_mps,
         snr_db: snr,
     }
 }
@@ -318,7 +327,10 @@ impl RadarGen {
                 }
             };
             self.tracks[k] = Some((id, t));
-            objects.push(RadarObject { id, point: centroid(&pts) });
+            objects.push(RadarObject {
+                id,
+                point: centroid(&pts, self.model.cfg.max_unambiguous_speed_mps),
+            });
             points.extend(pts);
         }
         points.extend(self.model.false_alarms(&mut self.rng));
@@ -364,6 +376,25 @@ mod tests {
         assert!((alias(-17.9, 13.0) - 8.1).abs() < 1e-12);
         assert!((alias(14.0, 13.0) + 12.0).abs() < 1e-12);
         assert_eq!(alias(-40.0, 0.0), -40.0);
+    }
+
+    #[test]
+    fn the_centroid_averages_doppler_on_the_wrap_circle() {
+        let pt = |rd: f64| RadarPoint {
+            range_m: 20.0,
+            azimuth_rad: 0.0,
+            range_rate_mps: rd,
+            snr_db: 20.0,
+        };
+        // The same -13.1 m/s target, aliased on one point: about -13.05 = +12.95 wrapped, not 0.
+        let c = centroid(&[pt(-12.9), pt(12.9)], 13.0);
+        assert!((c.range_rate_mps.abs() - 13.0).abs() < 1e-9, "{}", c.range_rate_mps);
+        let c = centroid(&[pt(-12.8), pt(-12.9), pt(12.9)], 13.0);
+        assert!((alias(c.range_rate_mps - (-12.9333), 13.0)).abs() < 0.01, "{}", c.range_rate_mps);
+        // Away from the wrap it is the plain mean; without an ambiguity too.
+        let c = centroid(&[pt(-3.0), pt(-3.2)], 13.0);
+        assert!((c.range_rate_mps + 3.1).abs() < 1e-3);
+        assert!((centroid(&[pt(-20.0), pt(-21.0)], 0.0).range_rate_mps + 20.5).abs() < 1e-12);
     }
 
     #[test]
