@@ -316,6 +316,10 @@ pub struct CanConfig {
     pub speed_scale_walk_per_sqrt_s: f64,
 }
 
+/// The smallest speed floor `filter.q_floor[2]`, (m/s)^2 per s, accepted without an acceleration
+/// input (see [`LocalizerConfig::validate`]).
+pub const MIN_SPEED_FLOOR_WITHOUT_ACCEL: f64 = 0.1;
+
 fn default_scale_walk() -> f64 {
     1e-4
 }
@@ -420,6 +424,23 @@ impl LocalizerConfig {
         }
         positive("filter.silence_warning_s", f.silence_warning_s)?;
         non_negative("filter.map_sigma_m", f.map_sigma_m)?;
+        // Without an acceleration input the held input is 0, and the speed follows the car's
+        // accelerations only through the speed floor: too small a floor makes the filter lag
+        // every acceleration, explain the lag with the wheel-speed scale and diverge (tens of
+        // metres on passive-30mph at 1e-2), which must not pass silently.
+        let accel_input = self.imu.is_some_and(|i| i.use_accel);
+        if !accel_input && f.q_floor[2] < MIN_SPEED_FLOOR_WITHOUT_ACCEL {
+            return Err(Error::Config {
+                key: "filter.q_floor[2]".into(),
+                message: format!(
+                    "{} (m/s)^2 per s is too small without an acceleration input (imu.use_accel \
+                     = false or no [imu]): the speed would lag every acceleration; use at least \
+                     {MIN_SPEED_FLOOR_WITHOUT_ACCEL} (about 1 for a car driven normally), or \
+                     set imu.use_accel = true",
+                    f.q_floor[2]
+                ),
+            });
+        }
         let p = &self.prior;
         if !(p.lat_deg.is_finite() && (-90.0..=90.0).contains(&p.lat_deg)) {
             return Err(Error::Config {
@@ -491,13 +512,16 @@ impl LocalizerConfig {
         Ok(())
     }
 
-    /// A complete example configuration (the values of `examples/config/passive.toml`: a
-    /// Lincoln MKZ-like car with the sensors on the front right of the roof).
+    /// A complete example configuration: a Lincoln MKZ-like car with the sensors on the front
+    /// right of the roof, the accelerometer not used as an input (hence the large speed floor
+    /// `filter.q_floor[2]`). `examples/config/passive.toml` is the tuned one the demo uses.
     pub fn example() -> Self {
         let roof = MountConfig { x_m: 1.2, y_m: -0.5, z_m: 0.9, yaw_deg: 0.0 };
         LocalizerConfig {
             vehicle: VehicleConfig { lf_m: 1.2, lr_m: 1.65, steering_ratio: 14.8 },
-            filter: FilterConfig::default(),
+            // No acceleration input (use_accel = false below): the speed floor carries the
+            // car's accelerations.
+            filter: FilterConfig { q_floor: [1e-4, 1e-4, 1.0, 1e-6], ..FilterConfig::default() },
             prior: PriorConfig {
                 lat_deg: 30.6185,
                 lon_deg: -96.3365,
@@ -544,5 +568,30 @@ impl LocalizerConfig {
             },
             imu: Some(ImuConfig { use_accel: false, sigma_gyro_radps: 0.01 }),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn without_an_acceleration_input_a_tiny_speed_floor_is_refused() {
+        let mut cfg = LocalizerConfig::example();
+        assert!(cfg.validate().is_ok());
+        cfg.filter.q_floor[2] = 1e-5;
+        let Err(Error::Config { key, message }) = cfg.validate() else {
+            panic!("a 1e-5 speed floor without an accelerometer input was accepted")
+        };
+        assert_eq!(key, "filter.q_floor[2]");
+        assert!(message.contains("use_accel"), "{message}");
+        // With the accelerometer as the input the same floor is fine; so is no IMU with a
+        // large floor.
+        cfg.imu = Some(ImuConfig { use_accel: true, sigma_gyro_radps: 0.01 });
+        assert!(cfg.validate().is_ok());
+        cfg.imu = None;
+        assert!(cfg.validate().is_err());
+        cfg.filter.q_floor[2] = 1.0;
+        assert!(cfg.validate().is_ok());
     }
 }
