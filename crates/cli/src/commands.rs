@@ -230,26 +230,33 @@ fn read_truth(path: &Path) -> Result<Vec<TruthState>> {
     Ok(states)
 }
 
-/// `infraloc eval --plot FILE`: the error plot ([`crate::plot::error_plot`], `.png` or `.svg`)
-/// of an estimate CSV against a truth file, from `from_s` on.
-pub fn eval_plot(est: &Path, truth: &Path, from_s: Option<f64>, out: &Path) -> Result<()> {
-    let rows = read_estimates(est)?;
-    let truth = read_truth(truth)?;
-    let start = from_s.map(Timestamp::from_secs_f64);
-    let samples = rows.iter().map(|r| {
-        let cov = nalgebra::Matrix2::new(r.var_x_m2, r.cov_xy_m2, r.cov_xy_m2, r.var_y_m2);
-        (Timestamp::from_nanos(r.t_ns), [r.x_m, r.y_m], cov)
-    });
-    let label = est.file_name().map_or("estimate".into(), |n| n.to_string_lossy().into_owned());
-    let trace = crate::plot::ErrorTrace::new(label, samples, &truth, start);
-    let title = format!("{}: error along / across the true heading", est.display());
-    crate::plot::error_plot(out, &title, &[trace], None)
-}
-
 /// `infraloc eval`: errors of an estimate CSV against a truth file, from `from_s` on.
 pub fn eval(est: &Path, truth: &Path, from_s: Option<f64>) -> Result<ErrorStats> {
+    eval_with_plot(est, truth, from_s, None)
+}
+
+/// [`eval`], and with `plot` (`infraloc eval --plot FILE`) also the error plot
+/// ([`crate::plot::error_plot`], `.png` or `.svg`) of the same estimates from `from_s` on; both
+/// files are read once.
+pub fn eval_with_plot(
+    est: &Path,
+    truth: &Path,
+    from_s: Option<f64>,
+    plot: Option<&Path>,
+) -> Result<ErrorStats> {
     let rows = read_estimates(est)?;
     let truth = read_truth(truth)?;
+    if let Some(out) = plot {
+        let start = from_s.map(Timestamp::from_secs_f64);
+        let samples = rows.iter().map(|r| {
+            let cov = nalgebra::Matrix2::new(r.var_x_m2, r.cov_xy_m2, r.cov_xy_m2, r.var_y_m2);
+            (Timestamp::from_nanos(r.t_ns), [r.x_m, r.y_m], cov)
+        });
+        let label = est.file_name().map_or("estimate".into(), |n| n.to_string_lossy().into_owned());
+        let trace = crate::plot::ErrorTrace::new(label, samples, &truth, start);
+        let title = format!("{}: error along / across the true heading", est.display());
+        crate::plot::error_plot(out, &title, &[trace], None)?;
+    }
     let mut acc = ErrorAccumulator::default();
     for r in &rows {
         let t = Timestamp::from_nanos(r.t_ns);

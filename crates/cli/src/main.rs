@@ -158,9 +158,9 @@ fn main() -> Result<()> {
             Ok(())
         }
         Command::Eval { estimates, truth, from_s, json, plot } => {
-            let s = infraloc::commands::eval(&estimates, &truth, from_s)?;
+            let s =
+                infraloc::commands::eval_with_plot(&estimates, &truth, from_s, plot.as_deref())?;
             if let Some(p) = &plot {
-                infraloc::commands::eval_plot(&estimates, &truth, from_s, p)?;
                 eprintln!("wrote {}", p.display());
             }
             if json {

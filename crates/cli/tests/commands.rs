@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use infraloc::commands::{eval, eval_plot, load_config, locate, read_estimates, simulate_to};
+use infraloc::commands::{eval, eval_with_plot, load_config, locate, read_estimates, simulate_to};
 use infraloc_core::passive::Method;
 
 fn tmp(name: &str) -> PathBuf {
@@ -26,7 +26,7 @@ fn simulate_locate_eval_round_trip() {
     assert!(s.rmse_long_m < 0.15 && s.rmse_lat_m < 0.1, "{s:?}");
     // ... and its plot.
     let png = dir.join("errors.png");
-    eval_plot(&est, &truth, Some(18.0), &png).unwrap();
+    eval_with_plot(&est, &truth, Some(18.0), Some(&png)).unwrap();
     assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
     // The same log through the thesis method is worse longitudinally.
     let est_t = dir.join("est_thesis.csv");

@@ -640,19 +640,19 @@ impl Localizer {
                 continue;
             };
             self.camera_seen[idx] = Some(ts);
-            let sign = self.map.signs()[idx].clone();
+            let mut sign = self.map.signs()[idx].clone();
             let landmark = Point2::new(sign.position_enu_m[0], sign.position_enu_m[1]);
             let (cx, cy, cam_yaw) = self.sensor_position(&mount);
             let (range, bearing, fused) = match self.method {
                 Method::Infraloc => {
                     // The front-end sees the sign where the filter currently believes it is.
+                    // (`landmark` keeps the surveyed position: the offset state adds to it.)
                     let offset = self.sign_offset_index(idx, ts);
-                    let mut believed = sign.clone();
-                    believed.position_enu_m[0] += self.est.mean[offset];
-                    believed.position_enu_m[1] += self.est.mean[offset + 1];
+                    sign.position_enu_m[0] += self.est.mean[offset];
+                    sign.position_enu_m[1] += self.est.mean[offset + 1];
                     let Some(fix) = camera_fix(
                         &d.bbox,
-                        &believed,
+                        &sign,
                         &cam,
                         (cx, cy, cam_yaw),
                         self.est.mean[bicycle::PSI],
@@ -773,7 +773,7 @@ impl Localizer {
                 (0..SIGN_SLOTS).min_by_key(|&k| last(k)).unwrap_or(0)
             });
             let var = map_variance(&self.cfg);
-            let i = FIRST_SIGN_OFFSET + 2 * k;
+            let i = offset_index(k);
             for j in i..i + 2 {
                 self.est.mean[j] = 0.0;
                 self.est.cov.row_mut(j).fill(0.0);
@@ -783,7 +783,7 @@ impl Localizer {
             k
         });
         self.slots[k] = Some(SignSlot { sign, last_used: ts });
-        FIRST_SIGN_OFFSET + 2 * k
+        offset_index(k)
     }
 
     fn on_radar_points(&mut self, ts: Timestamp, points: &[RadarPoint]) {
@@ -881,8 +881,11 @@ impl Localizer {
         // range and bearing noise, the same innovation covariance to first order.
         let innovation = |i: usize, z: &Vector<3>| match self.slot_of(i) {
             Some(k) => {
-                let offset = FIRST_SIGN_OFFSET + 2 * k;
-                let m = LandmarkOffset { inner: model(i, &self.map), layout: LAYOUT, offset };
+                let m = LandmarkOffset {
+                    inner: model(i, &self.map),
+                    layout: LAYOUT,
+                    offset: offset_index(k),
+                };
                 ekf::innovation(&m, &self.est, z)
             }
             None => {
@@ -990,6 +993,11 @@ impl Localizer {
     }
 }
 
+/// The state index of the east offset of sign-offset slot `k` (the north one follows).
+const fn offset_index(k: usize) -> usize {
+    FIRST_SIGN_OFFSET + 2 * k
+}
+
 /// The variance of a sign's surveyed position per horizontal axis, m^2 (`filter.map_sigma_m`,
 /// at least [`MIN_MAP_SIGMA_M`]).
 fn map_variance(cfg: &LocalizerConfig) -> f64 {
@@ -1028,6 +1036,7 @@ mod tests {
             (0..SIGN_SLOTS).map(|s| loc.sign_offset_index(s, at(s as f64))).collect();
         // Distinct slots, and asking again returns the same one.
         let mut sorted = first.clone();
+        sorted.sort_unstable();
         sorted.dedup();
         assert_eq!(sorted.len(), SIGN_SLOTS);
         assert_eq!(loc.sign_offset_index(1, at(10.0)), first[1]);
