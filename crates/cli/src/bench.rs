@@ -9,8 +9,11 @@ use std::time::Instant;
 use infraloc_core::assoc::Assigner;
 use infraloc_core::assoc::bench_support::random_cost_matrix;
 use infraloc_core::filter::{ekf, kf, ukf::Ukf};
-use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
 use infraloc_core::models::{ConstantVelocity, KinematicBicycle, PositionSensor};
+use infraloc_core::{
+    gaussian::Gaussian,
+    linalg::{Matrix, Vector},
+};
 
 /// A constant-velocity KF predict + update workload (state 4, measurement 2).
 #[derive(Debug, Clone)]

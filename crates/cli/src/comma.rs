@@ -42,13 +42,14 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use infraloc_core::angle::wrap_angle;
+use infraloc_core::frames::Point3;
 use infraloc_core::geo::LocalTangentPlane;
 use infraloc_core::metrics::{ErrorAccumulator, interpolate_truth};
 use infraloc_core::passive::config::YawSource;
 use infraloc_core::passive::{
     Localizer, LocalizerConfig, LocalizerStats, Method, PoseEstimate, SignMap,
 };
-use infraloc_core::stream::{FrameData, SensorFrame, SignLandmark, TruthState};
+use infraloc_core::stream::{Facing, FrameData, SensorFrame, SignLandmark, TruthState};
 use infraloc_core::time::Timestamp;
 use infraloc_io::comma2k19::{Comma2k19Segment, load_segment};
 use infraloc_sim::observe::{ObserveConfig, observe_along};
@@ -231,14 +232,14 @@ pub fn place_signs(reference: &[TruthState], p: &VirtualSigns) -> Vec<SignLandma
             let k = out.len();
             out.push(SignLandmark {
                 id: format!("{}{:04x}", p.id_prefix, k + 1),
-                position_enu_m: [
+                position: Point3::new(
                     x + p.offset_right_m * s,
                     y - p.offset_right_m * c,
                     p.center_height_m,
-                ],
+                ),
                 code_width_m: p.code_width_m,
                 code_height_m: p.code_height_m,
-                normal_yaw_rad: Some(wrap_angle(yaw + std::f64::consts::PI)),
+                facing: Facing::from_yaw_rad(yaw + std::f64::consts::PI),
                 retroreflector: p.retroreflector,
             });
             next += p.spacing_m;
@@ -357,8 +358,8 @@ fn surveyed_map(signs: &[SignLandmark], p: &VirtualSigns, seed: u64) -> Result<S
         .iter()
         .map(|s| {
             let mut m = s.clone();
-            m.position_enu_m[0] += n.sample(&mut rng);
-            m.position_enu_m[1] += n.sample(&mut rng);
+            m.position.coords.x += n.sample(&mut rng);
+            m.position.coords.y += n.sample(&mut rng);
             m
         })
         .collect();

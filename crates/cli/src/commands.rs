@@ -11,7 +11,7 @@ use infraloc_core::passive::{Localizer, LocalizerConfig, LocalizerStats, Method,
 use infraloc_core::stream::{SignLandmark, TruthState};
 use infraloc_core::time::Timestamp;
 use infraloc_io::log::{LogMetadata, LogReader, LogWriter, TruthReader, TruthWriter, truth_path};
-use infraloc_io::signs::{Facing, SignDatabase, SignRecord};
+use infraloc_io::signs::{SignDatabase, SignRecord};
 use infraloc_sim::{Scenario, simulate};
 
 /// Loads a scenario: an embedded name (`passive-10mph`, ...) or a TOML file.
@@ -41,7 +41,7 @@ pub fn load_config(path: Option<&Path>) -> Result<LocalizerConfig> {
 
 /// The sign database record of a simulated landmark (ENU about `ltp` -> WGS84).
 pub fn record_from_landmark(s: &SignLandmark, ltp: &LocalTangentPlane) -> SignRecord {
-    let [x, y, z] = s.position_enu_m;
+    let [x, y, z] = s.position.to_array();
     let g = ltp.geodetic_from_enu(&Point3::new(x, y, z));
     SignRecord {
         id: s.id.clone(),
@@ -50,10 +50,7 @@ pub fn record_from_landmark(s: &SignLandmark, ltp: &LocalTangentPlane) -> SignRe
         height_m: g.height_m,
         code_width_m: s.code_width_m,
         code_height_m: s.code_height_m,
-        facing: match s.normal_yaw_rad {
-            Some(yaw_rad) => Facing::Yaw { yaw_rad },
-            None => Facing::PerpendicularToRoad,
-        },
+        facing: s.facing,
         sign_type: "smartcode".into(),
         retroreflector: s.retroreflector,
     }
@@ -66,10 +63,10 @@ pub fn landmark_from_record(r: &SignRecord, ltp: &LocalTangentPlane) -> Result<S
     let p = ltp.enu_from_geodetic(&g);
     Ok(SignLandmark {
         id: r.id.clone(),
-        position_enu_m: [p.x(), p.y(), p.z()],
+        position: Point3::new(p.x(), p.y(), p.z()),
         code_width_m: r.code_width_m,
         code_height_m: r.code_height_m,
-        normal_yaw_rad: r.facing.yaw_rad(),
+        facing: r.facing,
         retroreflector: r.retroreflector,
     })
 }

@@ -66,7 +66,7 @@
 
 use anyhow::{Context, Result, bail};
 use infraloc_core::frames::{BodyFromSensor, Point2};
-use infraloc_core::gaussian::{Matrix, Vector};
+use infraloc_core::linalg::{Matrix, Vector};
 use infraloc_core::metrics::{ErrorStats, interpolate_truth, measurement_information, pcrb_step};
 use infraloc_core::models::bicycle::{self, KinematicBicycle};
 use infraloc_core::models::{MotionModel, PoseLayout, RangeBearing, RangeBearingRate, SensorModel};
@@ -156,7 +156,7 @@ pub fn prior_covariance(cfg: &LocalizerConfig) -> Matrix<4, 4> {
 ///
 /// ```
 /// use infraloc::crlb::pcrb_sequence;
-/// use infraloc_core::gaussian::Matrix;
+/// use infraloc_core::linalg::Matrix;
 /// let one = Matrix::<1, 1>::new(1.0);
 /// let j = pcrb_sequence(&one, std::iter::repeat_n((one, one, one), 50)).unwrap();
 /// assert_eq!(j.len(), 51);

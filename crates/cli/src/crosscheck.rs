@@ -18,8 +18,11 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use infraloc_core::angle::wrap_angle;
 use infraloc_core::filter::{ekf, kf};
-use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
 use infraloc_core::models::{ConstantVelocity, KinematicBicycle, PositionSensor};
+use infraloc_core::{
+    gaussian::Gaussian,
+    linalg::{Matrix, Vector},
+};
 use serde::Serialize;
 use serde_json::Value;
 

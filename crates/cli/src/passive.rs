@@ -89,7 +89,7 @@ pub fn evaluation_start(
         .iter()
         .filter_map(|s| {
             let d2 = |t: &TruthState| {
-                (t.x_m - s.position_enu_m[0]).powi(2) + (t.y_m - s.position_enu_m[1]).powi(2)
+                (t.x_m - s.position.x()).powi(2) + (t.y_m - s.position.y()).powi(2)
             };
             truth.iter().min_by(|a, b| d2(a).total_cmp(&d2(b))).map(|t| t.stamp)
         })
@@ -119,7 +119,7 @@ pub fn evaluate(
 ///
 /// ```
 /// use infraloc::passive::nees_series;
-/// use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
+/// use infraloc_core::{gaussian::Gaussian, linalg::{Matrix, Vector}};
 /// use infraloc_core::passive::PoseEstimate;
 /// use infraloc_core::stream::TruthState;
 /// use infraloc_core::time::Timestamp;
@@ -155,7 +155,7 @@ pub fn nees_series(
                 mean: e.state.mean.fixed_rows::<2>(0).into_owned(),
                 cov: e.state.cov.fixed_view::<2, 2>(0, 0).into_owned(),
             };
-            g.nees(&infraloc_core::gaussian::Vector::<2>::new(t.x_m, t.y_m), &[]).ok()
+            g.nees(&infraloc_core::linalg::Vector::<2>::new(t.x_m, t.y_m), &[]).ok()
         })
         .collect()
 }

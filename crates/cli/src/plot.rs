@@ -10,7 +10,7 @@ use std::path::Path;
 use std::sync::Once;
 
 use anyhow::{Context, Result, anyhow, bail};
-use infraloc_core::gaussian::{Matrix, Vector};
+use infraloc_core::linalg::{Matrix, Vector};
 use infraloc_core::metrics::{interpolate_truth, long_lat_error};
 use infraloc_core::stream::TruthState;
 use infraloc_core::time::Timestamp;
@@ -62,7 +62,7 @@ impl ErrorTrace {
     ///
     /// ```
     /// use infraloc::plot::ErrorTrace;
-    /// use infraloc_core::gaussian::Matrix;
+    /// use infraloc_core::linalg::Matrix;
     /// use infraloc_core::stream::TruthState;
     /// use infraloc_core::time::Timestamp;
     /// let at = |k: i64| Timestamp::from_nanos(k * 100_000_000);

@@ -22,6 +22,24 @@ pub fn wrap_angle(a: f64) -> f64 {
     if w > PI { w - 2.0 * PI } else { w }
 }
 
+/// Wraps an angle in degrees to (-180, 180] (exact for values already in range).
+///
+/// ```
+/// use infraloc_core::angle::wrap_deg;
+/// assert_eq!(wrap_deg(270.0), -90.0);
+/// assert_eq!(wrap_deg(-180.0), 180.0);
+/// assert_eq!(wrap_deg(180.0), 180.0);
+/// assert_eq!(wrap_deg(-450.0), -90.0);
+/// assert_eq!(wrap_deg(720.0), 0.0);
+/// ```
+pub fn wrap_deg(deg: f64) -> f64 {
+    if deg > -180.0 && deg <= 180.0 {
+        return deg;
+    }
+    let r = deg.rem_euclid(360.0);
+    if r > 180.0 { r - 360.0 } else { r }
+}
+
 /// Converts a compass heading (degrees clockwise from North) to an ENU yaw (radians,
 /// counter-clockwise from East, wrapped). Use only at I/O edges.
 ///

@@ -15,6 +15,7 @@
 //! - gating and association ([`crate::assoc`]): [`Error::InvalidProbability`],
 //!   [`Error::InvalidDof`], [`Error::InvalidParameter`], [`Error::InvalidEntry`],
 //!   [`Error::ShapeMismatch`], [`Error::LengthMismatch`], [`Error::OutOfBounds`];
+//! - configuration ([`crate::config`]): [`Error::ConfigParse`], [`Error::Config`];
 //! - the passive localizer ([`crate::passive`]): [`Error::Config`], [`Error::EmptyMap`],
 //!   [`Error::Prior`].
 
@@ -139,7 +140,11 @@ pub enum Error {
         cols: usize,
     },
 
-    // The passive localizer.
+    // Configuration files (crate::config) and the passive localizer.
+    /// A config file that is not valid TOML or does not match the expected keys and types
+    /// (unknown key, wrong type): the parser's message, with line and column.
+    #[error("config: {0}")]
+    ConfigParse(String),
     /// A configuration value that fails validation: which key and why.
     #[error("config key `{key}`: {message}")]
     Config {

@@ -1,19 +1,13 @@
 //! Gaussian estimates and innovations: the data every filter, gate and metric shares.
 
-use nalgebra::{SMatrix, SVector};
-
 use crate::angle::wrap_angle;
 use crate::error::Error;
-
-/// A column vector of `N` f64s (nalgebra `SVector`).
-pub type Vector<const N: usize> = SVector<f64, N>;
-/// An `R` x `C` f64 matrix (nalgebra `SMatrix`).
-pub type Matrix<const R: usize, const C: usize> = SMatrix<f64, R, C>;
+use crate::linalg::{Matrix, Vector};
 
 /// A Gaussian state estimate: mean and covariance.
 ///
 /// ```
-/// use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
+/// use infraloc_core::{gaussian::Gaussian, linalg::{Matrix, Vector}};
 /// let g = Gaussian::new(Vector::<2>::new(1.0, 2.0), Matrix::<2, 2>::identity()).unwrap();
 /// assert_eq!(g.mean[1], 2.0);
 /// assert!(Gaussian::new(Vector::<2>::zeros(), -Matrix::<2, 2>::identity()).is_err());
@@ -48,7 +42,7 @@ impl<const N: usize> Gaussian<N> {
     /// e^T P^-1 e with e = mean - truth (angle components wrapped).
     ///
     /// ```
-    /// use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
+    /// use infraloc_core::{gaussian::Gaussian, linalg::{Matrix, Vector}};
     /// let g = Gaussian::new(Vector::<2>::zeros(), Matrix::<2, 2>::identity() * 4.0).unwrap();
     /// let nees = g.nees(&Vector::<2>::new(2.0, 0.0), &[]).unwrap();
     /// assert!((nees - 1.0).abs() < 1e-12);

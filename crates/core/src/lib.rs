@@ -3,6 +3,7 @@
 //! The pure, deterministic estimation core of infraloc: no I/O, no clocks, no threads.
 //!
 //! - [`time`]: nanosecond timestamps.
+//! - [`config`]: loading and checking TOML configs (one vocabulary for every config file).
 //! - [`angle`]: wrapping and heading conversion.
 //! - [`frames`]: typed ENU / body / sensor points and poses (`enu_from_body`).
 //! - [`geo`]: exact WGS84 <-> ECEF <-> ENU.
@@ -17,7 +18,7 @@
 //!
 //! ```
 //! use infraloc_core::filter::kf;
-//! use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
+//! use infraloc_core::{gaussian::Gaussian, linalg::{Matrix, Vector}};
 //! use infraloc_core::models::{ConstantVelocity, PositionSensor};
 //!
 //! let cv = ConstantVelocity::new(1.0);
@@ -35,6 +36,7 @@
 
 pub mod angle;
 pub mod assoc;
+pub mod config;
 pub mod error;
 pub mod filter;
 pub mod frames;

@@ -5,7 +5,12 @@
 //! factorisation keeps a Kalman step allocation-free and a few times faster. It is checked
 //! against nalgebra's in the tests below.
 
-use crate::gaussian::{Matrix, Vector};
+use nalgebra::{SMatrix, SVector};
+
+/// A column vector of `N` f64s (nalgebra `SVector`).
+pub type Vector<const N: usize> = SVector<f64, N>;
+/// An `R` x `C` f64 matrix (nalgebra `SMatrix`).
+pub type Matrix<const R: usize, const C: usize> = SMatrix<f64, R, C>;
 
 /// The lower-triangular Cholesky factor `L` of a symmetric positive-definite `A = L L^T`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,7 +26,7 @@ impl<const M: usize> Chol<M> {
     ///
     /// ```
     /// use infraloc_core::linalg::Chol;
-    /// use infraloc_core::gaussian::{Matrix, Vector};
+    /// use infraloc_core::linalg::{Matrix, Vector};
     /// let a = Matrix::<2, 2>::new(4.0, 2.0, 2.0, 3.0);
     /// let x = Chol::new(&a).unwrap().solve_vec(&Vector::<2>::new(2.0, 1.0));
     /// assert!((a * x - Vector::<2>::new(2.0, 1.0)).norm() < 1e-12);
@@ -126,7 +131,7 @@ impl<const M: usize> Chol<M> {
 ///
 /// ```
 /// use infraloc_core::linalg::mul;
-/// use infraloc_core::gaussian::Matrix;
+/// use infraloc_core::linalg::Matrix;
 /// let a = Matrix::<2, 3>::new(1.0, 2.0, 3.0, 4.0, 5.0, 6.0);
 /// let b = Matrix::<3, 2>::new(1.0, 0.0, 0.0, 1.0, 1.0, 1.0);
 /// assert_eq!(mul(&a, &b), a * b);

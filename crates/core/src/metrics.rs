@@ -5,9 +5,12 @@
 //! psi the *true* yaw (DESIGN.md 2).
 
 use crate::assoc::nees_mean_band;
-use crate::gaussian::{Gaussian, Matrix, Vector};
 use crate::stream::TruthState;
 use crate::time::Timestamp;
+use crate::{
+    gaussian::Gaussian,
+    linalg::{Matrix, Vector},
+};
 
 /// Longitudinal and lateral error of an estimated position against the truth, m.
 ///
@@ -185,7 +188,7 @@ pub fn monte_carlo_nees(dim: usize, runs: &[Vec<f64>], prob: f64) -> Option<Mont
 /// `J_k + D11` is singular.
 ///
 /// ```
-/// use infraloc_core::gaussian::Matrix;
+/// use infraloc_core::linalg::Matrix;
 /// use infraloc_core::metrics::pcrb_step;
 /// // Random walk x_{k+1} = x_k + w, w ~ N(0, 1), measured with variance 1, always detected:
 /// // the bound converges to the steady-state KF posterior variance (sqrt(5) - 1) / 2.

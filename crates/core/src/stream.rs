@@ -6,6 +6,8 @@
 //! (TI radar x right / y boresight, compass headings, mph) are converted by the driver that
 //! produced the frame.
 
+use crate::angle::{wrap_angle, wrap_deg};
+use crate::frames::{Enu, Point3};
 use crate::geo::Geodetic;
 use crate::time::Timestamp;
 
@@ -217,14 +219,89 @@ pub struct SignLandmark {
     /// Code id (lower-case hex).
     pub id: String,
     /// Centre of the code, ENU metres.
-    pub position_enu_m: [f64; 3],
+    pub position: Point3<Enu>,
     /// Code width, m.
     pub code_width_m: f64,
     /// Code height, m.
     pub code_height_m: f64,
-    /// Yaw of the sign's normal (the direction it faces), rad CCW from East; `None` means
-    /// "perpendicular to the road", resolved by the user of the map from the road direction.
-    pub normal_yaw_rad: Option<f64>,
+    /// Which way the code faces: the yaw of its normal, or "perpendicular to the road",
+    /// resolved by the user of the map from the road direction.
+    pub facing: Facing,
     /// Whether the sign carries a radar retro-reflector (trihedral).
     pub retroreflector: bool,
+}
+
+/// How a sign faces: the horizontal direction of its outward normal.
+///
+/// SI inside: the yaw is stored in radians, counter-clockwise from East in the
+/// local ENU frame, normalised to (-π, π]. Files read and write degrees.
+///
+/// With serde it is `{"kind": "yaw", "yaw_rad": 1.5707963267948966}` or
+/// `{"kind": "perpendicular_to_road"}` (radians: serde sees the SI value).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Facing {
+    /// The outward normal (the direction the printed face looks towards) has
+    /// this yaw: radians, counter-clockwise from East (0 = East, π/2 = North).
+    Yaw {
+        /// Yaw of the normal in radians, in (-π, π].
+        yaw_rad: f64,
+    },
+    /// The sign plate is perpendicular to the road axis, facing the traffic
+    /// that reads it; the localizer resolves the yaw from road geometry.
+    PerpendicularToRoad,
+}
+
+impl Facing {
+    /// A yaw given in degrees counter-clockwise from East, normalised to
+    /// (-180°, 180°] and stored in radians.
+    ///
+    /// ```
+    /// use infraloc_core::stream::Facing;
+    /// let f = Facing::from_yaw_deg(270.0);
+    /// assert!((f.yaw_deg().unwrap() - -90.0).abs() < 1e-12);
+    /// assert_eq!(Facing::PerpendicularToRoad.yaw_deg(), None);
+    /// ```
+    pub fn from_yaw_deg(yaw_deg: f64) -> Self {
+        Facing::Yaw { yaw_rad: wrap_deg(yaw_deg).to_radians() }
+    }
+
+    /// A yaw given in radians counter-clockwise from East, normalised to (-π, π].
+    ///
+    /// ```
+    /// use infraloc_core::stream::Facing;
+    /// let f = Facing::from_yaw_rad(3.0 * std::f64::consts::PI);
+    /// assert!((f.yaw_rad().unwrap() - std::f64::consts::PI).abs() < 1e-12);
+    /// ```
+    pub fn from_yaw_rad(yaw_rad: f64) -> Self {
+        Facing::Yaw { yaw_rad: wrap_angle(yaw_rad) }
+    }
+
+    /// The yaw in radians, or `None` for [`Facing::PerpendicularToRoad`].
+    pub fn yaw_rad(&self) -> Option<f64> {
+        match *self {
+            Facing::Yaw { yaw_rad } => Some(yaw_rad),
+            Facing::PerpendicularToRoad => None,
+        }
+    }
+
+    /// The yaw in degrees, or `None` for [`Facing::PerpendicularToRoad`].
+    pub fn yaw_deg(&self) -> Option<f64> {
+        self.yaw_rad().map(f64::to_degrees)
+    }
+
+    /// The unit outward normal `[east, north]` in the local ENU plane, or
+    /// `None` for [`Facing::PerpendicularToRoad`].
+    ///
+    /// ```
+    /// use infraloc_core::stream::Facing;
+    /// let [e, n] = Facing::from_yaw_deg(90.0).normal_en().unwrap();
+    /// assert!(e.abs() < 1e-12 && (n - 1.0).abs() < 1e-12); // faces North
+    /// ```
+    pub fn normal_en(&self) -> Option<[f64; 2]> {
+        self.yaw_rad().map(|yaw| {
+            let (s, c) = yaw.sin_cos();
+            [c, s]
+        })
+    }
 }

@@ -4,8 +4,11 @@
 use infraloc_core::Error;
 use infraloc_core::filter::{ekf, kf, ukf::Ukf};
 use infraloc_core::frames::{BodyFromSensor, Point2};
-use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
 use infraloc_core::models::*;
+use infraloc_core::{
+    gaussian::Gaussian,
+    linalg::{Matrix, Vector},
+};
 use proptest::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

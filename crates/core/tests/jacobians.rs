@@ -1,7 +1,7 @@
 //! Every analytic Jacobian against central finite differences.
 
 use infraloc_core::frames::{BodyFromSensor, Point2};
-use infraloc_core::gaussian::{Matrix, Vector};
+use infraloc_core::linalg::{Matrix, Vector};
 use infraloc_core::models::*;
 use proptest::prelude::*;
 

@@ -61,7 +61,7 @@ fn main() {
                         let ex = px + p.range_m * (yaw + p.azimuth_rad).cos();
                         let ey = py + p.range_m * (yaw + p.azimuth_rad).sin();
                         let near = out.signs.iter().position(|sg| {
-                            (sg.position_enu_m[0] - ex).hypot(sg.position_enu_m[1] - ey) < 1.5
+                            (sg.position.x() - ex).hypot(sg.position.y() - ey) < 1.5
                         });
                         if let Some(k) = near {
                             let e = &mut per_sign[k];

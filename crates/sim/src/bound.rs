@@ -37,6 +37,9 @@
 //! densities (per-sample variance / sample rate), so that the process noise over a step of `dt`
 //! is that of the *average* of the `rate dt` samples a best estimator could use.
 
+use infraloc_core::models::noise::{
+    box_center_bearing_sigma_rad, box_width_range_sigma_m, quantisation_variance,
+};
 use infraloc_core::stream::TruthState;
 use infraloc_core::time::Timestamp;
 
@@ -305,9 +308,8 @@ pub fn bound_schedule(scenario: &Scenario, opts: &BoundOptions) -> BoundSchedule
                             range_m: g.range,
                             bearing_rad: g.az,
                             box_width_px: wp,
-                            sigma_range_m: g.range * std::f64::consts::SQRT_2 * sp / wp,
-                            sigma_bearing_rad: sp / std::f64::consts::SQRT_2 * theta.cos().powi(2)
-                                / cam.fx,
+                            sigma_range_m: box_width_range_sigma_m(g.range, wp, sp),
+                            sigma_bearing_rad: box_center_bearing_sigma_rad(theta, cam.fx, sp),
                             detection_probability: pd,
                         }),
                     });
@@ -363,8 +365,9 @@ pub fn bound_schedule(scenario: &Scenario, opts: &BoundOptions) -> BoundSchedule
                     stamp,
                     kind: MeasurementKind::WheelSpeed(WheelSpeedMeasurement {
                         scale: 1.0 + c.speed_scale_error,
-                        sigma_mps: (c.speed_sigma_mps.powi(2) + c.speed_quantum_mps.powi(2) / 12.0)
-                            .sqrt(),
+                        sigma_mps: (c.speed_sigma_mps.powi(2)
+                            + quantisation_variance(c.speed_quantum_mps))
+                        .sqrt(),
                     }),
                 });
             }
@@ -394,7 +397,8 @@ pub fn bound_schedule(scenario: &Scenario, opts: &BoundOptions) -> BoundSchedule
     let input_noise = InputNoise {
         accel_psd: sensors.imu.as_ref().map(|c| c.accel_sigma_mps2.powi(2) / c.rate_hz),
         steering_psd: sensors.can.as_ref().map(|c| {
-            let var_deg = c.steering_sigma_deg.powi(2) + c.steering_quantum_deg.powi(2) / 12.0;
+            let var_deg =
+                c.steering_sigma_deg.powi(2) + quantisation_variance(c.steering_quantum_deg);
             let deg2 = (std::f64::consts::PI / 180.0).powi(2);
             var_deg * deg2 / cfg.vehicle.steering_ratio.powi(2) / c.steering_rate_hz
         }),

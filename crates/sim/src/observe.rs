@@ -5,11 +5,12 @@
 //!
 //! What the replayed world holds: the given signs (the truth *is* the map: no survey error, no
 //! installation error), no clutter, no other traffic. Heights are above the (flat) ground, as
-//! in the simulator: a sign's `position_enu_m[2]` is the height of its code centre above the
+//! in the simulator: a sign's `position.z()` is the height of its code centre above the
 //! road, and a sensor is at `cg_height_m + mount.z_m`.
 //!
 //! ```
-//! use infraloc_core::stream::{FrameData, SignLandmark, TruthState};
+//! use infraloc_core::frames::Point3;
+//! use infraloc_core::stream::{Facing, FrameData, SignLandmark, TruthState};
 //! use infraloc_core::time::Timestamp;
 //! use infraloc_sim::config::CameraConfig;
 //! use infraloc_sim::observe::{ObserveConfig, observe_along};
@@ -27,10 +28,10 @@
 //!     .collect();
 //! let sign = SignLandmark {
 //!     id: "c0de01".into(),
-//!     position_enu_m: [80.0, -4.0, 1.4],
+//!     position: Point3::new(80.0, -4.0, 1.4),
 //!     code_width_m: 0.3734,
 //!     code_height_m: 0.3734,
-//!     normal_yaw_rad: None, // faces the oncoming vehicle
+//!     facing: Facing::PerpendicularToRoad, // faces the oncoming vehicle
 //!     retroreflector: false,
 //! };
 //! let mut cfg = ObserveConfig::new(1.2, 1.65, 0.55);
@@ -179,24 +180,24 @@ fn sign_truth(i: usize, s: &SignLandmark, truth: &[TruthState]) -> Result<SignTr
     if s.id.trim().is_empty() {
         return Err(SimError::invalid(key("id"), "is empty"));
     }
-    if !s.position_enu_m.iter().all(|x| x.is_finite()) {
-        return Err(SimError::invalid(key("position_enu_m"), "is not finite"));
+    if !s.position.coords.iter().all(|x| x.is_finite()) {
+        return Err(SimError::invalid(key("position"), "is not finite"));
     }
     for (f, v) in [("code_width_m", s.code_width_m), ("code_height_m", s.code_height_m)] {
         if !(v.is_finite() && v > 0.0) {
             return Err(SimError::invalid(key(f), format!("{v} must be > 0")));
         }
     }
-    let normal_yaw = match s.normal_yaw_rad {
+    let normal_yaw = match s.facing.yaw_rad() {
         Some(y) if y.is_finite() => wrap_angle(y),
         Some(y) => {
-            return Err(SimError::invalid(key("normal_yaw_rad"), format!("{y} is not finite")));
+            return Err(SimError::invalid(key("facing"), format!("{y} is not finite")));
         }
         // "Perpendicular to the road": facing the vehicle that drives past it, i.e. against the
         // direction of travel at the nearest point of the trajectory.
         None => {
             let d2 = |t: &TruthState| {
-                (t.x_m - s.position_enu_m[0]).powi(2) + (t.y_m - s.position_enu_m[1]).powi(2)
+                (t.x_m - s.position.x()).powi(2) + (t.y_m - s.position.y()).powi(2)
             };
             let nearest = truth.iter().min_by(|a, b| d2(a).total_cmp(&d2(b))).expect("checked");
             wrap_angle(nearest.yaw_rad + std::f64::consts::PI)
@@ -204,7 +205,7 @@ fn sign_truth(i: usize, s: &SignLandmark, truth: &[TruthState]) -> Result<SignTr
     };
     Ok(SignTruth {
         id: s.id.trim().to_ascii_lowercase(),
-        pos: s.position_enu_m,
+        pos: s.position.to_array(),
         normal_yaw,
         width: s.code_width_m,
         height: s.code_height_m,
@@ -219,7 +220,7 @@ fn sign_truth(i: usize, s: &SignLandmark, truth: &[TruthState]) -> Result<SignTr
 ///   increasing stamps, `yaw_rad` the body yaw; it is replayed by linear interpolation (the
 ///   sensors sample it at their own rates, first sample at `truth[0].stamp + start_offset_s`).
 /// - `signs`: the coded signs, which are also what the camera may misread an id as. A sign
-///   with `normal_yaw_rad: None` faces the vehicle (against its direction of travel at the
+///   with `Facing::PerpendicularToRoad` faces the vehicle (against its direction of travel at the
 ///   nearest trajectory point).
 /// - `seed`: the random streams are the simulator's (camera and radar streams of this seed), so
 ///   the same inputs and seed give bit-identical frames.
@@ -284,6 +285,8 @@ pub fn observe_along(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use infraloc_core::frames::Point3;
+    use infraloc_core::stream::Facing;
 
     fn straight(n: usize) -> Vec<TruthState> {
         (0..n)
@@ -309,10 +312,10 @@ mod tests {
         assert!(e.to_string().contains("truth[3].stamp"), "{e}");
         let sign = SignLandmark {
             id: "ab".into(),
-            position_enu_m: [1.0, 2.0, 1.0],
+            position: Point3::new(1.0, 2.0, 1.0),
             code_width_m: -1.0,
             code_height_m: 0.3,
-            normal_yaw_rad: None,
+            facing: Facing::PerpendicularToRoad,
             retroreflector: false,
         };
         let e = observe_along(&straight(5), std::slice::from_ref(&sign), &cfg, 1).unwrap_err();
@@ -331,10 +334,10 @@ mod tests {
         let truth = straight(50);
         let s = SignLandmark {
             id: "AB".into(),
-            position_enu_m: [20.0, -4.0, 1.4],
+            position: Point3::new(20.0, -4.0, 1.4),
             code_width_m: 0.3,
             code_height_m: 0.3,
-            normal_yaw_rad: None,
+            facing: Facing::PerpendicularToRoad,
             retroreflector: false,
         };
         let t = sign_truth(0, &s, &truth).unwrap();

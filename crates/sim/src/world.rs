@@ -2,8 +2,9 @@
 //! stationary clutter and other traffic.
 
 use infraloc_core::angle::wrap_angle;
+use infraloc_core::frames::Point3;
 use infraloc_core::geo::Geodetic;
-use infraloc_core::stream::SignLandmark;
+use infraloc_core::stream::{Facing as MapFacing, SignLandmark};
 
 use crate::config::{Facing, ScenarioConfig, SignRcsConfig, TrafficDirection, generated_id};
 use crate::rng::{self, SimRng};
@@ -250,10 +251,10 @@ fn landmark(
     let ny = rng::normal(rng, survey_sigma);
     SignLandmark {
         id,
-        position_enu_m: [pos[0] + ex, pos[1] + ny, pos[2]],
+        position: Point3::new(pos[0] + ex, pos[1] + ny, pos[2]),
         code_width_m: w,
         code_height_m: h,
-        normal_yaw_rad,
+        facing: normal_yaw_rad.map_or(MapFacing::PerpendicularToRoad, MapFacing::from_yaw_rad),
         retroreflector: retro,
     }
 }

@@ -1,7 +1,7 @@
 //! `observe_along` is the simulator's own sensor code: replaying a simulated truth past the
 //! simulated signs reproduces the simulator's camera and radar frames.
 
-use infraloc_core::stream::{FrameData, SensorFrame, SignLandmark};
+use infraloc_core::stream::{Facing, FrameData, SensorFrame, SignLandmark};
 use infraloc_core::time::{Duration, Timestamp};
 use infraloc_sim::observe::{ObserveConfig, observe_along};
 use infraloc_sim::{Scenario, embedded_scenarios, simulate};
@@ -30,7 +30,7 @@ fn map_facing_road(signs: &[SignLandmark]) -> Vec<SignLandmark> {
     // The road runs due East: perpendicular signs face West.
     signs
         .iter()
-        .map(|s| SignLandmark { normal_yaw_rad: Some(std::f64::consts::PI), ..s.clone() })
+        .map(|s| SignLandmark { facing: Facing::from_yaw_rad(std::f64::consts::PI), ..s.clone() })
         .collect()
 }
 

@@ -2,7 +2,7 @@
 
 use infraloc_core::angle::wrap_angle;
 use infraloc_core::models::KinematicBicycle;
-use infraloc_core::stream::{FrameData, RadarPoint, SensorFrame};
+use infraloc_core::stream::{Facing, FrameData, RadarPoint, SensorFrame};
 use infraloc_core::time::Timestamp;
 use infraloc_sim::config::MPH;
 use infraloc_sim::{Scenario, ScenarioConfig, SimError, SimOutput, Simulation, simulate};
@@ -34,9 +34,7 @@ fn radar_return_sign(
     let py = tr.y_m + s * r.mount.x_m + c * r.mount.y_m;
     let a = tr.yaw_rad + r.mount.yaw_deg.to_radians() + p.azimuth_rad;
     let (ex, ey) = (px + p.range_m * a.cos(), py + p.range_m * a.sin());
-    out.signs
-        .iter()
-        .position(|sg| (sg.position_enu_m[0] - ex).hypot(sg.position_enu_m[1] - ey) < tol)
+    out.signs.iter().position(|sg| (sg.position.x() - ex).hypot(sg.position.y() - ey) < tol)
 }
 
 /// A small scenario: one lane, the vehicle at rest (or at `speed_mps`) with camera and radar
@@ -416,7 +414,7 @@ fn radar_sign_range_errors_respect_the_floor() {
             let Some(k) = radar_return_sign(&out, &cfg, f, &o.point, 1.5) else {
                 continue;
             };
-            let sg = out.signs[k].position_enu_m;
+            let sg = out.signs[k].position.to_array();
             let (dx, dy) = (sg[0] - px, sg[1] - py);
             let r = dx.hypot(dy);
             // Strong, central returns only: the floor regime.
@@ -585,23 +583,23 @@ fn thesis_geometry_and_noise_floors() {
         let out = simulate(&sc);
         assert_eq!(out.signs.len(), 8);
         for w in out.signs.windows(2) {
-            let d = (w[1].position_enu_m[0] - w[0].position_enu_m[0])
-                .hypot(w[1].position_enu_m[1] - w[0].position_enu_m[1]);
+            let d = (w[1].position.x() - w[0].position.x())
+                .hypot(w[1].position.y() - w[0].position.y());
             assert!((d - 42.0).abs() < 0.1);
         }
         for s in &out.signs {
-            assert!((s.position_enu_m[2] + 0.5 * s.code_height_m - 1.613).abs() < 1e-9);
+            assert!((s.position.z() + 0.5 * s.code_height_m - 1.613).abs() < 1e-9);
             assert!((s.code_width_m * s.code_height_m - 0.139).abs() < 0.002);
-            assert!(s.normal_yaw_rad.is_none() && !s.retroreflector);
+            assert!(s.facing == Facing::PerpendicularToRoad && !s.retroreflector);
             // The code's left edge (seen from the road) is just outside the outer lane marking.
-            let left_edge = s.position_enu_m[1] + 0.5 * s.code_width_m;
+            let left_edge = s.position.y() + 0.5 * s.code_width_m;
             assert!(left_edge < -3.66 - 0.075 && left_edge > -3.66 - 0.3, "{left_edge}");
         }
         // Starts at rest with every sign out of radar range, then cruises at the set speed.
         let t0 = out.truth[0];
         assert_eq!(t0.speed_mps, 0.0);
-        assert!(out.signs.iter().all(|s| s.position_enu_m[0] - t0.x_m > 80.0 + 1.0));
-        let first = out.signs[0].position_enu_m[0];
+        assert!(out.signs.iter().all(|s| s.position.x() - t0.x_m > 80.0 + 1.0));
+        let first = out.signs[0].position.x();
         let v = mph as f64 * MPH;
         for tr in &out.truth {
             if tr.x_m > first - 80.0 {
@@ -609,6 +607,6 @@ fn thesis_geometry_and_noise_floors() {
                 assert!(tr.y_m.abs() - 1.83 < 0.01 && tr.yaw_rad.abs() < 1e-6);
             }
         }
-        assert!(out.truth.last().unwrap().x_m > out.signs[7].position_enu_m[0] + 20.0);
+        assert!(out.truth.last().unwrap().x_m > out.signs[7].position.x() + 20.0);
     }
 }

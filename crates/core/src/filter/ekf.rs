@@ -2,16 +2,19 @@
 
 use crate::error::Error;
 use crate::filter::{check_dt, check_finite_vec, innovation_with_chol, joseph_update, propagate};
-use crate::gaussian::{Gaussian, Innovation, Matrix, Updated, Vector, symmetrize};
 use crate::linalg::sandwich;
 use crate::models::{MotionModel, SensorModel};
+use crate::{
+    gaussian::{Gaussian, Innovation, Updated, symmetrize},
+    linalg::{Matrix, Vector},
+};
 
 /// Predicts over `dt` seconds with input `u` (held constant over the step): `x' = f(x, u, dt)`,
 /// `P' = F P F^T + Q`, F and Q evaluated at the prior mean. Angle components are wrapped.
 ///
 /// ```
 /// use infraloc_core::filter::ekf;
-/// use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
+/// use infraloc_core::{gaussian::Gaussian, linalg::{Matrix, Vector}};
 /// use infraloc_core::models::KinematicBicycle;
 /// let bike = KinematicBicycle::new(1.4, 1.4, 0.5, 0.02).with_q_floor([1e-6; 4]);
 /// let prior = Gaussian::new(Vector::<4>::new(0.0, 0.0, 10.0, 0.0), Matrix::<4, 4>::identity()).unwrap();
@@ -43,7 +46,7 @@ pub fn predict<const N: usize, const U: usize, Mo: MotionModel<N, U>>(
 ///
 /// ```
 /// use infraloc_core::filter::ekf;
-/// use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
+/// use infraloc_core::{gaussian::Gaussian, linalg::{Matrix, Vector}};
 /// use infraloc_core::models::ConstantVelocity;
 /// // A constant-velocity target [x, vx, y, vy] ...
 /// let cv = ConstantVelocity::new(0.5);
@@ -114,7 +117,7 @@ pub fn innovation<const N: usize, const M: usize, S: SensorModel<N, M>>(
 /// ```
 /// use infraloc_core::filter::ekf;
 /// use infraloc_core::frames::{BodyFromSensor, Point2};
-/// use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
+/// use infraloc_core::{gaussian::Gaussian, linalg::{Matrix, Vector}};
 /// use infraloc_core::models::{PoseLayout, RangeBearing};
 /// let prior = Gaussian::new(Vector::<4>::new(0.0, 0.0, 5.0, 0.0), Matrix::<4, 4>::identity()).unwrap();
 /// let sign = RangeBearing { layout: PoseLayout::BICYCLE, mount: BodyFromSensor::identity(),

@@ -2,15 +2,18 @@
 
 use crate::error::Error;
 use crate::filter::{check_dt, check_finite_vec, innovation_with_chol, joseph_update, propagate};
-use crate::gaussian::{Gaussian, Innovation, Updated, Vector};
 use crate::linalg::mul_vec;
 use crate::models::{LinearMotionModel, LinearSensorModel};
+use crate::{
+    gaussian::{Gaussian, Innovation, Updated},
+    linalg::Vector,
+};
 
 /// Predicts `prior` over `dt` seconds with input `u`: `x' = F x + B u`, `P' = F P F^T + Q`.
 ///
 /// ```
 /// use infraloc_core::filter::kf;
-/// use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
+/// use infraloc_core::{gaussian::Gaussian, linalg::{Matrix, Vector}};
 /// use infraloc_core::models::ConstantVelocity;
 /// let prior = Gaussian::new(Vector::<4>::new(0.0, 1.0, 0.0, 0.0), Matrix::<4, 4>::identity()).unwrap();
 /// let pred = kf::predict(&ConstantVelocity::new(0.1), &prior, &Vector::<0>::zeros(), 1.0).unwrap();
@@ -45,7 +48,7 @@ pub fn innovation<const N: usize, const M: usize, S: LinearSensorModel<N, M>>(
 ///
 /// ```
 /// use infraloc_core::filter::kf;
-/// use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
+/// use infraloc_core::{gaussian::Gaussian, linalg::{Matrix, Vector}};
 /// use infraloc_core::models::PositionSensor;
 /// let prior = Gaussian::new(Vector::<4>::zeros(), Matrix::<4, 4>::identity()).unwrap();
 /// let gps = PositionSensor::new(0, 2, Matrix::<2, 2>::identity());

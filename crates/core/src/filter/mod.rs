@@ -18,8 +18,11 @@ pub mod kf;
 pub mod ukf;
 
 use crate::error::Error;
-use crate::gaussian::{Gaussian, Innovation, Matrix, Updated, Vector, symmetrize};
 use crate::linalg::{Chol, mul, mul_t, mul_vec, sandwich};
+use crate::{
+    gaussian::{Gaussian, Innovation, Updated, symmetrize},
+    linalg::{Matrix, Vector},
+};
 
 /// Checks a time step.
 #[inline]

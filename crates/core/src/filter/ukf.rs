@@ -3,9 +3,12 @@
 use crate::angle::wrap_angle;
 use crate::error::Error;
 use crate::filter::{check_dt, check_finite_vec, check_posterior};
-use crate::gaussian::{Gaussian, Innovation, Matrix, Updated, Vector, symmetrize};
 use crate::linalg::Chol;
 use crate::models::{MotionModel, SensorModel};
+use crate::{
+    gaussian::{Gaussian, Innovation, Updated, symmetrize},
+    linalg::{Matrix, Vector},
+};
 
 /// Scaled sigma-point parameters. A value of this type is the whole filter: `predict` and
 /// `update` are pure functions of it, the model, the estimate and the measurement.
@@ -15,7 +18,7 @@ use crate::models::{MotionModel, SensorModel};
 ///
 /// ```
 /// use infraloc_core::filter::ukf::Ukf;
-/// use infraloc_core::gaussian::{Gaussian, Matrix, Vector};
+/// use infraloc_core::{gaussian::Gaussian, linalg::{Matrix, Vector}};
 /// use infraloc_core::models::{KinematicBicycle, PositionSensor};
 /// let ukf = Ukf::default();
 /// let bike = KinematicBicycle::new(1.4, 1.4, 0.5, 0.02).with_q_floor([1e-6; 4]);

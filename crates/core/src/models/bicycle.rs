@@ -6,7 +6,7 @@
 //! `x += v cos(psi + beta) dt; y += v sin(psi + beta) dt; v += a dt; psi += v / lr sin(beta) dt`.
 
 use crate::angle::wrap_angle;
-use crate::gaussian::{Matrix, Vector};
+use crate::linalg::{Matrix, Vector};
 use crate::models::motion::MotionModel;
 
 /// State index: east position of the centre of mass, m.
@@ -30,7 +30,7 @@ pub const DELTA: usize = 1;
 ///
 /// ```
 /// use infraloc_core::models::{KinematicBicycle, MotionModel};
-/// use infraloc_core::gaussian::Vector;
+/// use infraloc_core::linalg::Vector;
 /// let m = KinematicBicycle::new(1.4, 1.4, 0.5, 0.02);
 /// let x = m.transition(&Vector::<4>::new(0.0, 0.0, 10.0, 0.0), &Vector::<2>::new(1.0, 0.0), 0.1);
 /// assert!((x[0] - 1.0).abs() < 1e-12 && (x[2] - 10.1).abs() < 1e-12);

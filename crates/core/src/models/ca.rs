@@ -1,7 +1,7 @@
 //! Constant-acceleration model (a real one: the thesis' "constant acceleration" is constant
 //! velocity, see [`crate::models::cv`]).
 
-use crate::gaussian::{Matrix, Vector};
+use crate::linalg::{Matrix, Vector};
 use crate::models::motion::{LinearMotionModel, MotionModel, piecewise_white_block};
 
 /// State index: east position, m.
@@ -24,7 +24,7 @@ pub const AY: usize = 5;
 ///
 /// ```
 /// use infraloc_core::models::{ConstantAcceleration, MotionModel};
-/// use infraloc_core::gaussian::Vector;
+/// use infraloc_core::linalg::Vector;
 /// let ca = ConstantAcceleration::new(0.1);
 /// let x0 = Vector::<6>::from_column_slice(&[0.0, 1.0, 2.0, 0.0, 0.0, 0.0]);
 /// let x1 = ca.transition(&x0, &Vector::<0>::zeros(), 1.0);

@@ -1,7 +1,7 @@
 //! Constant turn rate and velocity (CTRV / coordinated turn) model.
 
 use crate::angle::wrap_angle;
-use crate::gaussian::{Matrix, Vector};
+use crate::linalg::{Matrix, Vector};
 use crate::models::motion::MotionModel;
 
 /// State index: east position, m.
@@ -26,7 +26,7 @@ const SMALL_TURN: f64 = 1e-3;
 ///
 /// ```
 /// use infraloc_core::models::{Ctrv, MotionModel};
-/// use infraloc_core::gaussian::Vector;
+/// use infraloc_core::linalg::Vector;
 /// let m = Ctrv::new(0.5, 0.1);
 /// // Quarter circle of radius 10 m: v = 10 m/s, omega = pi/2 rad/s for 1 s.
 /// let x = Vector::<5>::from_column_slice(&[0.0, 0.0, 10.0, 0.0, std::f64::consts::FRAC_PI_2]);

@@ -2,7 +2,7 @@
 //! "constant acceleration" but its F is constant velocity, and its single Gamma couples the x and
 //! y noise; here Q is block diagonal, one piecewise-white-acceleration block per axis).
 
-use crate::gaussian::{Matrix, Vector};
+use crate::linalg::{Matrix, Vector};
 use crate::models::motion::{LinearMotionModel, MotionModel, piecewise_white_block};
 
 /// State index: east position x, metres.
@@ -24,7 +24,7 @@ pub const DIM: usize = 4;
 ///
 /// ```
 /// use infraloc_core::models::{ConstantVelocity, MotionModel};
-/// use infraloc_core::gaussian::Vector;
+/// use infraloc_core::linalg::Vector;
 /// let cv = ConstantVelocity::new(1.0);
 /// let x = cv.transition(&Vector::<4>::new(0.0, 2.0, 0.0, -1.0), &Vector::<0>::zeros(), 0.5);
 /// assert_eq!((x[0], x[2]), (1.0, -0.5));

@@ -5,6 +5,7 @@ pub mod ca;
 pub mod ctrv;
 pub mod cv;
 pub mod motion;
+pub mod noise;
 pub mod sensor;
 
 pub use bicycle::KinematicBicycle;

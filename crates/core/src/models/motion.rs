@@ -1,6 +1,6 @@
 //! The motion-model traits.
 
-use crate::gaussian::{Matrix, Vector};
+use crate::linalg::{Matrix, Vector};
 
 /// A discrete-time motion model `x_{k+1} = f(x_k, u_k, dt) + w_k`, `w_k ~ N(0, Q)`, with `N`
 /// state components and `U` inputs (`U = 0` for models without inputs).

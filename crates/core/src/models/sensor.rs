@@ -6,7 +6,7 @@
 
 use crate::angle::wrap_angle;
 use crate::frames::{BodyFromSensor, Enu, Point2};
-use crate::gaussian::{Matrix, Vector};
+use crate::linalg::{Matrix, Vector};
 
 /// A measurement model `z = h(x) + v`, `v ~ N(0, R)`, with `N` state and `M` measurement
 /// components. A model value is cheap to build, so a per-measurement noise (e.g. range noise
@@ -66,7 +66,7 @@ impl PoseLayout {
 ///
 /// ```
 /// use infraloc_core::models::{PositionSensor, SensorModel};
-/// use infraloc_core::gaussian::{Matrix, Vector};
+/// use infraloc_core::{linalg::{Matrix, Vector}};
 /// let gps = PositionSensor::new(0, 2, Matrix::<2, 2>::identity() * 0.25); // CV state [x, vx, y, vy]
 /// let z = SensorModel::<4, 2>::measure(&gps, &Vector::<4>::new(3.0, 1.0, 4.0, 0.0));
 /// assert_eq!((z[0], z[1]), (3.0, 4.0));
@@ -161,7 +161,7 @@ macro_rules! fill_row {
 ///
 /// ```
 /// use infraloc_core::frames::{BodyFromSensor, Point2};
-/// use infraloc_core::gaussian::{Matrix, Vector};
+/// use infraloc_core::{linalg::{Matrix, Vector}};
 /// use infraloc_core::models::{PoseLayout, RangeBearing, SensorModel};
 /// let m = RangeBearing {
 ///     layout: PoseLayout::BICYCLE,
@@ -207,7 +207,7 @@ impl<const N: usize> SensorModel<N, 2> for RangeBearing {
 ///
 /// ```
 /// use infraloc_core::frames::{BodyFromSensor, Point2};
-/// use infraloc_core::gaussian::{Matrix, Vector};
+/// use infraloc_core::{linalg::{Matrix, Vector}};
 /// use infraloc_core::models::{Bearing, PoseLayout, SensorModel};
 /// let m = Bearing { layout: PoseLayout::BICYCLE, mount: BodyFromSensor::identity(),
 ///                   landmark: Point2::new(0.0, 5.0), var: 1e-4 };
@@ -249,7 +249,7 @@ impl<const N: usize> SensorModel<N, 1> for Bearing {
 ///
 /// ```
 /// use infraloc_core::frames::{BodyFromSensor, Point2};
-/// use infraloc_core::gaussian::{Matrix, Vector};
+/// use infraloc_core::{linalg::{Matrix, Vector}};
 /// use infraloc_core::models::{PoseLayout, RangeBearingRate, SensorModel};
 /// let m = RangeBearingRate { layout: PoseLayout::BICYCLE, mount: BodyFromSensor::identity(),
 ///                            landmark: Point2::new(20.0, 0.0), cov: Matrix::<3, 3>::identity() };
@@ -298,7 +298,7 @@ impl<const N: usize> SensorModel<N, 3> for RangeBearingRate {
 ///
 /// ```
 /// use infraloc_core::models::{ScalarSensor, SensorModel};
-/// use infraloc_core::gaussian::Vector;
+/// use infraloc_core::linalg::Vector;
 /// let speed = ScalarSensor { index: 2, var: 0.01 };
 /// assert_eq!(SensorModel::<4, 1>::measure(&speed, &Vector::<4>::new(0.0, 0.0, 7.0, 0.0))[0], 7.0);
 /// ```
@@ -347,7 +347,7 @@ impl<const N: usize> LinearSensorModel<N, 1> for ScalarSensor {
 ///
 /// ```
 /// use infraloc_core::frames::{BodyFromSensor, Point2};
-/// use infraloc_core::gaussian::{Matrix, Vector};
+/// use infraloc_core::{linalg::{Matrix, Vector}};
 /// use infraloc_core::models::{LandmarkOffset, PoseLayout, RangeBearing, SensorModel};
 /// let inner = RangeBearing {
 ///     layout: PoseLayout::BICYCLE,

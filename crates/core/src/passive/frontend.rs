@@ -2,7 +2,8 @@
 
 use crate::angle::wrap_angle;
 use crate::frames::BodyFromSensor;
-use crate::gaussian::Matrix;
+use crate::linalg::Matrix;
+use crate::models::noise::{box_center_bearing_sigma_rad, box_width_range_sigma_m};
 use crate::passive::config::{MountConfig, SignCameraConfig};
 use crate::passive::dbscan::dbscan;
 use crate::stream::{PixelBox, RadarPoint, SignLandmark};
@@ -75,7 +76,7 @@ pub fn camera_fix(
     let fx = cam.fx();
     let cx = cam.cx();
     let (px, py, yaw) = camera;
-    let normal = sign.normal_yaw_rad.unwrap_or(vehicle_yaw + core::f64::consts::PI);
+    let normal = sign.facing.yaw_rad().unwrap_or(vehicle_yaw + core::f64::consts::PI);
     let (sc, cc) = yaw.sin_cos();
     let project = |ex: f64, ey: f64| -> Option<f64> {
         let (rx, ry) = (ex - px, ey - py);
@@ -83,7 +84,7 @@ pub fn camera_fix(
         let yc = -rx * sc + ry * cc;
         (xc > 0.1).then(|| cx - fx * yc / xc)
     };
-    let [sx, sy, _] = sign.position_enu_m;
+    let [sx, sy, _] = sign.position.to_array();
     let half = 0.5 * sign.code_width_m;
     let (tx, ty) = (-normal.sin() * half, normal.cos() * half);
     let u1 = project(sx + tx, sy + ty)?;
@@ -100,11 +101,10 @@ pub fn camera_fix(
     let wp = b.width();
     let theta = theta_pred + ((cx - uc).atan2(fx) - (cx - u_pred).atan2(fx));
     let range = range_pred * w_pred / wp;
-    let c2 = theta.cos().powi(2);
     let alpha = wrap_angle(normal - (dy.atan2(dx) + core::f64::consts::PI));
     let cos_a = alpha.cos().abs().max(0.1);
-    let sigma_theta = cam.sigma_px / core::f64::consts::SQRT_2 * c2 / fx;
-    let sigma_range_px = range * core::f64::consts::SQRT_2 * cam.sigma_px / wp;
+    let sigma_theta = box_center_bearing_sigma_rad(theta, fx, cam.sigma_px);
+    let sigma_range_px = box_width_range_sigma_m(range, wp, cam.sigma_px);
     let sigma_range_facing =
         range * alpha.sin().abs() / cos_a * cam.sign_normal_sigma_deg.to_radians();
     let var_r = sigma_range_px.powi(2) + sigma_range_facing.powi(2);

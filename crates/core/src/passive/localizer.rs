@@ -7,7 +7,6 @@ use crate::assoc::{CostMatrix, chi2_quantile, gnn_assign};
 use crate::error::Error;
 use crate::filter::{ekf, ukf::Ukf};
 use crate::frames::{BodyFromSensor, Point2};
-use crate::gaussian::{Gaussian, Innovation, Matrix, Vector};
 use crate::geo::{Geodetic, LocalTangentPlane};
 use crate::models::bicycle::{self, KinematicBicycle};
 use crate::models::motion::MotionModel;
@@ -23,6 +22,10 @@ use crate::passive::map::SignMap;
 use crate::reorder::ReorderBuffer;
 use crate::stream::{FrameData, RadarPoint, SensorFrame, SensorId, SignDetection};
 use crate::time::{Duration, Timestamp};
+use crate::{
+    gaussian::{Gaussian, Innovation},
+    linalg::{Matrix, Vector},
+};
 
 /// Which localization method runs.
 #[derive(
@@ -242,12 +245,13 @@ pub struct LocalizerStats {
 /// ```
 /// use infraloc_core::geo::{Geodetic, LocalTangentPlane};
 /// use infraloc_core::passive::{Localizer, LocalizerConfig, Method, SignMap};
-/// use infraloc_core::stream::{FrameData, SensorFrame, SensorId, SignLandmark, WheelSpeed};
+/// use infraloc_core::frames::Point3;
+/// use infraloc_core::stream::{Facing, FrameData, SensorFrame, SensorId, SignLandmark, WheelSpeed};
 /// use infraloc_core::time::Timestamp;
 /// let cfg = LocalizerConfig::example();
 /// let ltp = LocalTangentPlane::new(Geodetic::from_degrees(cfg.prior.lat_deg, cfg.prior.lon_deg, 100.0).unwrap());
-/// let sign = SignLandmark { id: "c0de01".into(), position_enu_m: [42.0, -7.5, 1.4], code_width_m: 0.374,
-///     code_height_m: 0.374, normal_yaw_rad: None, retroreflector: false };
+/// let sign = SignLandmark { id: "c0de01".into(), position: Point3::new(42.0, -7.5, 1.4), code_width_m: 0.374,
+///     code_height_m: 0.374, facing: Facing::PerpendicularToRoad, retroreflector: false };
 /// let mut loc = Localizer::new(cfg, SignMap::new(vec![sign]).unwrap(), &ltp, Method::Infraloc).unwrap();
 /// let mut out = Vec::new();
 /// for k in 0..100 {
@@ -641,15 +645,15 @@ impl Localizer {
             };
             self.camera_seen[idx] = Some(ts);
             let mut sign = self.map.signs()[idx].clone();
-            let landmark = Point2::new(sign.position_enu_m[0], sign.position_enu_m[1]);
+            let landmark = Point2::new(sign.position.x(), sign.position.y());
             let (cx, cy, cam_yaw) = self.sensor_position(&mount);
             let (range, bearing, fused) = match self.method {
                 Method::Infraloc => {
                     // The front-end sees the sign where the filter currently believes it is.
                     // (`landmark` keeps the surveyed position: the offset state adds to it.)
                     let offset = self.sign_offset_index(idx, ts);
-                    sign.position_enu_m[0] += self.est.mean[offset];
-                    sign.position_enu_m[1] += self.est.mean[offset + 1];
+                    sign.position.coords.x += self.est.mean[offset];
+                    sign.position.coords.y += self.est.mean[offset + 1];
                     let Some(fix) = camera_fix(
                         &d.bbox,
                         &sign,
@@ -853,8 +857,7 @@ impl Localizer {
             .map
             .within(rx, ry, radar.max_range_m + 5.0)
             .filter(|(_, s)| {
-                let b =
-                    wrap_angle((s.position_enu_m[1] - ry).atan2(s.position_enu_m[0] - rx) - ryaw);
+                let b = wrap_angle((s.position.y() - ry).atan2(s.position.x() - rx) - ryaw);
                 b.abs() <= half_fov
             })
             .map(|(i, _)| i)
@@ -872,7 +875,7 @@ impl Localizer {
         let map_var = map_variance(&self.cfg);
         let (rx0, ry0) = (rx, ry);
         let model = |i: usize, map: &SignMap| {
-            let p = map.signs()[i].position_enu_m;
+            let p = map.signs()[i].position.to_array();
             RangeBearingRate { layout: LAYOUT, mount, landmark: Point2::new(p[0], p[1]), cov }
         };
         let z_of = |c: &RadarCluster| Vector::<3>::new(c.range_m, c.azimuth_rad, c.range_rate_mps);
@@ -890,7 +893,7 @@ impl Localizer {
             }
             None => {
                 let mut m = model(i, &self.map);
-                let p = self.map.signs()[i].position_enu_m;
+                let p = self.map.signs()[i].position.to_array();
                 let d2 = ((p[0] - rx0).powi(2) + (p[1] - ry0).powi(2)).max(1.0);
                 m.cov[(0, 0)] += map_var;
                 m.cov[(1, 1)] += map_var / d2;
@@ -973,7 +976,7 @@ impl Localizer {
             if let Some((d2, c)) = best
                 && d2 <= self.gate2
             {
-                let p = self.map.signs()[idx].position_enu_m;
+                let p = self.map.signs()[idx].position.to_array();
                 let z = self.thesis_position_fix(
                     &Point2::new(p[0], p[1]),
                     c.range_m,
@@ -1007,7 +1010,8 @@ fn map_variance(cfg: &LocalizerConfig) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::stream::SignLandmark;
+    use crate::frames::Point3;
+    use crate::stream::{Facing, SignLandmark};
 
     fn localizer(signs: usize) -> Localizer {
         let cfg = LocalizerConfig::example();
@@ -1016,10 +1020,10 @@ mod tests {
             (0..signs)
                 .map(|k| SignLandmark {
                     id: format!("c0de{k:02}"),
-                    position_enu_m: [40.0 * k as f64, -4.0, 1.4],
+                    position: Point3::new(40.0 * k as f64, -4.0, 1.4),
                     code_width_m: 0.37,
                     code_height_m: 0.37,
-                    normal_yaw_rad: None,
+                    facing: Facing::PerpendicularToRoad,
                     retroreflector: false,
                 })
                 .collect(),

@@ -8,9 +8,10 @@ use crate::stream::SignLandmark;
 ///
 /// ```
 /// use infraloc_core::passive::SignMap;
-/// use infraloc_core::stream::SignLandmark;
-/// let s = |id: &str, x: f64| SignLandmark { id: id.into(), position_enu_m: [x, -7.5, 1.4],
-///     code_width_m: 0.374, code_height_m: 0.374, normal_yaw_rad: None, retroreflector: false };
+/// use infraloc_core::frames::Point3;
+/// use infraloc_core::stream::{Facing, SignLandmark};
+/// let s = |id: &str, x: f64| SignLandmark { id: id.into(), position: Point3::new(x, -7.5, 1.4),
+///     code_width_m: 0.374, code_height_m: 0.374, facing: Facing::PerpendicularToRoad, retroreflector: false };
 /// let map = SignMap::new(vec![s("a1", 42.0), s("a2", 84.0)]).unwrap();
 /// assert!(map.get("A1").is_some()); // ids are case-insensitive hex
 /// assert_eq!(map.within(40.0, 0.0, 20.0).count(), 1);
@@ -73,8 +74,8 @@ impl SignMap {
     ) -> impl Iterator<Item = (usize, &SignLandmark)> {
         let r2 = radius_m * radius_m;
         self.signs.iter().enumerate().filter(move |(_, s)| {
-            let dx = s.position_enu_m[0] - east_m;
-            let dy = s.position_enu_m[1] - north_m;
+            let dx = s.position.x() - east_m;
+            let dy = s.position.y() - north_m;
             dx * dx + dy * dy <= r2
         })
     }

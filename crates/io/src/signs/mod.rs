@@ -152,13 +152,13 @@ mod grid;
 
 use std::collections::HashMap;
 use std::collections::hash_map::Entry;
-use std::f64::consts::{PI, TAU};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{IN_MEMORY, IoError};
 use grid::GridIndex;
+use infraloc_core::angle::wrap_deg;
 use infraloc_core::geo::{Geodetic, LocalTangentPlane};
 
 /// The default [`SignRecord::sign_type`].
@@ -167,98 +167,7 @@ pub const DEFAULT_SIGN_TYPE: &str = "smartcode";
 /// The default side of a spatial-index grid cell, in metres.
 pub const DEFAULT_GRID_CELL_M: f64 = 50.0;
 
-/// How a sign faces: the horizontal direction of its outward normal.
-///
-/// SI inside: the yaw is stored in radians, counter-clockwise from East in the
-/// local ENU frame, normalised to (-π, π]. Files read and write degrees.
-///
-/// With serde it is `{"kind": "yaw", "yaw_rad": 1.5707963267948966}` or
-/// `{"kind": "perpendicular_to_road"}` (radians: serde sees the SI value).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum Facing {
-    /// The outward normal (the direction the printed face looks towards) has
-    /// this yaw: radians, counter-clockwise from East (0 = East, π/2 = North).
-    Yaw {
-        /// Yaw of the normal in radians, in (-π, π].
-        yaw_rad: f64,
-    },
-    /// The sign plate is perpendicular to the road axis, facing the traffic
-    /// that reads it; the localizer resolves the yaw from road geometry.
-    PerpendicularToRoad,
-}
-
-impl Facing {
-    /// A yaw given in degrees counter-clockwise from East, normalised to
-    /// (-180°, 180°] and stored in radians.
-    ///
-    /// ```
-    /// use infraloc_io::signs::Facing;
-    /// let f = Facing::from_yaw_deg(270.0);
-    /// assert!((f.yaw_deg().unwrap() - -90.0).abs() < 1e-12);
-    /// assert_eq!(Facing::PerpendicularToRoad.yaw_deg(), None);
-    /// ```
-    pub fn from_yaw_deg(yaw_deg: f64) -> Self {
-        Facing::Yaw { yaw_rad: wrap_deg(yaw_deg).to_radians() }
-    }
-
-    /// A yaw given in radians counter-clockwise from East, normalised to (-π, π].
-    ///
-    /// ```
-    /// use infraloc_io::signs::Facing;
-    /// let f = Facing::from_yaw_rad(3.0 * std::f64::consts::PI);
-    /// assert!((f.yaw_rad().unwrap() - std::f64::consts::PI).abs() < 1e-12);
-    /// ```
-    pub fn from_yaw_rad(yaw_rad: f64) -> Self {
-        Facing::Yaw { yaw_rad: wrap_rad(yaw_rad) }
-    }
-
-    /// The yaw in radians, or `None` for [`Facing::PerpendicularToRoad`].
-    pub fn yaw_rad(&self) -> Option<f64> {
-        match *self {
-            Facing::Yaw { yaw_rad } => Some(yaw_rad),
-            Facing::PerpendicularToRoad => None,
-        }
-    }
-
-    /// The yaw in degrees, or `None` for [`Facing::PerpendicularToRoad`].
-    pub fn yaw_deg(&self) -> Option<f64> {
-        self.yaw_rad().map(f64::to_degrees)
-    }
-
-    /// The unit outward normal `[east, north]` in the local ENU plane, or
-    /// `None` for [`Facing::PerpendicularToRoad`].
-    ///
-    /// ```
-    /// use infraloc_io::signs::Facing;
-    /// let [e, n] = Facing::from_yaw_deg(90.0).normal_en().unwrap();
-    /// assert!(e.abs() < 1e-12 && (n - 1.0).abs() < 1e-12); // faces North
-    /// ```
-    pub fn normal_en(&self) -> Option<[f64; 2]> {
-        self.yaw_rad().map(|yaw| {
-            let (s, c) = yaw.sin_cos();
-            [c, s]
-        })
-    }
-}
-
-/// Wraps degrees into (-180, 180] (exact for values already in range).
-fn wrap_deg(deg: f64) -> f64 {
-    if deg > -180.0 && deg <= 180.0 {
-        return deg;
-    }
-    let r = deg.rem_euclid(360.0);
-    if r > 180.0 { r - 360.0 } else { r }
-}
-
-/// Wraps radians into (-π, π] (exact for values already in range).
-fn wrap_rad(rad: f64) -> f64 {
-    if rad > -PI && rad <= PI {
-        return rad;
-    }
-    let r = rad.rem_euclid(TAU);
-    if r > PI { r - TAU } else { r }
-}
+pub use infraloc_core::stream::Facing;
 
 fn default_sign_type() -> String {
     DEFAULT_SIGN_TYPE.to_owned()
@@ -1031,17 +940,6 @@ mod tests {
         for (got, want) in [p.east_m, p.north_m, p.up_m].into_iter().zip(expected) {
             assert!((got - want).abs() < 1e-5, "{p:?} vs {expected:?}");
         }
-    }
-
-    #[test]
-    fn wrapping() {
-        assert_eq!(wrap_deg(180.0), 180.0);
-        assert_eq!(wrap_deg(-180.0), 180.0);
-        assert_eq!(wrap_deg(270.0), -90.0);
-        assert_eq!(wrap_deg(-450.0), -90.0);
-        assert_eq!(wrap_deg(720.0), 0.0);
-        assert_eq!(wrap_rad(-PI), PI);
-        assert!((wrap_rad(3.0 * PI) - PI).abs() < 1e-12);
     }
 
     #[test]
