@@ -330,10 +330,10 @@ fn set_prior(
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ PRIOR_STREAM);
     let unit = Normal::new(0.0, 1.0)?;
     let (ex, ey) = (
-        cfg.prior.sigma_pos_m * unit.sample(&mut rng),
-        cfg.prior.sigma_pos_m * unit.sample(&mut rng),
+        cfg.prior.position_sigma_m * unit.sample(&mut rng),
+        cfg.prior.position_sigma_m * unit.sample(&mut rng),
     );
-    let eyaw = cfg.prior.sigma_yaw_deg.to_radians() * unit.sample(&mut rng);
+    let eyaw = cfg.prior.yaw_sigma_deg.to_radians() * unit.sample(&mut rng);
     let p =
         ltp.geodetic_from_enu(&infraloc_core::frames::Point3::new(r0.x_m + ex, r0.y_m + ey, 0.0));
     cfg.prior.lat_deg = p.lat_deg();

@@ -144,10 +144,10 @@ pub struct PositionBound {
 pub fn prior_covariance(cfg: &LocalizerConfig) -> Matrix<4, 4> {
     let p = &cfg.prior;
     Matrix::<4, 4>::from_diagonal(&Vector::<4>::new(
-        p.sigma_pos_m.powi(2),
-        p.sigma_pos_m.powi(2),
-        p.sigma_speed_mps.powi(2),
-        p.sigma_yaw_deg.to_radians().powi(2),
+        p.position_sigma_m.powi(2),
+        p.position_sigma_m.powi(2),
+        p.speed_sigma_mps.powi(2),
+        p.yaw_sigma_deg.to_radians().powi(2),
     ))
 }
 

@@ -61,9 +61,9 @@ pub fn draw_prior(
 ) -> Result<()> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5052_494f_5200_0000);
     let p = cfg.prior;
-    let pos = Normal::new(0.0, p.sigma_pos_m)?;
-    let yaw = Normal::new(0.0, p.sigma_yaw_deg)?;
-    let spd = Normal::new(0.0, p.sigma_speed_mps)?;
+    let pos = Normal::new(0.0, p.position_sigma_m)?;
+    let yaw = Normal::new(0.0, p.yaw_sigma_deg)?;
+    let spd = Normal::new(0.0, p.speed_sigma_mps)?;
     let enu = infraloc_core::frames::Point3::new(
         first.x_m + pos.sample(&mut rng),
         first.y_m + pos.sample(&mut rng),

@@ -25,7 +25,7 @@ pub const WGS84_E2: f64 = WGS84_F * (2.0 - WGS84_F);
 /// assert!(Geodetic::from_degrees(91.0, 0.0, 0.0).is_err());
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Geodetic {
     /// Geodetic latitude, radians, in [-pi/2, pi/2].
     pub lat_rad: f64,

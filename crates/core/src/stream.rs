@@ -13,8 +13,8 @@ use crate::time::Timestamp;
 
 /// The name of a sensor, as configured (e.g. `"sign_camera"`, `"radar_front"`, `"can"`).
 #[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(transparent))]
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(transparent)]
 pub struct SensorId(pub String);
 
 impl SensorId {
@@ -195,7 +195,7 @@ pub struct BoxDetection {
 /// Ground truth of the vehicle at one instant (written by the simulator or an RTK reference,
 /// read only by evaluation — never by an estimator).
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct TruthState {
     /// Time, ns.
     pub stamp: Timestamp,
@@ -214,7 +214,7 @@ pub struct TruthState {
 /// A coded sign as the estimators use it: a known landmark in the local ENU frame (converted
 /// from the WGS84 sign database at the I/O edge).
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct SignLandmark {
     /// Code id (lower-case hex).
     pub id: String,

@@ -383,7 +383,7 @@ pub fn nees_mean_band(n: usize, k: usize, prob: f64) -> Result<(f64, f64), Error
 /// # Ok::<(), infraloc_core::Error>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Gate {
     dof: usize,
     probability: f64,

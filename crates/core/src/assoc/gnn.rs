@@ -49,7 +49,7 @@ const NONE: usize = usize::MAX;
 ///
 /// `row_to_col[i] = Some(j)` iff `col_to_row[j] = Some(i)`.
 #[derive(Debug, Clone, PartialEq, Default)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Assignment {
     /// For each row (track), the assigned column (measurement), if any.
     pub row_to_col: Vec<Option<usize>>,

@@ -29,7 +29,7 @@ use crate::{
 /// assert!(out.innovation.nis < 1.0);
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Ukf {
     /// Spread of the sigma points, (0, 1]. Default 1 (well conditioned weights).
     pub alpha: f64,

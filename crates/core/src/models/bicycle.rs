@@ -36,7 +36,7 @@ pub const DELTA: usize = 1;
 /// assert!((x[0] - 1.0).abs() < 1e-12 && (x[2] - 10.1).abs() < 1e-12);
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct KinematicBicycle {
     /// Distance from the centre of mass to the front axle, m.
     pub lf: f64,

@@ -35,7 +35,7 @@ const SMALL_TURN: f64 = 1e-3;
 /// assert!((y[0] - r).abs() < 1e-9 && (y[1] - r).abs() < 1e-9);
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Ctrv {
     /// Longitudinal acceleration variance, (m/s^2)^2.
     pub accel_var: f64,

@@ -30,7 +30,7 @@ pub const DIM: usize = 4;
 /// assert_eq!((x[0], x[2]), (1.0, -0.5));
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct ConstantVelocity {
     /// Acceleration variance along east, (m/s^2)^2.
     pub accel_var_x: f64,

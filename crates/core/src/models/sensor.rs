@@ -5,7 +5,7 @@
 //! boresight, radians; residuals of angle components are wrapped.
 
 use crate::angle::wrap_angle;
-use crate::frames::{BodyFromSensor, Enu, Point2};
+use crate::frames::{Body, Enu, Frame, Point2, Pose2, Sensor};
 use crate::linalg::{Matrix, Vector};
 
 /// A measurement model `z = h(x) + v`, `v ~ N(0, R)`, with `N` state and `M` measurement
@@ -119,10 +119,10 @@ struct LandmarkGeometry {
     db: [f64; 3],
 }
 
-fn landmark_geometry<const N: usize>(
+fn landmark_geometry<const N: usize, S: Frame>(
     x: &Vector<N>,
     layout: &PoseLayout,
-    mount: &BodyFromSensor,
+    mount: &Pose2<Body, S>,
     landmark: &Point2<Enu>,
 ) -> LandmarkGeometry {
     let (s, c) = x[layout.yaw].sin_cos();
@@ -174,18 +174,18 @@ macro_rules! fill_row {
 /// assert!((z[1] - std::f64::consts::FRAC_PI_4).abs() < 1e-12); // 45 deg to the left
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RangeBearing {
+pub struct RangeBearing<S: Frame = Sensor> {
     /// Where the pose lives in the state.
     pub layout: PoseLayout,
-    /// The sensor mount on the body.
-    pub mount: BodyFromSensor,
+    /// The sensor mount on the body, `body_from_sensor`.
+    pub mount: Pose2<Body, S>,
     /// The landmark, ENU metres.
     pub landmark: Point2<Enu>,
     /// Noise covariance of [range m, bearing rad].
     pub cov: Matrix<2, 2>,
 }
 
-impl<const N: usize> SensorModel<N, 2> for RangeBearing {
+impl<const N: usize, S: Frame> SensorModel<N, 2> for RangeBearing<S> {
     const ANGLES: &'static [usize] = &[1];
     fn measure(&self, x: &Vector<N>) -> Vector<2> {
         let g = landmark_geometry(x, &self.layout, &self.mount, &self.landmark);
@@ -215,18 +215,18 @@ impl<const N: usize> SensorModel<N, 2> for RangeBearing {
 /// assert!((z[0] - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Bearing {
+pub struct Bearing<S: Frame = Sensor> {
     /// Where the pose lives in the state.
     pub layout: PoseLayout,
-    /// The sensor mount on the body.
-    pub mount: BodyFromSensor,
+    /// The sensor mount on the body, `body_from_sensor`.
+    pub mount: Pose2<Body, S>,
     /// The landmark, ENU metres.
     pub landmark: Point2<Enu>,
     /// Bearing variance, rad^2.
     pub var: f64,
 }
 
-impl<const N: usize> SensorModel<N, 1> for Bearing {
+impl<const N: usize, S: Frame> SensorModel<N, 1> for Bearing<S> {
     const ANGLES: &'static [usize] = &[0];
     fn measure(&self, x: &Vector<N>) -> Vector<1> {
         Vector::<1>::new(landmark_geometry(x, &self.layout, &self.mount, &self.landmark).bearing)
@@ -257,18 +257,18 @@ impl<const N: usize> SensorModel<N, 1> for Bearing {
 /// assert!((z[2] + 8.0).abs() < 1e-12); // closing at 8 m/s
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RangeBearingRate {
+pub struct RangeBearingRate<S: Frame = Sensor> {
     /// Where the pose and speed live in the state.
     pub layout: PoseLayout,
-    /// The sensor mount on the body.
-    pub mount: BodyFromSensor,
+    /// The sensor mount on the body, `body_from_sensor`.
+    pub mount: Pose2<Body, S>,
     /// The landmark, ENU metres.
     pub landmark: Point2<Enu>,
     /// Noise covariance of [range m, bearing rad, range rate m/s].
     pub cov: Matrix<3, 3>,
 }
 
-impl<const N: usize> SensorModel<N, 3> for RangeBearingRate {
+impl<const N: usize, S: Frame> SensorModel<N, 3> for RangeBearingRate<S> {
     const ANGLES: &'static [usize] = &[1];
     fn measure(&self, x: &Vector<N>) -> Vector<3> {
         let g = landmark_geometry(x, &self.layout, &self.mount, &self.landmark);

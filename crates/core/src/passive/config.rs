@@ -4,7 +4,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::config::{Check, Config};
 use crate::error::Error;
+use crate::frames::{Body, Frame, Pose3};
 
 /// Which estimator runs the bicycle model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -68,10 +70,10 @@ pub struct FilterConfig {
     /// Input noise on the longitudinal acceleration, m/s^2 (1 sigma) of an input held over
     /// `max_step_s` (scaled by sqrt(max_step_s / dt) for shorter steps, so the accumulated
     /// noise does not depend on the frame rate).
-    pub sigma_accel_mps2: f64,
+    pub accel_sigma_mps2: f64,
     /// Input noise on the road-wheel angle, degrees (1 sigma), held over `max_step_s` like
-    /// `sigma_accel_mps2`.
-    pub sigma_steering_deg: f64,
+    /// `accel_sigma_mps2`.
+    pub steering_sigma_deg: f64,
     /// Additive Q floor per second, `[x m^2, y m^2, v (m/s)^2, yaw rad^2]`.
     pub q_floor: [f64; 4],
     /// Longest single prediction step, s (longer gaps are split); also the hold time the input
@@ -88,9 +90,10 @@ pub struct FilterConfig {
     pub reinit_after_rejections: u32,
     /// A sensor silent for longer than this is reported, s.
     pub silence_warning_s: f64,
-    /// Horizontal uncertainty of the surveyed sign positions, m (1 sigma; RTK about 0.01 m),
-    /// added to every sign measurement's noise.
-    pub map_sigma_m: f64,
+    /// Horizontal uncertainty of the surveyed sign positions, m (1 sigma; RTK about 0.01 m):
+    /// the prior of each sign's survey-offset state, `N(0, survey_sigma_m^2 I)` (values below
+    /// 1 mm are raised to 1 mm to keep the state well conditioned).
+    pub survey_sigma_m: f64,
 }
 
 impl Default for FilterConfig {
@@ -98,8 +101,8 @@ impl Default for FilterConfig {
         Self {
             kind: FilterKind::Ekf,
             yaw_source: YawSource::Steering,
-            sigma_accel_mps2: 0.5,
-            sigma_steering_deg: 0.3,
+            accel_sigma_mps2: 0.5,
+            steering_sigma_deg: 0.3,
             q_floor: [1e-4, 1e-4, 1e-4, 1e-6],
             max_step_s: 0.05,
             reorder_window_s: 0.2,
@@ -107,7 +110,7 @@ impl Default for FilterConfig {
             gate_probability: 0.999,
             reinit_after_rejections: 3,
             silence_warning_s: 10.0,
-            map_sigma_m: 0.02,
+            survey_sigma_m: 0.02,
         }
     }
 }
@@ -126,15 +129,15 @@ pub struct PriorConfig {
     #[serde(default)]
     pub speed_mps: f64,
     /// Horizontal position sigma, m.
-    pub sigma_pos_m: f64,
+    pub position_sigma_m: f64,
     /// Yaw sigma, degrees.
-    pub sigma_yaw_deg: f64,
+    pub yaw_sigma_deg: f64,
     /// Speed sigma, m/s.
-    #[serde(default = "default_sigma_speed")]
-    pub sigma_speed_mps: f64,
+    #[serde(default = "default_speed_sigma")]
+    pub speed_sigma_mps: f64,
 }
 
-fn default_sigma_speed() -> f64 {
+fn default_speed_sigma() -> f64 {
     1.0
 }
 
@@ -157,7 +160,7 @@ pub struct SignCameraConfig {
     #[serde(default)]
     pub cx_px: f64,
     /// Box-edge noise, px (1 sigma).
-    pub sigma_px: f64,
+    pub edge_sigma_px: f64,
     /// Boxes closer than this to the image border are dropped (cut boxes lie), px.
     #[serde(default = "default_border")]
     pub border_margin_px: f64,
@@ -186,18 +189,18 @@ impl RadarConfig {
     /// ```
     /// use infraloc_core::passive::LocalizerConfig;
     /// let mut radar = LocalizerConfig::example().radar.unwrap();
-    /// radar.sigma_range_m = 0.10;
-    /// radar.sigma_range_per_mps = 0.003;
-    /// radar.sigma_range_rate_mps = 0.1;
-    /// radar.sigma_range_rate_per_mps = 0.02;
+    /// radar.range_sigma_m = 0.10;
+    /// radar.range_sigma_per_mps = 0.003;
+    /// radar.range_rate_sigma_mps = 0.1;
+    /// radar.range_rate_sigma_per_mps = 0.02;
     /// let (r, rr) = radar.sigmas_at(-10.0); // reversing at 10 m/s
     /// assert!((r - 0.13).abs() < 1e-12 && (rr - 0.3).abs() < 1e-12);
     /// ```
     pub fn sigmas_at(&self, speed_mps: f64) -> (f64, f64) {
         let v = speed_mps.abs();
         (
-            self.sigma_range_m + self.sigma_range_per_mps * v,
-            self.sigma_range_rate_mps + self.sigma_range_rate_per_mps * v,
+            self.range_sigma_m + self.range_sigma_per_mps * v,
+            self.range_rate_sigma_mps + self.range_rate_sigma_per_mps * v,
         )
     }
 }
@@ -243,19 +246,19 @@ pub struct RadarConfig {
     /// Maximum range, m.
     pub max_range_m: f64,
     /// Range noise at standstill, m (1 sigma).
-    pub sigma_range_m: f64,
+    pub range_sigma_m: f64,
     /// Growth of the range sigma with the vehicle's speed, m per m/s (thesis A.2: the
     /// detections spread more at 40 mph). Default 0.
     #[serde(default)]
-    pub sigma_range_per_mps: f64,
+    pub range_sigma_per_mps: f64,
     /// Azimuth noise, degrees (1 sigma).
-    pub sigma_azimuth_deg: f64,
+    pub azimuth_sigma_deg: f64,
     /// Radial-velocity noise at standstill, m/s (1 sigma).
-    pub sigma_range_rate_mps: f64,
+    pub range_rate_sigma_mps: f64,
     /// Growth of the radial-velocity sigma with the vehicle's speed, m/s per m/s (thesis A.3:
     /// the velocity error grows with speed). Default 0.
     #[serde(default)]
-    pub sigma_range_rate_per_mps: f64,
+    pub range_rate_sigma_per_mps: f64,
     /// Maximum unambiguous radial speed of the chirp configuration, m/s (0 = unknown). The
     /// infraloc method unwraps aliased Doppler of stationary reflectors with it; the thesis
     /// method does not.
@@ -305,7 +308,7 @@ fn default_thesis_radar_sigma() -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct CanConfig {
     /// Wheel-speed noise, m/s (1 sigma).
-    pub sigma_speed_mps: f64,
+    pub speed_sigma_mps: f64,
     /// Prior sigma of the wheel-speed scale factor (e.g. 0.01 = 1 %), which the filter
     /// estimates.
     #[serde(default)]
@@ -332,7 +335,7 @@ pub struct ImuConfig {
     #[serde(default)]
     pub use_accel: bool,
     /// Gyro noise, rad/s (1 sigma).
-    pub sigma_gyro_radps: f64,
+    pub gyro_sigma_radps: f64,
 }
 
 /// Everything the passive localizer needs.
@@ -356,45 +359,56 @@ pub struct LocalizerConfig {
     pub imu: Option<ImuConfig>,
 }
 
-fn positive(key: &str, v: f64) -> Result<(), Error> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::Config {
-            key: key.into(),
-            message: format!("must be a finite number > 0, got {v}"),
-        })
+impl MountConfig {
+    /// The mount as the rigid transform `body_from_sensor` (level: the yaw about the body z
+    /// axis, no roll or pitch). A yaw of 0 gives the exact identity rotation.
+    ///
+    /// ```
+    /// use infraloc_core::frames::Radar;
+    /// use infraloc_core::passive::config::MountConfig;
+    /// let m = MountConfig { x_m: 1.25, y_m: -0.6, z_m: 0.85, yaw_deg: 0.0 };
+    /// let body_from_radar = m.body_from_sensor::<Radar>();
+    /// assert_eq!(body_from_radar.origin().to_array(), [1.25, -0.6, 0.85]);
+    /// ```
+    pub fn body_from_sensor<S: Frame>(&self) -> Pose3<Body, S> {
+        Pose3::from_planar(self.x_m, self.y_m, self.z_m, self.yaw_deg.to_radians())
+    }
+
+    fn validate(&self, at: &Check) -> Result<(), Error> {
+        let m = at.child("mount");
+        m.finite("x_m", self.x_m)?;
+        m.finite("y_m", self.y_m)?;
+        m.finite("z_m", self.z_m)?;
+        m.finite("yaw_deg", self.yaw_deg)
     }
 }
 
-fn non_negative(key: &str, v: f64) -> Result<(), Error> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(Error::Config {
-            key: key.into(),
-            message: format!("must be a finite number >= 0, got {v}"),
-        })
-    }
-}
+impl Config for LocalizerConfig {
+    const RENAMED: &'static [(&'static str, &'static str)] = &[
+        ("filter.sigma_accel_mps2", "filter.accel_sigma_mps2"),
+        ("filter.sigma_steering_deg", "filter.steering_sigma_deg"),
+        ("filter.map_sigma_m", "filter.survey_sigma_m"),
+        ("prior.sigma_pos_m", "prior.position_sigma_m"),
+        ("prior.sigma_yaw_deg", "prior.yaw_sigma_deg"),
+        ("prior.sigma_speed_mps", "prior.speed_sigma_mps"),
+        ("sign_camera.sigma_px", "sign_camera.edge_sigma_px"),
+        ("radar.sigma_range_m", "radar.range_sigma_m"),
+        ("radar.sigma_range_per_mps", "radar.range_sigma_per_mps"),
+        ("radar.sigma_azimuth_deg", "radar.azimuth_sigma_deg"),
+        ("radar.sigma_range_rate_mps", "radar.range_rate_sigma_mps"),
+        ("radar.sigma_range_rate_per_mps", "radar.range_rate_sigma_per_mps"),
+        ("can.sigma_speed_mps", "can.speed_sigma_mps"),
+        ("imu.sigma_gyro_radps", "imu.gyro_sigma_radps"),
+    ];
 
-fn finite(key: &str, v: f64) -> Result<(), Error> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(Error::Config { key: key.into(), message: format!("must be finite, got {v}") })
+    fn validate(&self) -> Result<(), Error> {
+        LocalizerConfig::validate(self)
     }
-}
-
-fn mount(prefix: &str, m: &MountConfig) -> Result<(), Error> {
-    finite(&format!("{prefix}.mount.x_m"), m.x_m)?;
-    finite(&format!("{prefix}.mount.y_m"), m.y_m)?;
-    finite(&format!("{prefix}.mount.z_m"), m.z_m)?;
-    finite(&format!("{prefix}.mount.yaw_deg"), m.yaw_deg)
 }
 
 impl LocalizerConfig {
-    /// Checks every value once; the first problem is returned naming its key.
+    /// Checks every value once; the first problem is returned naming its key. (Files are best
+    /// read with [`crate::config::load`], which also refuses renamed and unknown keys.)
     ///
     /// ```
     /// let mut cfg = infraloc_core::passive::config::LocalizerConfig::example();
@@ -404,110 +418,86 @@ impl LocalizerConfig {
     /// assert!(matches!(err, infraloc_core::Error::Config { ref key, .. } if key == "vehicle.lr_m"));
     /// ```
     pub fn validate(&self) -> Result<(), Error> {
-        positive("vehicle.lf_m", self.vehicle.lf_m)?;
-        positive("vehicle.lr_m", self.vehicle.lr_m)?;
-        positive("vehicle.steering_ratio", self.vehicle.steering_ratio)?;
+        let v = Check::at("vehicle");
+        v.positive("lf_m", self.vehicle.lf_m)?;
+        v.positive("lr_m", self.vehicle.lr_m)?;
+        v.positive("steering_ratio", self.vehicle.steering_ratio)?;
         let f = &self.filter;
-        non_negative("filter.sigma_accel_mps2", f.sigma_accel_mps2)?;
-        non_negative("filter.sigma_steering_deg", f.sigma_steering_deg)?;
+        let fc = Check::at("filter");
+        fc.non_negative("accel_sigma_mps2", f.accel_sigma_mps2)?;
+        fc.non_negative("steering_sigma_deg", f.steering_sigma_deg)?;
         for (i, q) in f.q_floor.iter().enumerate() {
-            non_negative(&format!("filter.q_floor[{i}]"), *q)?;
+            fc.non_negative(&format!("q_floor[{i}]"), *q)?;
         }
-        positive("filter.max_step_s", f.max_step_s)?;
-        non_negative("filter.reorder_window_s", f.reorder_window_s)?;
-        positive("filter.output_rate_hz", f.output_rate_hz)?;
-        if !(f.gate_probability > 0.0 && f.gate_probability < 1.0) {
-            return Err(Error::Config {
-                key: "filter.gate_probability".into(),
-                message: format!("must be in (0, 1), got {}", f.gate_probability),
-            });
-        }
-        positive("filter.silence_warning_s", f.silence_warning_s)?;
-        non_negative("filter.map_sigma_m", f.map_sigma_m)?;
+        fc.positive("max_step_s", f.max_step_s)?;
+        fc.non_negative("reorder_window_s", f.reorder_window_s)?;
+        fc.positive("output_rate_hz", f.output_rate_hz)?;
+        fc.in_open_range("gate_probability", f.gate_probability, 0.0, 1.0)?;
+        fc.positive("silence_warning_s", f.silence_warning_s)?;
+        fc.non_negative("survey_sigma_m", f.survey_sigma_m)?;
         // Without an acceleration input the held input is 0, and the speed follows the car's
         // accelerations only through the speed floor: too small a floor makes the filter lag
         // every acceleration, explain the lag with the wheel-speed scale and diverge (tens of
         // metres on passive-30mph at 1e-2), which must not pass silently.
         let accel_input = self.imu.is_some_and(|i| i.use_accel);
         if !accel_input && f.q_floor[2] < MIN_SPEED_FLOOR_WITHOUT_ACCEL {
-            return Err(Error::Config {
-                key: "filter.q_floor[2]".into(),
-                message: format!(
+            return Err(fc.fail(
+                "q_floor[2]",
+                format!(
                     "{} (m/s)^2 per s is too small without an acceleration input (imu.use_accel \
                      = false or no [imu]): the speed would lag every acceleration; use at least \
                      {MIN_SPEED_FLOOR_WITHOUT_ACCEL} (about 1 for a car driven normally), or \
                      set imu.use_accel = true",
                     f.q_floor[2]
                 ),
-            });
+            ));
         }
         let p = &self.prior;
-        if !(p.lat_deg.is_finite() && (-90.0..=90.0).contains(&p.lat_deg)) {
-            return Err(Error::Config {
-                key: "prior.lat_deg".into(),
-                message: format!("must be in [-90, 90], got {}", p.lat_deg),
-            });
-        }
-        if !(p.lon_deg.is_finite() && (-180.0..=180.0).contains(&p.lon_deg)) {
-            return Err(Error::Config {
-                key: "prior.lon_deg".into(),
-                message: format!("must be in [-180, 180], got {}", p.lon_deg),
-            });
-        }
-        finite("prior.yaw_deg", p.yaw_deg)?;
-        finite("prior.speed_mps", p.speed_mps)?;
-        positive("prior.sigma_pos_m", p.sigma_pos_m)?;
-        positive("prior.sigma_yaw_deg", p.sigma_yaw_deg)?;
-        positive("prior.sigma_speed_mps", p.sigma_speed_mps)?;
+        let pc = Check::at("prior");
+        pc.in_range("lat_deg", p.lat_deg, -90.0, 90.0)?;
+        pc.in_range("lon_deg", p.lon_deg, -180.0, 180.0)?;
+        pc.finite("yaw_deg", p.yaw_deg)?;
+        pc.finite("speed_mps", p.speed_mps)?;
+        pc.positive("position_sigma_m", p.position_sigma_m)?;
+        pc.positive("yaw_sigma_deg", p.yaw_sigma_deg)?;
+        pc.positive("speed_sigma_mps", p.speed_sigma_mps)?;
         if let Some(c) = &self.sign_camera {
-            mount("sign_camera", &c.mount)?;
-            positive("sign_camera.image_width_px", c.image_width_px)?;
-            positive("sign_camera.image_height_px", c.image_height_px)?;
-            if !(c.hfov_deg > 0.0 && c.hfov_deg < 180.0) {
-                return Err(Error::Config {
-                    key: "sign_camera.hfov_deg".into(),
-                    message: format!("must be in (0, 180), got {}", c.hfov_deg),
-                });
-            }
-            non_negative("sign_camera.fx_px", c.fx_px)?;
-            non_negative("sign_camera.cx_px", c.cx_px)?;
-            positive("sign_camera.sigma_px", c.sigma_px)?;
-            non_negative("sign_camera.border_margin_px", c.border_margin_px)?;
-            non_negative("sign_camera.sign_normal_sigma_deg", c.sign_normal_sigma_deg)?;
-            positive("sign_camera.thesis_sigma_m", c.thesis_sigma_m)?;
+            let cc = Check::at("sign_camera");
+            c.mount.validate(&cc)?;
+            cc.positive("image_width_px", c.image_width_px)?;
+            cc.positive("image_height_px", c.image_height_px)?;
+            cc.in_open_range("hfov_deg", c.hfov_deg, 0.0, 180.0)?;
+            cc.non_negative("fx_px", c.fx_px)?;
+            cc.non_negative("cx_px", c.cx_px)?;
+            cc.positive("edge_sigma_px", c.edge_sigma_px)?;
+            cc.non_negative("border_margin_px", c.border_margin_px)?;
+            cc.non_negative("sign_normal_sigma_deg", c.sign_normal_sigma_deg)?;
+            cc.positive("thesis_sigma_m", c.thesis_sigma_m)?;
         }
         if let Some(r) = &self.radar {
-            mount("radar", &r.mount)?;
-            if !(r.fov_deg > 0.0 && r.fov_deg <= 360.0) {
-                return Err(Error::Config {
-                    key: "radar.fov_deg".into(),
-                    message: format!("must be in (0, 360], got {}", r.fov_deg),
-                });
-            }
-            positive("radar.max_range_m", r.max_range_m)?;
-            positive("radar.sigma_range_m", r.sigma_range_m)?;
-            positive("radar.sigma_azimuth_deg", r.sigma_azimuth_deg)?;
-            positive("radar.sigma_range_rate_mps", r.sigma_range_rate_mps)?;
-            non_negative("radar.sigma_range_per_mps", r.sigma_range_per_mps)?;
-            non_negative("radar.sigma_range_rate_per_mps", r.sigma_range_rate_per_mps)?;
-            non_negative("radar.max_unambiguous_speed_mps", r.max_unambiguous_speed_mps)?;
-            positive("radar.dbscan_eps_m", r.dbscan_eps_m)?;
-            if r.dbscan_min_points == 0 {
-                return Err(Error::Config {
-                    key: "radar.dbscan_min_points".into(),
-                    message: "must be >= 1".into(),
-                });
-            }
-            positive("radar.stationary_gate_sigma", r.stationary_gate_sigma)?;
-            non_negative("radar.camera_confirm_window_s", r.camera_confirm_window_s)?;
-            positive("radar.thesis_velocity_threshold_mps", r.thesis_velocity_threshold_mps)?;
-            positive("radar.thesis_sigma_m", r.thesis_sigma_m)?;
+            let rc = Check::at("radar");
+            r.mount.validate(&rc)?;
+            rc.in_left_open_range("fov_deg", r.fov_deg, 0.0, 360.0)?;
+            rc.positive("max_range_m", r.max_range_m)?;
+            rc.positive("range_sigma_m", r.range_sigma_m)?;
+            rc.positive("azimuth_sigma_deg", r.azimuth_sigma_deg)?;
+            rc.positive("range_rate_sigma_mps", r.range_rate_sigma_mps)?;
+            rc.non_negative("range_sigma_per_mps", r.range_sigma_per_mps)?;
+            rc.non_negative("range_rate_sigma_per_mps", r.range_rate_sigma_per_mps)?;
+            rc.non_negative("max_unambiguous_speed_mps", r.max_unambiguous_speed_mps)?;
+            rc.positive("dbscan_eps_m", r.dbscan_eps_m)?;
+            rc.at_least("dbscan_min_points", r.dbscan_min_points, 1)?;
+            rc.positive("stationary_gate_sigma", r.stationary_gate_sigma)?;
+            rc.non_negative("camera_confirm_window_s", r.camera_confirm_window_s)?;
+            rc.positive("thesis_velocity_threshold_mps", r.thesis_velocity_threshold_mps)?;
+            rc.positive("thesis_sigma_m", r.thesis_sigma_m)?;
         }
-        positive("can.sigma_speed_mps", self.can.sigma_speed_mps)?;
-        non_negative("can.speed_scale_sigma", self.can.speed_scale_sigma)?;
-        non_negative("can.speed_scale_walk_per_sqrt_s", self.can.speed_scale_walk_per_sqrt_s)?;
+        let can = Check::at("can");
+        can.positive("speed_sigma_mps", self.can.speed_sigma_mps)?;
+        can.non_negative("speed_scale_sigma", self.can.speed_scale_sigma)?;
+        can.non_negative("speed_scale_walk_per_sqrt_s", self.can.speed_scale_walk_per_sqrt_s)?;
         if let Some(i) = &self.imu {
-            positive("imu.sigma_gyro_radps", i.sigma_gyro_radps)?;
+            Check::at("imu").positive("gyro_sigma_radps", i.gyro_sigma_radps)?;
         }
         Ok(())
     }
@@ -527,9 +517,9 @@ impl LocalizerConfig {
                 lon_deg: -96.3365,
                 yaw_deg: 0.0,
                 speed_mps: 0.0,
-                sigma_pos_m: 5.0,
-                sigma_yaw_deg: 5.0,
-                sigma_speed_mps: 0.5,
+                position_sigma_m: 5.0,
+                yaw_sigma_deg: 5.0,
+                speed_sigma_mps: 0.5,
             },
             sign_camera: Some(SignCameraConfig {
                 mount: roof,
@@ -538,7 +528,7 @@ impl LocalizerConfig {
                 hfov_deg: 60.0,
                 fx_px: 0.0,
                 cx_px: 0.0,
-                sigma_px: 1.0,
+                edge_sigma_px: 1.0,
                 border_margin_px: 2.0,
                 sign_normal_sigma_deg: 3.0,
                 thesis_sigma_m: 0.5,
@@ -549,11 +539,11 @@ impl LocalizerConfig {
                 fov_deg: 120.0,
                 max_unambiguous_speed_mps: 0.0,
                 max_range_m: 80.0,
-                sigma_range_m: 0.1,
-                sigma_range_per_mps: 0.0,
-                sigma_azimuth_deg: 1.0,
-                sigma_range_rate_mps: 0.1,
-                sigma_range_rate_per_mps: 0.0,
+                range_sigma_m: 0.1,
+                range_sigma_per_mps: 0.0,
+                azimuth_sigma_deg: 1.0,
+                range_rate_sigma_mps: 0.1,
+                range_rate_sigma_per_mps: 0.0,
                 dbscan_eps_m: 1.0,
                 dbscan_min_points: 1,
                 stationary_gate_sigma: 3.0,
@@ -562,11 +552,11 @@ impl LocalizerConfig {
                 thesis_sigma_m: 0.2,
             }),
             can: CanConfig {
-                sigma_speed_mps: 0.05,
+                speed_sigma_mps: 0.05,
                 speed_scale_sigma: 0.01,
                 speed_scale_walk_per_sqrt_s: default_scale_walk(),
             },
-            imu: Some(ImuConfig { use_accel: false, sigma_gyro_radps: 0.01 }),
+            imu: Some(ImuConfig { use_accel: false, gyro_sigma_radps: 0.01 }),
         }
     }
 }
@@ -587,11 +577,34 @@ mod tests {
         assert!(message.contains("use_accel"), "{message}");
         // With the accelerometer as the input the same floor is fine; so is no IMU with a
         // large floor.
-        cfg.imu = Some(ImuConfig { use_accel: true, sigma_gyro_radps: 0.01 });
+        cfg.imu = Some(ImuConfig { use_accel: true, gyro_sigma_radps: 0.01 });
         assert!(cfg.validate().is_ok());
         cfg.imu = None;
         assert!(cfg.validate().is_err());
         cfg.filter.q_floor[2] = 1.0;
         assert!(cfg.validate().is_ok());
+    }
+
+    #[test]
+    fn an_old_key_spelling_is_refused_naming_the_new_key() {
+        let text = toml::to_string(&LocalizerConfig::example()).unwrap();
+        let ok: LocalizerConfig = crate::config::load(&text).unwrap();
+        assert_eq!(ok, LocalizerConfig::example());
+        for (old, new) in <LocalizerConfig as Config>::RENAMED {
+            let (section, old_key) = old.split_once('.').unwrap();
+            let new_key = new.split_once('.').unwrap().1;
+            let needle = format!("{new_key} = ");
+            // Spell the key the old way inside its own section.
+            let start = text.find(&format!("[{section}]\n")).unwrap();
+            let at = start + text[start..].find(&needle).unwrap();
+            let old_text = format!("{}{old_key} = {}", &text[..at], &text[at + needle.len()..]);
+            let Err(Error::Config { key, message }) =
+                crate::config::load::<LocalizerConfig>(&old_text)
+            else {
+                panic!("the old spelling `{old}` was accepted")
+            };
+            assert_eq!(key, *old);
+            assert!(message.contains(new), "{old}: {message}");
+        }
     }
 }

@@ -1,17 +1,35 @@
 //! Sensor front-ends: turning raw sign-camera boxes and radar returns into measurements.
 
 use crate::angle::wrap_angle;
-use crate::frames::BodyFromSensor;
+use crate::frames::{Body, Enu, Frame, Pose2, SignCamera};
 use crate::linalg::Matrix;
 use crate::models::noise::{box_center_bearing_sigma_rad, box_width_range_sigma_m};
 use crate::passive::config::{MountConfig, SignCameraConfig};
 use crate::passive::dbscan::dbscan;
 use crate::stream::{PixelBox, RadarPoint, SignLandmark};
 
-/// The body-from-sensor transform of a configured mount (horizontal part).
-pub fn mount_pose(m: &MountConfig) -> BodyFromSensor {
-    BodyFromSensor::new(m.x_m, m.y_m, m.yaw_deg.to_radians())
+/// The planar `body_from_sensor` transform of a configured mount, for the 2-D estimator: the
+/// horizontal part of the 3-D mount [`MountConfig::body_from_sensor`] ([`crate::frames::Pose3::planar`]).
+///
+/// ```
+/// use infraloc_core::frames::Radar;
+/// use infraloc_core::passive::config::MountConfig;
+/// use infraloc_core::passive::frontend::mount_pose;
+/// let body_from_radar = mount_pose::<Radar>(&MountConfig { x_m: 1.25, y_m: -0.6, z_m: 0.85, yaw_deg: 0.0 });
+/// assert_eq!((body_from_radar.translation.x, body_from_radar.translation.y, body_from_radar.yaw), (1.25, -0.6, 0.0));
+/// ```
+pub fn mount_pose<S: Frame>(m: &MountConfig) -> Pose2<Body, S> {
+    m.body_from_sensor::<S>().planar()
 }
+
+/// A code edge less than this far ahead of the camera (along its optical axis), m, counts as
+/// behind it: no projection.
+const MIN_DEPTH_M: f64 = 0.1;
+/// A predicted code narrower than this, px, is seen edge-on: no usable width.
+const MIN_PREDICTED_WIDTH_PX: f64 = 1e-3;
+/// The foreshortening factor `|cos alpha|` is floored here (about 84 degrees off the normal),
+/// so the facing term of the range sigma stays finite.
+const MIN_COS_FACING: f64 = 0.1;
 
 /// Why a sign-camera box was not turned into a measurement.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -51,7 +69,7 @@ pub struct CameraFix {
 }
 
 /// Builds the infraloc camera measurement of `sign` from box `b`, seen from the predicted
-/// camera pose `camera = (east m, north m, boresight yaw rad)` (`vehicle_yaw` resolves a sign
+/// camera pose `enu_from_camera` (`vehicle_yaw` resolves a sign
 /// that is "perpendicular to the road": it then faces the oncoming vehicle).
 ///
 /// The code's left and right edges are projected through the pinhole at the predicted pose,
@@ -60,9 +78,9 @@ pub struct CameraFix {
 /// looks wider, so the box centre is not the image of the code centre) exactly. The measured box
 /// then becomes a measurement of the code centre:
 /// - bearing: the predicted bearing plus the measured-minus-predicted shift of the box centre,
-///   sigma `(sigma_px / sqrt 2) cos^2(theta) / fx`;
+///   sigma `(edge_sigma_px / sqrt 2) cos^2(theta) / fx`;
 /// - range: the predicted range scaled by predicted / measured box width, sigma
-///   `d sqrt(2) sigma_px / w_p` (it grows as `d^2 sigma_px / (fx w)`) plus the facing
+///   `d sqrt(2) edge_sigma_px / w_p` (it grows as `d^2 edge_sigma_px / (fx w)`) plus the facing
 ///   uncertainty `d tan(alpha) sigma_normal`.
 ///
 /// Returns `None` when the predicted code is behind the camera or seen edge-on.
@@ -70,27 +88,28 @@ pub fn camera_fix(
     b: &PixelBox,
     sign: &SignLandmark,
     cam: &SignCameraConfig,
-    camera: (f64, f64, f64),
+    enu_from_camera: &Pose2<Enu, SignCamera>,
     vehicle_yaw: f64,
 ) -> Option<CameraFix> {
     let fx = cam.fx();
     let cx = cam.cx();
-    let (px, py, yaw) = camera;
+    let (px, py) = (enu_from_camera.translation.x, enu_from_camera.translation.y);
+    let yaw = enu_from_camera.yaw;
     let normal = sign.facing.yaw_rad().unwrap_or(vehicle_yaw + core::f64::consts::PI);
     let (sc, cc) = yaw.sin_cos();
     let project = |ex: f64, ey: f64| -> Option<f64> {
         let (rx, ry) = (ex - px, ey - py);
         let xc = rx * cc + ry * sc;
         let yc = -rx * sc + ry * cc;
-        (xc > 0.1).then(|| cx - fx * yc / xc)
+        (xc > MIN_DEPTH_M).then(|| cx - fx * yc / xc)
     };
-    let [sx, sy, _] = sign.position.to_array();
+    let (sx, sy) = (sign.position.x(), sign.position.y());
     let half = 0.5 * sign.code_width_m;
     let (tx, ty) = (-normal.sin() * half, normal.cos() * half);
     let u1 = project(sx + tx, sy + ty)?;
     let u2 = project(sx - tx, sy - ty)?;
     let w_pred = (u1 - u2).abs();
-    if w_pred < 1e-3 {
+    if w_pred < MIN_PREDICTED_WIDTH_PX {
         return None;
     }
     let u_pred = 0.5 * (u1 + u2);
@@ -102,9 +121,9 @@ pub fn camera_fix(
     let theta = theta_pred + ((cx - uc).atan2(fx) - (cx - u_pred).atan2(fx));
     let range = range_pred * w_pred / wp;
     let alpha = wrap_angle(normal - (dy.atan2(dx) + core::f64::consts::PI));
-    let cos_a = alpha.cos().abs().max(0.1);
-    let sigma_theta = box_center_bearing_sigma_rad(theta, fx, cam.sigma_px);
-    let sigma_range_px = box_width_range_sigma_m(range, wp, cam.sigma_px);
+    let cos_a = alpha.cos().abs().max(MIN_COS_FACING);
+    let sigma_theta = box_center_bearing_sigma_rad(theta, fx, cam.edge_sigma_px);
+    let sigma_range_px = box_width_range_sigma_m(range, wp, cam.edge_sigma_px);
     let sigma_range_facing =
         range * alpha.sin().abs() / cos_a * cam.sign_normal_sigma_deg.to_radians();
     let var_r = sigma_range_px.powi(2) + sigma_range_facing.powi(2);

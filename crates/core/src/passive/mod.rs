@@ -20,10 +20,18 @@
 
 pub mod config;
 pub mod dbscan;
+pub mod events;
 pub mod frontend;
+pub mod fusion;
 pub mod localizer;
 pub mod map;
+pub mod method;
+pub mod radar;
+pub mod slots;
+pub mod state;
+pub mod thesis;
 
 pub use config::LocalizerConfig;
+pub use events::LocalizerEvent;
 pub use localizer::{Localizer, LocalizerStats, Method, PoseEstimate};
 pub use map::SignMap;

@@ -1,0 +1,156 @@
+//! What every part of the localizer reads and updates: the filter estimate with its filter kind
+//! (EKF or UKF, chosen once at construction), the sign-offset slots, the mounts, the gates and
+//! the counters.
+
+use crate::assoc::chi2_quantile;
+use crate::error::Error;
+use crate::filter::{ekf, ukf::Ukf};
+use crate::frames::{Body, Pose2, Radar, SignCamera};
+use crate::gaussian::{Gaussian, Innovation, Updated};
+use crate::linalg::Vector;
+use crate::models::SensorModel;
+use crate::passive::config::{FilterKind, LocalizerConfig};
+use crate::passive::frontend::mount_pose;
+use crate::passive::localizer::LocalizerStats;
+use crate::passive::map::SignMap;
+use crate::passive::slots::SignSlots;
+use crate::passive::state::{FIRST_SIGN_OFFSET, PSI, STATE_DIM, ScaledBicycle};
+use crate::time::Timestamp;
+
+/// Survey sigmas below this (m) are raised to it, so the sign-offset states stay well
+/// conditioned next to a metre-level prior.
+pub const MIN_SURVEY_SIGMA_M: f64 = 1e-3;
+
+/// The variance of a sign's surveyed position per horizontal axis, m^2
+/// (`filter.survey_sigma_m`, at least [`MIN_SURVEY_SIGMA_M`]).
+pub fn survey_variance(cfg: &LocalizerConfig) -> f64 {
+    cfg.filter.survey_sigma_m.max(MIN_SURVEY_SIGMA_M).powi(2)
+}
+
+/// The Bayes filter the configuration chose (`filter.kind`), fixed at construction: one
+/// predict and one update, whichever it is.
+#[derive(Debug, Clone, Copy)]
+pub enum StateFilter {
+    /// Extended Kalman filter (the sign offsets, static, are propagated as such).
+    Ekf,
+    /// Unscented Kalman filter.
+    Ukf(Ukf),
+}
+
+impl StateFilter {
+    /// The filter of `kind`.
+    pub fn new(kind: FilterKind) -> Self {
+        match kind {
+            FilterKind::Ekf => StateFilter::Ekf,
+            FilterKind::Ukf => StateFilter::Ukf(Ukf::default()),
+        }
+    }
+
+    /// One prediction step of `dt` seconds under the held input `u`.
+    pub fn predict(
+        &self,
+        model: &ScaledBicycle,
+        est: &Gaussian<STATE_DIM>,
+        u: &Vector<2>,
+        dt: f64,
+    ) -> Result<Gaussian<STATE_DIM>, Error> {
+        match self {
+            // The sign offsets are static: only the first block moves.
+            StateFilter::Ekf => {
+                ekf::predict_static_tail::<STATE_DIM, 2, FIRST_SIGN_OFFSET, _>(model, est, u, dt)
+            }
+            StateFilter::Ukf(ukf) => ukf.predict(model, est, u, dt),
+        }
+    }
+
+    /// The measurement update with `z`.
+    pub fn update<const M: usize, S: SensorModel<STATE_DIM, M>>(
+        &self,
+        s: &S,
+        est: &Gaussian<STATE_DIM>,
+        z: &Vector<M>,
+    ) -> Result<Updated<STATE_DIM, M>, Error> {
+        match self {
+            StateFilter::Ekf => ekf::update(s, est, z),
+            StateFilter::Ukf(ukf) => ukf.update(s, est, z),
+        }
+    }
+}
+
+/// The localizer's shared state, handed to the method strategy for each measurement.
+pub struct Fusion {
+    /// The configuration (validated).
+    pub cfg: LocalizerConfig,
+    /// The sign map.
+    pub map: SignMap,
+    /// The filter estimate (see [`STATE_DIM`]).
+    pub est: Gaussian<STATE_DIM>,
+    /// The filter kind.
+    pub filter: StateFilter,
+    /// Which sign each offset slot carries.
+    pub slots: SignSlots,
+    /// The counters.
+    pub stats: LocalizerStats,
+    /// When the camera last saw each sign (by map index).
+    pub camera_seen: Vec<Option<Timestamp>>,
+    /// The sign camera's mount, `body_from_camera` (planar part).
+    pub body_from_camera: Pose2<Body, SignCamera>,
+    /// The radar's mount, `body_from_radar` (planar part).
+    pub body_from_radar: Pose2<Body, Radar>,
+    /// Chi-square gate of a 2-D measurement at `filter.gate_probability`.
+    pub gate2: f64,
+    /// Chi-square gate of a 3-D measurement at `filter.gate_probability`.
+    pub gate3: f64,
+    /// [`survey_variance`] of the configuration, m^2.
+    pub survey_var: f64,
+}
+
+impl Fusion {
+    /// The shared state for `cfg` (validated) and `map`, starting from `est`.
+    pub fn new(cfg: LocalizerConfig, map: SignMap, est: Gaussian<STATE_DIM>) -> Self {
+        let q = |dof| chi2_quantile(cfg.filter.gate_probability, dof).unwrap_or(f64::INFINITY);
+        Self {
+            filter: StateFilter::new(cfg.filter.kind),
+            slots: SignSlots::new(),
+            stats: LocalizerStats::default(),
+            camera_seen: vec![None; map.len()],
+            body_from_camera: cfg.sign_camera.map_or_else(Pose2::identity, |c| mount_pose(&c.mount)),
+            body_from_radar: cfg.radar.map_or_else(Pose2::identity, |r| mount_pose(&r.mount)),
+            gate2: q(2),
+            gate3: q(3),
+            survey_var: survey_variance(&cfg),
+            cfg,
+            map,
+            est,
+        }
+    }
+
+    /// An update gated at `gate` (squared Mahalanobis distance): `Some(innovation)` when
+    /// fused, `None` when gated out or when the filter failed (counted in
+    /// [`LocalizerStats::filter_errors`]).
+    pub fn update<const M: usize, S: SensorModel<STATE_DIM, M>>(
+        &mut self,
+        s: &S,
+        z: &Vector<M>,
+        gate: f64,
+    ) -> Option<Innovation<M>> {
+        match self.filter.update(s, &self.est, z) {
+            Ok(up) if up.innovation.nis <= gate => {
+                self.est = up.posterior;
+                self.est.wrap_angles(&[PSI]);
+                Some(up.innovation)
+            }
+            Ok(_) => None,
+            Err(_) => {
+                self.stats.filter_errors += 1;
+                None
+            }
+        }
+    }
+
+    /// The state index of the east survey offset of the sign with map index `sign`, claiming
+    /// a slot for it at `ts` (see [`SignSlots::claim`]).
+    pub fn sign_offset_index(&mut self, sign: usize, ts: Timestamp) -> usize {
+        self.slots.claim(sign, ts, &mut self.est, self.survey_var)
+    }
+}

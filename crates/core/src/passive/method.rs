@@ -1,0 +1,177 @@
+//! The localization method as a strategy, chosen once at construction ([`Method`]): what a
+//! known sign's camera box and a radar frame's clusters become. [`InfralocMethod`] is
+//! infraloc's own; the thesis' method as printed is [`crate::passive::thesis::ThesisMethod`].
+
+use crate::frames::{Enu, Pose2, SignCamera};
+use crate::linalg::Vector;
+use crate::models::{LandmarkOffset, RangeBearing};
+use crate::passive::config::{RadarConfig, SignCameraConfig};
+use crate::passive::frontend::{RadarCluster, camera_fix};
+use crate::passive::fusion::Fusion;
+use crate::passive::radar::{
+    RadarAssociator, RadarHypothesiser, measurement, stationary_clusters,
+};
+use crate::passive::state::{LAYOUT, PSI, V};
+use crate::stream::SignDetection;
+use crate::time::Timestamp;
+
+/// Which localization method runs.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// The thesis' method as printed (baseline).
+    Thesis,
+    /// infraloc's own method (default).
+    #[default]
+    Infraloc,
+}
+
+impl Method {
+    /// Lower-case name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Thesis => "thesis",
+            Method::Infraloc => "infraloc",
+        }
+    }
+
+    /// The strategy that runs this method.
+    pub(crate) fn strategy(self) -> Box<dyn MethodStrategy> {
+        match self {
+            Method::Thesis => Box::new(crate::passive::thesis::ThesisMethod::default()),
+            Method::Infraloc => Box::new(InfralocMethod),
+        }
+    }
+}
+
+/// What a camera detection of a known sign became.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum CameraOutcome {
+    /// No measurement could be formed (counted as gated; no re-initialisation vote).
+    NoFix,
+    /// A measurement of `range_m` (m) at `bearing_rad` (rad, sensor frame), fused or gated out.
+    Fix {
+        /// Range to the sign, m.
+        range_m: f64,
+        /// Bearing in the camera frame, rad.
+        bearing_rad: f64,
+        /// Whether the filter accepted it.
+        fused: bool,
+    },
+}
+
+/// One localization method: what a sign-camera detection and a radar frame become.
+pub(crate) trait MethodStrategy: Send + Sync {
+    /// Fuses the detection `d` of the map sign `idx` at `ts`, seen from `enu_from_camera`.
+    fn camera(
+        &mut self,
+        fusion: &mut Fusion,
+        ts: Timestamp,
+        idx: usize,
+        d: &SignDetection,
+        cam: &SignCameraConfig,
+        enu_from_camera: &Pose2<Enu, SignCamera>,
+    ) -> CameraOutcome;
+
+    /// Fuses one radar frame's clusters at `ts`.
+    fn radar(
+        &mut self,
+        fusion: &mut Fusion,
+        ts: Timestamp,
+        clusters: &[RadarCluster],
+        radar: &RadarConfig,
+    );
+}
+
+/// infraloc's method: camera boxes as bearing + width-range measurements of the known sign,
+/// radar clusters through a stationarity gate, map-aided hypotheses and GNN, every fusion with
+/// the measurement's own covariance and the sign's survey offset in the state.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct InfralocMethod;
+
+impl MethodStrategy for InfralocMethod {
+    fn camera(
+        &mut self,
+        fusion: &mut Fusion,
+        ts: Timestamp,
+        idx: usize,
+        d: &SignDetection,
+        cam: &SignCameraConfig,
+        enu_from_camera: &Pose2<Enu, SignCamera>,
+    ) -> CameraOutcome {
+        // The front-end sees the sign where the filter currently believes it is (`landmark`
+        // keeps the surveyed position: the offset state adds to it).
+        let mut sign = fusion.map.signs()[idx].clone();
+        let landmark = sign.position.xy();
+        let offset = fusion.sign_offset_index(idx, ts);
+        sign.position.coords.x += fusion.est.mean[offset];
+        sign.position.coords.y += fusion.est.mean[offset + 1];
+        let Some(fix) = camera_fix(&d.bbox, &sign, cam, enu_from_camera, fusion.est.mean[PSI])
+        else {
+            return CameraOutcome::NoFix;
+        };
+        let inner =
+            RangeBearing { layout: LAYOUT, mount: fusion.body_from_camera, landmark, cov: fix.cov };
+        let model = LandmarkOffset { inner, layout: LAYOUT, offset };
+        let z = Vector::<2>::new(fix.range_m, fix.bearing_rad);
+        let fused = fusion.update(&model, &z, fusion.gate2).is_some();
+        CameraOutcome::Fix { range_m: fix.range_m, bearing_rad: fix.bearing_rad, fused }
+    }
+
+    fn radar(
+        &mut self,
+        fusion: &mut Fusion,
+        ts: Timestamp,
+        clusters: &[RadarCluster],
+        radar: &RadarConfig,
+    ) {
+        let v = fusion.est.mean[V];
+        let var_v = fusion.est.cov[(V, V)];
+        let (stationary, moving) =
+            stationary_clusters(clusters, v, var_v, radar, fusion.body_from_radar.yaw);
+        fusion.stats.radar_moving += moving;
+        if stationary.is_empty() {
+            return;
+        }
+        let hypothesiser = RadarHypothesiser {
+            est: &fusion.est,
+            map: &fusion.map,
+            slots: &fusion.slots,
+            camera_seen: &fusion.camera_seen,
+            body_from_radar: fusion.body_from_radar,
+            radar,
+            survey_var: fusion.survey_var,
+            gate: fusion.gate3,
+        };
+        let candidates = hypothesiser.candidates();
+        if candidates.is_empty() {
+            fusion.stats.radar_unassociated += stationary.len() as u64;
+            return;
+        }
+        let associator = RadarAssociator { gate: fusion.gate3 };
+        let pairs = hypothesiser
+            .costs(ts, &candidates, &stationary)
+            .and_then(|costs| associator.associate(&costs));
+        let Ok(pairs) = pairs else {
+            fusion.stats.filter_errors += 1;
+            return;
+        };
+        // The models at the surveyed positions, with the noise at the speed before any update.
+        let fixes: Vec<_> = pairs
+            .iter()
+            .map(|&(i, j)| {
+                (candidates[i], hypothesiser.model(candidates[i]), measurement(&stationary[j]))
+            })
+            .collect();
+        fusion.stats.radar_unassociated += (stationary.len() - pairs.len()) as u64;
+        for (sign, inner, z) in fixes {
+            let offset = fusion.sign_offset_index(sign, ts);
+            let m = LandmarkOffset { inner, layout: LAYOUT, offset };
+            if fusion.update(&m, &z, fusion.gate3).is_some() {
+                fusion.stats.radar_fixes += 1;
+            }
+        }
+    }
+}
