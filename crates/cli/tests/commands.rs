@@ -39,8 +39,8 @@ fn simulate_locate_eval_round_trip() {
 fn an_unknown_config_key_names_the_key_and_the_file() {
     let dir = tmp("cfg");
     let p = dir.join("bad.toml");
-    let text =
-        infraloc::passive::PASSIVE_CONFIG_TOML.replace("edge_sigma_px = 1.0", "edge_sigma_pixels = 1.0");
+    let text = infraloc::passive::PASSIVE_CONFIG_TOML
+        .replace("edge_sigma_px = 1.0", "edge_sigma_pixels = 1.0");
     std::fs::write(&p, text).unwrap();
     let msg = format!("{:#}", load_config(Some(&p)).unwrap_err());
     assert!(msg.contains("sigma_pixels") && msg.contains("bad.toml"), "{msg}");

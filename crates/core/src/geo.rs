@@ -24,8 +24,7 @@ pub const WGS84_E2: f64 = WGS84_F * (2.0 - WGS84_F);
 /// assert!((p.lat_deg() - 30.6185).abs() < 1e-12);
 /// assert!(Geodetic::from_degrees(91.0, 0.0, 0.0).is_err());
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Geodetic {
     /// Geodetic latitude, radians, in [-pi/2, pi/2].
     pub lat_rad: f64,

@@ -12,8 +12,9 @@ use crate::geo::Geodetic;
 use crate::time::Timestamp;
 
 /// The name of a sensor, as configured (e.g. `"sign_camera"`, `"radar_front"`, `"can"`).
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize,
+)]
 #[serde(transparent)]
 pub struct SensorId(pub String);
 
@@ -194,8 +195,7 @@ pub struct BoxDetection {
 
 /// Ground truth of the vehicle at one instant (written by the simulator or an RTK reference,
 /// read only by evaluation — never by an estimator).
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TruthState {
     /// Time, ns.
     pub stamp: Timestamp,
@@ -213,8 +213,7 @@ pub struct TruthState {
 
 /// A coded sign as the estimators use it: a known landmark in the local ENU frame (converted
 /// from the WGS84 sign database at the I/O edge).
-#[derive(Debug, Clone, PartialEq)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SignLandmark {
     /// Code id (lower-case hex).
     pub id: String,

@@ -382,8 +382,7 @@ pub fn nees_mean_band(n: usize, k: usize, prob: f64) -> Result<(f64, f64), Error
 /// assert!(!gate.accepts(f64::INFINITY));
 /// # Ok::<(), infraloc_core::Error>(())
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Gate {
     dof: usize,
     probability: f64,

@@ -48,8 +48,7 @@ const NONE: usize = usize::MAX;
 /// Result of a one-to-one assignment.
 ///
 /// `row_to_col[i] = Some(j)` iff `col_to_row[j] = Some(i)`.
-#[derive(Debug, Clone, PartialEq, Default)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Assignment {
     /// For each row (track), the assigned column (measurement), if any.
     pub row_to_col: Vec<Option<usize>>,

@@ -44,8 +44,7 @@ use super::{CostMatrix, Gate};
 use crate::error::Error;
 
 /// Physical parameters of the JPDA model.
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct JpdaParams {
     /// Detection probability `P_D` in `(0, 1]`.
     pub detection_probability: f64,
@@ -118,8 +117,7 @@ impl JpdaParams {
 }
 
 /// Algorithmic options of [`Jpda`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct JpdaOptions {
     /// A cluster with `p` items on its larger side and `q` on its smaller
     /// side is solved exactly if `p · 2^q ≤ max_exact_states` (and `q ≤ 30`);
@@ -141,8 +139,7 @@ impl Default for JpdaOptions {
 }
 
 /// How a cluster's marginals were computed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum JpdaMethod {
     /// Exact marginalisation over all feasible joint events.
     Exact,
@@ -156,8 +153,7 @@ pub enum JpdaMethod {
 }
 
 /// One independent cluster of tracks and measurements.
-#[derive(Debug, Clone, PartialEq)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct JpdaCluster {
     /// Global track (row) indices, increasing.
     pub tracks: Vec<usize>,
@@ -169,8 +165,7 @@ pub struct JpdaCluster {
 }
 
 /// Marginal association probabilities of a JPDA solve.
-#[derive(Debug, Clone, PartialEq)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct JpdaResult {
     tracks: usize,
     measurements: usize,

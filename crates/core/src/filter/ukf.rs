@@ -28,8 +28,7 @@ use crate::{
 /// let out = ukf.update(&gps, &pred, &Vector::<2>::new(1.0, 0.0)).unwrap();
 /// assert!(out.innovation.nis < 1.0);
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Ukf {
     /// Spread of the sigma points, (0, 1]. Default 1 (well conditioned weights).
     pub alpha: f64,

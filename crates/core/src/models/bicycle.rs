@@ -35,8 +35,7 @@ pub const DELTA: usize = 1;
 /// let x = m.transition(&Vector::<4>::new(0.0, 0.0, 10.0, 0.0), &Vector::<2>::new(1.0, 0.0), 0.1);
 /// assert!((x[0] - 1.0).abs() < 1e-12 && (x[2] - 10.1).abs() < 1e-12);
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct KinematicBicycle {
     /// Distance from the centre of mass to the front axle, m.
     pub lf: f64,

@@ -30,8 +30,7 @@ pub const AY: usize = 5;
 /// let x1 = ca.transition(&x0, &Vector::<0>::zeros(), 1.0);
 /// assert_eq!((x1[0], x1[1]), (2.0, 3.0)); // x = v t + a t^2 / 2
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ConstantAcceleration {
     /// Jerk variance along east, (m/s^3)^2.
     pub jerk_var_x: f64,

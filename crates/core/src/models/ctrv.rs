@@ -34,8 +34,7 @@ const SMALL_TURN: f64 = 1e-3;
 /// let r = 10.0 / std::f64::consts::FRAC_PI_2;
 /// assert!((y[0] - r).abs() < 1e-9 && (y[1] - r).abs() < 1e-9);
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Ctrv {
     /// Longitudinal acceleration variance, (m/s^2)^2.
     pub accel_var: f64,

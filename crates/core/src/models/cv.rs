@@ -29,8 +29,7 @@ pub const DIM: usize = 4;
 /// let x = cv.transition(&Vector::<4>::new(0.0, 2.0, 0.0, -1.0), &Vector::<0>::zeros(), 0.5);
 /// assert_eq!((x[0], x[2]), (1.0, -0.5));
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[derive(serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ConstantVelocity {
     /// Acceleration variance along east, (m/s^2)^2.
     pub accel_var_x: f64,

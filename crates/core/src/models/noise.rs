@@ -60,12 +60,12 @@ mod tests {
     fn box_laws_match_a_monte_carlo_of_noisy_edges() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let (fx, cx, sigma) = (1000.0, 640.0, 1.5);
-        let (u_min, u_max) = (700.0, 740.0); // a 40 px box right of centre
+        let (u_min, u_max): (f64, f64) = (700.0, 740.0); // a 40 px box right of centre
         let k = 40.0 * 30.0; // range 30 m at 40 px
         let noise = Normal::new(0.0, sigma).unwrap();
         let n = 200_000;
         let (mut sr, mut sb) = (0.0, 0.0);
-        let theta0 = (cx - 0.5 * (u_min + u_max) as f64).atan2(fx);
+        let theta0 = (cx - 0.5 * (u_min + u_max)).atan2(fx);
         for _ in 0..n {
             let (a, b) = (u_min + noise.sample(&mut rng), u_max + noise.sample(&mut rng));
             let r: f64 = k / (b - a) - 30.0;

@@ -11,8 +11,8 @@ use crate::linalg::Vector;
 use crate::models::SensorModel;
 use crate::passive::config::{FilterKind, LocalizerConfig};
 use crate::passive::frontend::mount_pose;
-use crate::passive::localizer::LocalizerStats;
 use crate::passive::map::SignMap;
+use crate::passive::output::LocalizerStats;
 use crate::passive::slots::SignSlots;
 use crate::passive::state::{FIRST_SIGN_OFFSET, PSI, STATE_DIM, ScaledBicycle};
 use crate::time::Timestamp;
@@ -114,7 +114,9 @@ impl Fusion {
             slots: SignSlots::new(),
             stats: LocalizerStats::default(),
             camera_seen: vec![None; map.len()],
-            body_from_camera: cfg.sign_camera.map_or_else(Pose2::identity, |c| mount_pose(&c.mount)),
+            body_from_camera: cfg
+                .sign_camera
+                .map_or_else(Pose2::identity, |c| mount_pose(&c.mount)),
             body_from_radar: cfg.radar.map_or_else(Pose2::identity, |r| mount_pose(&r.mount)),
             gate2: q(2),
             gate3: q(3),

@@ -10,7 +10,7 @@
 //! ([`crate::passive::radar`]), the two methods ([`crate::passive::method`],
 //! [`crate::passive::thesis`]).
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::HashMap;
 
 use crate::angle::wrap_angle;
 use crate::error::Error;
@@ -18,8 +18,8 @@ use crate::frames::{Enu, Point2};
 use crate::gaussian::Gaussian;
 use crate::geo::{Geodetic, LocalTangentPlane};
 use crate::linalg::{Matrix, Vector};
-use crate::models::bicycle::{self, KinematicBicycle};
-use crate::passive::config::{LocalizerConfig, RadarInput, YawSource};
+use crate::models::bicycle::KinematicBicycle;
+use crate::passive::config::{LocalizerConfig, RadarInput};
 use crate::passive::events::{EventQueue, LocalizerEvent};
 use crate::passive::frontend::{
     BoxReject, RadarCluster, check_box, cluster_points, radar_point_is_valid,
@@ -28,14 +28,16 @@ use crate::passive::fusion::{Fusion, survey_variance};
 use crate::passive::map::SignMap;
 use crate::passive::method::{CameraOutcome, MethodStrategy};
 use crate::passive::state::{
-    ACCEL_BIAS_WALK, PSI, V, X, Y, body_position_from_sighting,
-    enu_from_sensor, pose_block, position_sd,
+    ACCEL_BIAS_WALK, PSI, V, X, Y, body_position_from_sighting, enu_from_sensor, pose_block,
+    position_sd,
 };
+use crate::passive::vehicle::VehicleInputs;
 use crate::reorder::ReorderBuffer;
 use crate::stream::{FrameData, RadarPoint, SensorFrame, SensorId, SignDetection};
 use crate::time::{Duration, Timestamp};
 
 pub use crate::passive::method::Method;
+pub use crate::passive::output::{LocalizerStats, PoseEstimate};
 pub use crate::passive::state::{
     ACCEL_BIAS, FIRST_SIGN_OFFSET, SCALE, SIGN_SLOTS, STATE_DIM, ScaledBicycle, WheelSpeedSensor,
 };
@@ -49,72 +51,12 @@ pub const INERT_BIAS_PRIOR_VAR: f64 = 1e-6;
 /// The wheel-speed scale's prior sigma (`can.speed_scale_sigma`) is raised to at least this,
 /// so the scale state never starts singular.
 pub const MIN_SCALE_PRIOR_SIGMA: f64 = 1e-4;
-/// The vehicle counts as standing (the gyro bias is learnt, the yaw rate taken as 0) while the
-/// wheel speed reads below this, m/s ...
-pub const STANDING_WHEEL_SPEED_MPS: f64 = 0.05;
-/// ... and the estimated speed is below this, m/s.
-pub const STANDING_SPEED_MPS: f64 = 0.1;
 /// A re-initialised position's sigma grows with the sighting range by this fraction (the
 /// thesis' camera ranges are good to a few percent), 1 ...
 pub const REINIT_RANGE_SIGMA_FRACTION: f64 = 0.05;
 /// ... plus this variance floor, m^2 (1 m of sigma for a close sign), on top of the yaw
 /// uncertainty swept over the range.
 pub const REINIT_POSITION_VAR_FLOOR_M2: f64 = 1.0;
-
-/// One output estimate: the bicycle state `[x, y, v, psi]` (ENU m, m/s, rad CCW from East) and
-/// its covariance at `stamp`, plus the estimated wheel-speed scale factor.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PoseEstimate {
-    /// Time, ns.
-    pub stamp: Timestamp,
-    /// State estimate `[x, y, v, psi]` (the pose block of the filter state).
-    pub state: Gaussian<4>,
-    /// Estimated wheel-speed scale (measured / true speed).
-    pub wheel_speed_scale: f64,
-}
-
-/// Counters of everything the localizer saw, used, rejected or recovered from.
-#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
-pub struct LocalizerStats {
-    /// Frames pushed.
-    pub frames_in: u64,
-    /// Frames processed in timestamp order.
-    pub frames_processed: u64,
-    /// Frames older than the reorder window allows (dropped, counted).
-    pub late_frames: u64,
-    /// Frames with NaN / infinite fields (dropped).
-    pub invalid_frames: u64,
-    /// Radar points with NaN / infinite fields or non-positive range (dropped).
-    pub invalid_radar_points: u64,
-    /// Sign detections whose id is not in the map, by id.
-    pub unknown_sign_ids: BTreeMap<String, u64>,
-    /// Sign-camera boxes with NaN edges or zero width / height.
-    pub invalid_boxes: u64,
-    /// Sign-camera boxes at the image border (cut, unreliable).
-    pub border_boxes: u64,
-    /// Camera measurements fused.
-    pub camera_fixes: u64,
-    /// Camera measurements rejected by the gate.
-    pub camera_gated: u64,
-    /// Radar clusters seen.
-    pub radar_clusters: u64,
-    /// Radar clusters rejected as moving (velocity filter).
-    pub radar_moving: u64,
-    /// Radar frames of the kind the configuration does not consume (`radar.input`).
-    pub radar_frames_ignored: u64,
-    /// Radar measurements fused.
-    pub radar_fixes: u64,
-    /// Stationary radar clusters not associated with any sign.
-    pub radar_unassociated: u64,
-    /// Re-initialisations from sign observations.
-    pub reinitialisations: u64,
-    /// Measurements skipped because the filter reported a numerical error.
-    pub filter_errors: u64,
-    /// GNSS frames ignored (the localizer runs GPS-denied).
-    pub gnss_ignored: u64,
-    /// Silences longer than the configured warning: (sensor, from s, to s).
-    pub silences: Vec<(String, f64, f64)>,
-}
 
 /// The passive localizer. Push frames in arrival order; estimates come out at the configured
 /// rate, in time order.
@@ -145,17 +87,13 @@ pub struct Localizer {
     ltp: LocalTangentPlane,
     model: ScaledBicycle,
     t: Option<Timestamp>,
-    /// Held input `[a, delta]`.
-    u: Vector<2>,
+    vehicle: VehicleInputs,
     reorder: ReorderBuffer<SensorFrame>,
     next_output: Option<Timestamp>,
     output_period: Duration,
     last_seen: HashMap<SensorId, Timestamp>,
     /// Consecutive gated-out camera fixes.
     rejections: u32,
-    /// Gyro yaw-rate bias learnt while standing: (mean rad/s, samples).
-    gyro_bias: (f64, u64),
-    last_wheel_speed: f64,
     events: EventQueue,
 }
 
@@ -210,12 +148,10 @@ impl Localizer {
             method: method.strategy(),
             ltp: *ltp,
             t: None,
-            u: Vector::<2>::zeros(),
+            vehicle: VehicleInputs::default(),
             next_output: None,
             last_seen: HashMap::new(),
             rejections: 0,
-            gyro_bias: (0.0, 0),
-            last_wheel_speed: f64::NAN,
             events: EventQueue::default(),
         })
     }
@@ -329,16 +265,13 @@ impl Localizer {
         self.predict_to(ts);
         let radar_input = self.fusion.cfg.radar.map(|r| r.input);
         match &f.data {
-            FrameData::WheelSpeed(w) => self.on_wheel_speed(w.speed_mps),
+            FrameData::WheelSpeed(w) => self.vehicle.wheel_speed(&mut self.fusion, w.speed_mps),
             FrameData::Steering(s) => {
-                if !s.steering_wheel_angle_rad.is_finite() {
-                    self.fusion.stats.invalid_frames += 1;
-                } else if self.fusion.cfg.filter.yaw_source == YawSource::Steering {
-                    self.u[bicycle::DELTA] =
-                        s.steering_wheel_angle_rad / self.fusion.cfg.vehicle.steering_ratio;
-                }
+                self.vehicle.steering(&mut self.fusion, s.steering_wheel_angle_rad)
             }
-            FrameData::Imu(imu) => self.on_imu(imu.accel_mps2, imu.gyro_radps),
+            FrameData::Imu(imu) => {
+                self.vehicle.imu(&mut self.fusion, &self.model, imu.accel_mps2, imu.gyro_radps)
+            }
             FrameData::SignDetections(dets) => self.on_sign_detections(ts, dets),
             FrameData::RadarPoints(points) => {
                 if radar_input == Some(RadarInput::Points) {
@@ -347,9 +280,7 @@ impl Localizer {
                     self.fusion.stats.radar_frames_ignored += 1;
                 }
             }
-            FrameData::RadarObjects(_)
-                if radar_input.is_some_and(|i| i != RadarInput::Objects) =>
-            {
+            FrameData::RadarObjects(_) if radar_input.is_some_and(|i| i != RadarInput::Objects) => {
                 self.fusion.stats.radar_frames_ignored += 1;
             }
             FrameData::RadarObjects(objs) => {
@@ -385,7 +316,7 @@ impl Localizer {
         model.bike.sigma_a *= scale;
         model.bike.sigma_delta *= scale;
         for _ in 0..steps {
-            match self.fusion.filter.predict(&model, &self.fusion.est, &self.u, dt) {
+            match self.fusion.filter.predict(&model, &self.fusion.est, self.vehicle.held(), dt) {
                 Ok(g) => self.fusion.est = g,
                 Err(_) => {
                     self.fusion.stats.filter_errors += 1;
@@ -394,46 +325,6 @@ impl Localizer {
             }
         }
         self.t = Some(t);
-    }
-
-    fn on_wheel_speed(&mut self, v: f64) {
-        if !v.is_finite() {
-            self.fusion.stats.invalid_frames += 1;
-            return;
-        }
-        self.last_wheel_speed = v;
-        // The scale error is a state (`SCALE`), not noise: added to R as well it would be
-        // counted twice and, at speed, drown the speed information in the reading.
-        let var = self.fusion.cfg.can.speed_sigma_mps.powi(2);
-        // The wheel speed is the primary speed sensor: always fused (not gated), so the filter
-        // follows hard acceleration and braking that the held input does not predict.
-        let _ = self.fusion.update(&WheelSpeedSensor { var }, &Vector::<1>::new(v), f64::INFINITY);
-    }
-
-    fn on_imu(&mut self, accel: [f64; 3], gyro: [f64; 3]) {
-        if !accel.iter().chain(gyro.iter()).all(|v| v.is_finite()) {
-            self.fusion.stats.invalid_frames += 1;
-            return;
-        }
-        let standing = self.last_wheel_speed.abs() < STANDING_WHEEL_SPEED_MPS
-            && self.fusion.est.mean[V].abs() < STANDING_SPEED_MPS;
-        // Body axes: x forward (acceleration input), z up (yaw rate).
-        let (forward, up) = (0, 2);
-        if standing {
-            let (mean, n) = self.gyro_bias;
-            let n1 = n + 1;
-            self.gyro_bias = (mean + (gyro[up] - mean) / n1 as f64, n1);
-        }
-        if let Some(imu) = &self.fusion.cfg.imu {
-            if imu.use_accel {
-                self.u[bicycle::A] = accel[forward];
-            }
-            if self.fusion.cfg.filter.yaw_source == YawSource::Gyro {
-                let rate = if standing { 0.0 } else { gyro[up] - self.gyro_bias.0 };
-                self.u[bicycle::DELTA] =
-                    self.model.bike.steering_for_yaw_rate(self.fusion.est.mean[V], rate);
-            }
-        }
     }
 
     fn on_sign_detections(&mut self, ts: Timestamp, dets: &[SignDetection]) {
@@ -465,8 +356,7 @@ impl Localizer {
             let landmark = self.fusion.map.signs()[idx].position.xy();
             let enu_from_camera =
                 enu_from_sensor(&self.fusion.est.mean, &self.fusion.body_from_camera);
-            let outcome =
-                self.method.camera(&mut self.fusion, ts, idx, d, &cam, &enu_from_camera);
+            let outcome = self.method.camera(&mut self.fusion, ts, idx, d, &cam, &enu_from_camera);
             let CameraOutcome::Fix { range_m, bearing_rad, fused } = outcome else {
                 self.fusion.stats.camera_gated += 1;
                 continue;

@@ -8,9 +8,7 @@ use crate::models::{LandmarkOffset, RangeBearing};
 use crate::passive::config::{RadarConfig, SignCameraConfig};
 use crate::passive::frontend::{RadarCluster, camera_fix};
 use crate::passive::fusion::Fusion;
-use crate::passive::radar::{
-    RadarAssociator, RadarHypothesiser, measurement, stationary_clusters,
-};
+use crate::passive::radar::{RadarAssociator, RadarHypothesiser, measurement, stationary_clusters};
 use crate::passive::state::{LAYOUT, PSI, V};
 use crate::stream::SignDetection;
 use crate::time::Timestamp;

@@ -26,10 +26,12 @@ pub mod fusion;
 pub mod localizer;
 pub mod map;
 pub mod method;
+pub mod output;
 pub mod radar;
 pub mod slots;
 pub mod state;
 pub mod thesis;
+pub mod vehicle;
 
 pub use config::LocalizerConfig;
 pub use events::LocalizerEvent;

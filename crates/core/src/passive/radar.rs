@@ -34,6 +34,11 @@ pub const UNCONFIRMED_PENALTY: f64 = 2.0;
 /// with `d^2` floored here, m^2 (a sign closer than 1 m is not a bearing problem).
 pub const MIN_SURVEY_BEARING_RANGE2_M2: f64 = 1.0;
 
+/// Measurement index: range, m.
+const Z_RANGE: usize = 0;
+/// Measurement index: azimuth, rad.
+const Z_AZIMUTH: usize = 1;
+
 /// A measurement vector `[range, azimuth, range rate]` of a cluster.
 pub fn measurement(c: &RadarCluster) -> Vector<3> {
     Vector::<3>::new(c.range_m, c.azimuth_rad, c.range_rate_mps)
@@ -147,7 +152,11 @@ impl RadarHypothesiser<'_> {
     fn innovation(&self, i: usize, z: &Vector<3>) -> Result<Innovation<3>, Error> {
         match self.slots.slot_of(i) {
             Some(k) => {
-                let m = LandmarkOffset { inner: self.model(i), layout: LAYOUT, offset: offset_index(k) };
+                let m = LandmarkOffset {
+                    inner: self.model(i),
+                    layout: LAYOUT,
+                    offset: offset_index(k),
+                };
                 ekf::innovation(&m, self.est, z)
             }
             None => {
@@ -156,8 +165,8 @@ impl RadarHypothesiser<'_> {
                 let p: Point2<Enu> = self.map.signs()[i].position.xy();
                 let d2 = ((p.x() - sensor.x).powi(2) + (p.y() - sensor.y).powi(2))
                     .max(MIN_SURVEY_BEARING_RANGE2_M2);
-                m.cov[(0, 0)] += self.survey_var;
-                m.cov[(1, 1)] += self.survey_var / d2;
+                m.cov[(Z_RANGE, Z_RANGE)] += self.survey_var;
+                m.cov[(Z_AZIMUTH, Z_AZIMUTH)] += self.survey_var / d2;
                 ekf::innovation(&m, self.est, z)
             }
         }

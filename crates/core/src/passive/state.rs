@@ -206,11 +206,7 @@ pub fn enu_from_sensor<S: Frame>(
 ) -> Pose2<Enu, S> {
     let (s, c) = x[PSI].sin_cos();
     let (lx, ly) = (body_from_sensor.translation.x, body_from_sensor.translation.y);
-    Pose2::new(
-        x[X] + c * lx - s * ly,
-        x[Y] + s * lx + c * ly,
-        x[PSI] + body_from_sensor.yaw,
-    )
+    Pose2::new(x[X] + c * lx - s * ly, x[Y] + s * lx + c * ly, x[PSI] + body_from_sensor.yaw)
 }
 
 /// The centre-of-mass position implied by seeing `landmark` at `range_m` along the ENU

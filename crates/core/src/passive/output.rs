@@ -1,0 +1,62 @@
+//! What the localizer hands out: the estimates ([`PoseEstimate`]) and the counters of
+//! everything it saw ([`LocalizerStats`]).
+
+use std::collections::BTreeMap;
+
+use crate::gaussian::Gaussian;
+use crate::time::Timestamp;
+
+/// One output estimate: the bicycle state `[x, y, v, psi]` (ENU m, m/s, rad CCW from East) and
+/// its covariance at `stamp`, plus the estimated wheel-speed scale factor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseEstimate {
+    /// Time, ns.
+    pub stamp: Timestamp,
+    /// State estimate `[x, y, v, psi]` (the pose block of the filter state).
+    pub state: Gaussian<4>,
+    /// Estimated wheel-speed scale (measured / true speed).
+    pub wheel_speed_scale: f64,
+}
+
+/// Counters of everything the localizer saw, used, rejected or recovered from.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct LocalizerStats {
+    /// Frames pushed.
+    pub frames_in: u64,
+    /// Frames processed in timestamp order.
+    pub frames_processed: u64,
+    /// Frames older than the reorder window allows (dropped, counted).
+    pub late_frames: u64,
+    /// Frames with NaN / infinite fields (dropped).
+    pub invalid_frames: u64,
+    /// Radar points with NaN / infinite fields or non-positive range (dropped).
+    pub invalid_radar_points: u64,
+    /// Sign detections whose id is not in the map, by id.
+    pub unknown_sign_ids: BTreeMap<String, u64>,
+    /// Sign-camera boxes with NaN edges or zero width / height.
+    pub invalid_boxes: u64,
+    /// Sign-camera boxes at the image border (cut, unreliable).
+    pub border_boxes: u64,
+    /// Camera measurements fused.
+    pub camera_fixes: u64,
+    /// Camera measurements rejected by the gate.
+    pub camera_gated: u64,
+    /// Radar clusters seen.
+    pub radar_clusters: u64,
+    /// Radar clusters rejected as moving (velocity filter).
+    pub radar_moving: u64,
+    /// Radar frames of the kind the configuration does not consume (`radar.input`).
+    pub radar_frames_ignored: u64,
+    /// Radar measurements fused.
+    pub radar_fixes: u64,
+    /// Stationary radar clusters not associated with any sign.
+    pub radar_unassociated: u64,
+    /// Re-initialisations from sign observations.
+    pub reinitialisations: u64,
+    /// Measurements skipped because the filter reported a numerical error.
+    pub filter_errors: u64,
+    /// GNSS frames ignored (the localizer runs GPS-denied).
+    pub gnss_ignored: u64,
+    /// Silences longer than the configured warning: (sensor, from s, to s).
+    pub silences: Vec<(String, f64, f64)>,
+}
