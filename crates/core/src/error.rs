@@ -148,7 +148,7 @@ pub enum Error {
     /// A configuration value that fails validation: which key and why.
     #[error("config key `{key}`: {message}")]
     Config {
-        /// Dotted key path, e.g. `radar.sigma_range_m`.
+        /// Dotted key path, e.g. `radar.range_sigma_m`.
         key: String,
         /// What is wrong.
         message: String,

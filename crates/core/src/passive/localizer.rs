@@ -26,7 +26,7 @@ use crate::passive::frontend::{
 };
 use crate::passive::fusion::{Fusion, survey_variance};
 use crate::passive::map::SignMap;
-use crate::passive::method::{CameraOutcome, MethodStrategy};
+use crate::passive::method::{CameraOutcome, MethodStrategy, RadarFrame, Sighting};
 use crate::passive::state::{
     ACCEL_BIAS_WALK, PSI, V, X, Y, body_position_from_sighting, enu_from_sensor, pose_block,
     position_sd,
@@ -356,7 +356,8 @@ impl Localizer {
             let landmark = self.fusion.map.signs()[idx].position.xy();
             let enu_from_camera =
                 enu_from_sensor(&self.fusion.est.mean, &self.fusion.body_from_camera);
-            let outcome = self.method.camera(&mut self.fusion, ts, idx, d, &cam, &enu_from_camera);
+            let sighting = Sighting { ts, idx, detection: d, cam: &cam, enu_from_camera };
+            let outcome = self.method.camera(&mut self.fusion, &sighting);
             let CameraOutcome::Fix { range_m, bearing_rad, fused } = outcome else {
                 self.fusion.stats.camera_gated += 1;
                 continue;
@@ -436,7 +437,7 @@ impl Localizer {
     fn on_radar_clusters(&mut self, ts: Timestamp, clusters: &[RadarCluster]) {
         let Some(radar) = self.fusion.cfg.radar else { return };
         self.fusion.stats.radar_clusters += clusters.len() as u64;
-        self.method.radar(&mut self.fusion, ts, clusters, &radar);
+        self.method.radar(&mut self.fusion, &RadarFrame { ts, clusters, radar: &radar });
     }
 }
 

@@ -60,27 +60,37 @@ pub(crate) enum CameraOutcome {
     },
 }
 
+/// A sign-camera detection of a known sign, as the method receives it.
+pub(crate) struct Sighting<'a> {
+    /// Frame time.
+    pub ts: Timestamp,
+    /// Map index of the sign.
+    pub idx: usize,
+    /// The detection.
+    pub detection: &'a SignDetection,
+    /// The camera's configuration.
+    pub cam: &'a SignCameraConfig,
+    /// The predicted camera pose.
+    pub enu_from_camera: Pose2<Enu, SignCamera>,
+}
+
+/// One radar frame's clusters, as the method receives them.
+pub(crate) struct RadarFrame<'a> {
+    /// Frame time.
+    pub ts: Timestamp,
+    /// The clusters (or objects) of the frame.
+    pub clusters: &'a [RadarCluster],
+    /// The radar's configuration.
+    pub radar: &'a RadarConfig,
+}
+
 /// One localization method: what a sign-camera detection and a radar frame become.
 pub(crate) trait MethodStrategy: Send + Sync {
-    /// Fuses the detection `d` of the map sign `idx` at `ts`, seen from `enu_from_camera`.
-    fn camera(
-        &mut self,
-        fusion: &mut Fusion,
-        ts: Timestamp,
-        idx: usize,
-        d: &SignDetection,
-        cam: &SignCameraConfig,
-        enu_from_camera: &Pose2<Enu, SignCamera>,
-    ) -> CameraOutcome;
+    /// Fuses a camera sighting of a known sign.
+    fn camera(&mut self, fusion: &mut Fusion, s: &Sighting) -> CameraOutcome;
 
-    /// Fuses one radar frame's clusters at `ts`.
-    fn radar(
-        &mut self,
-        fusion: &mut Fusion,
-        ts: Timestamp,
-        clusters: &[RadarCluster],
-        radar: &RadarConfig,
-    );
+    /// Fuses one radar frame.
+    fn radar(&mut self, fusion: &mut Fusion, f: &RadarFrame);
 }
 
 /// infraloc's method: camera boxes as bearing + width-range measurements of the known sign,
@@ -90,15 +100,8 @@ pub(crate) trait MethodStrategy: Send + Sync {
 pub struct InfralocMethod;
 
 impl MethodStrategy for InfralocMethod {
-    fn camera(
-        &mut self,
-        fusion: &mut Fusion,
-        ts: Timestamp,
-        idx: usize,
-        d: &SignDetection,
-        cam: &SignCameraConfig,
-        enu_from_camera: &Pose2<Enu, SignCamera>,
-    ) -> CameraOutcome {
+    fn camera(&mut self, fusion: &mut Fusion, s: &Sighting) -> CameraOutcome {
+        let (ts, idx, d, cam) = (s.ts, s.idx, s.detection, s.cam);
         // The front-end sees the sign where the filter currently believes it is (`landmark`
         // keeps the surveyed position: the offset state adds to it).
         let mut sign = fusion.map.signs()[idx].clone();
@@ -106,7 +109,7 @@ impl MethodStrategy for InfralocMethod {
         let offset = fusion.sign_offset_index(idx, ts);
         sign.position.coords.x += fusion.est.mean[offset];
         sign.position.coords.y += fusion.est.mean[offset + 1];
-        let Some(fix) = camera_fix(&d.bbox, &sign, cam, enu_from_camera, fusion.est.mean[PSI])
+        let Some(fix) = camera_fix(&d.bbox, &sign, cam, &s.enu_from_camera, fusion.est.mean[PSI])
         else {
             return CameraOutcome::NoFix;
         };
@@ -118,13 +121,8 @@ impl MethodStrategy for InfralocMethod {
         CameraOutcome::Fix { range_m: fix.range_m, bearing_rad: fix.bearing_rad, fused }
     }
 
-    fn radar(
-        &mut self,
-        fusion: &mut Fusion,
-        ts: Timestamp,
-        clusters: &[RadarCluster],
-        radar: &RadarConfig,
-    ) {
+    fn radar(&mut self, fusion: &mut Fusion, f: &RadarFrame) {
+        let (ts, clusters, radar) = (f.ts, f.clusters, f.radar);
         let v = fusion.est.mean[V];
         let var_v = fusion.est.cov[(V, V)];
         let (stationary, moving) =

@@ -4,15 +4,12 @@
 //! to recent camera detections by nearest neighbour, each a position fix of its own; constant R.
 
 use crate::angle::wrap_angle;
-use crate::frames::{Enu, Pose2, SignCamera};
 use crate::linalg::Matrix;
 use crate::models::PositionSensor;
-use crate::passive::config::{RadarConfig, SignCameraConfig};
 use crate::passive::frontend::{RadarCluster, thesis_camera_range_bearing};
 use crate::passive::fusion::Fusion;
-use crate::passive::method::{CameraOutcome, MethodStrategy};
+use crate::passive::method::{CameraOutcome, MethodStrategy, RadarFrame, Sighting};
 use crate::passive::state::{V, X, Y, body_position_from_sighting, enu_from_sensor};
-use crate::stream::SignDetection;
 use crate::time::Timestamp;
 
 /// The thesis' fixed association spread in range, m: a radar object is matched to a camera
@@ -45,15 +42,8 @@ impl ThesisMethod {
 }
 
 impl MethodStrategy for ThesisMethod {
-    fn camera(
-        &mut self,
-        fusion: &mut Fusion,
-        ts: Timestamp,
-        idx: usize,
-        d: &SignDetection,
-        cam: &SignCameraConfig,
-        enu_from_camera: &Pose2<Enu, SignCamera>,
-    ) -> CameraOutcome {
+    fn camera(&mut self, fusion: &mut Fusion, s: &Sighting) -> CameraOutcome {
+        let (ts, idx, d, cam) = (s.ts, s.idx, s.detection, s.cam);
         let sign = &fusion.map.signs()[idx];
         let landmark = sign.position.xy();
         let (range_m, bearing_rad) = thesis_camera_range_bearing(&d.bbox, sign, cam);
@@ -66,21 +56,17 @@ impl MethodStrategy for ThesisMethod {
             &fusion.est.mean,
             &landmark,
             range_m,
-            bearing_rad + enu_from_camera.yaw,
+            bearing_rad + s.enu_from_camera.yaw,
             &fusion.body_from_camera,
         );
-        let s = PositionSensor::new(X, Y, Matrix::<2, 2>::identity() * cam.thesis_sigma_m.powi(2));
-        let fused = fusion.update(&s, &z.coords, fusion.gate2).is_some();
+        let sensor =
+            PositionSensor::new(X, Y, Matrix::<2, 2>::identity() * cam.thesis_sigma_m.powi(2));
+        let fused = fusion.update(&sensor, &z.coords, fusion.gate2).is_some();
         CameraOutcome::Fix { range_m, bearing_rad, fused }
     }
 
-    fn radar(
-        &mut self,
-        fusion: &mut Fusion,
-        ts: Timestamp,
-        clusters: &[RadarCluster],
-        radar: &RadarConfig,
-    ) {
+    fn radar(&mut self, fusion: &mut Fusion, f: &RadarFrame) {
+        let (ts, clusters, radar) = (f.ts, f.clusters, f.radar);
         let v = fusion.est.mean[V];
         // Velocity filter as printed: stationary objects have "exact velocities negative of the
         // vehicle", |rdot + v| < threshold (no cos(azimuth) term).
