@@ -9,14 +9,17 @@ use crate::passive::dbscan::dbscan;
 use crate::stream::{PixelBox, RadarPoint, SignLandmark};
 
 /// The planar `body_from_sensor` transform of a configured mount, for the 2-D estimator: the
-/// horizontal part of the 3-D mount [`MountConfig::body_from_sensor`] ([`crate::frames::Pose3::planar`]).
+/// horizontal part ([`crate::frames::Pose3::planar`]) of the 3-D mount
+/// [`MountConfig::body_from_sensor`].
 ///
 /// ```
 /// use infraloc_core::frames::Radar;
 /// use infraloc_core::passive::config::MountConfig;
 /// use infraloc_core::passive::frontend::mount_pose;
-/// let body_from_radar = mount_pose::<Radar>(&MountConfig { x_m: 1.25, y_m: -0.6, z_m: 0.85, yaw_deg: 0.0 });
-/// assert_eq!((body_from_radar.translation.x, body_from_radar.translation.y, body_from_radar.yaw), (1.25, -0.6, 0.0));
+/// let mount = MountConfig { x_m: 1.25, y_m: -0.6, z_m: 0.85, yaw_deg: 0.0 };
+/// let body_from_radar = mount_pose::<Radar>(&mount);
+/// let t = body_from_radar.translation;
+/// assert_eq!((t.x, t.y, body_from_radar.yaw), (1.25, -0.6, 0.0));
 /// ```
 pub fn mount_pose<S: Frame>(m: &MountConfig) -> Pose2<Body, S> {
     m.body_from_sensor::<S>().planar()

@@ -80,6 +80,8 @@ pub const REINIT_POSITION_VAR_FLOOR_M2: f64 = 1.0;
 /// }
 /// out.extend(loc.finish());
 /// assert!(out.len() >= 9); // 10 Hz over ~1 s
+/// // Nothing late, silent or re-initialised: no events for the edge to log.
+/// assert!(loc.take_events().is_empty());
 /// ```
 pub struct Localizer {
     fusion: Fusion,

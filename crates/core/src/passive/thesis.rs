@@ -1,7 +1,8 @@
-//! The thesis' method as printed (section 3.1), as a [`MethodStrategy`]: each camera detection
-//! becomes a vehicle-position pseudo-measurement from `d = f w / w_p` and the linear-FOV
-//! bearing; radar objects pass the velocity filter `|rdot + v| < threshold` and are associated
-//! to recent camera detections by nearest neighbour, each a position fix of its own; constant R.
+//! The thesis' method as printed (section 3.1), as a method strategy (`MethodStrategy`): each
+//! camera detection becomes a vehicle-position pseudo-measurement from `d = f w / w_p` and the
+//! linear-FOV bearing; radar objects pass the velocity filter `|rdot + v| < threshold` and are
+//! associated to recent camera detections by nearest neighbour, each a position fix of its own;
+//! constant R.
 
 use crate::angle::wrap_angle;
 use crate::linalg::Matrix;
