@@ -271,9 +271,7 @@ impl Localizer {
             FrameData::Steering(s) => {
                 self.vehicle.steering(&mut self.fusion, s.steering_wheel_angle_rad)
             }
-            FrameData::Imu(imu) => {
-                self.vehicle.imu(&mut self.fusion, &self.model, imu.accel_mps2, imu.gyro_radps)
-            }
+            FrameData::Imu(imu) => self.vehicle.imu(&mut self.fusion, &self.model, imu),
             FrameData::SignDetections(dets) => self.on_sign_detections(ts, dets),
             FrameData::RadarPoints(points) => {
                 if radar_input == Some(RadarInput::Points) {

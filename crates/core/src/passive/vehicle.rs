@@ -7,6 +7,7 @@ use crate::models::bicycle;
 use crate::passive::config::YawSource;
 use crate::passive::fusion::Fusion;
 use crate::passive::state::{ScaledBicycle, V, WheelSpeedSensor};
+use crate::stream::Imu;
 
 /// The vehicle counts as standing (the gyro bias is learnt, the yaw rate taken as 0) while the
 /// wheel speed reads below this, m/s ...
@@ -68,13 +69,8 @@ impl VehicleInputs {
 
     /// Takes an IMU reading (body axes, m/s^2 and rad/s): the acceleration input with
     /// `imu.use_accel`, the steering equivalent of the yaw rate with `yaw_source = "gyro"`.
-    pub fn imu(
-        &mut self,
-        fusion: &mut Fusion,
-        model: &ScaledBicycle,
-        accel: [f64; 3],
-        gyro: [f64; 3],
-    ) {
+    pub fn imu(&mut self, fusion: &mut Fusion, model: &ScaledBicycle, sample: &Imu) {
+        let (accel, gyro) = (sample.accel_mps2, sample.gyro_radps);
         if !accel.iter().chain(gyro.iter()).all(|v| v.is_finite()) {
             fusion.stats.invalid_frames += 1;
             return;
