@@ -59,8 +59,8 @@ mod tests {
     #[test]
     fn box_laws_match_a_monte_carlo_of_noisy_edges() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let (fx, cx, sigma): (f64, f64, f64) = (1000.0, 640.0, 1.5);
-        let (u_min, u_max) = (700.0, 740.0); // a 40 px box right of centre
+        let (fx, cx, sigma) = (1000.0, 640.0, 1.5);
+        let (u_min, u_max): (f64, f64) = (700.0, 740.0); // a 40 px box right of centre
         let k = 40.0 * 30.0; // range 30 m at 40 px
         let noise = Normal::new(0.0, sigma).unwrap();
         let n = 200_000;
