@@ -39,7 +39,7 @@ fn main() {
         // Per map sign: radar detections and the closest / farthest detection range.
         let mut per_sign = vec![(0usize, f64::INFINITY, 0.0f64); out.signs.len()];
         let radar = sc.config().sensors.radar.as_ref();
-        let sigma = radar.map_or(0.1, |r| r.doppler_sigma_mps);
+        let sigma = radar.map_or(0.1, |r| r.range_rate_sigma_mps);
         for f in &out.frames {
             match &f.data {
                 FrameData::SignDetections(d) => {

@@ -45,3 +45,17 @@ impl SimError {
         SimError::Invalid { key: key.into(), reason: reason.into() }
     }
 }
+
+impl From<infraloc_core::Error> for SimError {
+    /// A failed [`infraloc_core::config::Check`] (or renamed key) names its key; a TOML error is
+    /// a parse error.
+    fn from(e: infraloc_core::Error) -> Self {
+        match e {
+            infraloc_core::Error::Config { key, message } => {
+                SimError::Invalid { key, reason: message }
+            }
+            infraloc_core::Error::ConfigParse(m) => SimError::Parse(m),
+            other => SimError::Invalid { key: String::new(), reason: other.to_string() },
+        }
+    }
+}

@@ -48,6 +48,7 @@
 use serde::{Deserialize, Serialize};
 
 use infraloc_core::angle::wrap_angle;
+use infraloc_core::config::Check;
 use infraloc_core::geo::Geodetic;
 use infraloc_core::stream::{SensorFrame, SignLandmark, TruthState};
 use infraloc_core::time::{Duration, Timestamp};
@@ -100,6 +101,12 @@ pub struct ObserveConfig {
 }
 
 impl ObserveConfig {
+    /// Keys that were renamed, `(old, new)` (the radar's, under `radar.`).
+    pub const RENAMED: &'static [(&'static str, &'static str)] = &[
+        ("radar.doppler_sigma_mps", "radar.range_rate_sigma_mps"),
+        ("radar.doppler_sigma_per_mps", "radar.range_rate_sigma_per_mps"),
+    ];
+
     /// A configuration with this vehicle geometry, the default sign RCS model and no sensors
     /// (set [`Self::sign_camera`] / [`Self::radar`]).
     pub fn new(lf_m: f64, lr_m: f64, cg_height_m: f64) -> Self {
@@ -115,25 +122,20 @@ impl ObserveConfig {
 
     /// Parses and validates a configuration from TOML text.
     pub fn from_toml_str(text: &str) -> Result<Self, SimError> {
-        let cfg: ObserveConfig =
+        let table: toml::Table =
             toml::from_str(text).map_err(|e| SimError::Parse(e.to_string()))?;
+        infraloc_core::config::check_renamed(&table, Self::RENAMED)?;
+        let cfg = ObserveConfig::deserialize(table).map_err(|e| SimError::Parse(e.to_string()))?;
         cfg.validate()?;
         Ok(cfg)
     }
 
     /// Checks every key once (the same checks as a scenario file's); the error names the key.
     pub fn validate(&self) -> Result<(), SimError> {
-        for (k, v) in [("lf_m", self.lf_m), ("lr_m", self.lr_m)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(SimError::invalid(k, format!("{v} must be > 0")));
-            }
-        }
-        if !(self.cg_height_m.is_finite() && self.cg_height_m >= 0.0) {
-            return Err(SimError::invalid(
-                "cg_height_m",
-                format!("{} must be >= 0", self.cg_height_m),
-            ));
-        }
+        let top = Check::at("");
+        top.positive("lf_m", self.lf_m)?;
+        top.positive("lr_m", self.lr_m)?;
+        top.non_negative("cg_height_m", self.cg_height_m)?;
         self.rcs.check("rcs")?;
         if let Some(c) = &self.sign_camera {
             c.check("sign_camera")?;

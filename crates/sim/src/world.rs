@@ -6,7 +6,9 @@ use infraloc_core::frames::Point3;
 use infraloc_core::geo::Geodetic;
 use infraloc_core::stream::{Facing as MapFacing, SignLandmark};
 
-use crate::config::{Facing, ScenarioConfig, SignRcsConfig, TrafficDirection, generated_id};
+use crate::config::{
+    ScenarioConfig, SignOrientation, SignRcsConfig, TrafficDirection, generated_id,
+};
 use crate::rng::{self, SimRng};
 use crate::road::Road;
 use crate::trajectory::Trajectory;
@@ -78,13 +80,15 @@ impl World {
 
         let mut signs = Vec::new();
         let mut map = Vec::new();
-        let place = |s: f64, d: f64, facing: Facing, rng: &mut SimRng, err_deg: f64| {
+        let place = |s: f64, d: f64, facing: SignOrientation, rng: &mut SimRng, err_deg: f64| {
             let p = road.point(s, d);
             let perpendicular = wrap_angle(road.yaw(s) + std::f64::consts::PI);
             let (nominal, map_yaw) = match facing {
-                Facing::Perpendicular => (perpendicular, None),
-                Facing::YawDeg(y) => (wrap_angle(y.to_radians()), Some(wrap_angle(y.to_radians()))),
-                Facing::RotatedDeg(r) => {
+                SignOrientation::Perpendicular => (perpendicular, None),
+                SignOrientation::YawDeg(y) => {
+                    (wrap_angle(y.to_radians()), Some(wrap_angle(y.to_radians())))
+                }
+                SignOrientation::RotatedDeg(r) => {
                     let y = wrap_angle(perpendicular + r.to_radians());
                     (y, Some(y))
                 }

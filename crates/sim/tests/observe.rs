@@ -9,7 +9,7 @@ use infraloc_sim::{Scenario, embedded_scenarios, simulate};
 /// passive-10mph with exact signs (no survey or installation error) and no clutter, so that
 /// the map the simulator writes is the truth the replay needs.
 fn exact_scenario() -> Scenario {
-    let text = embedded_scenarios().iter().find(|(n, _)| *n == "passive-10mph").unwrap().1;
+    let text = include_str!("data/passive-10mph.toml");
     let text = text
         .replace("survey_sigma_m = 0.01", "survey_sigma_m = 0.0")
         .replace("facing_error_deg = 1.0", "facing_error_deg = 0.0");

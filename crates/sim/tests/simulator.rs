@@ -351,7 +351,7 @@ fn doppler_gate(sc: &Scenario) -> GateStats {
                 n += 1;
                 let pred =
                     -tr.speed_mps * (o.point.azimuth_rad + radar.mount.yaw_deg.to_radians()).cos();
-                if (o.point.range_rate_mps - pred).abs() < 3.0 * radar.doppler_sigma_mps {
+                if (o.point.range_rate_mps - pred).abs() < 3.0 * radar.range_rate_sigma_mps {
                     pass += 1;
                 }
             }
@@ -389,7 +389,7 @@ fn appendix_a_speed_effects_reject_most_sign_returns_at_30_40_mph() {
     let plain = doppler_gate(&Scenario::from_config(cfg.clone()).unwrap());
     assert!(plain.sign_returns > 2 * fast.sign_returns);
     assert!(frac(&plain) > 0.3 && frac(&plain) < frac(&slow), "{}", frac(&plain));
-    cfg.sensors.radar.as_mut().unwrap().doppler_sigma_per_mps = 0.0;
+    cfg.sensors.radar.as_mut().unwrap().range_rate_sigma_per_mps = 0.0;
     let ideal = doppler_gate(&Scenario::from_config(cfg).unwrap());
     assert!(frac(&ideal) > 0.9, "{}", frac(&ideal));
 }
@@ -494,7 +494,7 @@ fn can_noise_matches_the_configuration() {
 
 #[test]
 fn unknown_keys_and_bad_values_are_named() {
-    let good = infraloc_sim::embedded_scenarios()[0].1;
+    let good = include_str!("data/passive-10mph.toml");
     let bad = good.replace("range_sigma_m = 0.10", "range_sigma_m = 0.10\nrange_sigma = 0.1");
     let e = Scenario::from_toml_str(&bad).unwrap_err();
     assert!(matches!(e, SimError::Parse(_)));
@@ -556,6 +556,46 @@ fn the_four_thesis_runs_differ_only_in_speed() {
     }
 }
 
+/// The thesis runs are written as `passive-base` plus the speed: each parses to exactly the
+/// configuration of the old self-contained file (a copy of the 10 mph one is kept in
+/// tests/data; the old 20 / 30 / 40 mph files differed from it only in the speed, the name and
+/// the description, in the first comment line and these two keys).
+#[test]
+fn the_extended_thesis_runs_equal_the_old_self_contained_files() {
+    let old = include_str!("data/passive-10mph.toml");
+    for mph in [10, 20, 30, 40] {
+        let text = old
+            .replace("at 10 mph", &format!("at {mph} mph"))
+            .replace("\"passive-10mph\"", &format!("\"passive-{mph}mph\""))
+            .replace("constant 10 mph", &format!("constant {mph} mph"))
+            .replace("cruise_speed_mph = 10.0", &format!("cruise_speed_mph = {mph}.0"));
+        let old_cfg = Scenario::from_toml_str(&text).unwrap();
+        let new_cfg = Scenario::embedded(&format!("passive-{mph}mph")).unwrap();
+        assert_eq!(new_cfg, old_cfg, "{mph} mph");
+        assert_eq!(new_cfg.config().vehicle.track.cruise_speed_mph, Some(mph as f64));
+    }
+}
+
+#[test]
+fn renamed_keys_are_refused_naming_the_new_key() {
+    let good = include_str!("data/passive-10mph.toml");
+    for (old, new) in [
+        ("range_rate_sigma_mps = 0.10", "sensors.radar.range_rate_sigma_mps"),
+        ("range_rate_sigma_per_mps = 0.02", "sensors.radar.range_rate_sigma_per_mps"),
+    ] {
+        let bad = good.replace(old, &old.replace("range_rate", "doppler"));
+        assert_ne!(bad, good);
+        let e = Scenario::from_toml_str(&bad).unwrap_err();
+        assert!(matches!(e, SimError::Invalid { .. }), "{e}");
+        assert!(e.to_string().contains(new) && e.to_string().contains("renamed"), "{e}");
+    }
+    let e = infraloc_sim::observe::ObserveConfig::from_toml_str(
+        "lf_m = 1.2\nlr_m = 1.6\ncg_height_m = 0.5\n[radar]\ndoppler_sigma_mps = 0.1",
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("radar.range_rate_sigma_mps"), "{e}");
+}
+
 #[test]
 fn thesis_geometry_and_noise_floors() {
     for (name, _) in infraloc_sim::embedded_scenarios() {
@@ -563,7 +603,7 @@ fn thesis_geometry_and_noise_floors() {
         assert_eq!(c.road.lane_width_m, 3.66, "{name}");
         let r = c.sensors.radar.as_ref().unwrap();
         assert!(
-            r.range_sigma_m >= 0.10 && r.azimuth_sigma_deg >= 1.0 && r.doppler_sigma_mps >= 0.1
+            r.range_sigma_m >= 0.10 && r.azimuth_sigma_deg >= 1.0 && r.range_rate_sigma_mps >= 0.1
         );
         assert!(r.rate_hz <= 20.0 && r.max_range_m == 80.0);
         assert!(r.mount.x_m > 0.0 && r.mount.y_m < 0.0, "radar front right");

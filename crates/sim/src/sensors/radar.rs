@@ -139,7 +139,7 @@ impl RadarModel {
         (
             (c.range_sigma_m + c.range_sigma_per_mps * v) * low,
             c.azimuth_sigma_deg.to_radians() * low / az.cos().max(0.2),
-            (c.doppler_sigma_mps + c.doppler_sigma_per_mps * v) * low,
+            (c.range_rate_sigma_mps + c.range_rate_sigma_per_mps * v) * low,
         )
     }
 

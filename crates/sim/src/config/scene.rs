@@ -1,0 +1,217 @@
+//! `[clutter]` and `[[traffic]]`: the rest of the scene (stationary scatterers, other cars).
+
+use serde::{Deserialize, Serialize};
+
+use infraloc_core::config::Check;
+
+use super::MPH;
+use crate::error::SimError;
+
+/// Most scatterers one clutter row may hold.
+pub const MAX_CLUTTER_ROW: u32 = 100_000;
+
+/// `[clutter]`: stationary radar scatterers (isotropic RCS).
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+#[non_exhaustive]
+pub struct ClutterConfig {
+    /// Rows of evenly spaced scatterers: poles, guard-rail posts (`[[clutter.rows]]`).
+    pub rows: Vec<ClutterRow>,
+    /// Single scatterers (`[[clutter.points]]`).
+    pub points: Vec<ClutterPoint>,
+}
+
+/// What a scatterer is, shared by rows and single points.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ScattererSpec {
+    pub offset_m: f64,
+    pub height_m: f64,
+    pub rcs_dbsm: f64,
+    pub extent_m: f64,
+}
+
+impl ScattererSpec {
+    fn check(&self, v: &Check) -> Result<(), SimError> {
+        v.finite("offset_m", self.offset_m)?;
+        v.finite("height_m", self.height_m)?;
+        v.finite("rcs_dbsm", self.rcs_dbsm)?;
+        Ok(v.non_negative("extent_m", self.extent_m)?)
+    }
+}
+
+fn default_clutter_height_m() -> f64 {
+    1.0
+}
+fn default_clutter_extent_m() -> f64 {
+    0.2
+}
+
+/// One `[[clutter.rows]]` entry.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+#[non_exhaustive]
+pub struct ClutterRow {
+    /// A label ("pole", "rail", ...), for humans only.
+    #[serde(default)]
+    pub label: String,
+    /// Station of the first scatterer, m.
+    pub first_s_m: f64,
+    /// Spacing, m.
+    pub spacing_m: f64,
+    /// Number of scatterers.
+    pub count: u32,
+    /// Lateral offset, m, left positive.
+    pub offset_m: f64,
+    /// Height of the scattering centre above the ground, m. Default 1.
+    #[serde(default = "default_clutter_height_m")]
+    pub height_m: f64,
+    /// RCS, dBsm.
+    pub rcs_dbsm: f64,
+    /// Extent along the road over which its points spread, m. Default 0.2.
+    #[serde(default = "default_clutter_extent_m")]
+    pub extent_m: f64,
+}
+
+/// One `[[clutter.points]]` entry.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+#[non_exhaustive]
+pub struct ClutterPoint {
+    /// A label, for humans only.
+    #[serde(default)]
+    pub label: String,
+    /// Station, m.
+    pub s_m: f64,
+    /// Lateral offset, m, left positive.
+    pub offset_m: f64,
+    /// Height of the scattering centre above the ground, m. Default 1.
+    #[serde(default = "default_clutter_height_m")]
+    pub height_m: f64,
+    /// RCS, dBsm.
+    pub rcs_dbsm: f64,
+    /// Extent along the road over which its points spread, m. Default 0.2.
+    #[serde(default = "default_clutter_extent_m")]
+    pub extent_m: f64,
+}
+
+impl ClutterRow {
+    pub(crate) fn spec(&self) -> ScattererSpec {
+        ScattererSpec {
+            offset_m: self.offset_m,
+            height_m: self.height_m,
+            rcs_dbsm: self.rcs_dbsm,
+            extent_m: self.extent_m,
+        }
+    }
+}
+
+impl ClutterPoint {
+    pub(crate) fn spec(&self) -> ScattererSpec {
+        ScattererSpec {
+            offset_m: self.offset_m,
+            height_m: self.height_m,
+            rcs_dbsm: self.rcs_dbsm,
+            extent_m: self.extent_m,
+        }
+    }
+}
+
+impl ClutterConfig {
+    /// Checks every key of `[clutter]`.
+    pub(crate) fn check(&self) -> Result<(), SimError> {
+        for (i, row) in self.rows.iter().enumerate() {
+            let cv = Check::at(format!("clutter.rows[{i}]"));
+            cv.finite("first_s_m", row.first_s_m)?;
+            if row.count > 1 {
+                cv.positive("spacing_m", row.spacing_m)?;
+            }
+            if row.count > MAX_CLUTTER_ROW {
+                return Err(cv
+                    .fail("count", format!("more than {MAX_CLUTTER_ROW} scatterers"))
+                    .into());
+            }
+            row.spec().check(&cv)?;
+        }
+        for (i, p) in self.points.iter().enumerate() {
+            let cv = Check::at(format!("clutter.points[{i}]"));
+            cv.finite("s_m", p.s_m)?;
+            p.spec().check(&cv)?;
+        }
+        Ok(())
+    }
+}
+
+/// Direction of another vehicle relative to the road's direction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrafficDirection {
+    /// Drives in the direction of increasing station.
+    #[default]
+    Same,
+    /// Drives towards decreasing station.
+    Oncoming,
+}
+
+/// One `[[traffic]]` entry: a car driving at constant speed along a lane centre from time 0.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+#[non_exhaustive]
+pub struct TrafficConfig {
+    /// Lane (1 = rightmost; may be outside `1..=lanes` for a parallel road).
+    pub lane: i32,
+    /// Station at time 0, m.
+    pub start_s_m: f64,
+    /// Speed, mph (exactly one of `speed_mph` / `speed_mps`).
+    #[serde(default)]
+    pub speed_mph: Option<f64>,
+    /// Speed, m/s.
+    #[serde(default)]
+    pub speed_mps: Option<f64>,
+    /// Direction. Default `"same"`.
+    #[serde(default)]
+    pub direction: TrafficDirection,
+    /// RCS, dBsm. Default 10.
+    #[serde(default = "TrafficConfig::default_rcs_dbsm")]
+    pub rcs_dbsm: f64,
+    /// Length over which its points spread, m. Default 4.5.
+    #[serde(default = "TrafficConfig::default_length_m")]
+    pub length_m: f64,
+    /// Height of the scattering centre, m. Default 0.6.
+    #[serde(default = "TrafficConfig::default_height_m")]
+    pub height_m: f64,
+}
+
+impl TrafficConfig {
+    fn default_rcs_dbsm() -> f64 {
+        10.0
+    }
+    fn default_length_m() -> f64 {
+        4.5
+    }
+    fn default_height_m() -> f64 {
+        0.6
+    }
+
+    /// The speed in m/s. Valid after validation.
+    pub fn speed(&self) -> f64 {
+        self.speed_mps.or(self.speed_mph.map(|m| m * MPH)).unwrap_or(0.0)
+    }
+
+    /// Checks every key of traffic entry `i`.
+    pub(crate) fn check(&self, i: usize) -> Result<(), SimError> {
+        let cv = Check::at(format!("traffic[{i}]"));
+        cv.finite("start_s_m", self.start_s_m)?;
+        match (self.speed_mph, self.speed_mps) {
+            (Some(x), None) => cv.non_negative("speed_mph", x)?,
+            (None, Some(x)) => cv.non_negative("speed_mps", x)?,
+            _ => {
+                return Err(cv
+                    .fail("speed_mph", "give exactly one of `speed_mph`, `speed_mps`")
+                    .into());
+            }
+        }
+        cv.finite("rcs_dbsm", self.rcs_dbsm)?;
+        cv.non_negative("length_m", self.length_m)?;
+        Ok(cv.finite("height_m", self.height_m)?)
+    }
+}

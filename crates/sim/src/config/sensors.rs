@@ -1,0 +1,413 @@
+//! `[sensors]`: the shared sensor keys (mount, timing) and the camera, CAN and IMU sections
+//! (the radar's is in [`super::radar`]).
+
+use serde::{Deserialize, Serialize};
+
+use infraloc_core::config::Check;
+
+use super::RadarConfig;
+use crate::error::SimError;
+
+/// Highest sample rate the simulator accepts, Hz.
+pub const MAX_RATE_HZ: f64 = 1000.0;
+
+/// `[sensors]`: one optional section per sensor.
+#[derive(Debug, Clone, PartialEq, Default, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+#[non_exhaustive]
+pub struct SensorsConfig {
+    /// The IR sign camera (`[sensors.sign_camera]`).
+    pub sign_camera: Option<CameraConfig>,
+    /// The FMCW radar (`[sensors.radar]`).
+    pub radar: Option<RadarConfig>,
+    /// CAN wheel speed and steering-wheel angle (`[sensors.can]`).
+    pub can: Option<CanConfig>,
+    /// The IMU (`[sensors.imu]`).
+    pub imu: Option<ImuConfig>,
+}
+
+/// A sensor mount in the body frame (`mount = { x_m, y_m, z_m, yaw_deg }`), every key default 0.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+#[non_exhaustive]
+pub struct MountConfig {
+    /// Lever arm forward of the centre of mass, m.
+    pub x_m: f64,
+    /// Lever arm to the left, m.
+    pub y_m: f64,
+    /// Lever arm up from the centre of mass, m.
+    pub z_m: f64,
+    /// Boresight yaw relative to the body x axis, degrees, left positive.
+    pub yaw_deg: f64,
+}
+
+impl MountConfig {
+    /// A mount at this lever arm and boresight yaw.
+    pub fn new(x_m: f64, y_m: f64, z_m: f64, yaw_deg: f64) -> Self {
+        MountConfig { x_m, y_m, z_m, yaw_deg }
+    }
+
+    fn check(&self, v: &Check) -> Result<(), SimError> {
+        let m = v.child("mount");
+        m.finite("x_m", self.x_m)?;
+        m.finite("y_m", self.y_m)?;
+        m.finite("z_m", self.z_m)?;
+        Ok(m.in_range("yaw_deg", self.yaw_deg, -180.0, 180.0)?)
+    }
+}
+
+/// A period during which a sensor is silent (`{ start_s, duration_s }`).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+#[non_exhaustive]
+pub struct DropoutConfig {
+    /// Start of the silence, s.
+    pub start_s: f64,
+    /// Length of the silence, s.
+    pub duration_s: f64,
+}
+
+/// When a sensor samples and when its frames arrive: the timing keys every sensor section
+/// shares (`rate_hz`, `start_offset_s`, `latency_s`, `jitter_s`, `dropouts`; the CAN section
+/// has one rate per message). Sample `k` is at `start_offset_s + k / rate_hz`; a sample inside a
+/// dropout is not sent; a sent frame arrives `latency_s + U[0, jitter_s)` after its stamp.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct SensorTiming {
+    /// Sample rate, Hz.
+    pub rate_hz: f64,
+    /// Time of the first sample, s.
+    pub start_offset_s: f64,
+    /// Fixed delay from sample to arrival, s.
+    pub latency_s: f64,
+    /// Extra uniform random delay in [0, jitter_s), s.
+    pub jitter_s: f64,
+    /// Silent periods.
+    pub dropouts: Vec<DropoutConfig>,
+}
+
+impl SensorTiming {
+    /// The timing of a section's keys.
+    pub fn new(
+        rate_hz: f64,
+        start_offset_s: f64,
+        latency_s: f64,
+        jitter_s: f64,
+        dropouts: &[DropoutConfig],
+    ) -> Self {
+        SensorTiming { rate_hz, start_offset_s, latency_s, jitter_s, dropouts: dropouts.to_vec() }
+    }
+
+    /// Checks the timing keys of a section (`rate_key` names its rate key).
+    fn check(&self, v: &Check, rate_key: &str) -> Result<(), SimError> {
+        check_rate(v, rate_key, self.rate_hz)?;
+        v.non_negative("start_offset_s", self.start_offset_s)?;
+        v.non_negative("latency_s", self.latency_s)?;
+        v.non_negative("jitter_s", self.jitter_s)?;
+        for (i, d) in self.dropouts.iter().enumerate() {
+            let dv = v.child(&format!("dropouts[{i}]"));
+            dv.finite("start_s", d.start_s)?;
+            dv.non_negative("duration_s", d.duration_s)?;
+        }
+        Ok(())
+    }
+}
+
+/// A positive sample rate up to [`MAX_RATE_HZ`].
+pub(crate) fn check_rate(v: &Check, k: &str, x: f64) -> Result<(), SimError> {
+    v.positive(k, x)?;
+    if x > MAX_RATE_HZ {
+        return Err(v
+            .fail(k, format!("{x} Hz is above the simulator's {MAX_RATE_HZ} Hz limit"))
+            .into());
+    }
+    Ok(())
+}
+
+/// The keys every sensor section has: `name`, and (unless it has none) `mount` and the timing.
+pub(crate) fn check_common(
+    v: &Check,
+    name: &str,
+    mount: Option<&MountConfig>,
+    timing: &SensorTiming,
+    rate_key: &str,
+) -> Result<(), SimError> {
+    if name.trim().is_empty() {
+        return Err(v.fail("name", "must not be empty").into());
+    }
+    if let Some(m) = mount {
+        m.check(v)?;
+    }
+    timing.check(v, rate_key)
+}
+
+/// `[sensors.sign_camera]`: pinhole IR camera with a code detector.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+#[non_exhaustive]
+pub struct CameraConfig {
+    /// Sensor id in the frame stream. Default `"sign_camera"`.
+    pub name: String,
+    /// Mount on the body. Default: at the centre of mass, looking forward.
+    pub mount: MountConfig,
+    /// Frame rate, Hz. Default 30.
+    pub rate_hz: f64,
+    /// Time of the first frame, s. Default 0.
+    pub start_offset_s: f64,
+    /// Fixed delay from sample to arrival, s. Default 0 (arrival order = stamp order).
+    pub latency_s: f64,
+    /// Extra uniform random delay in [0, jitter_s), s. Default 0.
+    pub jitter_s: f64,
+    /// Silent periods. Default none.
+    pub dropouts: Vec<DropoutConfig>,
+    /// Image width, px. Default 1280.
+    pub image_width_px: u32,
+    /// Image height, px. Default 1024.
+    pub image_height_px: u32,
+    /// Horizontal field of view, degrees (fx = width / 2 / tan(hfov / 2); square pixels,
+    /// principal point at the image centre). Default 60.
+    pub hfov_deg: f64,
+    /// Maximum distance from the camera to a code centre for decoding, m. Default 60.
+    pub max_range_m: f64,
+    /// Minimum (noise-free) box width for decoding, px. Default 8.
+    pub min_box_width_px: f64,
+    /// 1-sigma independent noise on each box edge, px. Default 1.
+    pub edge_sigma_px: f64,
+    /// Probability of decoding a visible code in one image. Default 0.95.
+    pub detection_probability: f64,
+    /// Probability that a decoded id is another map sign's id. Default 0.
+    pub misread_probability: f64,
+    /// Probability that a decoded id is a random id that is not in the map. Default 0.
+    pub unknown_id_probability: f64,
+}
+
+impl Default for CameraConfig {
+    fn default() -> Self {
+        CameraConfig {
+            name: "sign_camera".into(),
+            mount: MountConfig::default(),
+            rate_hz: 30.0,
+            start_offset_s: 0.0,
+            latency_s: 0.0,
+            jitter_s: 0.0,
+            dropouts: Vec::new(),
+            image_width_px: 1280,
+            image_height_px: 1024,
+            hfov_deg: 60.0,
+            max_range_m: 60.0,
+            min_box_width_px: 8.0,
+            edge_sigma_px: 1.0,
+            detection_probability: 0.95,
+            misread_probability: 0.0,
+            unknown_id_probability: 0.0,
+        }
+    }
+}
+
+impl CameraConfig {
+    /// The frame timing.
+    pub fn timing(&self) -> SensorTiming {
+        SensorTiming::new(
+            self.rate_hz,
+            self.start_offset_s,
+            self.latency_s,
+            self.jitter_s,
+            &self.dropouts,
+        )
+    }
+
+    /// Checks every key of a camera section whose dotted path is `prefix`.
+    pub(crate) fn check(&self, prefix: &str) -> Result<(), SimError> {
+        let cv = Check::at(prefix);
+        check_common(&cv, &self.name, Some(&self.mount), &self.timing(), "rate_hz")?;
+        if self.image_width_px < 2 {
+            return Err(cv.fail("image_width_px", "must be >= 2").into());
+        }
+        if self.image_height_px < 2 {
+            return Err(cv.fail("image_height_px", "must be >= 2").into());
+        }
+        cv.in_open_range("hfov_deg", self.hfov_deg, 0.0, 170.0)?;
+        cv.positive("max_range_m", self.max_range_m)?;
+        cv.non_negative("min_box_width_px", self.min_box_width_px)?;
+        cv.non_negative("edge_sigma_px", self.edge_sigma_px)?;
+        cv.in_range("detection_probability", self.detection_probability, 0.0, 1.0)?;
+        cv.in_range("misread_probability", self.misread_probability, 0.0, 1.0)?;
+        cv.in_range("unknown_id_probability", self.unknown_id_probability, 0.0, 1.0)?;
+        if self.misread_probability + self.unknown_id_probability > 1.0 {
+            return Err(cv
+                .fail(
+                    "unknown_id_probability",
+                    "misread_probability + unknown_id_probability must be <= 1",
+                )
+                .into());
+        }
+        Ok(())
+    }
+}
+
+/// `[sensors.can]`: vehicle speed and steering-wheel angle from the drive-by-wire CAN bus. Both
+/// frames carry this sensor's name.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+#[non_exhaustive]
+pub struct CanConfig {
+    /// Sensor id in the frame stream. Default `"can"`.
+    pub name: String,
+    /// Wheel-speed message rate, Hz. Default 50.
+    pub speed_rate_hz: f64,
+    /// Steering message rate, Hz. Default 50.
+    pub steering_rate_hz: f64,
+    /// Time of the first message, s. Default 0.
+    pub start_offset_s: f64,
+    /// Fixed delay from sample to arrival, s. Default 0.
+    pub latency_s: f64,
+    /// Extra uniform random delay in [0, jitter_s), s. Default 0.
+    pub jitter_s: f64,
+    /// Silent periods (both messages). Default none.
+    pub dropouts: Vec<DropoutConfig>,
+    /// Relative scale error of the reported speed (-0.009 reads 0.9 % low). Default -0.009.
+    pub speed_scale_error: f64,
+    /// 1-sigma white noise of the reported speed, m/s. Default 0.02.
+    pub speed_sigma_mps: f64,
+    /// Quantisation step of the speed, m/s (0 = none). Default 0.01 km/h.
+    pub speed_quantum_mps: f64,
+    /// 1-sigma white noise of the steering-wheel angle, degrees. Default 0.5.
+    pub steering_sigma_deg: f64,
+    /// Quantisation step of the steering-wheel angle, degrees (0 = none). Default 0.1.
+    pub steering_quantum_deg: f64,
+    /// Constant offset of the steering-wheel angle (mis-centred wheel), degrees. Default 0.
+    pub steering_offset_deg: f64,
+}
+
+impl Default for CanConfig {
+    fn default() -> Self {
+        CanConfig {
+            name: "can".into(),
+            speed_rate_hz: 50.0,
+            steering_rate_hz: 50.0,
+            start_offset_s: 0.0,
+            latency_s: 0.0,
+            jitter_s: 0.0,
+            dropouts: Vec::new(),
+            speed_scale_error: -0.009,
+            speed_sigma_mps: 0.02,
+            speed_quantum_mps: 0.01 / 3.6,
+            steering_sigma_deg: 0.5,
+            steering_quantum_deg: 0.1,
+            steering_offset_deg: 0.0,
+        }
+    }
+}
+
+impl CanConfig {
+    fn timing_at(&self, rate_hz: f64) -> SensorTiming {
+        SensorTiming::new(
+            rate_hz,
+            self.start_offset_s,
+            self.latency_s,
+            self.jitter_s,
+            &self.dropouts,
+        )
+    }
+
+    /// The timing of the wheel-speed messages.
+    pub fn speed_timing(&self) -> SensorTiming {
+        self.timing_at(self.speed_rate_hz)
+    }
+
+    /// The timing of the steering messages.
+    pub fn steering_timing(&self) -> SensorTiming {
+        self.timing_at(self.steering_rate_hz)
+    }
+
+    pub(crate) fn check(&self, prefix: &str) -> Result<(), SimError> {
+        let cv = Check::at(prefix);
+        check_common(&cv, &self.name, None, &self.speed_timing(), "speed_rate_hz")?;
+        check_rate(&cv, "steering_rate_hz", self.steering_rate_hz)?;
+        cv.in_range("speed_scale_error", self.speed_scale_error, -0.5, 0.5)?;
+        cv.non_negative("speed_sigma_mps", self.speed_sigma_mps)?;
+        cv.non_negative("speed_quantum_mps", self.speed_quantum_mps)?;
+        cv.non_negative("steering_sigma_deg", self.steering_sigma_deg)?;
+        cv.non_negative("steering_quantum_deg", self.steering_quantum_deg)?;
+        Ok(cv.finite("steering_offset_deg", self.steering_offset_deg)?)
+    }
+}
+
+/// `[sensors.imu]`: 6-axis MEMS IMU, flat road (no roll or pitch).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+#[non_exhaustive]
+pub struct ImuConfig {
+    /// Sensor id in the frame stream. Default `"imu"`.
+    pub name: String,
+    /// Mount on the body (the lever arm adds centripetal and tangential acceleration; the yaw
+    /// rotates the measured vectors). Default: at the centre of mass, axes along the body's.
+    pub mount: MountConfig,
+    /// Sample rate, Hz. Default 100.
+    pub rate_hz: f64,
+    /// Time of the first sample, s. Default 0.
+    pub start_offset_s: f64,
+    /// Fixed delay from sample to arrival, s. Default 0.
+    pub latency_s: f64,
+    /// Extra uniform random delay in [0, jitter_s), s. Default 0.
+    pub jitter_s: f64,
+    /// Silent periods. Default none.
+    pub dropouts: Vec<DropoutConfig>,
+    /// 1-sigma white noise per gyro sample, rad/s. Default 0.01.
+    pub gyro_sigma_radps: f64,
+    /// Initial gyro bias `[x, y, z]`, rad/s. Default `[0.002, -0.002, 0.003]`.
+    pub gyro_bias_radps: [f64; 3],
+    /// Gyro bias random walk, rad/s per sqrt(s). Default 1e-4.
+    pub gyro_bias_walk_radps_per_sqrt_s: f64,
+    /// 1-sigma white noise per accelerometer sample, m/s^2. Default 0.05.
+    pub accel_sigma_mps2: f64,
+    /// Constant accelerometer bias `[x, y, z]`, m/s^2. Default `[0.05, -0.03, 0.02]`.
+    pub accel_bias_mps2: [f64; 3],
+}
+
+impl Default for ImuConfig {
+    fn default() -> Self {
+        ImuConfig {
+            name: "imu".into(),
+            mount: MountConfig::default(),
+            rate_hz: 100.0,
+            start_offset_s: 0.0,
+            latency_s: 0.0,
+            jitter_s: 0.0,
+            dropouts: Vec::new(),
+            gyro_sigma_radps: 0.01,
+            gyro_bias_radps: [0.002, -0.002, 0.003],
+            gyro_bias_walk_radps_per_sqrt_s: 1e-4,
+            accel_sigma_mps2: 0.05,
+            accel_bias_mps2: [0.05, -0.03, 0.02],
+        }
+    }
+}
+
+impl ImuConfig {
+    /// The sample timing.
+    pub fn timing(&self) -> SensorTiming {
+        SensorTiming::new(
+            self.rate_hz,
+            self.start_offset_s,
+            self.latency_s,
+            self.jitter_s,
+            &self.dropouts,
+        )
+    }
+
+    pub(crate) fn check(&self, prefix: &str) -> Result<(), SimError> {
+        let iv = Check::at(prefix);
+        check_common(&iv, &self.name, Some(&self.mount), &self.timing(), "rate_hz")?;
+        iv.non_negative("gyro_sigma_radps", self.gyro_sigma_radps)?;
+        for (i, b) in self.gyro_bias_radps.iter().enumerate() {
+            iv.finite(&format!("gyro_bias_radps[{i}]"), *b)?;
+        }
+        iv.non_negative("gyro_bias_walk_radps_per_sqrt_s", self.gyro_bias_walk_radps_per_sqrt_s)?;
+        iv.non_negative("accel_sigma_mps2", self.accel_sigma_mps2)?;
+        for (i, b) in self.accel_bias_mps2.iter().enumerate() {
+            iv.finite(&format!("accel_bias_mps2[{i}]"), *b)?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,247 @@
+//! `[vehicle]`: the ego vehicle (kinematic bicycle) and its track.
+
+use serde::{Deserialize, Serialize};
+
+use infraloc_core::config::Check;
+
+use super::{MAX_DURATION_S, MPH};
+use crate::error::SimError;
+
+/// `[vehicle]`: the true vehicle (kinematic bicycle) and its track.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+#[non_exhaustive]
+pub struct VehicleConfig {
+    /// Centre of mass to front axle, m. Default 1.20 (Lincoln MKZ, 2.85 m wheelbase).
+    #[serde(default = "VehicleConfig::default_lf_m")]
+    pub lf_m: f64,
+    /// Centre of mass to rear axle, m. Default 1.65.
+    #[serde(default = "VehicleConfig::default_lr_m")]
+    pub lr_m: f64,
+    /// Height of the centre of mass (the body-frame origin) above the ground, m. Default 0.55.
+    #[serde(default = "VehicleConfig::default_cg_height_m")]
+    pub cg_height_m: f64,
+    /// Steering-wheel angle / road-wheel angle. Default 14.8.
+    #[serde(default = "VehicleConfig::default_steering_ratio")]
+    pub steering_ratio: f64,
+    /// Road-wheel angle limit, degrees. Default 30.
+    #[serde(default = "VehicleConfig::default_max_steer_deg")]
+    pub max_steer_deg: f64,
+    /// The track (`[vehicle.track]`).
+    pub track: TrackConfig,
+}
+
+impl VehicleConfig {
+    fn default_lf_m() -> f64 {
+        1.20
+    }
+    fn default_lr_m() -> f64 {
+        1.65
+    }
+    fn default_cg_height_m() -> f64 {
+        0.55
+    }
+    fn default_steering_ratio() -> f64 {
+        14.8
+    }
+    fn default_max_steer_deg() -> f64 {
+        30.0
+    }
+}
+
+/// `[vehicle.track]`: start at rest at a station in a lane, wait, accelerate to the cruise speed,
+/// cruise (with optional lane changes), end at a station. The vehicle follows the (blended) lane
+/// centre with a pure-pursuit controller on its centre of mass and a first-order steering
+/// actuator; the truth is the integrated kinematic bicycle.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+#[non_exhaustive]
+pub struct TrackConfig {
+    /// Start station of the centre of mass, m. Default 0.
+    #[serde(default)]
+    pub start_s_m: f64,
+    /// Start lane (1 = rightmost). Default 1.
+    #[serde(default = "TrackConfig::default_start_lane")]
+    pub start_lane: u32,
+    /// Time at rest before moving off, s. Default 2.
+    #[serde(default = "TrackConfig::default_start_delay_s")]
+    pub start_delay_s: f64,
+    /// Acceleration from rest to the cruise speed, m/s^2. Default 2.
+    #[serde(default = "TrackConfig::default_accel_mps2")]
+    pub accel_mps2: f64,
+    /// Cruise speed, mph (give exactly one of `cruise_speed_mph` / `cruise_speed_mps`).
+    #[serde(default)]
+    pub cruise_speed_mph: Option<f64>,
+    /// Cruise speed, m/s.
+    #[serde(default)]
+    pub cruise_speed_mps: Option<f64>,
+    /// End station, m: the run ends when the centre of mass passes it, or, with `decel_mps2`,
+    /// the vehicle brakes to stop there.
+    pub end_s_m: f64,
+    /// Optional braking deceleration to stop at `end_s_m`, m/s^2 (positive); the run then goes
+    /// on for 1 s at rest.
+    #[serde(default)]
+    pub decel_mps2: Option<f64>,
+    /// Lane changes, in station order.
+    #[serde(default)]
+    pub lane_changes: Vec<LaneChangeConfig>,
+    /// Pure-pursuit look-ahead: `max(lookahead_min_m, lookahead_time_s * v)`. Default 6 m.
+    #[serde(default = "TrackConfig::default_lookahead_min_m")]
+    pub lookahead_min_m: f64,
+    /// Pure-pursuit look-ahead time, s. Default 0.8.
+    #[serde(default = "TrackConfig::default_lookahead_time_s")]
+    pub lookahead_time_s: f64,
+    /// Steering actuator time constant, s. Default 0.1.
+    #[serde(default = "TrackConfig::default_steer_time_constant_s")]
+    pub steer_time_constant_s: f64,
+}
+
+impl TrackConfig {
+    fn default_start_lane() -> u32 {
+        1
+    }
+    fn default_start_delay_s() -> f64 {
+        2.0
+    }
+    fn default_accel_mps2() -> f64 {
+        2.0
+    }
+    fn default_lookahead_min_m() -> f64 {
+        6.0
+    }
+    fn default_lookahead_time_s() -> f64 {
+        0.8
+    }
+    fn default_steer_time_constant_s() -> f64 {
+        0.1
+    }
+
+    /// The cruise speed in m/s (from whichever of the two keys is given). Valid after
+    /// validation.
+    pub fn cruise_speed(&self) -> f64 {
+        self.cruise_speed_mps.or(self.cruise_speed_mph.map(|m| m * MPH)).unwrap_or(0.0)
+    }
+
+    /// The cruise speed, checking that exactly one of the two keys is given.
+    fn checked_cruise_speed(&self, v: &Check) -> Result<f64, SimError> {
+        match (self.cruise_speed_mph, self.cruise_speed_mps) {
+            (Some(mph), None) => {
+                v.non_negative("cruise_speed_mph", mph)?;
+                Ok(mph * MPH)
+            }
+            (None, Some(mps)) => {
+                v.non_negative("cruise_speed_mps", mps)?;
+                Ok(mps)
+            }
+            (None, None) => Err(v
+                .fail("cruise_speed_mph", "give one of `cruise_speed_mph` or `cruise_speed_mps`")
+                .into()),
+            (Some(_), Some(_)) => Err(v
+                .fail(
+                    "cruise_speed_mps",
+                    "give only one of `cruise_speed_mph` and `cruise_speed_mps`",
+                )
+                .into()),
+        }
+    }
+
+    /// A rough time for the whole track (start delay + acceleration + cruise + braking), s.
+    fn estimated_time(&self, cruise: f64) -> f64 {
+        let dist = self.end_s_m - self.start_s_m;
+        let t_acc = cruise / self.accel_mps2;
+        let d_acc = 0.5 * cruise * t_acc;
+        let t_brake = self.decel_mps2.map_or(0.0, |d| cruise / d);
+        self.start_delay_s + t_acc + ((dist - d_acc).max(0.0) / cruise.max(1e-9)) + t_brake
+    }
+}
+
+/// One `lane_changes` entry: from station `at_s_m` the target lateral offset blends (quintic
+/// smoothstep) to the centre of `to_lane` over `duration_s * cruise speed` metres of road.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+#[non_exhaustive]
+pub struct LaneChangeConfig {
+    /// Station where the manoeuvre starts, m.
+    pub at_s_m: f64,
+    /// Target lane (1 = rightmost).
+    pub to_lane: u32,
+    /// Duration at cruise speed, s.
+    pub duration_s: f64,
+}
+
+impl VehicleConfig {
+    /// Checks every key of `[vehicle]` on a road of `lanes` lanes, for a run capped at
+    /// `duration_s` (if given).
+    pub(crate) fn check(&self, lanes: u32, duration_s: Option<f64>) -> Result<(), SimError> {
+        let vv = Check::at("vehicle");
+        vv.positive("lf_m", self.lf_m)?;
+        vv.positive("lr_m", self.lr_m)?;
+        vv.non_negative("cg_height_m", self.cg_height_m)?;
+        vv.positive("steering_ratio", self.steering_ratio)?;
+        vv.in_open_range("max_steer_deg", self.max_steer_deg, 0.0, 60.0)?;
+        let tv = vv.child("track");
+        let t = &self.track;
+        tv.finite("start_s_m", t.start_s_m)?;
+        if t.start_lane == 0 || t.start_lane > lanes {
+            return Err(tv
+                .fail("start_lane", format!("{} is not in 1..={lanes}", t.start_lane))
+                .into());
+        }
+        tv.non_negative("start_delay_s", t.start_delay_s)?;
+        tv.positive("accel_mps2", t.accel_mps2)?;
+        let cruise = t.checked_cruise_speed(&tv)?;
+        if cruise > 70.0 {
+            return Err(tv.fail("cruise_speed_mps", format!("{cruise} m/s is not a car")).into());
+        }
+        tv.finite("end_s_m", t.end_s_m)?;
+        if t.end_s_m <= t.start_s_m {
+            return Err(tv.fail("end_s_m", "must be after `start_s_m`").into());
+        }
+        if let Some(d) = t.decel_mps2 {
+            tv.positive("decel_mps2", d)?;
+        }
+        tv.positive("lookahead_min_m", t.lookahead_min_m)?;
+        tv.non_negative("lookahead_time_s", t.lookahead_time_s)?;
+        tv.positive("steer_time_constant_s", t.steer_time_constant_s)?;
+        let mut prev_end = f64::NEG_INFINITY;
+        for (i, lc) in t.lane_changes.iter().enumerate() {
+            let lv = tv.child(&format!("lane_changes[{i}]"));
+            lv.finite("at_s_m", lc.at_s_m)?;
+            lv.positive("duration_s", lc.duration_s)?;
+            if lc.to_lane == 0 || lc.to_lane > lanes {
+                return Err(lv
+                    .fail("to_lane", format!("{} is not in 1..={lanes}", lc.to_lane))
+                    .into());
+            }
+            if lc.at_s_m < prev_end {
+                return Err(lv
+                    .fail("at_s_m", "lane changes must be in station order and must not overlap")
+                    .into());
+            }
+            if cruise <= 0.0 {
+                return Err(lv.fail("at_s_m", "a lane change needs a cruise speed > 0").into());
+            }
+            prev_end = lc.at_s_m + lc.duration_s * cruise;
+        }
+        if cruise <= 0.0 && duration_s.is_none() {
+            return Err(Check::at("")
+                .fail("duration_s", "required when the cruise speed is 0 (the track never ends)")
+                .into());
+        }
+        if duration_s.is_none() {
+            let est = t.estimated_time(cruise);
+            if est > MAX_DURATION_S {
+                return Err(tv
+                    .fail(
+                        "end_s_m",
+                        format!(
+                            "the track takes about {est:.0} s, longer than {MAX_DURATION_S} s; \
+                             set `duration_s`"
+                        ),
+                    )
+                    .into());
+            }
+        }
+        Ok(())
+    }
+}
