@@ -44,11 +44,11 @@ use infraloc_core::stream::TruthState;
 use infraloc_core::time::Timestamp;
 
 use crate::config::{MountConfig, RadarConfig};
+use crate::rng::stream;
 use crate::scenario::Scenario;
-use crate::sensors::camera::{CameraGen, Pinhole};
-use crate::sensors::can::CanSpeedGen;
-use crate::sensors::radar::{POINT_SIGMA_FRACTION, RadarGen, RadarModel, polar, sign_target};
-use crate::sensors::{Clock, sensor_pose};
+use crate::sensors::camera::Pinhole;
+use crate::sensors::radar::{POINT_SIGMA_FRACTION, RadarModel, polar, sign_target};
+use crate::sensors::{Clock, SensorPose};
 use crate::sim::{log_end, truth_state};
 use crate::world::{SignTruth, World};
 
@@ -243,7 +243,8 @@ pub fn bound_schedule(scenario: &Scenario, opts: &BoundOptions) -> BoundSchedule
         Speed,
     }
     let mut events: Vec<(Timestamp, f64, Ev)> = Vec::new();
-    let mut collect = |mut clock: Clock, ev: Ev| {
+    let mut collect = |timing: crate::config::SensorTiming, tag: u64, ev: Ev| {
+        let mut clock = Clock::new(&timing, end, seed, tag);
         while let Some((t, stamp, dropped)) = clock.tick() {
             if !dropped {
                 events.push((stamp, t, ev));
@@ -252,13 +253,13 @@ pub fn bound_schedule(scenario: &Scenario, opts: &BoundOptions) -> BoundSchedule
     };
     let sensors = &cfg.sensors;
     if let Some(c) = &sensors.sign_camera {
-        collect(CameraGen::new(c, end, seed).clock, Ev::Camera);
+        collect(c.timing(), stream::CAMERA, Ev::Camera);
     }
     if let Some(c) = &sensors.radar {
-        collect(RadarGen::new(c, end, seed).clock, Ev::Radar);
+        collect(c.timing(), stream::RADAR, Ev::Radar);
     }
     if let Some(c) = &sensors.can {
-        collect(CanSpeedGen::new(c, end, seed).clock, Ev::Speed);
+        collect(c.speed_timing(), stream::CAN_SPEED, Ev::Speed);
     }
     events.sort_by_key(|e| e.0);
 
@@ -286,11 +287,11 @@ pub fn bound_schedule(scenario: &Scenario, opts: &BoundOptions) -> BoundSchedule
         world.signs.iter().filter(|s| world.map.iter().any(|m| m.id == s.id)).collect();
 
     let measure = |ev: Ev, stamp: Timestamp, t: f64, out: &mut Vec<PossibleMeasurement>| {
-        let st = world.traj.sample(t);
+        let ego = world.ego_state(t);
         match ev {
             Ev::Camera => {
                 let (Some(c), Some(cam)) = (&sensors.sign_camera, &pinhole) else { return };
-                let pose = sensor_pose(&st, &c.mount, world.cg_height);
+                let pose = SensorPose::compose(&ego, &c.mount);
                 let pd = c.detection_probability
                     * (1.0 - c.misread_probability - c.unknown_id_probability).max(0.0);
                 for sign in &mapped {
@@ -303,7 +304,7 @@ pub fn bound_schedule(scenario: &Scenario, opts: &BoundOptions) -> BoundSchedule
                         stamp,
                         kind: MeasurementKind::Camera(CameraMeasurement {
                             sign_id: sign.id.clone(),
-                            landmark_enu_m: [sign.pos[0], sign.pos[1]],
+                            landmark_enu_m: [sign.pos.x(), sign.pos.y()],
                             mount: c.mount,
                             range_m: g.range,
                             bearing_rad: g.az,
@@ -317,7 +318,7 @@ pub fn bound_schedule(scenario: &Scenario, opts: &BoundOptions) -> BoundSchedule
             }
             Ev::Radar => {
                 let (Some(c), Some(model)) = (&sensors.radar, &radar) else { return };
-                let pose = sensor_pose(&st, &c.mount, world.cg_height);
+                let pose = SensorPose::compose(&ego, &c.mount);
                 for sign in &mapped {
                     let tg = sign_target(&world, &pose, sign);
                     let g = polar(&pose, tg.pos, tg.vel);
@@ -325,11 +326,11 @@ pub fn bound_schedule(scenario: &Scenario, opts: &BoundOptions) -> BoundSchedule
                         continue;
                     }
                     let snr = model.snr_db(&g, tg.rcs_dbsm);
-                    let pd = model.pd(snr, st.v);
+                    let pd = model.pd(snr, ego.speed);
                     if pd < 1e-6 {
                         continue;
                     }
-                    let (sr, sa, sd) = model.sigmas(snr, g.az, st.v);
+                    let (sr, sa, sd) = model.sigmas(snr, g.az, ego.speed);
                     let vmax = c.max_unambiguous_speed_mps;
                     let usable = match opts.range_rate {
                         RangeRatePolicy::Always => true,
@@ -340,7 +341,7 @@ pub fn bound_schedule(scenario: &Scenario, opts: &BoundOptions) -> BoundSchedule
                         stamp,
                         kind: MeasurementKind::Radar(RadarMeasurement {
                             sign_id: sign.id.clone(),
-                            landmark_enu_m: [sign.pos[0], sign.pos[1]],
+                            landmark_enu_m: [sign.pos.x(), sign.pos.y()],
                             mount: c.mount,
                             range_m: g.range,
                             azimuth_rad: g.az,

@@ -207,7 +207,7 @@ fn sign_truth(i: usize, s: &SignLandmark, truth: &[TruthState]) -> Result<SignTr
     };
     Ok(SignTruth {
         id: s.id.trim().to_ascii_lowercase(),
-        pos: s.position.to_array(),
+        pos: s.position,
         normal_yaw,
         width: s.code_width_m,
         height: s.code_height_m,

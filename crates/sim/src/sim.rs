@@ -8,8 +8,9 @@ use infraloc_core::geo::Geodetic;
 use infraloc_core::stream::{SensorFrame, SensorId, SignLandmark, TruthState};
 use infraloc_core::time::Timestamp;
 
+use crate::rng::stream;
 use crate::scenario::Scenario;
-use crate::sensors::{Arrived, Generator, camera, can, imu, radar};
+use crate::sensors::{Arrived, Mount, SensorStream, camera, can, imu, radar};
 use crate::world::World;
 
 /// What a real log carries besides its frames.
@@ -164,7 +165,7 @@ impl Ord for Pending {
 /// ```
 pub struct Simulation {
     world: World,
-    gens: Vec<Generator>,
+    gens: Vec<SensorStream>,
     heap: BinaryHeap<Reverse<Pending>>,
     seq: u64,
     scratch: Vec<Arrived>,
@@ -202,7 +203,7 @@ impl Simulation {
     /// [`crate::observe::observe_along`]).
     pub(crate) fn from_world(
         world: World,
-        gens: Vec<Generator>,
+        gens: Vec<SensorStream>,
         truth: Vec<TruthState>,
         info: LogInfo,
     ) -> Self {
@@ -246,7 +247,7 @@ impl Iterator for Simulation {
             // The generator whose next frame could arrive first.
             let mut best: Option<(Timestamp, usize)> = None;
             for (i, g) in self.gens.iter().enumerate() {
-                if let Some(lb) = g.clock().lower_bound()
+                if let Some(lb) = g.clock.lower_bound()
                     && best.is_none_or(|(b, _)| lb < b)
                 {
                     best = Some((lb, i));
@@ -255,7 +256,7 @@ impl Iterator for Simulation {
             if let Some(Reverse(top)) = self.heap.peek() {
                 // Every future frame of generator i has key >= (lb_i, i, _).
                 let ready = self.gens.iter().enumerate().all(|(i, g)| {
-                    g.clock().lower_bound().is_none_or(|lb| (top.received, top.gen_index) < (lb, i))
+                    g.clock.lower_bound().is_none_or(|lb| (top.received, top.gen_index) < (lb, i))
                 });
                 if ready {
                     let Reverse(p) = self.heap.pop().expect("peeked");
@@ -283,24 +284,30 @@ pub(crate) fn generators(
     radar_cfg: Option<&crate::config::RadarConfig>,
     end: f64,
     seed: u64,
-) -> (Vec<Generator>, Vec<SensorId>) {
+) -> (Vec<SensorStream>, Vec<SensorId>) {
     let mut gens = Vec::new();
     let mut sensors = Vec::new();
+    let mut add = |name: &str, timing, tag, model: Box<dyn crate::sensors::SimSensor>| {
+        gens.push(SensorStream::new(name, &timing, end, seed, tag, model));
+    };
     if let Some(c) = imu_cfg {
-        gens.push(Generator::Imu(imu::ImuGen::new(c, end, seed)));
+        add(&c.name, c.timing(), stream::IMU, Box::new(imu::ImuSensor::new(c)));
         sensors.push(SensorId::new(c.name.clone()));
     }
     if let Some(c) = can_cfg {
-        gens.push(Generator::CanSpeed(can::CanSpeedGen::new(c, end, seed)));
-        gens.push(Generator::CanSteering(can::CanSteeringGen::new(c, end, seed)));
+        add(&c.name, c.speed_timing(), stream::CAN_SPEED, Box::new(can::CanSpeedSensor::new(c)));
+        let steering = Box::new(can::CanSteeringSensor::new(c));
+        add(&c.name, c.steering_timing(), stream::CAN_STEERING, steering);
         sensors.push(SensorId::new(c.name.clone()));
     }
     if let Some(c) = camera_cfg {
-        gens.push(Generator::Camera(camera::CameraGen::new(c, end, seed)));
+        let model = Box::new(camera::CameraSensor::new(c, Mount::ego(c.mount)));
+        add(&c.name, c.timing(), stream::CAMERA, model);
         sensors.push(SensorId::new(c.name.clone()));
     }
     if let Some(c) = radar_cfg {
-        gens.push(Generator::Radar(Box::new(radar::RadarGen::new(c, end, seed))));
+        let model = Box::new(radar::RadarSensor::new(c, Mount::ego(c.mount)));
+        add(&c.name, c.timing(), stream::RADAR, model);
         sensors.push(SensorId::new(c.name.clone()));
     }
     (gens, sensors)

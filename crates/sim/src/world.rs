@@ -2,7 +2,7 @@
 //! stationary clutter and other traffic.
 
 use infraloc_core::angle::wrap_angle;
-use infraloc_core::frames::Point3;
+use infraloc_core::frames::{Enu, Point3};
 use infraloc_core::geo::Geodetic;
 use infraloc_core::stream::{Facing as MapFacing, SignLandmark};
 
@@ -11,6 +11,7 @@ use crate::config::{
 };
 use crate::rng::{self, SimRng};
 use crate::road::Road;
+use crate::sensors::{Platform, PlatformState};
 use crate::trajectory::Trajectory;
 
 /// A sign as it really is.
@@ -19,7 +20,7 @@ pub(crate) struct SignTruth {
     /// Code id.
     pub id: String,
     /// Code centre, ENU, m (z above the ground).
-    pub pos: [f64; 3],
+    pub pos: Point3<Enu>,
     /// Yaw of the normal (the direction the code faces), rad.
     pub normal_yaw: f64,
     /// Code width, m.
@@ -33,7 +34,8 @@ pub(crate) struct SignTruth {
 /// A stationary isotropic radar scatterer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Scatterer {
-    pub pos: [f64; 3],
+    /// Scattering centre, ENU m (z above the ground).
+    pub pos: Point3<Enu>,
     pub rcs_dbsm: f64,
     pub extent: f64,
     /// Yaw of the axis along which the extent lies, rad.
@@ -104,9 +106,10 @@ impl World {
                     place(s, g.offset_m, g.facing, &mut rng, g.facing_error_deg);
                 let z = g.top_height_m - 0.5 * g.code_height_m;
                 let id = generated_id(&g.id_prefix, i);
+                let pos = Point3::new(p[0], p[1], z);
                 signs.push(SignTruth {
                     id: id.clone(),
-                    pos: [p[0], p[1], z],
+                    pos,
                     normal_yaw: yaw,
                     width: g.code_width_m,
                     height: g.code_height_m,
@@ -114,7 +117,7 @@ impl World {
                 });
                 map.push(landmark(
                     id,
-                    [p[0], p[1], z],
+                    pos,
                     (g.code_width_m, g.code_height_m),
                     map_yaw,
                     g.retroreflector,
@@ -125,7 +128,7 @@ impl World {
         }
         for l in &cfg.signs.list {
             let (p, yaw, map_yaw) = place(l.s_m, l.offset_m, l.facing, &mut rng, 0.0);
-            let pos = [p[0], p[1], l.center_height_m];
+            let pos = Point3::new(p[0], p[1], l.center_height_m);
             signs.push(SignTruth {
                 id: l.id.clone(),
                 pos,
@@ -152,7 +155,7 @@ impl World {
         let mut scatterer = |s: f64, d: f64, h: f64, rcs: f64, ext: f64| {
             let p = road.point(s, d);
             clutter.push(Scatterer {
-                pos: [p[0], p[1], h],
+                pos: Point3::new(p[0], p[1], h),
                 rcs_dbsm: rcs,
                 extent: ext,
                 axis_yaw: road.yaw(s),
@@ -232,6 +235,38 @@ impl World {
         }
     }
 
+    /// The motion of a platform at time `t`, s.
+    pub(crate) fn platform_state(&self, platform: &Platform, t: f64) -> PlatformState {
+        match *platform {
+            Platform::Ego => self.ego_state(t),
+            Platform::Traffic(i) => {
+                let (p, velocity, yaw) = self.car_state(&self.cars[i], t);
+                PlatformState {
+                    origin: Point3::new(p[0], p[1], 0.0),
+                    yaw,
+                    velocity,
+                    yaw_rate: 0.0,
+                    speed: self.cars[i].speed.abs(),
+                }
+            }
+            Platform::Static { origin, yaw } => {
+                PlatformState { origin, yaw, velocity: [0.0, 0.0], yaw_rate: 0.0, speed: 0.0 }
+            }
+        }
+    }
+
+    /// The ego vehicle's body (centre of mass, `cg_height` above the ground) at time `t`, s.
+    pub(crate) fn ego_state(&self, t: f64) -> PlatformState {
+        let st = self.traj.sample(t);
+        PlatformState {
+            origin: Point3::new(st.x, st.y, self.cg_height),
+            yaw: st.psi,
+            velocity: st.velocity(),
+            yaw_rate: st.r,
+            speed: st.v,
+        }
+    }
+
     /// A car's position (ENU, horizontal), velocity and heading at time `t`.
     pub(crate) fn car_state(&self, car: &Car, t: f64) -> ([f64; 2], [f64; 2], f64) {
         let s = car.s0 + car.speed * t;
@@ -244,7 +279,7 @@ impl World {
 
 fn landmark(
     id: String,
-    pos: [f64; 3],
+    pos: Point3<Enu>,
     (w, h): (f64, f64),
     normal_yaw_rad: Option<f64>,
     retro: bool,
@@ -255,7 +290,7 @@ fn landmark(
     let ny = rng::normal(rng, survey_sigma);
     SignLandmark {
         id,
-        position: Point3::new(pos[0] + ex, pos[1] + ny, pos[2]),
+        position: Point3::new(pos.x() + ex, pos.y() + ny, pos.z()),
         code_width_m: w,
         code_height_m: h,
         facing: normal_yaw_rad.map_or(MapFacing::PerpendicularToRoad, MapFacing::from_yaw_rad),

@@ -182,13 +182,13 @@ pub struct TrafficConfig {
 }
 
 impl TrafficConfig {
-    fn default_rcs_dbsm() -> f64 {
+    pub(crate) fn default_rcs_dbsm() -> f64 {
         10.0
     }
-    fn default_length_m() -> f64 {
+    pub(crate) fn default_length_m() -> f64 {
         4.5
     }
-    fn default_height_m() -> f64 {
+    pub(crate) fn default_height_m() -> f64 {
         0.6
     }
 

@@ -10,9 +10,9 @@
 //! image). The id may be replaced by another map id (`misread_probability`) or by an id that is
 //! not in the map (`unknown_id_probability`).
 
-use infraloc_core::stream::{FrameData, PixelBox, SensorFrame, SensorId, SignDetection};
+use infraloc_core::stream::{FrameData, PixelBox, SignDetection};
 
-use super::{Arrived, Clock, SensorPose, sensor_pose};
+use super::{Mount, SensorPose, SimSensor};
 use crate::config::CameraConfig;
 use crate::rng::{self, SimRng};
 use crate::world::{SignTruth, World};
@@ -49,7 +49,8 @@ impl Pinhole {
 
     /// The noise-free box of `sign` seen from a camera at `pose`, if the code is decodable.
     pub(crate) fn project_sign(&self, pose: &SensorPose, sign: &SignTruth) -> Option<PixelBox> {
-        let d = [pose.pos[0] - sign.pos[0], pose.pos[1] - sign.pos[1], pose.pos[2] - sign.pos[2]];
+        let (cam, code) = (pose.position, sign.pos);
+        let d = [cam.x() - code.x(), cam.y() - code.y(), cam.z() - code.z()];
         let (ns, nc) = sign.normal_yaw.sin_cos();
         if nc * d[0] + ns * d[1] <= 0.0 {
             return None; // seen from behind or edge-on
@@ -66,9 +67,9 @@ impl Pinhole {
             v_max: f64::NEG_INFINITY,
         };
         for (a, h) in [(-0.5, -0.5), (-0.5, 0.5), (0.5, -0.5), (0.5, 0.5)] {
-            let px = sign.pos[0] + a * sign.width * tx - pose.pos[0];
-            let py = sign.pos[1] + a * sign.width * ty - pose.pos[1];
-            let pz = sign.pos[2] + h * sign.height - pose.pos[2];
+            let px = code.x() + a * sign.width * tx - cam.x();
+            let py = code.y() + a * sign.width * ty - cam.y();
+            let pz = code.z() + h * sign.height - cam.z();
             // Sensor frame (x boresight, y left, z up) -> OpenCV optical (x right, y down, z fwd).
             let xs = c * px + s * py;
             let ys = -s * px + c * py;
@@ -109,34 +110,25 @@ impl Pinhole {
     }
 }
 
-pub(crate) struct CameraGen {
-    pub(crate) clock: Clock,
-    id: SensorId,
+/// The sign camera as a [`SimSensor`].
+pub(crate) struct CameraSensor {
     cfg: CameraConfig,
+    mount: Mount,
     pinhole: Pinhole,
-    rng: SimRng,
 }
 
-impl CameraGen {
-    pub(crate) fn new(cfg: &CameraConfig, end_s: f64, seed: u64) -> Self {
-        let tag = rng::stream::CAMERA;
-        CameraGen {
-            clock: super::sensor_clock!(cfg, cfg.rate_hz, end_s, seed, tag),
-            id: SensorId::new(cfg.name.clone()),
-            pinhole: Pinhole::from_config(cfg),
-            cfg: cfg.clone(),
-            rng: rng::rng_for(seed, tag),
-        }
+impl CameraSensor {
+    pub(crate) fn new(cfg: &CameraConfig, mount: Mount) -> Self {
+        CameraSensor { pinhole: Pinhole::from_config(cfg), cfg: cfg.clone(), mount }
     }
 
-    fn read_id(&mut self, true_id: &str, world: &World) -> String {
-        let u = rng::uniform(&mut self.rng);
+    fn read_id(&self, true_id: &str, world: &World, rng: &mut SimRng) -> String {
+        let u = rng::uniform(rng);
         if u < self.cfg.misread_probability {
             let others: Vec<&str> =
                 world.map.iter().map(|m| m.id.as_str()).filter(|id| *id != true_id).collect();
             if !others.is_empty() {
-                let i = ((rng::uniform(&mut self.rng) * others.len() as f64) as usize)
-                    .min(others.len() - 1);
+                let i = ((rng::uniform(rng) * others.len() as f64) as usize).min(others.len() - 1);
                 return others[i].to_string();
             }
         } else if u < self.cfg.misread_probability + self.cfg.unknown_id_probability {
@@ -144,7 +136,7 @@ impl CameraGen {
             for _ in 0..32 {
                 let id: String = (0..len)
                     .map(|_| {
-                        let d = ((rng::uniform(&mut self.rng) * 16.0) as u32).min(15);
+                        let d = ((rng::uniform(rng) * 16.0) as u32).min(15);
                         char::from_digit(d, 16).expect("hex digit")
                     })
                     .collect();
@@ -156,46 +148,37 @@ impl CameraGen {
         }
         true_id.to_string()
     }
+}
 
-    pub(crate) fn step(&mut self, world: &World, out: &mut Vec<Arrived>) -> bool {
-        let Some((t, stamp, dropped)) = self.clock.tick() else {
-            return false;
-        };
-        if dropped {
-            return true;
-        }
-        let st = world.traj.sample(t);
-        let pose = sensor_pose(&st, &self.cfg.mount, world.cg_height);
+impl SimSensor for CameraSensor {
+    fn sample(&mut self, t: f64, world: &World, rng: &mut SimRng) -> Vec<FrameData> {
+        let pose = self.mount.pose_at(world, t);
         let mut dets = Vec::new();
         for sign in &world.signs {
             let Some(b) = self.pinhole.project_sign(&pose, sign) else {
                 continue;
             };
-            if !rng::chance(&mut self.rng, self.cfg.detection_probability) {
+            if !rng::chance(rng, self.cfg.detection_probability) {
                 continue;
             }
-            let bbox = self.pinhole.noisy(&b, self.cfg.edge_sigma_px, &mut self.rng);
-            let code_id = self.read_id(&sign.id, world);
+            let bbox = self.pinhole.noisy(&b, self.cfg.edge_sigma_px, rng);
+            let code_id = self.read_id(&sign.id, world, rng);
             dets.push(SignDetection { code_id, bbox });
         }
         dets.sort_by(|a, b| a.bbox.u_min.total_cmp(&b.bbox.u_min));
-        let arrival = self.clock.arrival(stamp);
-        out.push((
-            arrival,
-            SensorFrame { stamp, sensor: self.id.clone(), data: FrameData::SignDetections(dets) },
-        ));
-        true
+        vec![FrameData::SignDetections(dets)]
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use infraloc_core::frames::Point3;
 
     fn sign_ahead(d: f64) -> SignTruth {
         SignTruth {
             id: "ab".into(),
-            pos: [d, 0.0, 1.5],
+            pos: Point3::new(d, 0.0, 1.5),
             normal_yaw: std::f64::consts::PI,
             width: 0.3734,
             height: 0.3734,
@@ -204,7 +187,7 @@ mod tests {
     }
 
     fn pose() -> SensorPose {
-        SensorPose { pos: [0.0, 0.0, 1.5], yaw: 0.0, vel: [0.0, 0.0] }
+        SensorPose { position: Point3::new(0.0, 0.0, 1.5), yaw: 0.0, velocity: [0.0, 0.0] }
     }
 
     #[test]
@@ -226,17 +209,17 @@ mod tests {
         let cam = Pinhole::from_config(&CameraConfig::default());
         assert!(cam.project_sign(&pose(), &sign_ahead(-10.0)).is_none());
         let mut side = sign_ahead(10.0);
-        side.pos[1] = 10.0; // 45 deg left, FOV half-angle 30
+        side.pos = Point3::new(10.0, 10.0, 1.5); // 45 deg left, FOV half-angle 30
         assert!(cam.project_sign(&pose(), &side).is_none());
         let mut back = sign_ahead(10.0);
         back.normal_yaw = 0.0; // faces away from the camera
         assert!(cam.project_sign(&pose(), &back).is_none());
         let mut edge = sign_ahead(10.0);
-        edge.pos[1] = 10.0 * 30f64.to_radians().tan() - 0.1; // cut by the image border
+        edge.pos = Point3::new(10.0, 10.0 * 30f64.to_radians().tan() - 0.1, 1.5); // cut by the image border
         assert!(cam.project_sign(&pose(), &edge).is_none());
         // A sign to the left is left of the image centre (u smaller).
         let mut left = sign_ahead(10.0);
-        left.pos[1] = 2.0;
+        left.pos = Point3::new(10.0, 2.0, 1.5);
         left.normal_yaw = std::f64::consts::PI;
         assert!(cam.project_sign(&pose(), &left).unwrap().center().0 < 640.0);
     }

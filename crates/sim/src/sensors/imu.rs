@@ -6,9 +6,9 @@
 //! lever-arm terms `(-r' ly - r^2 lx, r' lx - r^2 ly)`, plus +g on z; then bias and white noise.
 //! Gyro: `(0, 0, r)` + bias (initial value + random walk) + white noise.
 
-use infraloc_core::stream::{FrameData, Imu, SensorFrame, SensorId};
+use infraloc_core::stream::{FrameData, Imu};
 
-use super::{Arrived, Clock};
+use super::SimSensor;
 use crate::config::ImuConfig;
 use crate::rng::{self, SimRng};
 use crate::world::World;
@@ -16,43 +16,32 @@ use crate::world::World;
 /// Standard gravity, m/s^2.
 pub(crate) const G: f64 = 9.806_65;
 
-pub(crate) struct ImuGen {
-    pub(crate) clock: Clock,
-    id: SensorId,
+/// The IMU (on the ego vehicle) as a [`SimSensor`]; its gyro bias walks between samples.
+pub(crate) struct ImuSensor {
     cfg: ImuConfig,
-    rng: SimRng,
     bias: [f64; 3],
     last_t: Option<f64>,
 }
 
-impl ImuGen {
-    pub(crate) fn new(cfg: &ImuConfig, end_s: f64, seed: u64) -> Self {
-        let tag = rng::stream::IMU;
-        ImuGen {
-            clock: super::sensor_clock!(cfg, cfg.rate_hz, end_s, seed, tag),
-            id: SensorId::new(cfg.name.clone()),
-            cfg: cfg.clone(),
-            rng: rng::rng_for(seed, tag),
-            bias: cfg.gyro_bias_radps,
-            last_t: None,
-        }
+impl ImuSensor {
+    pub(crate) fn new(cfg: &ImuConfig) -> Self {
+        ImuSensor { cfg: cfg.clone(), bias: cfg.gyro_bias_radps, last_t: None }
     }
+}
 
-    pub(crate) fn step(&mut self, world: &World, out: &mut Vec<Arrived>) -> bool {
-        let Some((t, stamp, dropped)) = self.clock.tick() else {
-            return false;
-        };
-        // The bias walks on through a dropout.
+impl SimSensor for ImuSensor {
+    /// The bias walks on through a dropout.
+    fn advance(&mut self, t: f64, rng: &mut SimRng) {
         if let Some(t0) = self.last_t {
             let q = self.cfg.gyro_bias_walk_radps_per_sqrt_s * (t - t0).max(0.0).sqrt();
             for b in &mut self.bias {
-                *b += rng::normal(&mut self.rng, q);
+                *b += rng::normal(rng, q);
             }
         }
         self.last_t = Some(t);
-        if dropped {
-            return true;
-        }
+    }
+
+    fn sample(&mut self, t: f64, world: &World, rng: &mut SimRng) -> Vec<FrameData> {
         let st = world.traj.sample(t);
         let (sb, cb) = st.beta.sin_cos();
         let w = st.r + st.beta_dot;
@@ -68,20 +57,10 @@ impl ImuGen {
         let mut accel = [0.0; 3];
         let mut gyro = [0.0; 3];
         for i in 0..3 {
-            accel[i] = f[i]
-                + self.cfg.accel_bias_mps2[i]
-                + rng::normal(&mut self.rng, self.cfg.accel_sigma_mps2);
-            gyro[i] = g[i] + self.bias[i] + rng::normal(&mut self.rng, self.cfg.gyro_sigma_radps);
+            accel[i] =
+                f[i] + self.cfg.accel_bias_mps2[i] + rng::normal(rng, self.cfg.accel_sigma_mps2);
+            gyro[i] = g[i] + self.bias[i] + rng::normal(rng, self.cfg.gyro_sigma_radps);
         }
-        let arrival = self.clock.arrival(stamp);
-        out.push((
-            arrival,
-            SensorFrame {
-                stamp,
-                sensor: self.id.clone(),
-                data: FrameData::Imu(Imu { accel_mps2: accel, gyro_radps: gyro }),
-            },
-        ));
-        true
+        vec![FrameData::Imu(Imu { accel_mps2: accel, gyro_radps: gyro })]
     }
 }

@@ -21,10 +21,11 @@
 //! being detected and renewed after a gap longer than `track_timeout_s`; false alarms appear as
 //! points only.
 
-use infraloc_core::stream::{FrameData, RadarObject, RadarPoint, SensorFrame, SensorId};
+use infraloc_core::frames::{Enu, Point3};
+use infraloc_core::stream::{FrameData, RadarObject, RadarPoint};
 
-use super::{Arrived, Clock, SensorPose, sensor_pose};
-use crate::config::{RadarConfig, RadarOutput};
+use super::{Mount, Platform, SensorPose, SimSensor};
+use crate::config::{RadarConfig, RadarOutput, TrafficConfig};
 use crate::rng::{self, SimRng};
 use crate::world::{SignTruth, World, sign_rcs_dbsm};
 
@@ -32,7 +33,7 @@ use crate::world::{SignTruth, World, sign_rcs_dbsm};
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Target {
     /// ENU position (z above the ground), m.
-    pub pos: [f64; 3],
+    pub pos: Point3<Enu>,
     /// ENU velocity, m/s.
     pub vel: [f64; 2],
     /// RCS towards the radar, dBsm.
@@ -53,15 +54,15 @@ pub(crate) struct Polar {
     pub rdot: f64,
 }
 
-pub(crate) fn polar(pose: &SensorPose, p: [f64; 3], vel: [f64; 2]) -> Polar {
-    let dx = p[0] - pose.pos[0];
-    let dy = p[1] - pose.pos[1];
-    let dz = p[2] - pose.pos[2];
+pub(crate) fn polar(pose: &SensorPose, p: Point3<Enu>, vel: [f64; 2]) -> Polar {
+    let dx = p.x() - pose.position.x();
+    let dy = p.y() - pose.position.y();
+    let dz = p.z() - pose.position.z();
     let range = (dx * dx + dy * dy).sqrt().max(1e-9);
     let (s, c) = pose.yaw.sin_cos();
     let xs = c * dx + s * dy;
     let ys = -s * dx + c * dy;
-    let rdot = ((vel[0] - pose.vel[0]) * dx + (vel[1] - pose.vel[1]) * dy) / range;
+    let rdot = ((vel[0] - pose.velocity[0]) * dx + (vel[1] - pose.velocity[1]) * dy) / range;
     Polar {
         range,
         range3: (range * range + dz * dz).sqrt(),
@@ -173,7 +174,7 @@ impl RadarModel {
         let mut pts = Vec::with_capacity(n as usize);
         for i in 0..n {
             let u = if n == 1 { 0.0 } else { (rng::uniform(rng) - 0.5) * t.extent };
-            let p = [t.pos[0] + u * ax, t.pos[1] + u * ay, t.pos[2]];
+            let p = Point3::new(t.pos.x() + u * ax, t.pos.y() + u * ay, t.pos.z());
             let gp = polar(pose, p, t.vel);
             pts.push(RadarPoint {
                 range_m: (gp.range + er + rng::normal(rng, POINT_SIGMA_FRACTION * sr)).max(0.0),
@@ -236,7 +237,8 @@ fn centroid(pts: &[RadarPoint], vmax: f64) -> RadarPoint {
 /// A sign as a radar target seen from `pose`: its RCS towards the radar depends on the
 /// incidence angle (flat-plate fall-off, optional retro-reflector).
 pub(crate) fn sign_target(world: &World, pose: &SensorPose, s: &SignTruth) -> Target {
-    let inc = (pose.pos[1] - s.pos[1]).atan2(pose.pos[0] - s.pos[0]) - s.normal_yaw;
+    let (radar, code) = (pose.position, s.pos);
+    let inc = (radar.y() - code.y()).atan2(radar.x() - code.x()) - s.normal_yaw;
     let inc = infraloc_core::angle::wrap_angle(inc);
     Target {
         pos: s.pos,
@@ -247,33 +249,32 @@ pub(crate) fn sign_target(world: &World, pose: &SensorPose, s: &SignTruth) -> Ta
     }
 }
 
-pub(crate) struct RadarGen {
-    pub(crate) clock: Clock,
-    id: SensorId,
+/// The radar as a [`SimSensor`]: the measurement model, where it is mounted, and the on-chip
+/// tracker's ids.
+pub(crate) struct RadarSensor {
     model: RadarModel,
-    rng: SimRng,
-    /// Per physical target (signs, then clutter, then cars): (track id, last detection time).
+    mount: Mount,
+    /// Per physical target (signs, clutter, vehicles): (track id, last detection time).
     tracks: Vec<Option<(u32, f64)>>,
     next_track: u32,
 }
 
-impl RadarGen {
-    pub(crate) fn new(cfg: &RadarConfig, end_s: f64, seed: u64) -> Self {
-        let tag = rng::stream::RADAR;
-        RadarGen {
-            clock: super::sensor_clock!(cfg, cfg.rate_hz, end_s, seed, tag),
-            id: SensorId::new(cfg.name.clone()),
-            model: RadarModel::new(cfg),
-            rng: rng::rng_for(seed, tag),
-            tracks: Vec::new(),
-            next_track: 1,
-        }
+impl RadarSensor {
+    pub(crate) fn new(cfg: &RadarConfig, mount: Mount) -> Self {
+        RadarSensor { model: RadarModel::new(cfg), mount, tracks: Vec::new(), next_track: 1 }
     }
 
-    /// All physical targets at time `t` seen from `pose`.
-    pub(crate) fn targets(world: &World, pose: &SensorPose, t: f64) -> Vec<Target> {
+    /// All physical targets at time `t` seen from `pose` by a radar on `platform`: the signs,
+    /// the clutter, then every vehicle but the one carrying the radar (the traffic, then the
+    /// ego vehicle, as a target with the traffic's default RCS, length and height).
+    pub(crate) fn targets(
+        world: &World,
+        platform: &Platform,
+        pose: &SensorPose,
+        t: f64,
+    ) -> Vec<Target> {
         let mut out =
-            Vec::with_capacity(world.signs.len() + world.clutter.len() + world.cars.len());
+            Vec::with_capacity(world.signs.len() + world.clutter.len() + world.cars.len() + 1);
         for s in &world.signs {
             out.push(sign_target(world, pose, s));
         }
@@ -286,40 +287,50 @@ impl RadarGen {
                 axis_yaw: c.axis_yaw,
             });
         }
-        for car in &world.cars {
+        for (i, car) in world.cars.iter().enumerate() {
+            if *platform == Platform::Traffic(i) {
+                continue;
+            }
             let (p, v, h) = world.car_state(car, t);
             out.push(Target {
-                pos: [p[0], p[1], car.height],
+                pos: Point3::new(p[0], p[1], car.height),
                 vel: v,
                 rcs_dbsm: car.rcs_dbsm,
                 extent: car.length,
                 axis_yaw: h,
             });
         }
+        if *platform != Platform::Ego {
+            let ego = world.ego_state(t);
+            out.push(Target {
+                pos: Point3::new(ego.origin.x(), ego.origin.y(), TrafficConfig::default_height_m()),
+                vel: ego.velocity,
+                rcs_dbsm: TrafficConfig::default_rcs_dbsm(),
+                extent: TrafficConfig::default_length_m(),
+                axis_yaw: ego.yaw,
+            });
+        }
         out
     }
+}
 
-    pub(crate) fn step(&mut self, world: &World, out: &mut Vec<Arrived>) -> bool {
-        let Some((t, stamp, dropped)) = self.clock.tick() else {
-            return false;
-        };
-        if dropped {
-            return true;
-        }
-        let st = world.traj.sample(t);
-        let pose = sensor_pose(&st, &self.model.cfg.mount, world.cg_height);
-        let targets = Self::targets(world, &pose, t);
+impl SimSensor for RadarSensor {
+    fn sample(&mut self, t: f64, world: &World, rng: &mut SimRng) -> Vec<FrameData> {
+        let platform = world.platform_state(&self.mount.platform, t);
+        let pose = super::SensorPose::compose(&platform, &self.mount.body_from_sensor);
+        let targets = Self::targets(world, &self.mount.platform, &pose, t);
         if self.tracks.len() < targets.len() {
             self.tracks.resize(targets.len(), None);
         }
+        let cfg = &self.model.cfg;
         let mut points = Vec::new();
         let mut objects = Vec::new();
         for (k, tg) in targets.iter().enumerate() {
-            let Some(pts) = self.model.observe(&pose, st.v, tg, &mut self.rng) else {
+            let Some(pts) = self.model.observe(&pose, platform.speed, tg, rng) else {
                 continue;
             };
             let id = match self.tracks[k] {
-                Some((id, last)) if t - last <= self.model.cfg.track_timeout_s + 1e-9 => id,
+                Some((id, last)) if t - last <= cfg.track_timeout_s + 1e-9 => id,
                 _ => {
                     let id = self.next_track;
                     self.next_track = self.next_track.wrapping_add(1);
@@ -327,38 +338,20 @@ impl RadarGen {
                 }
             };
             self.tracks[k] = Some((id, t));
-            objects.push(RadarObject {
-                id,
-                point: centroid(&pts, self.model.cfg.max_unambiguous_speed_mps),
-            });
+            objects.push(RadarObject { id, point: centroid(&pts, cfg.max_unambiguous_speed_mps) });
             points.extend(pts);
         }
-        points.extend(self.model.false_alarms(&mut self.rng));
+        points.extend(self.model.false_alarms(rng));
         points.sort_by(|a, b| a.range_m.total_cmp(&b.range_m));
         objects.sort_by(|a, b| a.point.range_m.total_cmp(&b.point.range_m));
-        let arrival = self.clock.arrival(stamp);
-        let output = self.model.cfg.output;
-        if matches!(output, RadarOutput::Points | RadarOutput::Both) {
-            out.push((
-                arrival,
-                SensorFrame {
-                    stamp,
-                    sensor: self.id.clone(),
-                    data: FrameData::RadarPoints(points),
-                },
-            ));
+        let mut frames = Vec::with_capacity(2);
+        if matches!(cfg.output, RadarOutput::Points | RadarOutput::Both) {
+            frames.push(FrameData::RadarPoints(points));
         }
-        if matches!(output, RadarOutput::Objects | RadarOutput::Both) {
-            out.push((
-                arrival,
-                SensorFrame {
-                    stamp,
-                    sensor: self.id.clone(),
-                    data: FrameData::RadarObjects(objects),
-                },
-            ));
+        if matches!(cfg.output, RadarOutput::Objects | RadarOutput::Both) {
+            frames.push(FrameData::RadarObjects(objects));
         }
-        true
+        frames
     }
 }
 
@@ -419,9 +412,10 @@ mod tests {
     #[test]
     fn point_noise_statistics_match_the_model() {
         let m = model();
-        let pose = SensorPose { pos: [0.0, 0.0, 1.0], yaw: 0.0, vel: [0.0, 0.0] };
+        let pose =
+            SensorPose { position: Point3::new(0.0, 0.0, 1.0), yaw: 0.0, velocity: [0.0, 0.0] };
         let tg = Target {
-            pos: [20.0, 0.0, 1.0],
+            pos: Point3::new(20.0, 0.0, 1.0),
             vel: [0.0, 0.0],
             rcs_dbsm: 15.0,
             extent: 0.0,
