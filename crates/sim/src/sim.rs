@@ -295,8 +295,9 @@ pub(crate) fn generators(
         sensors.push(SensorId::new(c.name.clone()));
     }
     if let Some(c) = can_cfg {
-        add(&c.name, c.speed_timing(), stream::CAN_SPEED, Box::new(can::CanSpeedSensor::new(c)));
-        let steering = Box::new(can::CanSteeringSensor::new(c));
+        let (speed, steering) = (can::CanMessage::Speed, can::CanMessage::Steering);
+        add(&c.name, c.speed_timing(), stream::CAN_SPEED, Box::new(can::CanSensor::new(c, speed)));
+        let steering = Box::new(can::CanSensor::new(c, steering));
         add(&c.name, c.steering_timing(), stream::CAN_STEERING, steering);
         sensors.push(SensorId::new(c.name.clone()));
     }

@@ -192,16 +192,11 @@ impl World {
             .collect();
 
         World {
-            origin,
             road,
-            traj,
-            signs,
-            map,
             clutter,
             cars,
-            rcs: cfg.signs.rcs,
-            cg_height: cfg.vehicle.cg_height_m,
             steering_ratio: cfg.vehicle.steering_ratio,
+            ..World::replay(origin, traj, signs, map, cfg.signs.rcs, cfg.vehicle.cg_height_m)
         }
     }
 

@@ -4,7 +4,7 @@
 use infraloc_core::stream::{Facing, FrameData, SensorFrame, SignLandmark};
 use infraloc_core::time::{Duration, Timestamp};
 use infraloc_sim::observe::{ObserveConfig, observe_along};
-use infraloc_sim::{Scenario, embedded_scenarios, simulate};
+use infraloc_sim::{Scenario, simulate};
 
 /// passive-10mph with exact signs (no survey or installation error) and no clutter, so that
 /// the map the simulator writes is the truth the replay needs.
@@ -85,12 +85,18 @@ fn assert_close(a: &SensorFrame, b: &SensorFrame, shift: Duration) {
     }
 }
 
-#[test]
-fn replaying_the_simulated_truth_reproduces_the_simulated_frames() {
+/// The exact scenario simulated, its observation config, and its map with the road's facing.
+fn simulated_run() -> (Scenario, infraloc_sim::SimOutput, ObserveConfig, Vec<SignLandmark>) {
     let sc = exact_scenario();
     let out = simulate(&sc);
     let cfg = observe_config(&sc);
     let map = map_facing_road(&out.signs);
+    (sc, out, cfg, map)
+}
+
+#[test]
+fn replaying_the_simulated_truth_reproduces_the_simulated_frames() {
+    let (sc, out, cfg, map) = simulated_run();
     let replay = observe_along(&out.truth, &map, &cfg, sc.seed()).unwrap();
     let sim = camera_and_radar(&out.frames);
     assert_eq!(sim.len(), replay.len());
@@ -109,10 +115,7 @@ fn replaying_the_simulated_truth_reproduces_the_simulated_frames() {
 
 #[test]
 fn stamps_follow_the_truth_clock_and_output_is_deterministic() {
-    let sc = exact_scenario();
-    let out = simulate(&sc);
-    let cfg = observe_config(&sc);
-    let map = map_facing_road(&out.signs);
+    let (_, out, cfg, map) = simulated_run();
     // The same drive on a clock that reads 46408.5 s at its start.
     let shift = Duration::from_secs_f64(46408.5);
     let shifted: Vec<_> = out

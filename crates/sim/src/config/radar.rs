@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use infraloc_core::config::Check;
 
 use super::sensors::check_common;
-use super::{DropoutConfig, MountConfig, SensorTiming};
+use super::{DropoutConfig, MountConfig};
 use crate::error::SimError;
 
 /// What the radar driver publishes per radar frame.
@@ -140,17 +140,6 @@ impl Default for RadarConfig {
 }
 
 impl RadarConfig {
-    /// The frame timing.
-    pub fn timing(&self) -> SensorTiming {
-        SensorTiming::new(
-            self.rate_hz,
-            self.start_offset_s,
-            self.latency_s,
-            self.jitter_s,
-            &self.dropouts,
-        )
-    }
-
     /// Checks every key of a radar section whose dotted path is `prefix`.
     pub(crate) fn check(&self, prefix: &str) -> Result<(), SimError> {
         let rv = Check::at(prefix);

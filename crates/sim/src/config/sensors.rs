@@ -113,6 +113,27 @@ impl SensorTiming {
     }
 }
 
+/// `timing()` of the sensor sections with one rate (`rate_hz`) and the shared timing keys.
+macro_rules! timing_from_keys {
+    ($($section:ty),+) => {$(
+        impl $section {
+            /// The sample timing (`rate_hz`, `start_offset_s`, `latency_s`, `jitter_s`,
+            /// `dropouts`).
+            pub fn timing(&self) -> SensorTiming {
+                SensorTiming::new(
+                    self.rate_hz,
+                    self.start_offset_s,
+                    self.latency_s,
+                    self.jitter_s,
+                    &self.dropouts,
+                )
+            }
+        }
+    )+};
+}
+
+timing_from_keys!(CameraConfig, ImuConfig, RadarConfig);
+
 /// A positive sample rate up to [`MAX_RATE_HZ`].
 pub(crate) fn check_rate(v: &Check, k: &str, x: f64) -> Result<(), SimError> {
     v.positive(k, x)?;
@@ -205,17 +226,6 @@ impl Default for CameraConfig {
 }
 
 impl CameraConfig {
-    /// The frame timing.
-    pub fn timing(&self) -> SensorTiming {
-        SensorTiming::new(
-            self.rate_hz,
-            self.start_offset_s,
-            self.latency_s,
-            self.jitter_s,
-            &self.dropouts,
-        )
-    }
-
     /// Checks every key of a camera section whose dotted path is `prefix`.
     pub(crate) fn check(&self, prefix: &str) -> Result<(), SimError> {
         let cv = Check::at(prefix);
@@ -385,17 +395,6 @@ impl Default for ImuConfig {
 }
 
 impl ImuConfig {
-    /// The sample timing.
-    pub fn timing(&self) -> SensorTiming {
-        SensorTiming::new(
-            self.rate_hz,
-            self.start_offset_s,
-            self.latency_s,
-            self.jitter_s,
-            &self.dropouts,
-        )
-    }
-
     pub(crate) fn check(&self, prefix: &str) -> Result<(), SimError> {
         let iv = Check::at(prefix);
         check_common(&iv, &self.name, Some(&self.mount), &self.timing(), "rate_hz")?;

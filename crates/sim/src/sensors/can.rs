@@ -14,48 +14,48 @@ use crate::world::World;
 /// Below this true speed the CAN speed reads exactly 0, m/s.
 const STANDSTILL_MPS: f64 = 1e-3;
 
-/// The CAN wheel-speed message (of the ego vehicle).
-pub(crate) struct CanSpeedSensor {
+/// Which CAN message a [`CanSensor`] produces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum CanMessage {
+    /// The wheel speed.
+    Speed,
+    /// The steering-wheel angle.
+    Steering,
+}
+
+/// One CAN message stream of the ego vehicle (each message has its own rate and stream).
+pub(crate) struct CanSensor {
     cfg: CanConfig,
+    message: CanMessage,
 }
 
-impl CanSpeedSensor {
-    pub(crate) fn new(cfg: &CanConfig) -> Self {
-        CanSpeedSensor { cfg: cfg.clone() }
+impl CanSensor {
+    pub(crate) fn new(cfg: &CanConfig, message: CanMessage) -> Self {
+        CanSensor { cfg: cfg.clone(), message }
     }
 }
 
-impl SimSensor for CanSpeedSensor {
+impl SimSensor for CanSensor {
     fn sample(&mut self, t: f64, world: &World, rng: &mut SimRng) -> Vec<FrameData> {
-        let v = world.traj.sample(t).v;
-        let noise = rng::normal(rng, self.cfg.speed_sigma_mps);
-        let speed = if v.abs() < STANDSTILL_MPS {
-            0.0
-        } else {
-            quantize(v * (1.0 + self.cfg.speed_scale_error) + noise, self.cfg.speed_quantum_mps)
-        };
-        vec![FrameData::WheelSpeed(WheelSpeed { speed_mps: speed })]
-    }
-}
-
-/// The CAN steering-wheel-angle message (of the ego vehicle).
-pub(crate) struct CanSteeringSensor {
-    cfg: CanConfig,
-}
-
-impl CanSteeringSensor {
-    pub(crate) fn new(cfg: &CanConfig) -> Self {
-        CanSteeringSensor { cfg: cfg.clone() }
-    }
-}
-
-impl SimSensor for CanSteeringSensor {
-    fn sample(&mut self, t: f64, world: &World, rng: &mut SimRng) -> Vec<FrameData> {
-        let delta = world.traj.sample(t).delta;
-        let swa_deg = delta.to_degrees() * world.steering_ratio
-            + self.cfg.steering_offset_deg
-            + rng::normal(rng, self.cfg.steering_sigma_deg);
-        let swa_deg = quantize(swa_deg, self.cfg.steering_quantum_deg);
-        vec![FrameData::Steering(Steering { steering_wheel_angle_rad: swa_deg.to_radians() })]
+        let st = world.traj.sample(t);
+        let c = &self.cfg;
+        vec![match self.message {
+            CanMessage::Speed => {
+                let noise = rng::normal(rng, c.speed_sigma_mps);
+                let speed = if st.v.abs() < STANDSTILL_MPS {
+                    0.0
+                } else {
+                    quantize(st.v * (1.0 + c.speed_scale_error) + noise, c.speed_quantum_mps)
+                };
+                FrameData::WheelSpeed(WheelSpeed { speed_mps: speed })
+            }
+            CanMessage::Steering => {
+                let swa_deg = st.delta.to_degrees() * world.steering_ratio
+                    + c.steering_offset_deg
+                    + rng::normal(rng, c.steering_sigma_deg);
+                let swa_deg = quantize(swa_deg, c.steering_quantum_deg);
+                FrameData::Steering(Steering { steering_wheel_angle_rad: swa_deg.to_radians() })
+            }
+        }]
     }
 }
