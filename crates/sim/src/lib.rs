@@ -25,6 +25,12 @@
 //!   out at 30-40 mph, Doppler aliasing above the chirp's unambiguous speed);
 //! - latency / jitter (frames out of stamp order) and sensor dropouts.
 //!
+//! Every sensor has one shape: a measurement model (`SimSensor`: sample at time t from the
+//! world, with the sensor's own seeded random stream) inside one stream skeleton (clock from its
+//! [`config::SensorTiming`], drop, arrival), mounted on a platform (the ego vehicle, a vehicle of
+//! the traffic, a fixed road-side pole) by a lever arm and boresight yaw. A new sensor model is a
+//! new `SimSensor`; a road-side sensor is an existing model on a fixed platform.
+//!
 //! [`bound_schedule`] lists the measurements the sensors could deliver along the true trajectory,
 //! with the simulator's own noise model and detection probabilities: the ingredients of a
 //! posterior Cramer-Rao bound ([`bound`]).
