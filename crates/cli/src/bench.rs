@@ -135,7 +135,7 @@ pub fn median_ns(batches: usize, per_batch: usize, mut f: impl FnMut()) -> f64 {
 pub fn passive_realtime_factor(runs: usize) -> f64 {
     let Ok(scenario) = infraloc_sim::Scenario::embedded("passive-40mph") else { return f64::NAN };
     let out = infraloc_sim::simulate(&scenario);
-    let Ok(cfg) = crate::passive::default_config() else { return f64::NAN };
+    let Ok(cfg) = infraloc_eval::passive::default_config() else { return f64::NAN };
     let span = match (out.frames.first(), out.frames.last()) {
         (Some(a), Some(b)) => b.stamp.secs_since(a.stamp),
         _ => return f64::NAN,
@@ -143,7 +143,7 @@ pub fn passive_realtime_factor(runs: usize) -> f64 {
     let mut factors: Vec<f64> = (0..runs.max(1))
         .map(|_| {
             let t0 = Instant::now();
-            let r = crate::passive::run_on(
+            let r = infraloc_eval::passive::run_on(
                 &out,
                 "bench",
                 1,
@@ -155,7 +155,7 @@ pub fn passive_realtime_factor(runs: usize) -> f64 {
             span / wall
         })
         .collect();
-    crate::passive::median(&mut factors)
+    infraloc_eval::passive::median(&mut factors)
 }
 
 /// Runs the short benchmarks and returns one JSON object (see the README for the keys).

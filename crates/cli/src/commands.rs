@@ -4,14 +4,16 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use infraloc_core::angle::heading_deg_from_yaw;
-use infraloc_core::frames::Point3;
-use infraloc_core::geo::{Geodetic, LocalTangentPlane};
-use infraloc_core::metrics::{ErrorAccumulator, ErrorStats, interpolate_truth};
+use infraloc_core::frames::{Point2, Point3};
+use infraloc_core::geo::LocalTangentPlane;
+use infraloc_core::metrics::ErrorStats;
+use infraloc_core::models::bicycle::{PSI, V, X, Y};
 use infraloc_core::passive::{Localizer, LocalizerConfig, LocalizerStats, Method, SignMap};
-use infraloc_core::stream::{SignLandmark, TruthState};
+use infraloc_core::stream::TruthState;
 use infraloc_core::time::Timestamp;
+use infraloc_eval::score::{PositionSample, score};
 use infraloc_io::log::{LogMetadata, LogReader, LogWriter, TruthReader, TruthWriter, truth_path};
-use infraloc_io::signs::{SignDatabase, SignRecord};
+use infraloc_io::signs::{SignDatabase, landmark_from_record, record_from_landmark};
 use infraloc_sim::{Scenario, simulate};
 
 /// Loads a scenario: an embedded name (`passive-10mph`, ...) or a TOML file.
@@ -30,45 +32,13 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
 /// Loads and validates a localizer configuration file (unknown keys are an error naming the
 /// key and line).
 pub fn load_config(path: Option<&Path>) -> Result<LocalizerConfig> {
-    let Some(path) = path else { return crate::passive::default_config() };
+    let Some(path) = path else { return Ok(infraloc_eval::passive::default_config()?) };
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let cfg: LocalizerConfig =
         toml::from_str(&text).with_context(|| format!("in {}", path.display()))?;
     cfg.validate().with_context(|| format!("in {}", path.display()))?;
     Ok(cfg)
-}
-
-/// The sign database record of a simulated landmark (ENU about `ltp` -> WGS84).
-pub fn record_from_landmark(s: &SignLandmark, ltp: &LocalTangentPlane) -> SignRecord {
-    let [x, y, z] = s.position.to_array();
-    let g = ltp.geodetic_from_enu(&Point3::new(x, y, z));
-    SignRecord {
-        id: s.id.clone(),
-        lat_deg: g.lat_deg(),
-        lon_deg: g.lon_deg(),
-        height_m: g.height_m,
-        code_width_m: s.code_width_m,
-        code_height_m: s.code_height_m,
-        facing: s.facing,
-        sign_type: "smartcode".into(),
-        retroreflector: s.retroreflector,
-    }
-}
-
-/// The landmark of a sign database record in the ENU frame of `ltp`.
-pub fn landmark_from_record(r: &SignRecord, ltp: &LocalTangentPlane) -> Result<SignLandmark> {
-    let g = Geodetic::from_degrees(r.lat_deg, r.lon_deg, r.height_m)
-        .with_context(|| format!("sign {}", r.id))?;
-    let p = ltp.enu_from_geodetic(&g);
-    Ok(SignLandmark {
-        id: r.id.clone(),
-        position: Point3::new(p.x(), p.y(), p.z()),
-        code_width_m: r.code_width_m,
-        code_height_m: r.code_height_m,
-        facing: r.facing,
-        retroreflector: r.retroreflector,
-    })
 }
 
 /// `infraloc simulate`: writes the sensor log, its ground truth beside it (`LOG.truth.mcap`) and
@@ -135,6 +105,20 @@ pub struct EstimateRow {
     pub wheel_speed_scale: f64,
 }
 
+impl EstimateRow {
+    /// The row's time, position and position covariance, to score
+    /// ([`infraloc_eval::score::score`]).
+    pub fn position_sample(&self) -> PositionSample {
+        let cov =
+            nalgebra::Matrix2::new(self.var_x_m2, self.cov_xy_m2, self.cov_xy_m2, self.var_y_m2);
+        PositionSample {
+            stamp: Timestamp::from_nanos(self.t_ns),
+            position: Point2::new(self.x_m, self.y_m),
+            cov: Some(cov),
+        }
+    }
+}
+
 /// `infraloc locate`: reads the log (streaming), runs the localizer, writes the estimate CSV.
 pub fn locate(
     log: &Path,
@@ -147,8 +131,11 @@ pub fn locate(
     let mut reader = LogReader::open(log)?;
     let ltp = LocalTangentPlane::new(reader.metadata().origin);
     let db = SignDatabase::from_path(signs)?;
-    let landmarks =
-        db.records().iter().map(|r| landmark_from_record(r, &ltp)).collect::<Result<Vec<_>>>()?;
+    let landmarks = db
+        .records()
+        .iter()
+        .map(|r| landmark_from_record(r, &ltp))
+        .collect::<Result<Vec<_>, _>>()?;
     let map = SignMap::new(landmarks)
         .map_err(|id| anyhow::anyhow!("{}: duplicate sign id {id}", signs.display()))?;
     let mut loc = Localizer::new(cfg, map, &ltp, method)?;
@@ -157,21 +144,21 @@ pub fn locate(
     let mut write = |e: &infraloc_core::passive::PoseEstimate| -> Result<()> {
         let m = &e.state.mean;
         let c = &e.state.cov;
-        let g = ltp.geodetic_from_enu(&Point3::new(m[0], m[1], 0.0));
+        let g = ltp.geodetic_from_enu(&Point3::new(m[X], m[Y], 0.0));
         w.serialize(EstimateRow {
             t_ns: e.stamp.as_nanos(),
-            x_m: m[0],
-            y_m: m[1],
+            x_m: m[X],
+            y_m: m[Y],
             lat_deg: g.lat_deg(),
             lon_deg: g.lon_deg(),
-            yaw_deg: m[3].to_degrees(),
-            heading_deg: heading_deg_from_yaw(m[3]),
-            speed_mps: m[2],
-            var_x_m2: c[(0, 0)],
-            cov_xy_m2: c[(0, 1)],
-            var_y_m2: c[(1, 1)],
-            var_speed: c[(2, 2)],
-            var_yaw_rad2: c[(3, 3)],
+            yaw_deg: m[PSI].to_degrees(),
+            heading_deg: heading_deg_from_yaw(m[PSI]),
+            speed_mps: m[V],
+            var_x_m2: c[(X, X)],
+            cov_xy_m2: c[(X, Y)],
+            var_y_m2: c[(Y, Y)],
+            var_speed: c[(V, V)],
+            var_yaw_rad2: c[(PSI, PSI)],
             wheel_speed_scale: e.wheel_speed_scale,
         })?;
         Ok(())
@@ -243,30 +230,16 @@ pub fn eval_with_plot(
 ) -> Result<ErrorStats> {
     let rows = read_estimates(est)?;
     let truth = read_truth(truth)?;
+    let start = from_s.map(Timestamp::from_secs_f64);
+    let scored = score(rows.iter().map(EstimateRow::position_sample), &truth, start);
     if let Some(out) = plot {
-        let start = from_s.map(Timestamp::from_secs_f64);
-        let samples = rows.iter().map(|r| {
-            let cov = nalgebra::Matrix2::new(r.var_x_m2, r.cov_xy_m2, r.cov_xy_m2, r.var_y_m2);
-            (Timestamp::from_nanos(r.t_ns), [r.x_m, r.y_m], cov)
-        });
         let label = est.file_name().map_or("estimate".into(), |n| n.to_string_lossy().into_owned());
-        let trace = crate::plot::ErrorTrace::new(label, samples, &truth, start);
+        let trace = crate::plot::ErrorTrace::from_score(label, &scored);
         let title = format!("{}: error along / across the true heading", est.display());
         crate::plot::error_plot(out, &title, &[trace], None)?;
     }
-    let mut acc = ErrorAccumulator::default();
-    for r in &rows {
-        let t = Timestamp::from_nanos(r.t_ns);
-        if from_s.is_some_and(|f| t.as_secs_f64() < f) {
-            continue;
-        }
-        if let Some(s) = interpolate_truth(&truth, t) {
-            let cov = nalgebra::Matrix2::new(r.var_x_m2, r.cov_xy_m2, r.cov_xy_m2, r.var_y_m2);
-            acc.add(r.x_m, r.y_m, &cov, &s);
-        }
-    }
-    if acc.stats().samples == 0 {
+    if scored.stats.samples == 0 {
         bail!("no estimate of {} falls inside the truth's time span", est.display());
     }
-    Ok(acc.stats())
+    Ok(scored.stats)
 }

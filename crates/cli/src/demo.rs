@@ -8,12 +8,15 @@ use infraloc_core::passive::Method;
 
 use infraloc_sim::{BoundOptions, Scenario, simulate};
 
-use crate::crlb::{BoundConfig, crlb_ratio, prior_covariance, scenario_bound};
 use std::path::Path;
 
-use crate::passive::{RunResult, default_config, median, run_on_with_estimates};
-use crate::plot::{BoundTrace, ErrorTrace, Series, error_plot, series_plot};
 use infraloc_core::metrics::monte_carlo_nees;
+use infraloc_eval::comma::{CommaResult, run_comma2k19};
+use infraloc_eval::crlb::{BoundConfig, crlb_ratio, prior_covariance, scenario_bound};
+use infraloc_eval::passive::{RunResult, default_config, median, run_on_with_estimates};
+use infraloc_eval::score::score_estimates;
+
+use crate::plot::{BoundTrace, ErrorTrace, Series, error_plot, series_plot};
 
 /// The embedded passive scenarios with their speed (mph) and the thesis' Table 3.1 RMSE
 /// (longitudinal, lateral), m.
@@ -98,12 +101,9 @@ pub fn passive_rows(seeds: u64, progress: bool, plots: Option<&Path>) -> Result<
             for (i, m) in methods.iter().enumerate() {
                 let (r, est) = run_on_with_estimates(&out, name, seed, *m, &cfg)?;
                 if plots.is_some() && seed == 1 {
-                    let samples = est.iter().map(|e| {
-                        let xy = [e.state.mean[0], e.state.mean[1]];
-                        (e.stamp, xy, e.state.cov.fixed_view::<2, 2>(0, 0).into_owned())
-                    });
+                    let scored = score_estimates(&est, &out.truth, bound.eval_start);
                     let label = format!("{} method", m.name());
-                    traces.push(ErrorTrace::new(label, samples, &out.truth, bound.eval_start));
+                    traces.push(ErrorTrace::from_score(label, &scored));
                 }
                 ratios[i].push(crlb_ratio(&r.errors, (bound.long_m, bound.lat_m)).horizontal);
                 runs[i].push(r);
@@ -222,11 +222,10 @@ pub fn comma_rows(seeds: u64, plots: Option<&Path>) -> Result<Option<(Vec<Passiv
     for m in [Method::Thesis, Method::Infraloc] {
         let mut rs = Vec::new();
         for seed in 1..=seeds {
-            rs.push(crate::comma::run_comma2k19(dir, m, seed)?);
+            rs.push(run_comma2k19(dir, m, seed)?);
         }
-        let col = |f: &dyn Fn(&crate::comma::CommaResult) -> f64| {
-            median(&mut rs.iter().map(f).collect::<Vec<_>>())
-        };
+        let col =
+            |f: &dyn Fn(&CommaResult) -> f64| median(&mut rs.iter().map(f).collect::<Vec<_>>());
         if m == Method::Infraloc {
             dr = rs.iter().map(|r| r.dead_reckoning.rmse_m).collect();
             ublox = rs.iter().map(|r| r.ublox.rmse_m).collect();

@@ -1,11 +1,9 @@
 //! The library behind the `infraloc` binary: each subcommand's work as a function, so that
-//! tests, examples and benchmarks call exactly what the command line runs.
+//! tests, examples and benchmarks call exactly what the command line runs. The science it
+//! runs (scoring, the bound, the experiments) lives in `infraloc-eval`; this crate parses,
+//! calls and prints (and draws the plots).
 
 pub mod bench;
-pub mod comma;
 pub mod commands;
-pub mod crlb;
-pub mod crosscheck;
 pub mod demo;
-pub mod passive;
 pub mod plot;

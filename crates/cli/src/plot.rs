@@ -10,14 +10,13 @@ use std::path::Path;
 use std::sync::Once;
 
 use anyhow::{Context, Result, anyhow, bail};
-use infraloc_core::linalg::{Matrix, Vector};
-use infraloc_core::metrics::{interpolate_truth, long_lat_error};
+use infraloc_core::metrics::interpolate_truth;
 use infraloc_core::stream::TruthState;
 use infraloc_core::time::Timestamp;
+use infraloc_eval::crlb::PositionBound;
+use infraloc_eval::score::{Score, sigma_along_across};
 use plotters::coord::Shift;
 use plotters::prelude::*;
-
-use crate::crlb::PositionBound;
 
 static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans-subset.ttf");
 static REGISTER: Once = Once::new();
@@ -47,24 +46,18 @@ pub struct ErrorTrace {
     pub sd_lat_m: Vec<f64>,
 }
 
-/// Sigma of a 2x2 ENU covariance along and across the heading `yaw_rad`, m.
-fn along_across(cov: &Matrix<2, 2>, yaw_rad: f64) -> (f64, f64) {
-    let (s, c) = yaw_rad.sin_cos();
-    let along = Vector::<2>::new(c, s);
-    let across = Vector::<2>::new(-s, c);
-    let v = |e: &Vector<2>| (e.transpose() * cov * e)[(0, 0)].max(0.0).sqrt();
-    (v(&along), v(&across))
-}
-
 impl ErrorTrace {
-    /// The trace of `samples` (time, ENU position m, its 2x2 covariance m^2) against `truth`,
-    /// from `start` on; samples outside the truth's time span are skipped.
+    /// The trace of the samples of a [`Score`] ([`infraloc_eval::score::score`]: the estimates
+    /// inside the scoring window that have a truth); samples without a covariance get a NaN
+    /// sigma.
     ///
     /// ```
     /// use infraloc::plot::ErrorTrace;
+    /// use infraloc_core::frames::Point2;
     /// use infraloc_core::linalg::Matrix;
     /// use infraloc_core::stream::TruthState;
     /// use infraloc_core::time::Timestamp;
+    /// use infraloc_eval::score::{PositionSample, score};
     /// let at = |k: i64| Timestamp::from_nanos(k * 100_000_000);
     /// let truth: Vec<TruthState> = (0..10)
     ///     .map(|k| TruthState { stamp: at(k), x_m: k as f64, y_m: 0.0, yaw_rad: 0.0,
@@ -72,29 +65,20 @@ impl ErrorTrace {
     ///     .collect();
     /// // 0.2 m ahead of the truth and 0.1 m to its left, sigma 0.3 m along x (= along the road).
     /// let cov = Matrix::<2, 2>::new(0.09, 0.0, 0.0, 0.01);
-    /// let samples = (0..10).map(|k| (at(k), [k as f64 + 0.2, 0.1], cov));
-    /// let tr = ErrorTrace::new("infraloc", samples, &truth, Some(at(5)));
+    /// let samples = (0..10).map(|k| PositionSample {
+    ///     stamp: at(k), position: Point2::new(k as f64 + 0.2, 0.1), cov: Some(cov) });
+    /// let tr = ErrorTrace::from_score("infraloc", &score(samples, &truth, Some(at(5))));
     /// assert_eq!(tr.t_s.len(), 5);
     /// assert!((tr.long_m[0] - 0.2).abs() < 1e-9 && (tr.lat_m[0] - 0.1).abs() < 1e-9);
     /// assert!((tr.sd_long_m[0] - 0.3).abs() < 1e-9);
     /// ```
-    pub fn new(
-        label: impl Into<String>,
-        samples: impl IntoIterator<Item = (Timestamp, [f64; 2], Matrix<2, 2>)>,
-        truth: &[TruthState],
-        start: Option<Timestamp>,
-    ) -> Self {
+    pub fn from_score(label: impl Into<String>, score: &Score) -> Self {
         let mut tr = ErrorTrace { label: label.into(), ..Default::default() };
-        for (stamp, p, cov) in samples {
-            if start.is_some_and(|s| stamp < s) {
-                continue;
-            }
-            let Some(t) = interpolate_truth(truth, stamp) else { continue };
-            let (el, et) = long_lat_error(p[0], p[1], t.x_m, t.y_m, t.yaw_rad);
-            let (sl, st) = along_across(&cov, t.yaw_rad);
-            tr.t_s.push(stamp.as_secs_f64());
-            tr.long_m.push(el);
-            tr.lat_m.push(et);
+        for s in &score.samples {
+            let (sl, st) = s.sigma_long_lat_m.unwrap_or((f64::NAN, f64::NAN));
+            tr.t_s.push(s.stamp.as_secs_f64());
+            tr.long_m.push(s.error.long_m);
+            tr.lat_m.push(s.error.lat_m);
             tr.sd_long_m.push(sl);
             tr.sd_lat_m.push(st);
         }
@@ -119,7 +103,7 @@ impl BoundTrace {
         let mut b = BoundTrace::default();
         for p in bound.iter().filter(|p| p.on_grid && start.is_none_or(|s| p.stamp >= s)) {
             let Some(t) = interpolate_truth(truth, p.stamp) else { continue };
-            let (sl, st) = along_across(&p.cov_xy, t.yaw_rad);
+            let (sl, st) = sigma_along_across(&p.cov_xy, t.yaw_rad);
             b.t_s.push(p.stamp.as_secs_f64());
             b.sd_long_m.push(sl);
             b.sd_lat_m.push(st);

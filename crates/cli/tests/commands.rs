@@ -40,14 +40,14 @@ fn an_unknown_config_key_names_the_key_and_the_file() {
     let dir = tmp("cfg");
     let p = dir.join("bad.toml");
     let text =
-        infraloc::passive::PASSIVE_CONFIG_TOML.replace("sigma_px = 1.0", "sigma_pixels = 1.0");
+        infraloc_eval::passive::PASSIVE_CONFIG_TOML.replace("sigma_px = 1.0", "sigma_pixels = 1.0");
     std::fs::write(&p, text).unwrap();
     let msg = format!("{:#}", load_config(Some(&p)).unwrap_err());
     assert!(msg.contains("sigma_pixels") && msg.contains("bad.toml"), "{msg}");
     let p2 = dir.join("neg.toml");
     std::fs::write(
         &p2,
-        infraloc::passive::PASSIVE_CONFIG_TOML.replace("lr_m = 1.65", "lr_m = -1.65"),
+        infraloc_eval::passive::PASSIVE_CONFIG_TOML.replace("lr_m = 1.65", "lr_m = -1.65"),
     )
     .unwrap();
     let msg = format!("{:#}", load_config(Some(&p2)).unwrap_err());

@@ -80,8 +80,35 @@ pub struct ErrorStats {
     pub nees_band: (f64, f64),
 }
 
-/// Accumulates errors of position estimates `[x, y]` (with their 2x2 covariance) against truth.
-#[derive(Debug, Clone, Default)]
+/// The error of one position estimate against the truth at its time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleError {
+    /// Longitudinal error (estimate - truth, along the true heading), m.
+    pub long_m: f64,
+    /// Lateral error (to the left of the true heading), m.
+    pub lat_m: f64,
+    /// Horizontal distance between estimate and truth, m.
+    pub horizontal_m: f64,
+    /// Position NEES (2 dof); `None` without a covariance or when it is not positive definite.
+    pub nees: Option<f64>,
+}
+
+/// Horizontal (distance) errors of a run ([`ErrorAccumulator::horizontal`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct HorizontalStats {
+    /// Estimates compared.
+    pub samples: usize,
+    /// Root mean square of the horizontal distances, m; NaN without samples.
+    pub rms_m: f64,
+    /// Largest horizontal distance, m (0 without samples).
+    pub max_m: f64,
+    /// Horizontal distance of the last estimate, m; NaN without samples.
+    pub final_m: f64,
+}
+
+/// Accumulates errors of position estimates `[x, y]` (with their 2x2 covariance, when known)
+/// against truth.
+#[derive(Debug, Clone)]
 pub struct ErrorAccumulator {
     n: usize,
     se_long: f64,
@@ -90,21 +117,90 @@ pub struct ErrorAccumulator {
     max_lat: f64,
     nees: f64,
     nees_n: usize,
+    se_horizontal: f64,
+    max_horizontal: f64,
+    last_horizontal: f64,
+}
+
+impl Default for ErrorAccumulator {
+    fn default() -> Self {
+        Self {
+            n: 0,
+            se_long: 0.0,
+            se_lat: 0.0,
+            max_long: 0.0,
+            max_lat: 0.0,
+            nees: 0.0,
+            nees_n: 0,
+            se_horizontal: 0.0,
+            max_horizontal: 0.0,
+            last_horizontal: f64::NAN,
+        }
+    }
 }
 
 impl ErrorAccumulator {
-    /// Adds one estimate (position in ENU m, its covariance) against the truth at the same time.
-    pub fn add(&mut self, x: f64, y: f64, cov_xy: &Matrix<2, 2>, truth: &TruthState) {
+    /// Adds one estimate (position in ENU m, its covariance) against the truth at the same time
+    /// and returns its errors.
+    pub fn add(
+        &mut self,
+        x: f64,
+        y: f64,
+        cov_xy: &Matrix<2, 2>,
+        truth: &TruthState,
+    ) -> SampleError {
+        self.add_sample(x, y, Some(cov_xy), truth)
+    }
+
+    /// Like [`ErrorAccumulator::add`], for an estimate with or without a covariance (without,
+    /// it has no NEES: a GNSS fix compared by distance only).
+    ///
+    /// ```
+    /// use infraloc_core::metrics::ErrorAccumulator;
+    /// use infraloc_core::stream::TruthState;
+    /// use infraloc_core::time::Timestamp;
+    /// let truth = TruthState { stamp: Timestamp::from_nanos(0), x_m: 0.0, y_m: 0.0,
+    ///                          yaw_rad: 0.0, speed_mps: 1.0, yaw_rate_radps: 0.0 };
+    /// let mut acc = ErrorAccumulator::default();
+    /// let e = acc.add_sample(3.0, 4.0, None, &truth);
+    /// assert_eq!((e.long_m, e.lat_m, e.horizontal_m, e.nees), (3.0, 4.0, 5.0, None));
+    /// assert_eq!(acc.horizontal().rms_m, 5.0);
+    /// ```
+    pub fn add_sample(
+        &mut self,
+        x: f64,
+        y: f64,
+        cov_xy: Option<&Matrix<2, 2>>,
+        truth: &TruthState,
+    ) -> SampleError {
         let (el, et) = long_lat_error(x, y, truth.x_m, truth.y_m, truth.yaw_rad);
         self.n += 1;
         self.se_long += el * el;
         self.se_lat += et * et;
         self.max_long = self.max_long.max(el.abs());
         self.max_lat = self.max_lat.max(et.abs());
-        let g = Gaussian { mean: Vector::<2>::new(x, y), cov: *cov_xy };
-        if let Ok(v) = g.nees(&Vector::<2>::new(truth.x_m, truth.y_m), &[]) {
+        let nees = cov_xy.and_then(|cov| {
+            let g = Gaussian { mean: Vector::<2>::new(x, y), cov: *cov };
+            g.nees(&Vector::<2>::new(truth.x_m, truth.y_m), &[]).ok()
+        });
+        if let Some(v) = nees {
             self.nees += v;
             self.nees_n += 1;
+        }
+        let horizontal_m = (x - truth.x_m).hypot(y - truth.y_m);
+        self.se_horizontal += horizontal_m * horizontal_m;
+        self.max_horizontal = self.max_horizontal.max(horizontal_m);
+        self.last_horizontal = horizontal_m;
+        SampleError { long_m: el, lat_m: et, horizontal_m, nees }
+    }
+
+    /// The horizontal (distance) errors so far.
+    pub fn horizontal(&self) -> HorizontalStats {
+        HorizontalStats {
+            samples: self.n,
+            rms_m: if self.n > 0 { (self.se_horizontal / self.n as f64).sqrt() } else { f64::NAN },
+            max_m: self.max_horizontal,
+            final_m: self.last_horizontal,
         }
     }
 

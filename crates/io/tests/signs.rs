@@ -91,10 +91,10 @@ fn example_geojson_has_eight_signs_on_a_straight_east_road() {
     // 42 m apart, 7.5 m right (south) of the road that starts at the origin.
     let road_origin = db.to_enu(30.6185, -96.3365, 100.0).unwrap();
     for (k, (r, enu)) in db.iter_enu().enumerate() {
-        let along = enu.east_m - road_origin.east_m;
+        let along = enu.x() - road_origin.x();
         assert!((along - 42.0 * (k as f64 + 1.0)).abs() < 2e-3, "{} at {along}", r.id);
         let road_here = db.to_enu(30.6185, r.lon_deg, 100.0).unwrap();
-        let offset = enu.north_m - road_here.north_m;
+        let offset = enu.y() - road_here.y();
         assert!((offset + 7.5).abs() < 2e-3, "{} offset {offset}", r.id);
     }
 }
@@ -151,7 +151,7 @@ fn ids_are_normalised_on_input() {
 fn within_is_sorted_and_inclusive() {
     let db = SignDatabase::from_path(example("passive_straight.geojson")).unwrap();
     let p = db.enu("c0de04").unwrap();
-    let hits = db.nearby(p.east_m, p.north_m, 84.01);
+    let hits = db.nearby(p.x(), p.y(), 84.01);
     let ids: Vec<&str> = hits.iter().map(|h| h.record.id.as_str()).collect();
     // Ties (c0de03 / c0de05 at 42 m) are broken by id.
     assert_eq!(ids, ["c0de04", "c0de03", "c0de05", "c0de02", "c0de06"]);
@@ -160,15 +160,15 @@ fn within_is_sorted_and_inclusive() {
     assert_eq!(hits[0].enu, p);
     // Exactly at the distance counts.
     let d = hits[4].distance_m;
-    assert_eq!(db.within(p.east_m, p.north_m, d).len(), 5);
-    assert_eq!(db.within(p.east_m, p.north_m, d * (1.0 - 1e-12)).len(), 4);
+    assert_eq!(db.within(p.x(), p.y(), d).len(), 5);
+    assert_eq!(db.within(p.x(), p.y(), d * (1.0 - 1e-12)).len(), 4);
     // Degenerate radii and points.
-    assert_eq!(db.within(p.east_m, p.north_m, 0.0).len(), 1);
-    assert!(db.within(p.east_m, p.north_m, -1.0).is_empty());
-    assert!(db.within(p.east_m, p.north_m, f64::NAN).is_empty());
-    assert!(db.within(f64::NAN, p.north_m, 10.0).is_empty());
-    assert!(db.within(f64::INFINITY, p.north_m, 10.0).is_empty());
-    assert_eq!(db.within(p.east_m, p.north_m, f64::INFINITY).len(), 8);
+    assert_eq!(db.within(p.x(), p.y(), 0.0).len(), 1);
+    assert!(db.within(p.x(), p.y(), -1.0).is_empty());
+    assert!(db.within(p.x(), p.y(), f64::NAN).is_empty());
+    assert!(db.within(f64::NAN, p.y(), 10.0).is_empty());
+    assert!(db.within(f64::INFINITY, p.y(), 10.0).is_empty());
+    assert_eq!(db.within(p.x(), p.y(), f64::INFINITY).len(), 8);
     assert_eq!(db.within(1e300, -1e300, 1e308).len(), 8);
 }
 
@@ -178,7 +178,7 @@ fn within_geodetic_matches_within() {
     let s = db.get("c0de06").unwrap();
     let by_geo = db.within_geodetic(s.lat_deg, s.lon_deg, 50.0);
     let p = db.enu("c0de06").unwrap();
-    let by_enu = db.within(p.east_m, p.north_m, 50.0);
+    let by_enu = db.within(p.x(), p.y(), 50.0);
     assert_eq!(by_geo, by_enu);
     assert_eq!(by_geo.len(), 3);
     assert!(db.within_geodetic(0.0, 0.0, 1000.0).is_empty());
@@ -229,15 +229,15 @@ fn origin_options() {
     )
     .unwrap();
     let e = first.enu("a1").unwrap();
-    assert!(e.east_m.abs() < 1e-9 && e.north_m.abs() < 1e-9 && e.up_m.abs() < 1e-9);
+    assert!(e.x().abs() < 1e-9 && e.y().abs() < 1e-9 && e.z().abs() < 1e-9);
     let a2 = first.enu("a2").unwrap();
-    assert!(a2.east_m > 90.0 && a2.north_m > 100.0, "{a2:?}");
+    assert!(a2.x() > 90.0 && a2.y() > 100.0, "{a2:?}");
 
     let centroid = SignDatabase::new(records.clone()).unwrap();
     let o = centroid.origin().unwrap();
     assert!((o.lat_deg - 30.619).abs() < 1e-12 && (o.lon_deg + 96.336).abs() < 1e-12);
     let (c1, c2) = (centroid.enu("a1").unwrap(), centroid.enu("a2").unwrap());
-    assert!((c1.east_m + c2.east_m).abs() < 1e-3 && (c1.north_m + c2.north_m).abs() < 1e-2);
+    assert!((c1.x() + c2.x()).abs() < 1e-3 && (c1.y() + c2.y()).abs() < 1e-2);
 
     let fixed = GeodeticPosition { lat_deg: 30.6185, lon_deg: -96.3365, height_m: 100.0 };
     let db = SignDatabase::with_options(
@@ -246,7 +246,7 @@ fn origin_options() {
     )
     .unwrap();
     assert_eq!(db.origin(), Some(fixed));
-    assert!((db.enu("a1").unwrap().up_m - 1.423).abs() < 1e-9);
+    assert!((db.enu("a1").unwrap().z() - 1.423).abs() < 1e-9);
 
     // An empty database has no automatic origin but keeps a fixed one.
     assert_eq!(SignDatabase::new(vec![]).unwrap().origin(), None);

@@ -57,6 +57,7 @@ pub mod bound;
 pub mod config;
 mod error;
 pub mod observe;
+pub mod placement;
 mod rng;
 mod road;
 mod scenario;

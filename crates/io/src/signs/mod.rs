@@ -136,7 +136,7 @@
 //! // Signs within 50 m of the third sign, nearest first.
 //! let here = db.enu("c0de03").unwrap();
 //! let near: Vec<&str> = db
-//!     .within(here.east_m, here.north_m, 50.0)
+//!     .within(here.x(), here.y(), 50.0)
 //!     .iter()
 //!     .map(|s| s.id.as_str())
 //!     .collect();
@@ -159,7 +159,9 @@ use serde::{Deserialize, Serialize};
 use crate::error::{IN_MEMORY, IoError};
 use grid::GridIndex;
 use infraloc_core::angle::wrap_deg;
+use infraloc_core::frames::{Enu, Point3};
 use infraloc_core::geo::{Geodetic, LocalTangentPlane};
+use infraloc_core::stream::SignLandmark;
 
 /// The default [`SignRecord::sign_type`].
 pub const DEFAULT_SIGN_TYPE: &str = "smartcode";
@@ -271,24 +273,6 @@ pub fn normalize_id(raw: &str) -> Result<String, String> {
     Ok(id.to_ascii_lowercase())
 }
 
-/// A position in a local East-North-Up frame, metres.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Enu {
-    /// East, metres.
-    pub east_m: f64,
-    /// North, metres.
-    pub north_m: f64,
-    /// Up (along the ellipsoid normal at the origin), metres.
-    pub up_m: f64,
-}
-
-impl Enu {
-    /// Horizontal (East-North) distance to a point of the same plane, metres.
-    pub fn horizontal_distance_to(&self, east_m: f64, north_m: f64) -> f64 {
-        (self.east_m - east_m).hypot(self.north_m - north_m)
-    }
-}
-
 /// A WGS84 geodetic position: degrees and ellipsoidal metres.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GeodeticPosition {
@@ -336,7 +320,7 @@ pub struct SignHit<'a> {
     /// The sign.
     pub record: &'a SignRecord,
     /// Its position in the database's local ENU frame.
-    pub enu: Enu,
+    pub enu: Point3<Enu>,
     /// Horizontal distance from the query point, metres.
     pub distance_m: f64,
 }
@@ -348,7 +332,7 @@ pub struct SignHit<'a> {
 #[derive(Debug, Clone)]
 pub struct SignDatabase {
     records: Vec<SignRecord>,
-    enu: Vec<Enu>,
+    enu: Vec<Point3<Enu>>,
     by_id: HashMap<String, usize>,
     origin: Option<GeodeticPosition>,
     frame: Option<LocalTangentPlane>,
@@ -595,13 +579,13 @@ impl SignDatabase {
         };
         let frame =
             origin.map(|o| LocalTangentPlane::new(geodetic(o.lat_deg, o.lon_deg, o.height_m)));
-        let enu: Vec<Enu> = match &frame {
+        let enu: Vec<Point3<Enu>> = match &frame {
             Some(frame) => {
                 records.iter().map(|r| enu_of(frame, r.lat_deg, r.lon_deg, r.height_m)).collect()
             }
             None => Vec::new(),
         };
-        let grid = GridIndex::new(options.grid_cell_m, enu.iter().map(|p| (p.east_m, p.north_m)));
+        let grid = GridIndex::new(options.grid_cell_m, enu.iter().map(|p| (p.x(), p.y())));
         Ok(Self { records, enu, by_id, origin, frame, grid, options: *options })
     }
 
@@ -631,11 +615,11 @@ impl SignDatabase {
     /// use infraloc_io::signs::SignDatabase;
     /// let db = SignDatabase::from_path(concat!(env!("CARGO_MANIFEST_DIR"),
     ///     "/../../examples/signs/passive_straight.csv"))?;
-    /// let easts: Vec<f64> = db.iter_enu().map(|(_, p)| p.east_m).collect();
+    /// let easts: Vec<f64> = db.iter_enu().map(|(_, p)| p.x()).collect();
     /// assert!(easts.windows(2).all(|w| (w[1] - w[0] - 42.0).abs() < 1e-3));
     /// # Ok::<(), infraloc_io::IoError>(())
     /// ```
-    pub fn iter_enu(&self) -> impl Iterator<Item = (&SignRecord, Enu)> + '_ {
+    pub fn iter_enu(&self) -> impl Iterator<Item = (&SignRecord, Point3<Enu>)> + '_ {
         self.records.iter().zip(self.enu.iter().copied())
     }
 
@@ -668,10 +652,10 @@ impl SignDatabase {
     /// let db = SignDatabase::from_path(concat!(env!("CARGO_MANIFEST_DIR"),
     ///     "/../../examples/signs/passive_straight.csv"))?;
     /// let (a, b) = (db.enu("c0de01").unwrap(), db.enu("c0de02").unwrap());
-    /// assert!((b.horizontal_distance_to(a.east_m, a.north_m) - 42.0).abs() < 1e-3);
+    /// assert!(((b - a).xy().norm() - 42.0).abs() < 1e-3);
     /// # Ok::<(), infraloc_io::IoError>(())
     /// ```
-    pub fn enu(&self, id: &str) -> Option<Enu> {
+    pub fn enu(&self, id: &str) -> Option<Point3<Enu>> {
         self.index_of(id).map(|i| self.enu[i])
     }
 
@@ -701,10 +685,10 @@ impl SignDatabase {
     ///     "/../../examples/signs/passive_straight.csv"))?;
     /// let o = db.origin().unwrap();
     /// let enu = db.to_enu(o.lat_deg, o.lon_deg, o.height_m + 2.0).unwrap();
-    /// assert!(enu.east_m.abs() < 1e-6 && (enu.up_m - 2.0).abs() < 1e-6);
+    /// assert!(enu.x().abs() < 1e-6 && (enu.z() - 2.0).abs() < 1e-6);
     /// # Ok::<(), infraloc_io::IoError>(())
     /// ```
-    pub fn to_enu(&self, lat_deg: f64, lon_deg: f64, height_m: f64) -> Option<Enu> {
+    pub fn to_enu(&self, lat_deg: f64, lon_deg: f64, height_m: f64) -> Option<Point3<Enu>> {
         self.frame.map(|f| enu_of(&f, lat_deg, lon_deg, height_m))
     }
 
@@ -719,7 +703,7 @@ impl SignDatabase {
     ///     "/../../examples/signs/passive_straight.geojson"))?;
     /// let first = db.enu("c0de01").unwrap();
     /// // The signs are 42 m apart: within 90 m of the first are the first three.
-    /// let ids: Vec<&str> = db.within(first.east_m, first.north_m, 90.0)
+    /// let ids: Vec<&str> = db.within(first.x(), first.y(), 90.0)
     ///     .iter().map(|s| s.id.as_str()).collect();
     /// assert_eq!(ids, ["c0de01", "c0de02", "c0de03"]);
     /// # Ok::<(), infraloc_io::IoError>(())
@@ -753,7 +737,7 @@ impl SignDatabase {
     /// let db = SignDatabase::from_path(concat!(env!("CARGO_MANIFEST_DIR"),
     ///     "/../../examples/signs/passive_straight.csv"))?;
     /// let a = db.enu("c0de01").unwrap();
-    /// let hits = db.nearby(a.east_m, a.north_m, 50.0);
+    /// let hits = db.nearby(a.x(), a.y(), 50.0);
     /// assert_eq!(hits.len(), 2);
     /// assert!((hits[1].distance_m - 42.0).abs() < 1e-3);
     /// # Ok::<(), infraloc_io::IoError>(())
@@ -765,7 +749,7 @@ impl SignDatabase {
         }
         let mut consider = |i: usize| {
             let enu = self.enu[i];
-            let distance_m = enu.horizontal_distance_to(east_m, north_m);
+            let distance_m = (enu.x() - east_m).hypot(enu.y() - north_m);
             if distance_m <= radius_m {
                 hits.push(SignHit { record: &self.records[i], enu, distance_m });
             }
@@ -799,7 +783,7 @@ impl SignDatabase {
             return Vec::new();
         };
         match self.to_enu(lat_deg, lon_deg, origin.height_m) {
-            Some(p) => self.nearby(p.east_m, p.north_m, radius_m),
+            Some(p) => self.nearby(p.x(), p.y(), radius_m),
             None => Vec::new(),
         }
     }
@@ -921,9 +905,64 @@ fn geodetic(lat_deg: f64, lon_deg: f64, height_m: f64) -> Geodetic {
 }
 
 /// ENU coordinates of a geodetic point in the tangent plane `frame` (exact WGS84, core's geodesy).
-fn enu_of(frame: &LocalTangentPlane, lat_deg: f64, lon_deg: f64, height_m: f64) -> Enu {
-    let p = frame.enu_from_geodetic(&geodetic(lat_deg, lon_deg, height_m));
-    Enu { east_m: p.x(), north_m: p.y(), up_m: p.z() }
+fn enu_of(frame: &LocalTangentPlane, lat_deg: f64, lon_deg: f64, height_m: f64) -> Point3<Enu> {
+    frame.enu_from_geodetic(&geodetic(lat_deg, lon_deg, height_m))
+}
+
+/// The sign database record of a landmark given in the ENU frame of `ltp` (e.g. a simulated
+/// sign), as WGS84; its type is [`DEFAULT_SIGN_TYPE`].
+///
+/// ```
+/// use infraloc_core::frames::Point3;
+/// use infraloc_core::geo::{Geodetic, LocalTangentPlane};
+/// use infraloc_core::stream::{Facing, SignLandmark};
+/// use infraloc_io::signs::{landmark_from_record, record_from_landmark};
+/// let ltp = LocalTangentPlane::new(Geodetic::from_degrees(30.6185, -96.3365, 100.0)?);
+/// let sign = SignLandmark { id: "c0de01".into(), position: Point3::new(42.0, -7.5, 2.0),
+///     code_width_m: 0.374, code_height_m: 0.374, facing: Facing::from_yaw_deg(180.0),
+///     retroreflector: true };
+/// let record = record_from_landmark(&sign, &ltp);
+/// assert!(record.lat_deg < 30.6185 && record.lon_deg > -96.3365);
+/// let back = landmark_from_record(&record, &ltp)?;
+/// assert!((back.position - sign.position).norm() < 1e-6);
+/// assert_eq!((back.id, back.facing, back.retroreflector), (sign.id, sign.facing, true));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn record_from_landmark(s: &SignLandmark, ltp: &LocalTangentPlane) -> SignRecord {
+    let g = ltp.geodetic_from_enu(&s.position);
+    SignRecord {
+        id: s.id.clone(),
+        lat_deg: g.lat_deg(),
+        lon_deg: g.lon_deg(),
+        height_m: g.height_m,
+        code_width_m: s.code_width_m,
+        code_height_m: s.code_height_m,
+        facing: s.facing,
+        sign_type: DEFAULT_SIGN_TYPE.into(),
+        retroreflector: s.retroreflector,
+    }
+}
+
+/// The landmark of a sign database record in the ENU frame of `ltp` (what the localizer's map
+/// holds). Fails, naming the sign, on a position that is not a valid WGS84 one.
+pub fn landmark_from_record(
+    r: &SignRecord,
+    ltp: &LocalTangentPlane,
+) -> Result<SignLandmark, IoError> {
+    let g = Geodetic::from_degrees(r.lat_deg, r.lon_deg, r.height_m).map_err(|e| {
+        IoError::InvalidArgument {
+            name: format!("position of sign {}", r.id),
+            message: e.to_string(),
+        }
+    })?;
+    Ok(SignLandmark {
+        id: r.id.clone(),
+        position: ltp.enu_from_geodetic(&g),
+        code_width_m: r.code_width_m,
+        code_height_m: r.code_height_m,
+        facing: r.facing,
+        retroreflector: r.retroreflector,
+    })
 }
 
 #[cfg(test)]
@@ -937,7 +976,7 @@ mod tests {
         let frame = LocalTangentPlane::new(geodetic(30.6, -96.3, 50.0));
         let p = enu_of(&frame, 30.6185, -96.3365, 100.0);
         let expected = [-3_499.760_416, 2_051.561_016, 48.709_367];
-        for (got, want) in [p.east_m, p.north_m, p.up_m].into_iter().zip(expected) {
+        for (got, want) in p.to_array().into_iter().zip(expected) {
             assert!((got - want).abs() < 1e-5, "{p:?} vs {expected:?}");
         }
     }

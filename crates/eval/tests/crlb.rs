@@ -1,8 +1,10 @@
 //! The posterior Cramer-Rao bound of the passive experiments against the localizer's RMSE.
 
-use infraloc::crlb::{BoundConfig, ScenarioBound, crlb_ratio, prior_covariance, scenario_bound};
-use infraloc::passive::{default_config, run_on};
 use infraloc_core::passive::Method;
+use infraloc_eval::crlb::{
+    BoundConfig, ScenarioBound, crlb_ratio, prior_covariance, scenario_bound,
+};
+use infraloc_eval::passive::{default_config, run_on};
 use infraloc_sim::{BoundOptions, RangeRatePolicy, Scenario, SimOutput, simulate};
 
 fn bound_with(

@@ -1,17 +1,17 @@
 //! Passive localization end to end on simulated logs: recovery of the true trajectory, the two
 //! methods side by side, and every kind of bad input the localizer must survive.
 
-use infraloc::passive::{default_config, evaluate, evaluation_start, run_on, run_scenario};
 use infraloc_core::Error;
 use infraloc_core::passive::{Localizer, Method, SignMap};
 use infraloc_core::stream::{FrameData, PixelBox, SensorFrame, SignDetection};
 use infraloc_core::time::Timestamp;
+use infraloc_eval::passive::{default_config, evaluate, evaluation_start, run_on, run_scenario};
 use infraloc_sim::{Scenario, simulate};
 
 const METHODS: [Method; 2] = [Method::Thesis, Method::Infraloc];
 
 fn median(mut v: Vec<f64>) -> f64 {
-    infraloc::passive::median(&mut v)
+    infraloc_eval::passive::median(&mut v)
 }
 
 /// infraloc recovers the true trajectory to the targets at the slowest and fastest
@@ -163,7 +163,8 @@ fn a_silent_sensor_is_reported_and_the_covariance_grows_honestly() {
     // Run again keeping the estimates: the position sigma during the gap grows, and the error
     // stays inside 3 sigma of it.
     let (_, est) =
-        infraloc::passive::run_on_with_estimates(&o, "silent", 5, Method::Infraloc, &cfg).unwrap();
+        infraloc_eval::passive::run_on_with_estimates(&o, "silent", 5, Method::Infraloc, &cfg)
+            .unwrap();
     let sd_at = |t: f64| {
         let e = est.iter().find(|e| e.stamp.as_secs_f64() >= t).unwrap();
         e.state.cov[(0, 0)].sqrt()
@@ -226,7 +227,7 @@ fn a_wrong_prior_is_reinitialised_from_the_signs() {
     let ltp = infraloc_core::geo::LocalTangentPlane::new(out.origin);
     let mut c = cfg.clone();
     let first = out.truth[0];
-    infraloc::passive::draw_prior(&mut c, &ltp, &first, 3).unwrap();
+    infraloc_eval::passive::draw_prior(&mut c, &ltp, &first, 3).unwrap();
     // Move the prior 25 m along the road.
     let g = ltp.geodetic_from_enu(&infraloc_core::frames::Point3::new(
         first.x_m + 25.0,

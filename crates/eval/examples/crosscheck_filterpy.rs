@@ -3,7 +3,7 @@
 //! a difference exceeds 1e-6.
 //!
 //! ```text
-//! cargo run --release --example crosscheck_filterpy -- FIXTURE.csv FIXTURE.json
+//! cargo run --release -p infraloc-eval --example crosscheck_filterpy -- FIXTURE.csv FIXTURE.json
 //! ```
 
 use std::process::ExitCode;
@@ -16,7 +16,7 @@ fn main() -> ExitCode {
         eprintln!("usage: crosscheck_filterpy FIXTURE.csv FIXTURE.json");
         return ExitCode::from(2);
     }
-    match infraloc::crosscheck::run(args[0].as_ref(), args[1].as_ref()) {
+    match infraloc_eval::crosscheck::run(args[0].as_ref(), args[1].as_ref()) {
         Ok(report) => {
             let pass =
                 report.max_abs_state_diff <= TOLERANCE && report.max_abs_cov_diff <= TOLERANCE;
@@ -27,7 +27,7 @@ fn main() -> ExitCode {
             if pass { ExitCode::SUCCESS } else { ExitCode::FAILURE }
         }
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {e}");
             ExitCode::from(2)
         }
     }

@@ -28,70 +28,49 @@
 //! 0.55 m RMS from the reference).
 //!
 //! ```
-//! use infraloc::comma::run_comma2k19;
+//! use infraloc_eval::comma::run_comma2k19;
 //! use infraloc_core::passive::Method;
 //! let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/data/comma2k19");
 //! let r = run_comma2k19(std::path::Path::new(dir), Method::Infraloc, 1)?;
 //! println!("{:.3} m with signs, {:.1} m dead reckoning, {:.2} m u-blox",
 //!     r.with_signs.rmse_m, r.dead_reckoning.rmse_m, r.ublox.rmse_m);
 //! assert!(r.with_signs.rmse_m < r.ublox.rmse_m && r.ublox.rmse_m < r.dead_reckoning.rmse_m);
-//! # Ok::<(), anyhow::Error>(())
+//! # Ok::<(), infraloc_eval::EvalError>(())
 //! ```
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
 use infraloc_core::angle::wrap_angle;
-use infraloc_core::frames::Point3;
+use infraloc_core::frames::Point2;
 use infraloc_core::geo::LocalTangentPlane;
-use infraloc_core::metrics::{ErrorAccumulator, interpolate_truth};
 use infraloc_core::passive::config::YawSource;
-use infraloc_core::passive::{
-    Localizer, LocalizerConfig, LocalizerStats, Method, PoseEstimate, SignMap,
-};
-use infraloc_core::stream::{Facing, FrameData, SensorFrame, SignLandmark, TruthState};
-use infraloc_core::time::Timestamp;
+use infraloc_core::passive::{Localizer, LocalizerConfig, LocalizerStats, Method, SignMap};
+use infraloc_core::stream::{FrameData, SensorFrame, SignLandmark};
 use infraloc_io::comma2k19::{Comma2k19Segment, load_segment};
 use infraloc_sim::observe::{ObserveConfig, observe_along};
+use infraloc_sim::placement::{VirtualSigns, path_length, place_signs};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
+use crate::score::{PositionSample, Score, score, score_estimates};
+use crate::{EvalError, Result};
+
 /// The estimator configuration of the experiment (TOML, parsed into [`LocalizerConfig`]).
 pub const ESTIMATOR_CONFIG: &str = include_str!("../config/comma2k19.toml");
 /// The virtual signs and synthetic sensor models of the experiment (TOML).
 pub const SENSORS_CONFIG: &str = include_str!("../config/comma2k19-sensors.toml");
+/// The repository paths of [`ESTIMATOR_CONFIG`] and [`SENSORS_CONFIG`], for error messages.
+const ESTIMATOR_CONFIG_FILE: &str = "crates/eval/config/comma2k19.toml";
+const SENSORS_CONFIG_FILE: &str = "crates/eval/config/comma2k19-sensors.toml";
+
 /// The segment shipped in `tests/data/comma2k19/`.
 pub const SEGMENT: &str = "b0c9d2329ad1606b_2018-08-02--08-34-47_seg40";
 
 /// Seed-stream tags (so the prior and the synthetic sensors draw independent noise).
 const PRIOR_STREAM: u64 = 0x0070_7269_6f72;
 const SURVEY_STREAM: u64 = 0x7375_7276_6579;
-
-/// Placement of the virtual signs along the reference route (`[signs]` of the sensors file).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct VirtualSigns {
-    /// Path length from the start of the drive to the first sign, m.
-    pub first_m: f64,
-    /// Path length between signs, m.
-    pub spacing_m: f64,
-    /// Lateral offset to the right of the reference path, m.
-    pub offset_right_m: f64,
-    /// Height of the code centre above the road, m.
-    pub center_height_m: f64,
-    /// Code width, m.
-    pub code_width_m: f64,
-    /// Code height, m.
-    pub code_height_m: f64,
-    /// Whether the signs carry a trihedral radar retro-reflector.
-    pub retroreflector: bool,
-    /// Lower-case hex id prefix; sign k (from 0) is `format!("{prefix}{:04x}", k + 1)`.
-    pub id_prefix: String,
-    /// 1-sigma horizontal error of the surveyed positions in the estimator's map, m.
-    pub survey_sigma_m: f64,
-}
 
 /// The sensors file: virtual signs and the synthetic sensor models.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -183,26 +162,24 @@ pub struct ErrorSeries {
     pub ublox: Vec<(f64, f64)>,
 }
 
-fn error_series(est: &[PoseEstimate], reference: &[TruthState], t0: Timestamp) -> Vec<(f64, f64)> {
-    est.iter()
-        .filter_map(|e| {
-            let t = interpolate_truth(reference, e.stamp)?;
-            Some((e.stamp.secs_since(t0), (e.state.mean[0] - t.x_m).hypot(e.state.mean[1] - t.y_m)))
-        })
-        .collect()
-}
-
 /// The estimator configuration embedded in the binary ([`ESTIMATOR_CONFIG`]), validated.
 pub fn comma2k19_config() -> Result<LocalizerConfig> {
-    let cfg: LocalizerConfig = toml::from_str(ESTIMATOR_CONFIG).context("config/comma2k19.toml")?;
-    cfg.validate().context("config/comma2k19.toml")?;
+    let file = ESTIMATOR_CONFIG_FILE;
+    let cfg: LocalizerConfig = toml::from_str(ESTIMATOR_CONFIG)
+        .map_err(|source| EvalError::ConfigParse { file, source })?;
+    cfg.validate().map_err(|e| EvalError::Config { file, source: Box::new(e) })?;
     Ok(cfg)
 }
 
 /// The virtual signs and synthetic sensor models embedded in the binary ([`SENSORS_CONFIG`]).
 pub fn comma2k19_sensors() -> Result<SensorsFile> {
-    let f: SensorsFile = toml::from_str(SENSORS_CONFIG).context("config/comma2k19-sensors.toml")?;
-    f.observe.validate().context("config/comma2k19-sensors.toml [observe]")?;
+    let file = SENSORS_CONFIG_FILE;
+    let f: SensorsFile =
+        toml::from_str(SENSORS_CONFIG).map_err(|source| EvalError::ConfigParse { file, source })?;
+    f.observe.validate().map_err(|e| EvalError::Config {
+        file: "crates/eval/config/comma2k19-sensors.toml [observe]",
+        source: Box::new(e),
+    })?;
     Ok(f)
 }
 
@@ -211,110 +188,47 @@ pub fn segment_dir(dir: &Path) -> PathBuf {
     if dir.join("global_pose").is_dir() { dir.to_path_buf() } else { dir.join(SEGMENT) }
 }
 
-/// Signs every `spacing_m` of path length along `reference`, `offset_right_m` to its right,
-/// facing the oncoming car (against the direction of travel there). Returns the true signs.
-pub fn place_signs(reference: &[TruthState], p: &VirtualSigns) -> Vec<SignLandmark> {
-    let mut out = Vec::new();
-    if reference.len() < 2 || p.spacing_m.is_nan() || p.spacing_m <= 0.0 {
-        return out;
-    }
-    let mut next = p.first_m;
-    let mut s0 = 0.0;
-    for w in reference.windows(2) {
-        let (a, b) = (&w[0], &w[1]);
-        let len = (b.x_m - a.x_m).hypot(b.y_m - a.y_m);
-        while len > 0.0 && next <= s0 + len {
-            let f = (next - s0) / len;
-            let x = a.x_m + f * (b.x_m - a.x_m);
-            let y = a.y_m + f * (b.y_m - a.y_m);
-            let yaw = (b.y_m - a.y_m).atan2(b.x_m - a.x_m);
-            let (s, c) = yaw.sin_cos();
-            let k = out.len();
-            out.push(SignLandmark {
-                id: format!("{}{:04x}", p.id_prefix, k + 1),
-                position: Point3::new(
-                    x + p.offset_right_m * s,
-                    y - p.offset_right_m * c,
-                    p.center_height_m,
-                ),
-                code_width_m: p.code_width_m,
-                code_height_m: p.code_height_m,
-                facing: Facing::from_yaw_rad(yaw + std::f64::consts::PI),
-                retroreflector: p.retroreflector,
-            });
-            next += p.spacing_m;
+impl RunErrors {
+    /// The figures of a [`Score`] ([`crate::score::score`]): the horizontal RMSE is
+    /// `sqrt(rmse_long^2 + rmse_lat^2)`.
+    pub fn from_score(s: &Score) -> Self {
+        RunErrors {
+            samples: s.stats.samples,
+            rmse_m: s.stats.rmse_long_m.hypot(s.stats.rmse_lat_m),
+            rmse_long_m: s.stats.rmse_long_m,
+            rmse_lat_m: s.stats.rmse_lat_m,
+            max_m: s.horizontal.max_m,
+            final_m: s.horizontal.final_m,
+            nees_mean: s.stats.nees_mean,
         }
-        s0 += len;
-    }
-    out
-}
-
-/// Path length of a trajectory, m.
-fn path_length(reference: &[TruthState]) -> f64 {
-    reference.windows(2).map(|w| (w[1].x_m - w[0].x_m).hypot(w[1].y_m - w[0].y_m)).sum()
-}
-
-/// Errors of `estimates` against `reference` (interpolated at each estimate's stamp), for the
-/// estimates stamped at or after `start` (all of them for `None`).
-pub fn evaluate(
-    estimates: &[PoseEstimate],
-    reference: &[TruthState],
-    start: Option<Timestamp>,
-) -> RunErrors {
-    let mut acc = ErrorAccumulator::default();
-    let (mut max, mut last) = (0.0f64, f64::NAN);
-    for e in estimates.iter().filter(|e| start.is_none_or(|s| e.stamp >= s)) {
-        let Some(t) = interpolate_truth(reference, e.stamp) else { continue };
-        let (x, y) = (e.state.mean[0], e.state.mean[1]);
-        let cov = e.state.cov.fixed_view::<2, 2>(0, 0).into_owned();
-        acc.add(x, y, &cov, &t);
-        let err = (x - t.x_m).hypot(y - t.y_m);
-        max = max.max(err);
-        last = err;
-    }
-    let s = acc.stats();
-    RunErrors {
-        samples: s.samples,
-        rmse_m: s.rmse_long_m.hypot(s.rmse_lat_m),
-        rmse_long_m: s.rmse_long_m,
-        rmse_lat_m: s.rmse_lat_m,
-        max_m: max,
-        final_m: last,
-        nees_mean: s.nees_mean,
     }
 }
 
-fn ublox_error_series(seg: &Comma2k19Segment, t0: Timestamp) -> Vec<(f64, f64)> {
+impl UbloxErrors {
+    /// The figures of a [`Score`] of fixes (no covariance): the RMS horizontal error.
+    pub fn from_score(s: &Score) -> Self {
+        UbloxErrors {
+            fixes: s.horizontal.samples,
+            rmse_m: s.horizontal.rms_m,
+            max_m: s.horizontal.max_m,
+        }
+    }
+}
+
+/// The u-blox fixes of the segment as position samples in its tangent plane, each at its log
+/// time (no covariance: they are scored by distance).
+fn ublox_samples(seg: &Comma2k19Segment) -> impl Iterator<Item = PositionSample> + '_ {
     let ltp = seg.tangent_plane();
-    seg.gnss
-        .iter()
-        .filter_map(|f| {
-            let FrameData::Gnss(fix) = &f.data else { return None };
-            let t = interpolate_truth(&seg.reference, f.stamp)?;
-            let p = ltp.enu_from_geodetic(&fix.position);
-            Some((f.stamp.secs_since(t0), (p.x() - t.x_m).hypot(p.y() - t.y_m)))
-        })
-        .collect()
+    seg.gnss.iter().filter_map(move |f| {
+        let FrameData::Gnss(fix) = &f.data else { return None };
+        let p = ltp.enu_from_geodetic(&fix.position);
+        Some(PositionSample { stamp: f.stamp, position: Point2::new(p.x(), p.y()), cov: None })
+    })
 }
 
 /// The u-blox fixes against the reference, each at its log time.
 pub fn ublox_errors(seg: &Comma2k19Segment) -> UbloxErrors {
-    let ltp = seg.tangent_plane();
-    let (mut se, mut n, mut max) = (0.0, 0usize, 0.0f64);
-    for f in &seg.gnss {
-        let FrameData::Gnss(fix) = &f.data else { continue };
-        let Some(t) = interpolate_truth(&seg.reference, f.stamp) else { continue };
-        let p = ltp.enu_from_geodetic(&fix.position);
-        let e = (p.x() - t.x_m).hypot(p.y() - t.y_m);
-        se += e * e;
-        n += 1;
-        max = max.max(e);
-    }
-    UbloxErrors {
-        fixes: n,
-        rmse_m: if n > 0 { (se / n as f64).sqrt() } else { f64::NAN },
-        max_m: max,
-    }
+    UbloxErrors::from_score(&score(ublox_samples(seg), &seg.reference, None))
 }
 
 /// Sets the prior of `cfg` to the first reference pose perturbed by seeded noise with the
@@ -326,9 +240,13 @@ fn set_prior(
     ltp: &LocalTangentPlane,
     seed: u64,
 ) -> Result<(f64, f64)> {
-    let r0 = seg.reference.first().context("empty reference")?;
+    let r0 = seg
+        .reference
+        .first()
+        .ok_or_else(|| EvalError::Experiment("the segment's reference pose is empty".into()))?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ PRIOR_STREAM);
-    let unit = Normal::new(0.0, 1.0)?;
+    let unit =
+        Normal::new(0.0, 1.0).map_err(|source| EvalError::Noise { what: "unit normal", source })?;
     let (ex, ey) = (
         cfg.prior.sigma_pos_m * unit.sample(&mut rng),
         cfg.prior.sigma_pos_m * unit.sample(&mut rng),
@@ -353,7 +271,8 @@ fn set_prior(
 /// The estimator's sign map: the true signs with the survey error of `p`.
 fn surveyed_map(signs: &[SignLandmark], p: &VirtualSigns, seed: u64) -> Result<SignMap> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ SURVEY_STREAM);
-    let n = Normal::new(0.0, p.survey_sigma_m.max(0.0))?;
+    let n = Normal::new(0.0, p.survey_sigma_m.max(0.0))
+        .map_err(|source| EvalError::Noise { what: "signs.survey_sigma_m", source })?;
     let surveyed = signs
         .iter()
         .map(|s| {
@@ -363,7 +282,7 @@ fn surveyed_map(signs: &[SignLandmark], p: &VirtualSigns, seed: u64) -> Result<S
             m
         })
         .collect();
-    SignMap::new(surveyed).map_err(|id| anyhow::anyhow!("duplicate sign id {id}"))
+    SignMap::new(surveyed).map_err(|id| EvalError::DuplicateSign { id })
 }
 
 /// Runs the experiment with the embedded configurations: the localizer (`method`) on real CAN +
@@ -387,7 +306,10 @@ pub fn run_comma2k19_with(
     let (prior_error_m, prior_yaw_error_deg) = set_prior(&mut cfg, &seg, &ltp, seed)?;
     let signs = place_signs(&seg.reference, &sensors.signs);
     if signs.is_empty() {
-        bail!("the drive is shorter than the first sign");
+        return Err(EvalError::Experiment(format!(
+            "the drive is shorter than the first sign ({SENSORS_CONFIG_FILE}: signs.first_m = {} m)",
+            sensors.signs.first_m
+        )));
     }
     let map = surveyed_map(&signs, &sensors.signs, seed)?;
 
@@ -401,23 +323,24 @@ pub fn run_comma2k19_with(
     let mut loc = Localizer::new(cfg.clone(), map.clone(), &ltp, method)?;
     let est = loc.run(frames.iter().cloned());
     let stats = loc.stats().clone();
-    let with_signs = evaluate(&est, &seg.reference, None);
+    let scored = score_estimates(&est, &seg.reference, None);
     let window = crate::passive::evaluation_start(&seg.reference, &signs);
-    let with_signs_after_first_sign = evaluate(&est, &seg.reference, window);
+    let after_first_sign = score_estimates(&est, &seg.reference, window);
 
     let mut dr_cfg = cfg.clone();
     dr_cfg.sign_camera = None;
     dr_cfg.radar = None;
     let mut dr = Localizer::new(dr_cfg, map, &ltp, method)?;
     let dr_est = dr.run(seg.sensor_frames());
-    let dead_reckoning = evaluate(&dr_est, &seg.reference, None);
+    let dr_scored = score_estimates(&dr_est, &seg.reference, None);
+    let ublox = score(ublox_samples(&seg), &seg.reference, None);
 
     let first = seg.reference.first().map(|r| r.stamp).unwrap_or_default();
     let last = seg.reference.last().map(|r| r.stamp).unwrap_or_default();
     let error_series = ErrorSeries {
-        with_signs: error_series(&est, &seg.reference, first),
-        dead_reckoning: error_series(&dr_est, &seg.reference, first),
-        ublox: ublox_error_series(&seg, first),
+        with_signs: scored.horizontal_series(first),
+        dead_reckoning: dr_scored.horizontal_series(first),
+        ublox: ublox.horizontal_series(first),
     };
     Ok(CommaResult {
         method,
@@ -428,11 +351,11 @@ pub fn run_comma2k19_with(
         signs: signs.len(),
         prior_error_m,
         prior_yaw_error_deg,
-        with_signs,
-        with_signs_after_first_sign,
+        with_signs: RunErrors::from_score(&scored),
+        with_signs_after_first_sign: RunErrors::from_score(&after_first_sign),
         first_sign_passed_s: window.map_or(f64::NAN, |t| t.secs_since(first)),
-        dead_reckoning,
-        ublox: ublox_errors(&seg),
+        dead_reckoning: RunErrors::from_score(&dr_scored),
+        ublox: UbloxErrors::from_score(&ublox),
         stats,
         error_series,
     })

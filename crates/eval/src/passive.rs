@@ -5,9 +5,8 @@
 //! used for the simulated prior draw (a "last GNSS fix" perturbed by the prior's own sigmas,
 //! seeded) and for evaluation.
 
-use anyhow::{Context, Result};
 use infraloc_core::geo::LocalTangentPlane;
-use infraloc_core::metrics::{ErrorAccumulator, ErrorStats, interpolate_truth};
+use infraloc_core::metrics::ErrorStats;
 use infraloc_core::passive::{
     Localizer, LocalizerConfig, LocalizerStats, Method, PoseEstimate, SignMap,
 };
@@ -18,15 +17,22 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
+use crate::score::score_estimates;
+use crate::{EvalError, Result};
+
 /// The estimator configuration the demo uses for the embedded passive scenarios
 /// (`examples/config/passive.toml`, every key documented there).
 pub const PASSIVE_CONFIG_TOML: &str = include_str!("../../../examples/config/passive.toml");
 
+/// The repository path of [`PASSIVE_CONFIG_TOML`], for error messages.
+const PASSIVE_CONFIG_FILE: &str = "examples/config/passive.toml";
+
 /// The embedded estimator configuration, parsed and validated.
 pub fn default_config() -> Result<LocalizerConfig> {
-    let cfg: LocalizerConfig =
-        toml::from_str(PASSIVE_CONFIG_TOML).context("examples/config/passive.toml")?;
-    cfg.validate().context("examples/config/passive.toml")?;
+    let cfg: LocalizerConfig = toml::from_str(PASSIVE_CONFIG_TOML)
+        .map_err(|source| EvalError::ConfigParse { file: PASSIVE_CONFIG_FILE, source })?;
+    cfg.validate()
+        .map_err(|e| EvalError::Config { file: PASSIVE_CONFIG_FILE, source: Box::new(e) })?;
     Ok(cfg)
 }
 
@@ -61,9 +67,11 @@ pub fn draw_prior(
 ) -> Result<()> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5052_494f_5200_0000);
     let p = cfg.prior;
-    let pos = Normal::new(0.0, p.sigma_pos_m)?;
-    let yaw = Normal::new(0.0, p.sigma_yaw_deg)?;
-    let spd = Normal::new(0.0, p.sigma_speed_mps)?;
+    let noise =
+        |what, sigma| Normal::new(0.0, sigma).map_err(|source| EvalError::Noise { what, source });
+    let pos = noise("prior position sigma", p.sigma_pos_m)?;
+    let yaw = noise("prior yaw sigma", p.sigma_yaw_deg)?;
+    let spd = noise("prior speed sigma", p.sigma_speed_mps)?;
     let enu = infraloc_core::frames::Point3::new(
         first.x_m + pos.sample(&mut rng),
         first.y_m + pos.sample(&mut rng),
@@ -96,29 +104,20 @@ pub fn evaluation_start(
         .min()
 }
 
-/// Evaluates estimates against the truth from `start` on.
+/// Evaluates estimates against the truth from `start` on ([`crate::score::score`]).
 pub fn evaluate(
     estimates: &[PoseEstimate],
     truth: &[TruthState],
     start: Option<Timestamp>,
 ) -> ErrorStats {
-    let mut acc = ErrorAccumulator::default();
-    for e in estimates {
-        if start.is_some_and(|s| e.stamp < s) {
-            continue;
-        }
-        if let Some(t) = interpolate_truth(truth, e.stamp) {
-            let cov = e.state.cov.fixed_view::<2, 2>(0, 0).into_owned();
-            acc.add(e.state.mean[0], e.state.mean[1], &cov, &t);
-        }
-    }
-    acc.stats()
+    score_estimates(estimates, truth, start).stats
 }
 
-/// The position NEES (2 dof) of each estimate from `start` on that has a truth to compare with.
+/// The position NEES (2 dof) of each estimate from `start` on that has a truth to compare with
+/// ([`crate::score::Score::nees_series`]).
 ///
 /// ```
-/// use infraloc::passive::nees_series;
+/// use infraloc_eval::passive::nees_series;
 /// use infraloc_core::{gaussian::Gaussian, linalg::{Matrix, Vector}};
 /// use infraloc_core::passive::PoseEstimate;
 /// use infraloc_core::stream::TruthState;
@@ -146,18 +145,7 @@ pub fn nees_series(
     truth: &[TruthState],
     start: Option<Timestamp>,
 ) -> Vec<f64> {
-    estimates
-        .iter()
-        .filter(|e| start.is_none_or(|s| e.stamp >= s))
-        .filter_map(|e| {
-            let t = interpolate_truth(truth, e.stamp)?;
-            let g = infraloc_core::gaussian::Gaussian {
-                mean: e.state.mean.fixed_rows::<2>(0).into_owned(),
-                cov: e.state.cov.fixed_view::<2, 2>(0, 0).into_owned(),
-            };
-            g.nees(&infraloc_core::linalg::Vector::<2>::new(t.x_m, t.y_m), &[]).ok()
-        })
-        .collect()
+    score_estimates(estimates, truth, start).nees_series()
 }
 
 /// Runs `method` on a simulated log and also returns the estimates.
@@ -170,21 +158,23 @@ pub fn run_on_with_estimates(
 ) -> Result<(RunResult, Vec<PoseEstimate>)> {
     let ltp = LocalTangentPlane::new(out.origin);
     let mut cfg = base.clone();
-    let first = out.truth.first().context("simulation produced no truth")?;
+    let first = out.truth.first().ok_or_else(|| {
+        EvalError::Experiment(format!("{scenario}: the simulation produced no truth"))
+    })?;
     draw_prior(&mut cfg, &ltp, first, seed)?;
-    let map =
-        SignMap::new(out.signs.clone()).map_err(|id| anyhow::anyhow!("duplicate sign id {id}"))?;
+    let map = SignMap::new(out.signs.clone()).map_err(|id| EvalError::DuplicateSign { id })?;
     let mut loc = Localizer::new(cfg, map, &ltp, method)?;
     let estimates = loc.run(out.frames.iter().cloned());
     let eval_start = evaluation_start(&out.truth, &out.signs);
+    let scored = score_estimates(&estimates, &out.truth, eval_start);
     let r = RunResult {
         scenario: scenario.to_string(),
         method,
         seed,
-        errors: evaluate(&estimates, &out.truth, eval_start),
+        errors: scored.stats,
         eval_start_s: eval_start.map(|t| t.as_secs_f64()),
         stats: loc.stats().clone(),
-        nees_series: nees_series(&estimates, &out.truth, eval_start),
+        nees_series: scored.nees_series(),
     };
     Ok((r, estimates))
 }

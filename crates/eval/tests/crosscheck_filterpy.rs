@@ -9,8 +9,9 @@ fn data(name: &str) -> PathBuf {
 
 #[test]
 fn kf_cv_matches_filterpy() {
-    let r = infraloc::crosscheck::run(&data("kf_cv_seed42.csv"), &data("kf_cv_seed42.csv.json"))
-        .unwrap();
+    let r =
+        infraloc_eval::crosscheck::run(&data("kf_cv_seed42.csv"), &data("kf_cv_seed42.csv.json"))
+            .unwrap();
     assert_eq!(r.rows, 2000);
     assert!(r.max_abs_state_diff < 1e-6, "{r:?}");
     assert!(r.max_abs_cov_diff < 1e-6, "{r:?}");
@@ -18,7 +19,7 @@ fn kf_cv_matches_filterpy() {
 
 #[test]
 fn ekf_bicycle_matches_filterpy() {
-    let r = infraloc::crosscheck::run(
+    let r = infraloc_eval::crosscheck::run(
         &data("ekf_bicycle_seed42.csv"),
         &data("ekf_bicycle_seed42.csv.json"),
     )
@@ -34,12 +35,12 @@ fn malformed_fixture_is_a_clear_error() {
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("bad.csv");
     std::fs::write(&csv, "k,t,z_x,z_y\n1,0.1,abc,0\n").unwrap();
-    let err = infraloc::crosscheck::run(&csv, &data("kf_cv_seed42.csv.json")).unwrap_err();
+    let err = infraloc_eval::crosscheck::run(&csv, &data("kf_cv_seed42.csv.json")).unwrap_err();
     let msg = format!("{err:#}");
     assert!(msg.contains("line 2") && msg.contains("z_x"), "{msg}");
     let json = dir.join("bad.json");
     std::fs::write(&json, r#"{"state": ["a", "b"]}"#).unwrap();
-    let err = infraloc::crosscheck::run(&csv, &json).unwrap_err();
+    let err = infraloc_eval::crosscheck::run(&csv, &json).unwrap_err();
     assert!(format!("{err:#}").contains("unknown fixture state layout"));
 }
 
@@ -49,7 +50,7 @@ fn malformed_fixture_is_a_clear_error() {
 #[test]
 fn other_seeds_steps_and_noise_match_filterpy_too() {
     for name in ["kf_cv_seed7", "ekf_bicycle_seed7"] {
-        let r = infraloc::crosscheck::run(
+        let r = infraloc_eval::crosscheck::run(
             &data(&format!("{name}.csv")),
             &data(&format!("{name}.csv.json")),
         )

@@ -3,9 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use infraloc::comma::{SEGMENT, comma2k19_config, run_comma2k19};
 use infraloc_core::passive::Method;
 use infraloc_core::passive::config::YawSource;
+use infraloc_eval::comma::{SEGMENT, comma2k19_config, run_comma2k19};
 
 fn data_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/comma2k19")

@@ -1,0 +1,105 @@
+//! The bound with static nuisance parameters (wheel-speed scale, the signs' survey errors) in
+//! the state, in covariance form.
+
+use infraloc_core::linalg::{Matrix, Vector};
+use infraloc_core::models::bicycle::{X, Y};
+use infraloc_sim::{BoundSchedule, MeasurementKind};
+use nalgebra::{DMatrix, DVector};
+
+use super::information::{rows, transition};
+use super::{BoundConfig, PositionBound};
+use crate::{EvalError, Result};
+
+/// Dimension of the pose block `[x, y, v, psi]` at the start of the augmented state.
+const POSE_DIM: usize = 4;
+
+/// The PCRB with static nuisance parameters added to the state: the wheel-speed scale
+/// ([`BoundConfig::wheel_speed_scale_sigma`]: prior `N(true scale, sigma^2)`, measured through
+/// `z = s v`) and / or the horizontal error of each observed sign's surveyed position
+/// ([`BoundConfig::map_errors`]: prior `N(0, survey_sigma^2 I)`,
+/// [`BoundSchedule::survey_sigma_m`]; an estimator that uses the map cannot locate itself better
+/// relative to the world than the signs are known). Each measurement of a sign depends on the
+/// vehicle position only through `landmark - sensor`, so its Jacobian with respect to the sign's
+/// error is minus that with respect to `(x, y)`. Computed in covariance form with one scalar
+/// update per measurement component (every noise covariance here is diagonal): exact for the
+/// linearised model, and no inverse of the larger information matrix is needed.
+pub fn position_bound_augmented(
+    schedule: &BoundSchedule,
+    prior_cov: &Matrix<4, 4>,
+    cfg: &BoundConfig,
+) -> Result<Vec<PositionBound>> {
+    let mut ids: Vec<&str> = Vec::new();
+    if cfg.map_errors {
+        for m in schedule.steps.iter().flat_map(|s| &s.measurements) {
+            let id = match &m.kind {
+                MeasurementKind::Camera(c) => c.sign_id.as_str(),
+                MeasurementKind::Radar(r) => r.sign_id.as_str(),
+                MeasurementKind::WheelSpeed(_) => continue,
+            };
+            if !ids.contains(&id) {
+                ids.push(id);
+            }
+        }
+    }
+    let scale = cfg.wheel_speed_scale_sigma.map(|_| POSE_DIM);
+    let first_sign = POSE_DIM + usize::from(scale.is_some());
+    let n = first_sign + 2 * ids.len();
+    let mut p = DMatrix::<f64>::zeros(n, n);
+    p.view_mut((0, 0), (POSE_DIM, POSE_DIM)).copy_from(prior_cov);
+    if let (Some(i), Some(sd)) = (scale, cfg.wheel_speed_scale_sigma) {
+        p[(i, i)] = sd * sd;
+    }
+    for i in first_sign..n {
+        p[(i, i)] = schedule.survey_sigma_m.powi(2);
+    }
+    let mut out = Vec::with_capacity(schedule.steps.len());
+    let mut rs = Vec::new();
+    let mut h = DVector::<f64>::zeros(n);
+    for (k, step) in schedule.steps.iter().enumerate() {
+        if k > 0 {
+            // The nuisance parameters are static: only the pose block and its cross-covariances
+            // move.
+            let (f, q) = transition(schedule, cfg, &schedule.steps[k - 1], step)?;
+            let ppp: Matrix<4, 4> = p.fixed_view::<4, 4>(0, 0).into_owned();
+            p.fixed_view_mut::<4, 4>(0, 0).copy_from(&(f * ppp * f.transpose() + q));
+            for j in POSE_DIM..n {
+                let col: Vector<4> = f * p.fixed_view::<4, 1>(0, j);
+                p.fixed_view_mut::<4, 1>(0, j).copy_from(&col);
+                p.fixed_view_mut::<1, 4>(j, 0).copy_from(&col.transpose());
+            }
+        }
+        rows(step, &mut rs);
+        for row in rs.iter().filter(|r| r.q > 0.0) {
+            if row.r.is_nan() || row.r <= 0.0 {
+                return Err(EvalError::Bound(format!(
+                    "measurement noise at {} is not positive",
+                    step.stamp
+                )));
+            }
+            h.fill(0.0);
+            for i in 0..POSE_DIM {
+                h[i] = row.h[(0, i)];
+            }
+            if let Some(i) = scale {
+                h[i] = row.dscale;
+            }
+            if let Some(i) = row.sign.and_then(|id| ids.iter().position(|x| *x == id)) {
+                h[first_sign + 2 * i] = -row.h[(0, X)];
+                h[first_sign + 2 * i + 1] = -row.h[(0, Y)];
+            }
+            let ph = &p * &h;
+            let s = h.dot(&ph) + row.r / row.q;
+            p.ger(-1.0 / s, &ph, &ph, 1.0);
+        }
+        let sym = (&p + p.transpose()) * 0.5;
+        p = sym;
+        let cov: Matrix<4, 4> = p.fixed_view::<4, 4>(0, 0).into_owned();
+        out.push(PositionBound {
+            stamp: step.stamp,
+            cov_xy: cov.fixed_view::<2, 2>(X, X).into_owned(),
+            cov,
+            on_grid: step.on_grid,
+        });
+    }
+    Ok(out)
+}

@@ -1,0 +1,27 @@
+//! # infraloc-eval
+//!
+//! The science of infraloc beside the estimator: how good an estimate is and how good it could
+//! be.
+//!
+//! * [`score`]: **the** evaluation of an estimate stream against a reference trajectory over a
+//!   scoring window: errors along / across the reference heading, horizontal errors, RMSE,
+//!   maxima, NEES, per sample and as statistics. Every experiment and `infraloc eval` call it.
+//! * [`crlb`]: the posterior Cramer-Rao bound along the true trajectory with the simulator's
+//!   noise model, and the ratio RMSE / bound.
+//! * [`passive`]: the simulated passive experiments (thesis section 3.2, Table 3.1).
+//! * [`comma`]: the real drive `passive-comma2k19` (real CAN + IMU, virtual signs).
+//! * [`crosscheck`]: the replay of FilterPy fixtures through infraloc's own filters.
+//! * [`error`]: the crate-wide error type [`EvalError`].
+#![deny(missing_docs)]
+
+pub mod comma;
+pub mod crlb;
+pub mod crosscheck;
+pub mod error;
+pub mod passive;
+pub mod score;
+
+pub use error::EvalError;
+
+/// `Result` with [`EvalError`].
+pub type Result<T, E = EvalError> = std::result::Result<T, E>;
