@@ -97,7 +97,7 @@ fn evaluation_grid_rate_does_not_change_the_exact_bound() {
     assert!(c.long_m >= a.long_m * (1.0 - 1e-9) && c.lat_m >= a.lat_m * (1.0 - 1e-9));
 }
 
-/// The table of the report: `cargo test -p infraloc --test crlb -- --ignored --nocapture`.
+/// The table of the report: `cargo test -p infraloc-eval --test crlb -- --ignored --nocapture`.
 #[test]
 #[ignore = "prints the bound of every passive scenario and the ratios of one seed"]
 fn report_passive_bounds() {

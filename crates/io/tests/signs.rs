@@ -210,7 +210,7 @@ fn grid_query_agrees_with_brute_force() {
             let got: Vec<&str> = db.within(e, n, r).iter().map(|x| x.id.as_str()).collect();
             let mut want: Vec<(f64, &str)> = db
                 .iter_enu()
-                .map(|(rec, p)| (p.horizontal_distance_to(e, n), rec.id.as_str()))
+                .map(|(rec, p)| ((p.x() - e).hypot(p.y() - n), rec.id.as_str()))
                 .filter(|(d, _)| *d <= r)
                 .collect();
             want.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(b.1)));

@@ -53,7 +53,7 @@
 //! the bound on it (which the per-axis ratios can each exceed or undercut; a ratio of 1 is an
 //! efficient estimator, below 1 is impossible up to the noise of one run).
 //!
-//! **Values** (seed 1, default [`BoundOptions`]; `cargo test -p infraloc --test crlb --
+//! **Values** (seed 1, default [`BoundOptions`]; `cargo test -p infraloc-eval --test crlb --
 //! --ignored --nocapture` prints them): bound on the longitudinal / lateral RMSE, m, with the
 //! default [`BoundConfig`] / with [`BoundConfig::for_estimator`]:
 //!

@@ -387,7 +387,7 @@ impl SignDatabase {
     /// };
     /// let db = SignDatabase::with_options(vec![sign], &options)?;
     /// let enu = db.enu("a1").unwrap();
-    /// assert!(enu.east_m.abs() < 1e-9 && (enu.up_m - 1.0).abs() < 1e-9);
+    /// assert!(enu.x().abs() < 1e-9 && (enu.z() - 1.0).abs() < 1e-9);
     /// # Ok::<(), infraloc_io::IoError>(())
     /// ```
     pub fn with_options(
@@ -433,7 +433,7 @@ impl SignDatabase {
     /// let options = SignDatabaseOptions { origin: Origin::FirstSign, ..Default::default() };
     /// let db = SignDatabase::from_path_with_options(path, &options)?;
     /// let first = db.enu("c0de01").unwrap();
-    /// assert!(first.east_m.abs() < 1e-9 && first.north_m.abs() < 1e-9);
+    /// assert!(first.x().abs() < 1e-9 && first.y().abs() < 1e-9);
     /// # Ok::<(), infraloc_io::IoError>(())
     /// ```
     pub fn from_path_with_options(
