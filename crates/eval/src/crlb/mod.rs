@@ -17,13 +17,13 @@
 //!   sigma and each sign's survey error with the scenario's `survey_sigma_m`. That bound is
 //!   tighter and the one to read the ratios against: with 1 cm surveys the lateral bound is
 //!   about the map's own error (section "Values" below).
-//! - **Process**: the scenario's true kinematic bicycle ([`KinematicBicycle`] with the
+//! - **Process**: the scenario's true kinematic bicycle ([`KinematicBicycle`](infraloc_core::models::bicycle::KinematicBicycle) with the
 //!   simulator's `lf`, `lr`), linearised at the truth with the true inputs: acceleration from the
-//!   trajectory, steering from [`KinematicBicycle::steering_for_yaw_rate`] of the true speed and
+//!   trajectory, steering from [`KinematicBicycle::steering_for_yaw_rate`](infraloc_core::models::bicycle::KinematicBicycle::steering_for_yaw_rate) of the true speed and
 //!   yaw rate. The process noise is the noise of the *measured* inputs, `Q = B diag(sa^2, sd^2)
 //!   B^T`: a best estimator averages the `rate dt` input samples of a step, so
 //!   `sa^2 = S_a / dt`, `sd^2 = S_d / dt` with the power spectral densities of
-//!   [`InputNoise`] (accelerometer; CAN steering `sigma / steering_ratio`, with quantisation). With
+//!   [`InputNoise`](infraloc_sim::bound::InputNoise) (accelerometer; CAN steering `sigma / steering_ratio`, with quantisation). With
 //!   [`BoundConfig::use_gyro`] the gyro's yaw rate is combined with the steering as a second,
 //!   independent measurement of the same input: `1 / S_d = 1 / S_steer + (dr/d delta)^2 / S_gyro`
 //!   (biases taken as known). `B` has rank 2, so Q is made positive definite by the additive
@@ -36,7 +36,7 @@
 //!   detection probability (for the radar times the centroid factor of its point count). With
 //!   measurement origin certain and no clutter the IRF is exactly `Pd`; the IRF bound is below
 //!   the (tighter) bound that enumerates the detection sequences, so it stays a lower bound. `H`
-//!   is the Jacobian of the localizer's own models ([`RangeBearing`], [`RangeBearingRate`]) at the
+//!   is the Jacobian of the localizer's own models ([`RangeBearing`](infraloc_core::models::RangeBearing), [`RangeBearingRate`](infraloc_core::models::RangeBearingRate)) at the
 //!   true state.
 //!
 //! Not counted, each making the bound lower (conservative): gyro and accelerometer biases, the
