@@ -6,6 +6,7 @@ use anyhow::{Context, Result, bail};
 use infraloc_core::angle::heading_deg_from_yaw;
 use infraloc_core::frames::{Point2, Point3};
 use infraloc_core::geo::LocalTangentPlane;
+use infraloc_core::linalg::Matrix;
 use infraloc_core::metrics::ErrorStats;
 use infraloc_core::models::bicycle::{PSI, V, X, Y};
 use infraloc_core::passive::{Localizer, LocalizerConfig, LocalizerStats, Method, SignMap};
@@ -109,8 +110,7 @@ impl EstimateRow {
     /// The row's time, position and position covariance, to score
     /// ([`infraloc_eval::score::score`]).
     pub fn position_sample(&self) -> PositionSample {
-        let cov =
-            nalgebra::Matrix2::new(self.var_x_m2, self.cov_xy_m2, self.cov_xy_m2, self.var_y_m2);
+        let cov = Matrix::<2, 2>::new(self.var_x_m2, self.cov_xy_m2, self.cov_xy_m2, self.var_y_m2);
         PositionSample {
             stamp: Timestamp::from_nanos(self.t_ns),
             position: Point2::new(self.x_m, self.y_m),

@@ -27,6 +27,9 @@ pub const PASSIVE_SCENARIOS: [(&str, f64, f64, f64); 4] = [
     ("passive-40mph", 40.0, 0.39, 0.13),
 ];
 
+/// Metres per second in one mile per hour.
+const MPS_PER_MPH: f64 = 0.44704;
+
 /// Seeds per scenario.
 pub const SEEDS: u64 = 20;
 
@@ -241,7 +244,7 @@ pub fn comma_rows(seeds: u64, plots: Option<&Path>) -> Result<Option<(Vec<Passiv
                 series.push(Series { label: gps, points: e.ublox.clone() });
             }
         }
-        let mph = rs.first().map_or(0.0, |r| r.distance_m / r.duration_s / 0.44704);
+        let mph = rs.first().map_or(0.0, |r| r.distance_m / r.duration_s / MPS_PER_MPH);
         rows.push(PassiveRow {
             scenario: "passive-comma2k19".into(),
             speed_mph: mph,

@@ -35,6 +35,21 @@ pub(super) struct Row<'a> {
     pub(super) dscale: f64,
 }
 
+/// One row per component `i` of a sign measurement with Jacobian `h` and noise sigmas `sigmas[i]`
+/// (independent components), detected with probability `q`.
+fn push_sign_rows<'a, const M: usize>(
+    out: &mut Vec<Row<'a>>,
+    h: &Matrix<M, 4>,
+    sigmas: &[f64],
+    q: f64,
+    sign: &'a str,
+) {
+    for (i, sigma) in sigmas.iter().enumerate() {
+        let h = h.fixed_rows::<1>(i).into_owned();
+        out.push(Row { h, r: sigma.powi(2), q, sign: Some(sign), dscale: 0.0 });
+    }
+}
+
 pub(super) fn rows<'a>(step: &'a BoundStep, out: &mut Vec<Row<'a>>) {
     let x = state_of(&step.truth);
     let layout = PoseLayout::BICYCLE;
@@ -49,22 +64,8 @@ pub(super) fn rows<'a>(step: &'a BoundStep, out: &mut Vec<Row<'a>>) {
                     cov: Matrix::<2, 2>::identity(),
                 };
                 let h: Matrix<2, 4> = model.jacobian(&x);
-                let sign = Some(c.sign_id.as_str());
-                let q = c.detection_probability;
-                out.push(Row {
-                    h: h.fixed_rows::<1>(0).into_owned(),
-                    r: c.sigma_range_m.powi(2),
-                    q,
-                    sign,
-                    dscale: 0.0,
-                });
-                out.push(Row {
-                    h: h.fixed_rows::<1>(1).into_owned(),
-                    r: c.sigma_bearing_rad.powi(2),
-                    q,
-                    sign,
-                    dscale: 0.0,
-                });
+                let sigmas = [c.sigma_range_m, c.sigma_bearing_rad];
+                push_sign_rows(out, &h, &sigmas, c.detection_probability, &c.sign_id);
             }
             MeasurementKind::Radar(r) => {
                 let model = RangeBearingRate {
@@ -74,31 +75,11 @@ pub(super) fn rows<'a>(step: &'a BoundStep, out: &mut Vec<Row<'a>>) {
                     cov: Matrix::<3, 3>::identity(),
                 };
                 let h: Matrix<3, 4> = model.jacobian(&x);
-                let sign = Some(r.sign_id.as_str());
                 let q = r.detection_probability * r.centroid_information_factor;
-                out.push(Row {
-                    h: h.fixed_rows::<1>(0).into_owned(),
-                    r: r.sigma_range_m.powi(2),
-                    q,
-                    sign,
-                    dscale: 0.0,
-                });
-                out.push(Row {
-                    h: h.fixed_rows::<1>(1).into_owned(),
-                    r: r.sigma_azimuth_rad.powi(2),
-                    q,
-                    sign,
-                    dscale: 0.0,
-                });
-                if r.range_rate_usable {
-                    out.push(Row {
-                        h: h.fixed_rows::<1>(2).into_owned(),
-                        r: r.sigma_range_rate_mps.powi(2),
-                        q,
-                        sign,
-                        dscale: 0.0,
-                    });
-                }
+                let sigmas = [r.sigma_range_m, r.sigma_azimuth_rad, r.sigma_range_rate_mps];
+                // The range rate only when it is usable (not aliased).
+                let used = if r.range_rate_usable { 3 } else { 2 };
+                push_sign_rows(out, &h, &sigmas[..used], q, &r.sign_id);
             }
             MeasurementKind::WheelSpeed(w) => {
                 let mut h = Matrix::<1, 4>::zeros();
