@@ -39,7 +39,7 @@ fn simulate_locate_eval_round_trip() {
 fn an_unknown_config_key_names_the_key_and_the_file() {
     let dir = tmp("cfg");
     let p = dir.join("bad.toml");
-    let text = infraloc::passive::PASSIVE_CONFIG_TOML
+    let text = infraloc_eval::passive::PASSIVE_CONFIG_TOML
         .replace("edge_sigma_px = 1.0", "edge_sigma_pixels = 1.0");
     std::fs::write(&p, text).unwrap();
     let msg = format!("{:#}", load_config(Some(&p)).unwrap_err());
@@ -47,7 +47,7 @@ fn an_unknown_config_key_names_the_key_and_the_file() {
     let p2 = dir.join("neg.toml");
     std::fs::write(
         &p2,
-        infraloc::passive::PASSIVE_CONFIG_TOML.replace("lr_m = 1.65", "lr_m = -1.65"),
+        infraloc_eval::passive::PASSIVE_CONFIG_TOML.replace("lr_m = 1.65", "lr_m = -1.65"),
     )
     .unwrap();
     let msg = format!("{:#}", load_config(Some(&p2)).unwrap_err());

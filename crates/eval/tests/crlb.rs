@@ -1,8 +1,10 @@
 //! The posterior Cramer-Rao bound of the passive experiments against the localizer's RMSE.
 
-use infraloc::crlb::{BoundConfig, ScenarioBound, crlb_ratio, prior_covariance, scenario_bound};
-use infraloc::passive::{default_config, run_on};
 use infraloc_core::passive::Method;
+use infraloc_eval::crlb::{
+    BoundConfig, ScenarioBound, crlb_ratio, prior_covariance, scenario_bound,
+};
+use infraloc_eval::passive::{default_config, run_on};
 use infraloc_sim::{BoundOptions, RangeRatePolicy, Scenario, SimOutput, simulate};
 
 fn bound_with(
@@ -95,7 +97,7 @@ fn evaluation_grid_rate_does_not_change_the_exact_bound() {
     assert!(c.long_m >= a.long_m * (1.0 - 1e-9) && c.lat_m >= a.lat_m * (1.0 - 1e-9));
 }
 
-/// The table of the report: `cargo test -p infraloc --test crlb -- --ignored --nocapture`.
+/// The table of the report: `cargo test -p infraloc-eval --test crlb -- --ignored --nocapture`.
 #[test]
 #[ignore = "prints the bound of every passive scenario and the ratios of one seed"]
 fn report_passive_bounds() {
