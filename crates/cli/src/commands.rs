@@ -31,15 +31,13 @@ pub fn load_scenario(spec: &str) -> Result<Scenario> {
 }
 
 /// Loads and validates a localizer configuration file (unknown keys are an error naming the
-/// key and line).
+/// key and line; a renamed key names its new spelling).
 pub fn load_config(path: Option<&Path>) -> Result<LocalizerConfig> {
     let Some(path) = path else { return Ok(infraloc_eval::passive::default_config()?) };
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let cfg: LocalizerConfig =
-        toml::from_str(&text).with_context(|| format!("in {}", path.display()))?;
-    cfg.validate().with_context(|| format!("in {}", path.display()))?;
-    Ok(cfg)
+    infraloc_core::config::load::<LocalizerConfig>(&text)
+        .with_context(|| format!("in {}", path.display()))
 }
 
 /// `infraloc simulate`: writes the sensor log, its ground truth beside it (`LOG.truth.mcap`) and
@@ -168,12 +166,21 @@ pub fn locate(
         for e in loc.push(frame) {
             write(&e)?;
         }
+        log_events(&mut loc);
     }
     for e in loc.finish() {
         write(&e)?;
     }
+    log_events(&mut loc);
     w.flush()?;
     Ok(loc.stats().clone())
+}
+
+/// Logs what the localizer reported since the last call (core records, the edge logs).
+fn log_events(loc: &mut Localizer) {
+    for e in loc.take_events() {
+        tracing::warn!("{e}");
+    }
 }
 
 /// Reads an estimate CSV written by `locate`; errors name the file and line.

@@ -36,6 +36,23 @@ fn simulate_locate_eval_round_trip() {
 }
 
 #[test]
+fn a_config_with_an_old_key_spelling_names_the_new_key_and_the_file() {
+    let dir = tmp("renamed");
+    let p = dir.join("old.toml");
+    let text =
+        infraloc_eval::passive::PASSIVE_CONFIG_TOML.replace("range_sigma_m =", "sigma_range_m =");
+    assert_ne!(text, infraloc_eval::passive::PASSIVE_CONFIG_TOML);
+    std::fs::write(&p, text).unwrap();
+    let msg = format!("{:#}", load_config(Some(&p)).unwrap_err());
+    assert!(
+        msg.contains("radar.sigma_range_m")
+            && msg.contains("radar.range_sigma_m")
+            && msg.contains("old.toml"),
+        "{msg}"
+    );
+}
+
+#[test]
 fn an_unknown_config_key_names_the_key_and_the_file() {
     let dir = tmp("cfg");
     let p = dir.join("bad.toml");

@@ -165,10 +165,8 @@ pub struct ErrorSeries {
 /// The estimator configuration embedded in the binary ([`ESTIMATOR_CONFIG`]), validated.
 pub fn comma2k19_config() -> Result<LocalizerConfig> {
     let file = ESTIMATOR_CONFIG_FILE;
-    let cfg: LocalizerConfig = toml::from_str(ESTIMATOR_CONFIG)
-        .map_err(|source| EvalError::ConfigParse { file, source })?;
-    cfg.validate().map_err(|e| EvalError::Config { file, source: Box::new(e) })?;
-    Ok(cfg)
+    infraloc_core::config::load::<LocalizerConfig>(ESTIMATOR_CONFIG)
+        .map_err(|e| EvalError::Config { file, source: Box::new(e) })
 }
 
 /// The virtual signs and synthetic sensor models embedded in the binary ([`SENSORS_CONFIG`]).

@@ -29,11 +29,8 @@ const PASSIVE_CONFIG_FILE: &str = "examples/config/passive.toml";
 
 /// The embedded estimator configuration, parsed and validated.
 pub fn default_config() -> Result<LocalizerConfig> {
-    let cfg: LocalizerConfig = toml::from_str(PASSIVE_CONFIG_TOML)
-        .map_err(|source| EvalError::ConfigParse { file: PASSIVE_CONFIG_FILE, source })?;
-    cfg.validate()
-        .map_err(|e| EvalError::Config { file: PASSIVE_CONFIG_FILE, source: Box::new(e) })?;
-    Ok(cfg)
+    infraloc_core::config::load::<LocalizerConfig>(PASSIVE_CONFIG_TOML)
+        .map_err(|e| EvalError::Config { file: PASSIVE_CONFIG_FILE, source: Box::new(e) })
 }
 
 /// The result of one run.

@@ -48,6 +48,40 @@ pub enum LocalizerEvent {
     },
 }
 
+impl core::fmt::Display for LocalizerEvent {
+    /// One line for an operator's log.
+    ///
+    /// ```
+    /// use infraloc_core::passive::LocalizerEvent;
+    /// use infraloc_core::time::Timestamp;
+    /// use infraloc_core::stream::SensorId;
+    /// let e = LocalizerEvent::LateFrame { sensor: SensorId::new("radar"), stamp: Timestamp::from_secs_f64(2.5) };
+    /// assert!(e.to_string().starts_with("late frame from radar"));
+    /// ```
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            LocalizerEvent::LateFrame { sensor, stamp } => write!(
+                f,
+                "late frame from {sensor} at {stamp} dropped (older than the reorder window)"
+            ),
+            LocalizerEvent::SensorSilent { sensor, from, to } => write!(
+                f,
+                "sensor {sensor} silent for {:.1} s (from {from} to {to})",
+                to.secs_since(*from)
+            ),
+            LocalizerEvent::Reinitialised { position, .. } => write!(
+                f,
+                "sign fixes disagree with the estimate: re-initialised at ({:.1}, {:.1}) m",
+                position.x(),
+                position.y()
+            ),
+            LocalizerEvent::Dropped { count } => {
+                write!(f, "{count} further localizer events were not kept (too many pending)")
+            }
+        }
+    }
+}
+
 /// A bounded queue of [`LocalizerEvent`]s.
 #[derive(Debug, Clone, Default)]
 pub struct EventQueue {
