@@ -2,7 +2,7 @@
 //! chi-square band, and the posterior Cramer-Rao bound (PCRB) recursion.
 //!
 //! `e = p_est - p_true`; `e_long = e . (cos psi, sin psi)`, `e_lat = e . (-sin psi, cos psi)` with
-//! psi the *true* yaw (DESIGN.md 2).
+//! psi the *true* yaw (docs/design.md 2).
 
 use crate::assoc::nees_mean_band;
 use crate::stream::TruthState;

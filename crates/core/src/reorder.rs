@@ -1,6 +1,6 @@
 //! Time ordering: a bounded reorder window for late and out-of-order measurements.
 //!
-//! Sensors run at different rates and arrive late and out of order (DESIGN.md 3,
+//! Sensors run at different rates and arrive late and out of order (docs/design.md 3,
 //! synchronisation). Items are held until the newest stamp seen (the watermark) is more than the
 //! window past them, then released in timestamp order (ties in arrival order). An item older
 //! than the last one released cannot be processed in order any more: it is *late*, and

@@ -122,7 +122,7 @@ proptest! {
 
 #[test]
 fn bicycle_b_matrix_has_the_slip_derivative() {
-    // DESIGN.md 3: the delta column carries d beta / d delta (the thesis' eq. 2.18 drops it).
+    // docs/design.md 3: the delta column carries d beta / d delta (the thesis' eq. 2.18 drops it).
     let m = KinematicBicycle::new(1.0, 1.0, 1.0, 1.0);
     let x = Vector::<4>::new(0.0, 0.0, 10.0, 0.0);
     let u = Vector::<2>::new(0.0, 0.3);

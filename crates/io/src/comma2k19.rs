@@ -13,7 +13,7 @@
 //! | `processed_log/IMU/gyro_bias/{t,value}` | [`Comma2k19Segment::gyro_bias_radps`] |
 //! | `processed_log/GNSS/live_gnss_ublox/{t,value}` | [`FrameData::Gnss`], kept apart in [`Comma2k19Segment::gnss`] |
 //!
-//! Conventions (DESIGN.md 2):
+//! Conventions (docs/design.md 2):
 //! - **Time**: every `t` (and `frame_times`) is the device's boot time in seconds; all frames
 //!   and reference states are stamped with it, in ns ([`Timestamp::from_secs_f64`]). The
 //!   loader checks that the reference pose spans the sensor data (one clock); on the shipped

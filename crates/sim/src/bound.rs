@@ -1,6 +1,6 @@
 //! The possible measurements along the **true** trajectory of a scenario, with the simulator's
 //! own noise model: the ingredients of a posterior Cramer-Rao bound (PCRB, Tichavsky, Muravchik &
-//! Nehorai 1998; DESIGN.md 5) of the passive localizer.
+//! Nehorai 1998; docs/design.md 5) of the passive localizer.
 //!
 //! [`bound_schedule`] rebuilds the scenario's world (same seed, so the same signs and the same
 //! trajectory as [`crate::simulate`]) and lists, for each step, every measurement the sensors

@@ -1,4 +1,4 @@
-//! The true vehicle motion: a kinematic bicycle (DESIGN.md 3) driven by a speed plan and a
+//! The true vehicle motion: a kinematic bicycle (docs/design.md 3) driven by a speed plan and a
 //! pure-pursuit lane follower, integrated at 500 Hz (midpoint rule, inputs linear over a step).
 //!
 //! Everything the sensors report is derived from this one trajectory: CAN speed is the bicycle

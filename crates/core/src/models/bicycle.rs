@@ -1,4 +1,4 @@
-//! Kinematic bicycle model (thesis eq. 2.14-2.18, corrected per DESIGN.md 3).
+//! Kinematic bicycle model (thesis eq. 2.14-2.18, corrected per docs/design.md 3).
 //!
 //! State `[x, y, v, psi]` at the centre of mass (ENU metres, m/s, yaw CCW from East), input
 //! `u = [a, delta]` (longitudinal acceleration m/s^2, front-wheel steering angle rad).
@@ -25,7 +25,7 @@ pub const DELTA: usize = 1;
 /// The kinematic bicycle model with input noise.
 ///
 /// Process noise `Q = B diag(sigma_a^2, sigma_delta^2) B^T + diag(q_floor) * dt`, with
-/// `B = df/du` derived properly (DESIGN.md 3; the thesis' eq. 2.18 drops d beta / d delta and
+/// `B = df/du` derived properly (docs/design.md 3; the thesis' eq. 2.18 drops d beta / d delta and
 /// swaps the columns). The floor (0 allowed) keeps P positive definite at v = 0.
 ///
 /// ```

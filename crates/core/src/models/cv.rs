@@ -1,4 +1,4 @@
-//! Constant-velocity model (thesis eq. 2.19-2.22, corrected per DESIGN.md 3: the thesis calls it
+//! Constant-velocity model (thesis eq. 2.19-2.22, corrected per docs/design.md 3: the thesis calls it
 //! "constant acceleration" but its F is constant velocity, and its single Gamma couples the x and
 //! y noise; here Q is block diagonal, one piecewise-white-acceleration block per axis).
 

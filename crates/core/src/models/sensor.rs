@@ -243,7 +243,7 @@ impl<const N: usize, S: Frame> SensorModel<N, 1> for Bearing<S> {
 }
 
 /// Range (m), bearing (rad) and range rate (m/s) of a *stationary* known world point seen by a
-/// body-mounted sensor: `rdot = -v cos(bearing + mount_yaw)` (DESIGN.md 3; the sensor moves with
+/// body-mounted sensor: `rdot = -v cos(bearing + mount_yaw)` (docs/design.md 3; the sensor moves with
 /// the body's speed along its heading, lever-arm rotation and side slip neglected).
 /// Requires `layout.speed`; without it the range rate is predicted as 0.
 ///

@@ -60,7 +60,7 @@ pub fn check_box(b: &PixelBox, cam: &SignCameraConfig) -> Result<(), BoxReject> 
 }
 
 /// A sign-camera detection as a bearing + width-range measurement of a known sign
-/// (DESIGN.md 3), in the camera's sensor frame.
+/// (docs/design.md 3), in the camera's sensor frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CameraFix {
     /// Range from the camera to the code centre, m.

@@ -10,7 +10,7 @@
 //! shows them in a commented file. A scenario file may also start with `extends = "<name>"`
 //! (see [`crate::Scenario::from_path`]).
 //!
-//! Conventions (DESIGN.md 2): ENU world frame; stations `s_m` along the road reference line from
+//! Conventions (docs/design.md 2): ENU world frame; stations `s_m` along the road reference line from
 //! its start at the ENU origin; lateral offsets `offset_m` positive to the **left** of the
 //! direction of travel; body frame x forward, y left, z up at the centre of mass; mount yaws
 //! counter-clockwise (left) positive. Heights are above the ground (the ENU z = 0 plane).

@@ -21,7 +21,7 @@ pub enum RadarOutput {
     Both,
 }
 
-/// `[sensors.radar]`: FMCW radar (TI AWR1843-like, DESIGN.md 5).
+/// `[sensors.radar]`: FMCW radar (TI AWR1843-like, docs/design.md 5).
 ///
 /// Per frame and target: SNR = `snr_1m_0dbsm_db + rcs_dbsm - 40 log10(range) - edge_loss_db
 /// (az / half_fov)^2`; detection is Swerling-I, `Pd = pfa^(1 / (1 + snr))`, times the speed factor

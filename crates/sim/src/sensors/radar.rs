@@ -1,4 +1,4 @@
-//! The FMCW radar (TI AWR1843-like, DESIGN.md 5; speed effects of thesis Appendix A).
+//! The FMCW radar (TI AWR1843-like, docs/design.md 5; speed effects of thesis Appendix A).
 //!
 //! Per frame, every physical target in the field of view (signs, stationary clutter, other cars)
 //! gets an SNR from the radar equation
