@@ -2,10 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use infraloc_core::config::Check;
-
-use super::sensors::check_common;
-use super::{DropoutConfig, MountConfig};
+use super::MountConfig;
+use super::sensors::sensor_config;
 use crate::error::SimError;
 
 /// What the radar driver publishes per radar frame.
@@ -21,129 +19,109 @@ pub enum RadarOutput {
     Both,
 }
 
-/// `[sensors.radar]`: FMCW radar (TI AWR1843-like, docs/design.md 5).
-///
-/// Per frame and target: SNR = `snr_1m_0dbsm_db + rcs_dbsm - 40 log10(range) - edge_loss_db
-/// (az / half_fov)^2`; detection is Swerling-I, `Pd = pfa^(1 / (1 + snr))`, times the speed factor
-/// `1 - (1 - pd_high_speed_factor) / (1 + exp(-(v - pd_speed_knee_mps) / pd_speed_width_mps))`.
-/// Noise (common to all points of one target in one frame, plus half as much independently per
-/// point): `sigma = (floor + per_mps * v) * sqrt(1 + knee / snr)`, azimuth also `/ cos(az)`.
-/// Doppler wraps into `[-max_unambiguous_speed_mps, max_unambiguous_speed_mps)`.
-///
-/// Renamed keys (refused with an error naming the new one): `doppler_sigma_mps` is
-/// `range_rate_sigma_mps`, `doppler_sigma_per_mps` is `range_rate_sigma_per_mps`.
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(default, deny_unknown_fields)]
-#[non_exhaustive]
-pub struct RadarConfig {
-    /// Sensor id in the frame stream. Default `"radar"`.
-    pub name: String,
-    /// Mount on the body. Default: at the centre of mass, looking forward.
-    pub mount: MountConfig,
-    /// Frame rate, Hz. Default 20.
-    pub rate_hz: f64,
-    /// Time of the first frame, s. Default 0.
-    pub start_offset_s: f64,
-    /// Fixed delay from sample to arrival, s. Default 0.
-    pub latency_s: f64,
-    /// Extra uniform random delay in [0, jitter_s), s. Default 0.
-    pub jitter_s: f64,
-    /// Silent periods. Default none.
-    pub dropouts: Vec<DropoutConfig>,
-    /// What is published: `"points"`, `"objects"` or `"both"`. Default `"both"`.
-    pub output: RadarOutput,
-    /// Horizontal field of view, degrees (symmetric about the boresight). Default 120.
-    pub hfov_deg: f64,
-    /// Vertical field of view, degrees. Default 30.
-    pub vfov_deg: f64,
-    /// Minimum range, m. Default 1.
-    pub min_range_m: f64,
-    /// Maximum range (chirp configuration), m. Default 80.
-    pub max_range_m: f64,
-    /// Radar-equation constant: SNR of a 0 dBsm target at 1 m on boresight, dB. Default 76.
-    pub snr_1m_0dbsm_db: f64,
-    /// Two-way antenna-pattern loss at the edge of the field of view, dB. Default 6.
-    pub edge_loss_db: f64,
-    /// Probability of false alarm per cell (Swerling-I detection law). Default 1e-6.
-    pub pfa: f64,
-    /// 1-sigma fluctuation of the reported SNR, dB. Default 2.
-    pub snr_sigma_db: f64,
-    /// Range noise floor (strong target, at rest), m. Default 0.10.
-    pub range_sigma_m: f64,
-    /// Range noise growth per m/s of ego speed, m/(m/s). Default 0.003.
-    pub range_sigma_per_mps: f64,
-    /// Azimuth noise floor, degrees. Default 1.
-    pub azimuth_sigma_deg: f64,
-    /// Range-rate (Doppler) noise floor, m/s. Default 0.10.
-    pub range_rate_sigma_mps: f64,
-    /// Range-rate noise growth per m/s of ego speed, (m/s)/(m/s). Default 0.02.
-    pub range_rate_sigma_per_mps: f64,
-    /// SNR at which the noise is sqrt(2) times its floor, dB. Default 15.
-    pub low_snr_knee_db: f64,
-    /// Maximum unambiguous radial speed of the chirp configuration, m/s; measured Doppler wraps
-    /// beyond it. 0 disables aliasing. Default 13.
-    pub max_unambiguous_speed_mps: f64,
-    /// Ego speed at which the detection probability has lost half of its speed loss, m/s.
-    /// Default 13.
-    pub pd_speed_knee_mps: f64,
-    /// Width of that transition, m/s. Default 1.5.
-    pub pd_speed_width_mps: f64,
-    /// Detection-probability factor at high speed (1 disables the effect). Default 0.35.
-    pub pd_high_speed_factor: f64,
-    /// Mean number of extra points per target per 10 dB of SNR above the 50 % detection SNR.
-    /// Default 0.7.
-    pub points_per_10db: f64,
-    /// Maximum points per target per frame. Default 4.
-    pub max_points_per_target: u32,
-    /// Mean number of random false-alarm points per frame (Poisson). Default 1.
-    pub false_alarms_per_frame: f64,
-    /// The on-chip tracker starts a new track id when a target was missed for longer, s.
-    /// Default 0.5.
-    pub track_timeout_s: f64,
-}
-
-impl Default for RadarConfig {
-    fn default() -> Self {
-        RadarConfig {
-            name: "radar".into(),
-            mount: MountConfig::default(),
-            rate_hz: 20.0,
-            start_offset_s: 0.0,
-            latency_s: 0.0,
-            jitter_s: 0.0,
-            dropouts: Vec::new(),
-            output: RadarOutput::Both,
-            hfov_deg: 120.0,
-            vfov_deg: 30.0,
-            min_range_m: 1.0,
-            max_range_m: 80.0,
-            snr_1m_0dbsm_db: 76.0,
-            edge_loss_db: 6.0,
-            pfa: 1e-6,
-            snr_sigma_db: 2.0,
-            range_sigma_m: 0.10,
-            range_sigma_per_mps: 0.003,
-            azimuth_sigma_deg: 1.0,
-            range_rate_sigma_mps: 0.10,
-            range_rate_sigma_per_mps: 0.02,
-            low_snr_knee_db: 15.0,
-            max_unambiguous_speed_mps: 13.0,
-            pd_speed_knee_mps: 13.0,
-            pd_speed_width_mps: 1.5,
-            pd_high_speed_factor: 0.35,
-            points_per_10db: 0.7,
-            max_points_per_target: 4,
-            false_alarms_per_frame: 1.0,
-            track_timeout_s: 0.5,
-        }
+sensor_config! {
+    /// `[sensors.radar]`: FMCW radar (TI AWR1843-like, docs/design.md 5).
+    ///
+    /// Per frame and target: SNR = `snr_1m_0dbsm_db + rcs_dbsm - 40 log10(range) - edge_loss_db
+    /// (az / half_fov)^2`; detection is Swerling-I, `Pd = pfa^(1 / (1 + snr))`, times the speed factor
+    /// `1 - (1 - pd_high_speed_factor) / (1 + exp(-(v - pd_speed_knee_mps) / pd_speed_width_mps))`.
+    /// Noise (common to all points of one target in one frame, plus half as much independently per
+    /// point): `sigma = (floor + per_mps * v) * sqrt(1 + knee / snr)`, azimuth also `/ cos(az)`.
+    /// Doppler wraps into `[-max_unambiguous_speed_mps, max_unambiguous_speed_mps)`.
+    ///
+    /// Renamed keys (refused with an error naming the new one): `doppler_sigma_mps` is
+    /// `range_rate_sigma_mps`, `doppler_sigma_per_mps` is `range_rate_sigma_per_mps`.
+    pub struct RadarConfig("radar", "frame") {
+        /// Mount on the body. Default: at the centre of mass, looking forward.
+        pub mount: MountConfig,
+        /// Frame rate, Hz. Default 20.
+        pub rate_hz: f64,
+        ..timing,
+        /// What is published: `"points"`, `"objects"` or `"both"`. Default `"both"`.
+        pub output: RadarOutput,
+        /// Horizontal field of view, degrees (symmetric about the boresight). Default 120.
+        pub hfov_deg: f64,
+        /// Vertical field of view, degrees. Default 30.
+        pub vfov_deg: f64,
+        /// Minimum range, m. Default 1.
+        pub min_range_m: f64,
+        /// Maximum range (chirp configuration), m. Default 80.
+        pub max_range_m: f64,
+        /// Radar-equation constant: SNR of a 0 dBsm target at 1 m on boresight, dB. Default 76.
+        pub snr_1m_0dbsm_db: f64,
+        /// Two-way antenna-pattern loss at the edge of the field of view, dB. Default 6.
+        pub edge_loss_db: f64,
+        /// Probability of false alarm per cell (Swerling-I detection law). Default 1e-6.
+        pub pfa: f64,
+        /// 1-sigma fluctuation of the reported SNR, dB. Default 2.
+        pub snr_sigma_db: f64,
+        /// Range noise floor (strong target, at rest), m. Default 0.10.
+        pub range_sigma_m: f64,
+        /// Range noise growth per m/s of ego speed, m/(m/s). Default 0.003.
+        pub range_sigma_per_mps: f64,
+        /// Azimuth noise floor, degrees. Default 1.
+        pub azimuth_sigma_deg: f64,
+        /// Range-rate (Doppler) noise floor, m/s. Default 0.10.
+        pub range_rate_sigma_mps: f64,
+        /// Range-rate noise growth per m/s of ego speed, (m/s)/(m/s). Default 0.02.
+        pub range_rate_sigma_per_mps: f64,
+        /// SNR at which the noise is sqrt(2) times its floor, dB. Default 15.
+        pub low_snr_knee_db: f64,
+        /// Maximum unambiguous radial speed of the chirp configuration, m/s; measured Doppler wraps
+        /// beyond it. 0 disables aliasing. Default 13.
+        pub max_unambiguous_speed_mps: f64,
+        /// Ego speed at which the detection probability has lost half of its speed loss, m/s.
+        /// Default 13.
+        pub pd_speed_knee_mps: f64,
+        /// Width of that transition, m/s. Default 1.5.
+        pub pd_speed_width_mps: f64,
+        /// Detection-probability factor at high speed (1 disables the effect). Default 0.35.
+        pub pd_high_speed_factor: f64,
+        /// Mean number of extra points per target per 10 dB of SNR above the 50 % detection SNR.
+        /// Default 0.7.
+        pub points_per_10db: f64,
+        /// Maximum points per target per frame. Default 4.
+        pub max_points_per_target: u32,
+        /// Mean number of random false-alarm points per frame (Poisson). Default 1.
+        pub false_alarms_per_frame: f64,
+        /// The on-chip tracker starts a new track id when a target was missed for longer, s.
+        /// Default 0.5.
+        pub track_timeout_s: f64,
+    }
+    impl Default {
+        mount: MountConfig::default(),
+        rate_hz: 20.0,
+        ..timing,
+        output: RadarOutput::Both,
+        hfov_deg: 120.0,
+        vfov_deg: 30.0,
+        min_range_m: 1.0,
+        max_range_m: 80.0,
+        snr_1m_0dbsm_db: 76.0,
+        edge_loss_db: 6.0,
+        pfa: 1e-6,
+        snr_sigma_db: 2.0,
+        range_sigma_m: 0.10,
+        range_sigma_per_mps: 0.003,
+        azimuth_sigma_deg: 1.0,
+        range_rate_sigma_mps: 0.10,
+        range_rate_sigma_per_mps: 0.02,
+        low_snr_knee_db: 15.0,
+        max_unambiguous_speed_mps: 13.0,
+        pd_speed_knee_mps: 13.0,
+        pd_speed_width_mps: 1.5,
+        pd_high_speed_factor: 0.35,
+        points_per_10db: 0.7,
+        max_points_per_target: 4,
+        false_alarms_per_frame: 1.0,
+        track_timeout_s: 0.5,
     }
 }
 
 impl RadarConfig {
     /// Checks every key of a radar section whose dotted path is `prefix`.
     pub(crate) fn check(&self, prefix: &str) -> Result<(), SimError> {
-        let rv = Check::at(prefix);
-        check_common(&rv, &self.name, Some(&self.mount), &self.timing(), "rate_hz")?;
+        let rv = self.check_shared(prefix)?;
         rv.in_open_range("hfov_deg", self.hfov_deg, 0.0, 180.0)?;
         rv.in_open_range("vfov_deg", self.vfov_deg, 0.0, 180.0)?;
         rv.non_negative("min_range_m", self.min_range_m)?;

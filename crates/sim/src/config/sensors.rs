@@ -113,15 +113,65 @@ impl SensorTiming {
     }
 }
 
-/// `timing()` of the sensor sections with one rate (`rate_hz`) and the shared timing keys.
-macro_rules! timing_from_keys {
-    ($($section:ty),+) => {$(
-        impl $section {
-            /// The sample timing (`rate_hz`, `start_offset_s`, `latency_s`, `jitter_s`,
-            /// `dropouts`).
-            pub fn timing(&self) -> SensorTiming {
-                SensorTiming::new(
-                    self.rate_hz,
+/// Declares a sensor section `Type("default name", "what one sample is called"[, " (dropout
+/// scope)"])`: `name` first, then the section's own head fields (mount, rates), then at `..timing`
+/// the shared timing keys (`start_offset_s`, `latency_s`, `jitter_s`, `dropouts`, documented and
+/// defaulted once here), then its own tail fields; `impl Default` lists the own fields' defaults
+/// the same way. The keys stay flat
+/// (no `flatten`, so unknown keys are still refused). It also writes `Default` and the private
+/// `timing_at(rate_hz)` that every `timing()` is built from.
+macro_rules! sensor_config {
+    (
+        $(#[$meta:meta])*
+        pub struct $ty:ident($name:literal, $sample:literal $(, $scope:literal)?) {
+            $( $(#[$hmeta:meta])* pub $hfield:ident : $htype:ty, )*
+            ..timing,
+            $( $(#[$fmeta:meta])* pub $field:ident : $ftype:ty, )*
+        }
+        impl Default {
+            $( $hd:ident : $hdefault:expr, )*
+            ..timing,
+            $( $fd:ident : $fdefault:expr, )*
+        }
+    ) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, PartialEq, ::serde::Deserialize, ::serde::Serialize)]
+        #[serde(default, deny_unknown_fields)]
+        #[non_exhaustive]
+        pub struct $ty {
+            #[doc = concat!("Sensor id in the frame stream. Default `\"", $name, "\"`.")]
+            pub name: String,
+            $( $(#[$hmeta])* pub $hfield: $htype, )*
+            #[doc = concat!("Time of the first ", $sample, ", s. Default 0.")]
+            pub start_offset_s: f64,
+            /// Fixed delay from sample to arrival, s. Default 0 (arrival order = stamp order).
+            pub latency_s: f64,
+            /// Extra uniform random delay in [0, jitter_s), s. Default 0.
+            pub jitter_s: f64,
+            #[doc = concat!("Silent periods", $($scope,)? ". Default none.")]
+            pub dropouts: Vec<$crate::config::DropoutConfig>,
+            $( $(#[$fmeta])* pub $field: $ftype, )*
+        }
+
+        impl Default for $ty {
+            fn default() -> Self {
+                $ty {
+                    name: $name.into(),
+                    $( $hd: $hdefault, )*
+                    start_offset_s: 0.0,
+                    latency_s: 0.0,
+                    jitter_s: 0.0,
+                    dropouts: Vec::new(),
+                    $( $fd: $fdefault, )*
+                }
+            }
+        }
+
+        impl $ty {
+            /// The timing of the shared keys at this sample rate.
+            pub(super) fn timing_at(&self, rate_hz: f64) -> $crate::config::SensorTiming {
+                $crate::config::SensorTiming::new(
+                    rate_hz,
                     self.start_offset_s,
                     self.latency_s,
                     self.jitter_s,
@@ -129,10 +179,33 @@ macro_rules! timing_from_keys {
                 )
             }
         }
+    };
+}
+pub(crate) use sensor_config;
+
+/// `timing()` and the shared-key check of the sensor sections with a `mount` and one rate
+/// (`rate_hz`).
+macro_rules! single_rate_sensor {
+    ($($section:ty),+) => {$(
+        impl $section {
+            /// The sample timing (`rate_hz`, `start_offset_s`, `latency_s`, `jitter_s`,
+            /// `dropouts`).
+            pub fn timing(&self) -> SensorTiming {
+                self.timing_at(self.rate_hz)
+            }
+
+            /// Checks the shared keys (`name`, `mount`, the timing) of the section whose dotted
+            /// path is `prefix`; returns the checker of its own keys.
+            pub(super) fn check_shared(&self, prefix: &str) -> Result<Check, SimError> {
+                let v = Check::at(prefix);
+                check_common(&v, &self.name, Some(&self.mount), &self.timing(), "rate_hz")?;
+                Ok(v)
+            }
+        }
     )+};
 }
 
-timing_from_keys!(CameraConfig, ImuConfig, RadarConfig);
+single_rate_sensor!(CameraConfig, ImuConfig, RadarConfig);
 
 /// A positive sample rate up to [`MAX_RATE_HZ`].
 pub(crate) fn check_rate(v: &Check, k: &str, x: f64) -> Result<(), SimError> {
@@ -162,74 +235,54 @@ pub(crate) fn check_common(
     timing.check(v, rate_key)
 }
 
-/// `[sensors.sign_camera]`: pinhole IR camera with a code detector.
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(default, deny_unknown_fields)]
-#[non_exhaustive]
-pub struct CameraConfig {
-    /// Sensor id in the frame stream. Default `"sign_camera"`.
-    pub name: String,
-    /// Mount on the body. Default: at the centre of mass, looking forward.
-    pub mount: MountConfig,
-    /// Frame rate, Hz. Default 30.
-    pub rate_hz: f64,
-    /// Time of the first frame, s. Default 0.
-    pub start_offset_s: f64,
-    /// Fixed delay from sample to arrival, s. Default 0 (arrival order = stamp order).
-    pub latency_s: f64,
-    /// Extra uniform random delay in [0, jitter_s), s. Default 0.
-    pub jitter_s: f64,
-    /// Silent periods. Default none.
-    pub dropouts: Vec<DropoutConfig>,
-    /// Image width, px. Default 1280.
-    pub image_width_px: u32,
-    /// Image height, px. Default 1024.
-    pub image_height_px: u32,
-    /// Horizontal field of view, degrees (fx = width / 2 / tan(hfov / 2); square pixels,
-    /// principal point at the image centre). Default 60.
-    pub hfov_deg: f64,
-    /// Maximum distance from the camera to a code centre for decoding, m. Default 60.
-    pub max_range_m: f64,
-    /// Minimum (noise-free) box width for decoding, px. Default 8.
-    pub min_box_width_px: f64,
-    /// 1-sigma independent noise on each box edge, px. Default 1.
-    pub edge_sigma_px: f64,
-    /// Probability of decoding a visible code in one image. Default 0.95.
-    pub detection_probability: f64,
-    /// Probability that a decoded id is another map sign's id. Default 0.
-    pub misread_probability: f64,
-    /// Probability that a decoded id is a random id that is not in the map. Default 0.
-    pub unknown_id_probability: f64,
-}
-
-impl Default for CameraConfig {
-    fn default() -> Self {
-        CameraConfig {
-            name: "sign_camera".into(),
-            mount: MountConfig::default(),
-            rate_hz: 30.0,
-            start_offset_s: 0.0,
-            latency_s: 0.0,
-            jitter_s: 0.0,
-            dropouts: Vec::new(),
-            image_width_px: 1280,
-            image_height_px: 1024,
-            hfov_deg: 60.0,
-            max_range_m: 60.0,
-            min_box_width_px: 8.0,
-            edge_sigma_px: 1.0,
-            detection_probability: 0.95,
-            misread_probability: 0.0,
-            unknown_id_probability: 0.0,
-        }
+sensor_config! {
+    /// `[sensors.sign_camera]`: pinhole IR camera with a code detector.
+    pub struct CameraConfig("sign_camera", "frame") {
+        /// Mount on the body. Default: at the centre of mass, looking forward.
+        pub mount: MountConfig,
+        /// Frame rate, Hz. Default 30.
+        pub rate_hz: f64,
+        ..timing,
+        /// Image width, px. Default 1280.
+        pub image_width_px: u32,
+        /// Image height, px. Default 1024.
+        pub image_height_px: u32,
+        /// Horizontal field of view, degrees (fx = width / 2 / tan(hfov / 2); square pixels,
+        /// principal point at the image centre). Default 60.
+        pub hfov_deg: f64,
+        /// Maximum distance from the camera to a code centre for decoding, m. Default 60.
+        pub max_range_m: f64,
+        /// Minimum (noise-free) box width for decoding, px. Default 8.
+        pub min_box_width_px: f64,
+        /// 1-sigma independent noise on each box edge, px. Default 1.
+        pub edge_sigma_px: f64,
+        /// Probability of decoding a visible code in one image. Default 0.95.
+        pub detection_probability: f64,
+        /// Probability that a decoded id is another map sign's id. Default 0.
+        pub misread_probability: f64,
+        /// Probability that a decoded id is a random id that is not in the map. Default 0.
+        pub unknown_id_probability: f64,
+    }
+    impl Default {
+        mount: MountConfig::default(),
+        rate_hz: 30.0,
+        ..timing,
+        image_width_px: 1280,
+        image_height_px: 1024,
+        hfov_deg: 60.0,
+        max_range_m: 60.0,
+        min_box_width_px: 8.0,
+        edge_sigma_px: 1.0,
+        detection_probability: 0.95,
+        misread_probability: 0.0,
+        unknown_id_probability: 0.0,
     }
 }
 
 impl CameraConfig {
     /// Checks every key of a camera section whose dotted path is `prefix`.
     pub(crate) fn check(&self, prefix: &str) -> Result<(), SimError> {
-        let cv = Check::at(prefix);
-        check_common(&cv, &self.name, Some(&self.mount), &self.timing(), "rate_hz")?;
+        let cv = self.check_shared(prefix)?;
         if self.image_width_px < 2 {
             return Err(cv.fail("image_width_px", "must be >= 2").into());
         }
@@ -255,71 +308,42 @@ impl CameraConfig {
     }
 }
 
-/// `[sensors.can]`: vehicle speed and steering-wheel angle from the drive-by-wire CAN bus. Both
-/// frames carry this sensor's name.
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(default, deny_unknown_fields)]
-#[non_exhaustive]
-pub struct CanConfig {
-    /// Sensor id in the frame stream. Default `"can"`.
-    pub name: String,
-    /// Wheel-speed message rate, Hz. Default 50.
-    pub speed_rate_hz: f64,
-    /// Steering message rate, Hz. Default 50.
-    pub steering_rate_hz: f64,
-    /// Time of the first message, s. Default 0.
-    pub start_offset_s: f64,
-    /// Fixed delay from sample to arrival, s. Default 0.
-    pub latency_s: f64,
-    /// Extra uniform random delay in [0, jitter_s), s. Default 0.
-    pub jitter_s: f64,
-    /// Silent periods (both messages). Default none.
-    pub dropouts: Vec<DropoutConfig>,
-    /// Relative scale error of the reported speed (-0.009 reads 0.9 % low). Default -0.009.
-    pub speed_scale_error: f64,
-    /// 1-sigma white noise of the reported speed, m/s. Default 0.02.
-    pub speed_sigma_mps: f64,
-    /// Quantisation step of the speed, m/s (0 = none). Default 0.01 km/h.
-    pub speed_quantum_mps: f64,
-    /// 1-sigma white noise of the steering-wheel angle, degrees. Default 0.5.
-    pub steering_sigma_deg: f64,
-    /// Quantisation step of the steering-wheel angle, degrees (0 = none). Default 0.1.
-    pub steering_quantum_deg: f64,
-    /// Constant offset of the steering-wheel angle (mis-centred wheel), degrees. Default 0.
-    pub steering_offset_deg: f64,
-}
-
-impl Default for CanConfig {
-    fn default() -> Self {
-        CanConfig {
-            name: "can".into(),
-            speed_rate_hz: 50.0,
-            steering_rate_hz: 50.0,
-            start_offset_s: 0.0,
-            latency_s: 0.0,
-            jitter_s: 0.0,
-            dropouts: Vec::new(),
-            speed_scale_error: -0.009,
-            speed_sigma_mps: 0.02,
-            speed_quantum_mps: 0.01 / 3.6,
-            steering_sigma_deg: 0.5,
-            steering_quantum_deg: 0.1,
-            steering_offset_deg: 0.0,
-        }
+sensor_config! {
+    /// `[sensors.can]`: vehicle speed and steering-wheel angle from the drive-by-wire CAN bus.
+    /// Both frames carry this sensor's name.
+    pub struct CanConfig("can", "message", " (both messages)") {
+        /// Wheel-speed message rate, Hz. Default 50.
+        pub speed_rate_hz: f64,
+        /// Steering message rate, Hz. Default 50.
+        pub steering_rate_hz: f64,
+        ..timing,
+        /// Relative scale error of the reported speed (-0.009 reads 0.9 % low). Default -0.009.
+        pub speed_scale_error: f64,
+        /// 1-sigma white noise of the reported speed, m/s. Default 0.02.
+        pub speed_sigma_mps: f64,
+        /// Quantisation step of the speed, m/s (0 = none). Default 0.01 km/h.
+        pub speed_quantum_mps: f64,
+        /// 1-sigma white noise of the steering-wheel angle, degrees. Default 0.5.
+        pub steering_sigma_deg: f64,
+        /// Quantisation step of the steering-wheel angle, degrees (0 = none). Default 0.1.
+        pub steering_quantum_deg: f64,
+        /// Constant offset of the steering-wheel angle (mis-centred wheel), degrees. Default 0.
+        pub steering_offset_deg: f64,
+    }
+    impl Default {
+        speed_rate_hz: 50.0,
+        steering_rate_hz: 50.0,
+        ..timing,
+        speed_scale_error: -0.009,
+        speed_sigma_mps: 0.02,
+        speed_quantum_mps: 0.01 / 3.6,
+        steering_sigma_deg: 0.5,
+        steering_quantum_deg: 0.1,
+        steering_offset_deg: 0.0,
     }
 }
 
 impl CanConfig {
-    fn timing_at(&self, rate_hz: f64) -> SensorTiming {
-        SensorTiming::new(
-            rate_hz,
-            self.start_offset_s,
-            self.latency_s,
-            self.jitter_s,
-            &self.dropouts,
-        )
-    }
-
     /// The timing of the wheel-speed messages.
     pub fn speed_timing(&self) -> SensorTiming {
         self.timing_at(self.speed_rate_hz)
@@ -343,61 +367,41 @@ impl CanConfig {
     }
 }
 
-/// `[sensors.imu]`: 6-axis MEMS IMU, flat road (no roll or pitch).
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(default, deny_unknown_fields)]
-#[non_exhaustive]
-pub struct ImuConfig {
-    /// Sensor id in the frame stream. Default `"imu"`.
-    pub name: String,
-    /// Mount on the body (the lever arm adds centripetal and tangential acceleration; the yaw
-    /// rotates the measured vectors). Default: at the centre of mass, axes along the body's.
-    pub mount: MountConfig,
-    /// Sample rate, Hz. Default 100.
-    pub rate_hz: f64,
-    /// Time of the first sample, s. Default 0.
-    pub start_offset_s: f64,
-    /// Fixed delay from sample to arrival, s. Default 0.
-    pub latency_s: f64,
-    /// Extra uniform random delay in [0, jitter_s), s. Default 0.
-    pub jitter_s: f64,
-    /// Silent periods. Default none.
-    pub dropouts: Vec<DropoutConfig>,
-    /// 1-sigma white noise per gyro sample, rad/s. Default 0.01.
-    pub gyro_sigma_radps: f64,
-    /// Initial gyro bias `[x, y, z]`, rad/s. Default `[0.002, -0.002, 0.003]`.
-    pub gyro_bias_radps: [f64; 3],
-    /// Gyro bias random walk, rad/s per sqrt(s). Default 1e-4.
-    pub gyro_bias_walk_radps_per_sqrt_s: f64,
-    /// 1-sigma white noise per accelerometer sample, m/s^2. Default 0.05.
-    pub accel_sigma_mps2: f64,
-    /// Constant accelerometer bias `[x, y, z]`, m/s^2. Default `[0.05, -0.03, 0.02]`.
-    pub accel_bias_mps2: [f64; 3],
-}
-
-impl Default for ImuConfig {
-    fn default() -> Self {
-        ImuConfig {
-            name: "imu".into(),
-            mount: MountConfig::default(),
-            rate_hz: 100.0,
-            start_offset_s: 0.0,
-            latency_s: 0.0,
-            jitter_s: 0.0,
-            dropouts: Vec::new(),
-            gyro_sigma_radps: 0.01,
-            gyro_bias_radps: [0.002, -0.002, 0.003],
-            gyro_bias_walk_radps_per_sqrt_s: 1e-4,
-            accel_sigma_mps2: 0.05,
-            accel_bias_mps2: [0.05, -0.03, 0.02],
-        }
+sensor_config! {
+    /// `[sensors.imu]`: 6-axis MEMS IMU, flat road (no roll or pitch).
+    pub struct ImuConfig("imu", "sample") {
+        /// Mount on the body (the lever arm adds centripetal and tangential acceleration; the yaw
+        /// rotates the measured vectors). Default: at the centre of mass, axes along the body's.
+        pub mount: MountConfig,
+        /// Sample rate, Hz. Default 100.
+        pub rate_hz: f64,
+        ..timing,
+        /// 1-sigma white noise per gyro sample, rad/s. Default 0.01.
+        pub gyro_sigma_radps: f64,
+        /// Initial gyro bias `[x, y, z]`, rad/s. Default `[0.002, -0.002, 0.003]`.
+        pub gyro_bias_radps: [f64; 3],
+        /// Gyro bias random walk, rad/s per sqrt(s). Default 1e-4.
+        pub gyro_bias_walk_radps_per_sqrt_s: f64,
+        /// 1-sigma white noise per accelerometer sample, m/s^2. Default 0.05.
+        pub accel_sigma_mps2: f64,
+        /// Constant accelerometer bias `[x, y, z]`, m/s^2. Default `[0.05, -0.03, 0.02]`.
+        pub accel_bias_mps2: [f64; 3],
+    }
+    impl Default {
+        mount: MountConfig::default(),
+        rate_hz: 100.0,
+        ..timing,
+        gyro_sigma_radps: 0.01,
+        gyro_bias_radps: [0.002, -0.002, 0.003],
+        gyro_bias_walk_radps_per_sqrt_s: 1e-4,
+        accel_sigma_mps2: 0.05,
+        accel_bias_mps2: [0.05, -0.03, 0.02],
     }
 }
 
 impl ImuConfig {
     pub(crate) fn check(&self, prefix: &str) -> Result<(), SimError> {
-        let iv = Check::at(prefix);
-        check_common(&iv, &self.name, Some(&self.mount), &self.timing(), "rate_hz")?;
+        let iv = self.check_shared(prefix)?;
         iv.non_negative("gyro_sigma_radps", self.gyro_sigma_radps)?;
         for (i, b) in self.gyro_bias_radps.iter().enumerate() {
             iv.finite(&format!("gyro_bias_radps[{i}]"), *b)?;
