@@ -46,73 +46,70 @@ fn default_clutter_extent_m() -> f64 {
     0.2
 }
 
-/// One `[[clutter.rows]]` entry.
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-#[non_exhaustive]
-pub struct ClutterRow {
-    /// A label ("pole", "rail", ...), for humans only.
-    #[serde(default)]
-    pub label: String,
-    /// Station of the first scatterer, m.
-    pub first_s_m: f64,
-    /// Spacing, m.
-    pub spacing_m: f64,
-    /// Number of scatterers.
-    pub count: u32,
-    /// Lateral offset, m, left positive.
-    pub offset_m: f64,
-    /// Height of the scattering centre above the ground, m. Default 1.
-    #[serde(default = "default_clutter_height_m")]
-    pub height_m: f64,
-    /// RCS, dBsm.
-    pub rcs_dbsm: f64,
-    /// Extent along the road over which its points spread, m. Default 0.2.
-    #[serde(default = "default_clutter_extent_m")]
-    pub extent_m: f64,
-}
-
-/// One `[[clutter.points]]` entry.
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-#[non_exhaustive]
-pub struct ClutterPoint {
-    /// A label, for humans only.
-    #[serde(default)]
-    pub label: String,
-    /// Station, m.
-    pub s_m: f64,
-    /// Lateral offset, m, left positive.
-    pub offset_m: f64,
-    /// Height of the scattering centre above the ground, m. Default 1.
-    #[serde(default = "default_clutter_height_m")]
-    pub height_m: f64,
-    /// RCS, dBsm.
-    pub rcs_dbsm: f64,
-    /// Extent along the road over which its points spread, m. Default 0.2.
-    #[serde(default = "default_clutter_extent_m")]
-    pub extent_m: f64,
-}
-
-impl ClutterRow {
-    pub(crate) fn spec(&self) -> ScattererSpec {
-        ScattererSpec {
-            offset_m: self.offset_m,
-            height_m: self.height_m,
-            rcs_dbsm: self.rcs_dbsm,
-            extent_m: self.extent_m,
+/// Declares a clutter entry: its own keys, then the scatterer keys rows and points share
+/// (`offset_m`, `height_m`, `rcs_dbsm`, `extent_m`, documented and defaulted once here), and its
+/// `spec()`.
+macro_rules! clutter_entry {
+    (
+        $(#[$meta:meta])*
+        pub struct $ty:ident {
+            $( $(#[$fmeta:meta])* pub $field:ident : $ftype:ty, )*
         }
+    ) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+        #[serde(deny_unknown_fields)]
+        #[non_exhaustive]
+        pub struct $ty {
+            $( $(#[$fmeta])* pub $field: $ftype, )*
+            /// Lateral offset, m, left positive.
+            pub offset_m: f64,
+            /// Height of the scattering centre above the ground, m. Default 1.
+            #[serde(default = "default_clutter_height_m")]
+            pub height_m: f64,
+            /// RCS, dBsm.
+            pub rcs_dbsm: f64,
+            /// Extent along the road over which its points spread, m. Default 0.2.
+            #[serde(default = "default_clutter_extent_m")]
+            pub extent_m: f64,
+        }
+
+        impl $ty {
+            pub(crate) fn spec(&self) -> ScattererSpec {
+                ScattererSpec {
+                    offset_m: self.offset_m,
+                    height_m: self.height_m,
+                    rcs_dbsm: self.rcs_dbsm,
+                    extent_m: self.extent_m,
+                }
+            }
+        }
+    };
+}
+
+clutter_entry! {
+    /// One `[[clutter.rows]]` entry.
+    pub struct ClutterRow {
+        /// A label ("pole", "rail", ...), for humans only.
+        #[serde(default)]
+        pub label: String,
+        /// Station of the first scatterer, m.
+        pub first_s_m: f64,
+        /// Spacing, m.
+        pub spacing_m: f64,
+        /// Number of scatterers.
+        pub count: u32,
     }
 }
 
-impl ClutterPoint {
-    pub(crate) fn spec(&self) -> ScattererSpec {
-        ScattererSpec {
-            offset_m: self.offset_m,
-            height_m: self.height_m,
-            rcs_dbsm: self.rcs_dbsm,
-            extent_m: self.extent_m,
-        }
+clutter_entry! {
+    /// One `[[clutter.points]]` entry.
+    pub struct ClutterPoint {
+        /// A label, for humans only.
+        #[serde(default)]
+        pub label: String,
+        /// Station, m.
+        pub s_m: f64,
     }
 }
 
