@@ -24,6 +24,14 @@ use infraloc_core::config::Check;
 
 use crate::error::SimError;
 
+/// The functions `#[serde(default = "...")]` names, one line each:
+/// `fn default_key() -> Type = value;` writes `fn default_key() -> Type { value }`.
+macro_rules! serde_defaults {
+    ($( $vis:vis fn $name:ident() -> $ty:ty = $value:expr; )+) => {
+        $( $vis fn $name() -> $ty { $value } )+
+    };
+}
+
 mod radar;
 mod road;
 mod scene;
@@ -128,8 +136,8 @@ impl ScenarioConfig {
         ("sensors.radar.doppler_sigma_per_mps", "sensors.radar.range_rate_sigma_per_mps"),
     ];
 
-    fn default_truth_rate_hz() -> f64 {
-        100.0
+    serde_defaults! {
+        fn default_truth_rate_hz() -> f64 = 100.0;
     }
 
     /// Parses a scenario from a TOML table (after `extends` is resolved): renamed keys refused

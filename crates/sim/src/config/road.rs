@@ -27,14 +27,10 @@ pub struct RoadConfig {
 }
 
 impl RoadConfig {
-    fn default_lanes() -> u32 {
-        2
-    }
-    fn default_lane_width_m() -> f64 {
-        3.66
-    }
-    fn default_start_heading_deg() -> f64 {
-        90.0
+    serde_defaults! {
+        fn default_lanes() -> u32 = 2;
+        fn default_lane_width_m() -> f64 = 3.66;
+        fn default_start_heading_deg() -> f64 = 90.0;
     }
 
     /// Checks every key of `[road]`.

@@ -39,11 +39,9 @@ impl ScattererSpec {
     }
 }
 
-fn default_clutter_height_m() -> f64 {
-    1.0
-}
-fn default_clutter_extent_m() -> f64 {
-    0.2
+serde_defaults! {
+    fn default_clutter_height_m() -> f64 = 1.0;
+    fn default_clutter_extent_m() -> f64 = 0.2;
 }
 
 /// Declares a clutter entry: its own keys, then the scatterer keys rows and points share
@@ -179,14 +177,10 @@ pub struct TrafficConfig {
 }
 
 impl TrafficConfig {
-    pub(crate) fn default_rcs_dbsm() -> f64 {
-        10.0
-    }
-    pub(crate) fn default_length_m() -> f64 {
-        4.5
-    }
-    pub(crate) fn default_height_m() -> f64 {
-        0.6
+    serde_defaults! {
+        pub(crate) fn default_rcs_dbsm() -> f64 = 10.0;
+        pub(crate) fn default_length_m() -> f64 = 4.5;
+        pub(crate) fn default_height_m() -> f64 = 0.6;
     }
 
     /// The speed in m/s. Valid after validation.

@@ -87,8 +87,8 @@ pub struct GeneratedSigns {
 }
 
 impl GeneratedSigns {
-    fn default_id_prefix() -> String {
-        "5c".to_string()
+    serde_defaults! {
+        fn default_id_prefix() -> String = "5c".to_string();
     }
 }
 
@@ -122,8 +122,8 @@ pub struct ListedSign {
 }
 
 impl ListedSign {
-    fn default_in_map() -> bool {
-        true
+    serde_defaults! {
+        fn default_in_map() -> bool = true;
     }
 }
 

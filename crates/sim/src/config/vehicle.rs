@@ -32,20 +32,12 @@ pub struct VehicleConfig {
 }
 
 impl VehicleConfig {
-    fn default_lf_m() -> f64 {
-        1.20
-    }
-    fn default_lr_m() -> f64 {
-        1.65
-    }
-    fn default_cg_height_m() -> f64 {
-        0.55
-    }
-    fn default_steering_ratio() -> f64 {
-        14.8
-    }
-    fn default_max_steer_deg() -> f64 {
-        30.0
+    serde_defaults! {
+        fn default_lf_m() -> f64 = 1.20;
+        fn default_lr_m() -> f64 = 1.65;
+        fn default_cg_height_m() -> f64 = 0.55;
+        fn default_steering_ratio() -> f64 = 14.8;
+        fn default_max_steer_deg() -> f64 = 30.0;
     }
 }
 
@@ -97,23 +89,13 @@ pub struct TrackConfig {
 }
 
 impl TrackConfig {
-    fn default_start_lane() -> u32 {
-        1
-    }
-    fn default_start_delay_s() -> f64 {
-        2.0
-    }
-    fn default_accel_mps2() -> f64 {
-        2.0
-    }
-    fn default_lookahead_min_m() -> f64 {
-        6.0
-    }
-    fn default_lookahead_time_s() -> f64 {
-        0.8
-    }
-    fn default_steer_time_constant_s() -> f64 {
-        0.1
+    serde_defaults! {
+        fn default_start_lane() -> u32 = 1;
+        fn default_start_delay_s() -> f64 = 2.0;
+        fn default_accel_mps2() -> f64 = 2.0;
+        fn default_lookahead_min_m() -> f64 = 6.0;
+        fn default_lookahead_time_s() -> f64 = 0.8;
+        fn default_steer_time_constant_s() -> f64 = 0.1;
     }
 
     /// The cruise speed in m/s (from whichever of the two keys is given). Valid after
