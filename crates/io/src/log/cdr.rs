@@ -72,6 +72,54 @@ impl CdrError {
     }
 }
 
+/// Calls `$m!` with the table of the aligned primitives: method name, Rust type, size (= alignment)
+/// in bytes, and the IDL type named in the docs. The writer and the reader expand it.
+macro_rules! aligned_primitives {
+    ($m:ident) => {
+        $m! {
+            u16: u16, 2, "a `uint16`";
+            i16: i16, 2, "an `int16`";
+            u32: u32, 4, "a `uint32`";
+            i32: i32, 4, "an `int32`";
+            u64: u64, 8, "a `uint64`";
+            i64: i64, 8, "an `int64`";
+            f32: f32, 4, "a `float32`";
+            f64: f64, 8, "a `float64`";
+        }
+    };
+}
+
+/// `CdrWriter`'s method per aligned primitive: pad to its size, then its little-endian bytes.
+macro_rules! write_prims {
+    ($($name:ident: $t:ty, $n:literal, $idl:literal;)*) => {
+        $(
+            #[doc = concat!("Writes ", $idl, ", ", stringify!($n), "-byte aligned.")]
+            pub fn $name(&mut self, v: $t) {
+                self.align($n);
+                self.buf.extend_from_slice(&v.to_le_bytes());
+            }
+        )*
+    };
+}
+
+/// `CdrReader`'s method per aligned primitive: skip the padding, then read it in the payload's
+/// byte order.
+macro_rules! read_prims {
+    ($($name:ident: $t:ty, $n:literal, $idl:literal;)*) => {
+        $(
+            #[doc = concat!("Reads ", $idl, " (", stringify!($n), "-byte aligned).")]
+            pub fn $name(&mut self, field: &str) -> Result<$t, CdrError> {
+                self.align($n, field)?;
+                let b: [u8; $n] = self
+                    .take($n, field)?
+                    .try_into()
+                    .map_err(|_| self.err(field, "internal length error"))?;
+                Ok(if self.big_endian { <$t>::from_be_bytes(b) } else { <$t>::from_le_bytes(b) })
+            }
+        )*
+    };
+}
+
 /// Writes a little-endian plain-CDR payload, encapsulation header included.
 #[derive(Debug, Clone)]
 pub struct CdrWriter {
@@ -126,46 +174,7 @@ impl CdrWriter {
     pub fn bool(&mut self, v: bool) {
         self.buf.push(u8::from(v));
     }
-    /// Writes a `uint16`, 2-byte aligned.
-    pub fn u16(&mut self, v: u16) {
-        self.align(2);
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    /// Writes an `int16`, 2-byte aligned.
-    pub fn i16(&mut self, v: i16) {
-        self.align(2);
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    /// Writes a `uint32`, 4-byte aligned.
-    pub fn u32(&mut self, v: u32) {
-        self.align(4);
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    /// Writes an `int32`, 4-byte aligned.
-    pub fn i32(&mut self, v: i32) {
-        self.align(4);
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    /// Writes a `uint64`, 8-byte aligned.
-    pub fn u64(&mut self, v: u64) {
-        self.align(8);
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    /// Writes an `int64`, 8-byte aligned.
-    pub fn i64(&mut self, v: i64) {
-        self.align(8);
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    /// Writes a `float32`, 4-byte aligned.
-    pub fn f32(&mut self, v: f32) {
-        self.align(4);
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-    /// Writes a `float64`, 8-byte aligned.
-    pub fn f64(&mut self, v: f64) {
-        self.align(8);
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
+    aligned_primitives!(write_prims);
     /// Writes a fixed-size `float64[N]` array (no length prefix).
     pub fn f64_array(&mut self, v: &[f64]) {
         for &x in v {
@@ -208,17 +217,6 @@ pub struct CdrReader<'a> {
     data: &'a [u8],
     pos: usize,
     big_endian: bool,
-}
-
-macro_rules! read_prim {
-    ($(#[$doc:meta])* $name:ident, $t:ty, $n:expr) => {
-        $(#[$doc])*
-        pub fn $name(&mut self, field: &str) -> Result<$t, CdrError> {
-            self.align($n, field)?;
-            let b: [u8; $n] = self.take($n, field)?.try_into().map_err(|_| self.err(field, "internal length error"))?;
-            Ok(if self.big_endian { <$t>::from_be_bytes(b) } else { <$t>::from_le_bytes(b) })
-        }
-    };
 }
 
 impl<'a> CdrReader<'a> {
@@ -313,38 +311,7 @@ impl<'a> CdrReader<'a> {
             }
         }
     }
-    read_prim!(
-        /// Reads a `uint16` (2-byte aligned).
-        u16, u16, 2
-    );
-    read_prim!(
-        /// Reads an `int16` (2-byte aligned).
-        i16, i16, 2
-    );
-    read_prim!(
-        /// Reads a `uint32` (4-byte aligned).
-        u32, u32, 4
-    );
-    read_prim!(
-        /// Reads an `int32` (4-byte aligned).
-        i32, i32, 4
-    );
-    read_prim!(
-        /// Reads a `uint64` (8-byte aligned).
-        u64, u64, 8
-    );
-    read_prim!(
-        /// Reads an `int64` (8-byte aligned).
-        i64, i64, 8
-    );
-    read_prim!(
-        /// Reads a `float32` (4-byte aligned).
-        f32, f32, 4
-    );
-    read_prim!(
-        /// Reads a `float64` (8-byte aligned).
-        f64, f64, 8
-    );
+    aligned_primitives!(read_prims);
 
     /// Reads a `float64` that must be finite (not NaN or infinite).
     pub fn finite_f64(&mut self, field: &str) -> Result<f64, CdrError> {
