@@ -198,6 +198,38 @@ impl McapSink {
     }
 }
 
+/// The constructors and `path` of both writers (each holds its [`McapSink`] in `sink`): the file
+/// is started as kind `$kind`, then `$build` makes the writer from the sink and the options.
+macro_rules! writer_constructors {
+    (
+        $(#[$create_doc:meta])*
+        create;
+        $(#[$with_doc:meta])*
+        create_with($kind:expr) |$sink:ident, $options:ident| $build:expr
+    ) => {
+        $(#[$create_doc])*
+        pub fn create(path: impl AsRef<Path>, meta: &LogMetadata) -> Result<Self, IoError> {
+            Self::create_with(path, meta, &LogWriteOptions::default())
+        }
+
+        $(#[$with_doc])*
+        pub fn create_with(
+            path: impl AsRef<Path>,
+            meta: &LogMetadata,
+            options: &LogWriteOptions,
+        ) -> Result<Self, IoError> {
+            let $sink = McapSink::create(path.as_ref(), meta, $kind, options)?;
+            let $options = options;
+            Ok($build)
+        }
+
+        /// The file being written.
+        pub fn path(&self) -> &Path {
+            &self.sink.path
+        }
+    };
+}
+
 /// Writes a sensor log: an MCAP file of ROS 2 (CDR) messages, one channel per sensor and
 /// message kind, with topic `/<sensor id>/<kind>` (see the [module docs](crate::log)).
 ///
@@ -264,29 +296,17 @@ fn check_sensor_id(id: &str) -> Result<(), String> {
 }
 
 impl LogWriter {
-    /// Creates (truncating) a sensor log at `path` with default options (zstd chunks of 1 MiB,
-    /// standard float32 `radar_msgs/msg/RadarScan` for radar points).
-    pub fn create(path: impl AsRef<Path>, meta: &LogMetadata) -> Result<Self, IoError> {
-        Self::create_with(path, meta, &LogWriteOptions::default())
-    }
-
-    /// Creates (truncating) a sensor log at `path` with the given options.
-    pub fn create_with(
-        path: impl AsRef<Path>,
-        meta: &LogMetadata,
-        options: &LogWriteOptions,
-    ) -> Result<Self, IoError> {
-        Ok(LogWriter {
-            sink: McapSink::create(path.as_ref(), meta, KIND_SENSOR_LOG, options)?,
+    writer_constructors! {
+        /// Creates (truncating) a sensor log at `path` with default options (zstd chunks of 1 MiB,
+        /// standard float32 `radar_msgs/msg/RadarScan` for radar points).
+        create;
+        /// Creates (truncating) a sensor log at `path` with the given options.
+        create_with(KIND_SENSOR_LOG) |sink, options| LogWriter {
+            sink,
             lossless_radar: options.lossless_radar_points,
             channels: HashMap::new(),
             topics: HashMap::new(),
-        })
-    }
-
-    /// The file being written.
-    pub fn path(&self) -> &Path {
-        &self.sink.path
+        }
     }
 
     /// Appends one frame. Its MCAP log and publish times are its stamp.
@@ -385,27 +405,12 @@ impl std::fmt::Debug for TruthWriter {
 }
 
 impl TruthWriter {
-    /// Creates (truncating) a ground-truth file at `path` with default options.
-    pub fn create(path: impl AsRef<Path>, meta: &LogMetadata) -> Result<Self, IoError> {
-        Self::create_with(path, meta, &LogWriteOptions::default())
-    }
-
-    /// Creates (truncating) a ground-truth file at `path` with the given options (the radar
-    /// option does not apply).
-    pub fn create_with(
-        path: impl AsRef<Path>,
-        meta: &LogMetadata,
-        options: &LogWriteOptions,
-    ) -> Result<Self, IoError> {
-        Ok(TruthWriter {
-            sink: McapSink::create(path.as_ref(), meta, KIND_TRUTH, options)?,
-            channel: None,
-        })
-    }
-
-    /// The file being written.
-    pub fn path(&self) -> &Path {
-        &self.sink.path
+    writer_constructors! {
+        /// Creates (truncating) a ground-truth file at `path` with default options.
+        create;
+        /// Creates (truncating) a ground-truth file at `path` with the given options (the radar
+        /// option does not apply).
+        create_with(KIND_TRUTH) |sink, _options| TruthWriter { sink, channel: None }
     }
 
     /// Appends one ground-truth state (pose in the ENU frame of the metadata's origin).
