@@ -496,6 +496,71 @@ impl McapSource {
     }
 }
 
+/// The `open`, `metadata` and `path` of both readers (each holds its [`McapSource`] in `src` and
+/// its metadata in `meta`): `open` refuses a file whose kind is not `$kind`.
+macro_rules! reader_common {
+    (
+        $(#[$open_doc:meta])*
+        open($kind:expr);
+        $(#[$meta_doc:meta])*
+        metadata;
+    ) => {
+        $(#[$open_doc])*
+        pub fn open(path: impl AsRef<Path>) -> Result<Self, IoError> {
+            let (src, meta) = open_kind(path.as_ref(), $kind)?;
+            Ok(Self { src, meta })
+        }
+
+        $(#[$meta_doc])*
+        pub fn metadata(&self) -> &LogMetadata {
+            &self.meta
+        }
+
+        /// The file being read.
+        pub fn path(&self) -> &Path {
+            &self.src.path
+        }
+    };
+}
+
+/// A streaming iterator type `$iter` over a reader, yielding what `$reader::$next` yields.
+macro_rules! reader_iterator {
+    ($(#[$doc:meta])* $iter:ident: $reader:ident::$next:ident -> $item:ty) => {
+        $(#[$doc])*
+        #[derive(Debug)]
+        pub struct $iter<'a> {
+            reader: &'a mut $reader,
+        }
+
+        impl Iterator for $iter<'_> {
+            type Item = Result<$item, IoError>;
+            fn next(&mut self) -> Option<Self::Item> {
+                self.reader.$next()
+            }
+        }
+
+        impl std::iter::FusedIterator for $iter<'_> {}
+    };
+}
+
+/// The `Debug` of a reader: its path and metadata.
+macro_rules! reader_debug {
+    ($($reader:ident),*) => {
+        $(
+            impl std::fmt::Debug for $reader {
+                fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                    f.debug_struct(stringify!($reader))
+                        .field("path", &self.src.path)
+                        .field("metadata", &self.meta)
+                        .finish_non_exhaustive()
+                }
+            }
+        )*
+    };
+}
+
+reader_debug!(LogReader, TruthReader);
+
 /// Reads a sensor log written by [`LogWriter`](super::LogWriter) (or any MCAP file of the same
 /// ROS 2 types with an `infraloc` metadata record), streaming.
 ///
@@ -541,15 +606,6 @@ pub struct LogReader {
     meta: LogMetadata,
 }
 
-impl std::fmt::Debug for LogReader {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("LogReader")
-            .field("path", &self.src.path)
-            .field("metadata", &self.meta)
-            .finish_non_exhaustive()
-    }
-}
-
 fn open_kind(path: &Path, expected: &'static str) -> Result<(McapSource, LogMetadata), IoError> {
     let mut src = McapSource::open(path)?;
     let (kind, meta) = src.read_metadata()?;
@@ -560,21 +616,12 @@ fn open_kind(path: &Path, expected: &'static str) -> Result<(McapSource, LogMeta
 }
 
 impl LogReader {
-    /// Opens a sensor log and reads its header and `infraloc` metadata record (the first
-    /// records of the file). Refuses a ground-truth file with [`IoError::LogKind`].
-    pub fn open(path: impl AsRef<Path>) -> Result<Self, IoError> {
-        let (src, meta) = open_kind(path.as_ref(), KIND_SENSOR_LOG)?;
-        Ok(LogReader { src, meta })
-    }
-
-    /// The log's metadata (ENU origin, format version, extras).
-    pub fn metadata(&self) -> &LogMetadata {
-        &self.meta
-    }
-
-    /// The file being read.
-    pub fn path(&self) -> &Path {
-        &self.src.path
+    reader_common! {
+        /// Opens a sensor log and reads its header and `infraloc` metadata record (the first
+        /// records of the file). Refuses a ground-truth file with [`IoError::LogKind`].
+        open(KIND_SENSOR_LOG);
+        /// The log's metadata (ENU origin, format version, extras).
+        metadata;
     }
 
     /// The next frame in file order, `None` at the end of the file or after an error.
@@ -599,20 +646,10 @@ impl LogReader {
     }
 }
 
-/// Iterator over a sensor log's frames (see [`LogReader::frames`]).
-#[derive(Debug)]
-pub struct Frames<'a> {
-    reader: &'a mut LogReader,
+reader_iterator! {
+    /// Iterator over a sensor log's frames (see [`LogReader::frames`]).
+    Frames: LogReader::next_frame -> SensorFrame
 }
-
-impl Iterator for Frames<'_> {
-    type Item = Result<SensorFrame, IoError>;
-    fn next(&mut self) -> Option<Self::Item> {
-        self.reader.next_frame()
-    }
-}
-
-impl std::iter::FusedIterator for Frames<'_> {}
 
 /// Reads a ground-truth file written by [`TruthWriter`](super::TruthWriter), streaming like
 /// [`LogReader`]. Refuses a sensor log with [`IoError::LogKind`].
@@ -624,30 +661,12 @@ pub struct TruthReader {
     meta: LogMetadata,
 }
 
-impl std::fmt::Debug for TruthReader {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("TruthReader")
-            .field("path", &self.src.path)
-            .field("metadata", &self.meta)
-            .finish_non_exhaustive()
-    }
-}
-
 impl TruthReader {
-    /// Opens a ground-truth file and reads its `infraloc` metadata record.
-    pub fn open(path: impl AsRef<Path>) -> Result<Self, IoError> {
-        let (src, meta) = open_kind(path.as_ref(), KIND_TRUTH)?;
-        Ok(TruthReader { src, meta })
-    }
-
-    /// The file's metadata (ENU origin of the poses, format version, extras).
-    pub fn metadata(&self) -> &LogMetadata {
-        &self.meta
-    }
-
-    /// The file being read.
-    pub fn path(&self) -> &Path {
-        &self.src.path
+    reader_common! {
+        /// Opens a ground-truth file and reads its `infraloc` metadata record.
+        open(KIND_TRUTH);
+        /// The file's metadata (ENU origin of the poses, format version, extras).
+        metadata;
     }
 
     /// The next state in file order, `None` at the end of the file or after an error.
@@ -673,17 +692,7 @@ impl TruthReader {
     }
 }
 
-/// Iterator over a ground-truth file's states (see [`TruthReader::states`]).
-#[derive(Debug)]
-pub struct TruthStates<'a> {
-    reader: &'a mut TruthReader,
+reader_iterator! {
+    /// Iterator over a ground-truth file's states (see [`TruthReader::states`]).
+    TruthStates: TruthReader::next_state -> TruthState
 }
-
-impl Iterator for TruthStates<'_> {
-    type Item = Result<TruthState, IoError>;
-    fn next(&mut self) -> Option<Self::Item> {
-        self.reader.next_state()
-    }
-}
-
-impl std::iter::FusedIterator for TruthStates<'_> {}
