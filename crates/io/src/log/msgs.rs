@@ -450,6 +450,21 @@ pub(crate) fn kind_of(data: &FrameData, lossless_radar: bool) -> Result<MsgKind,
     })
 }
 
+/// Writes a sequence of `T` (count, then each element with `write`), naming the element of any
+/// error.
+fn write_seq<T>(
+    w: &mut CdrWriter,
+    field: &str,
+    items: &[T],
+    mut write: impl FnMut(&mut CdrWriter, &T) -> Result<(), EncodeError>,
+) -> Result<(), EncodeError> {
+    w.seq_len(items.len())?;
+    for (i, item) in items.iter().enumerate() {
+        write(w, item).map_err(|e| e.within(field, i))?;
+    }
+    Ok(())
+}
+
 /// Encodes one sensor frame as the payload of `kind` (from [`kind_of`]).
 pub(crate) fn encode_frame(
     w: &mut CdrWriter,
@@ -482,31 +497,20 @@ pub(crate) fn encode_frame(
             w.f64_array(&[0.0; 9]);
         }
         (FrameData::SignDetections(dets), MsgKind::SignDetections) => {
-            w.seq_len(dets.len())?;
-            for (i, d) in dets.iter().enumerate() {
-                write_sign(w, d).map_err(|e| e.within("detections", i))?;
-            }
+            write_seq(w, "detections", dets, write_sign)?;
         }
         (FrameData::RadarPoints(points), MsgKind::RadarScan) => {
-            w.seq_len(points.len())?;
-            for (i, p) in points.iter().enumerate() {
-                write_radar_return(w, p).map_err(|e| e.within("returns", i))?;
-            }
+            write_seq(w, "returns", points, write_radar_return)?;
         }
         (FrameData::RadarPoints(points), MsgKind::RadarPointArray) => {
-            w.seq_len(points.len())?;
-            for (i, p) in points.iter().enumerate() {
-                write_radar_point(w, p).map_err(|e| e.within("points", i))?;
-            }
+            write_seq(w, "points", points, write_radar_point)?;
         }
         (FrameData::RadarObjects(objects), MsgKind::RadarObjects) => {
-            w.seq_len(objects.len())?;
-            for (i, o) in objects.iter().enumerate() {
+            write_seq(w, "objects", objects, |w, o| {
                 w.u32(o.id);
                 write_radar_point(w, &o.point)
                     .map_err(|e| EncodeError(e.0.replacen("field `", "field `point.", 1)))
-                    .map_err(|e| e.within("objects", i))?;
-            }
+            })?;
         }
         (FrameData::Gnss(fix), MsgKind::NavSatFix) => {
             w.i8(0); // status.status = STATUS_FIX
@@ -531,11 +535,9 @@ pub(crate) fn encode_frame(
             w.u8(2); // COVARIANCE_TYPE_DIAGONAL_KNOWN
         }
         (FrameData::CameraDetections(dets), MsgKind::Detection2DArray) => {
-            w.seq_len(dets.len())?;
-            for (i, d) in dets.iter().enumerate() {
+            write_seq(w, "detections", dets, |w, d| {
                 write_detection_2d(w, d, frame.stamp, frame_id)
-                    .map_err(|e| e.within("detections", i))?;
-            }
+            })?;
         }
         (data, kind) => {
             return Err(EncodeError(format!(
