@@ -468,17 +468,28 @@ mod tests {
         v.iter().map(|x| x.to_le_bytes()).collect()
     }
 
+    fn ints(v: &[i64]) -> Vec<[u8; 8]> {
+        v.iter().map(|x| x.to_le_bytes()).collect()
+    }
+
+    /// A v1 `<f8` file of `values` with `shape` (as numpy writes it, like `(2, 3)`), in Fortran
+    /// order when `fortran`.
+    fn f8_file(fortran: bool, shape: &str, values: &[f64]) -> Vec<u8> {
+        let order = if fortran { "True" } else { "False" };
+        file(
+            1,
+            &format!("{{'descr': '<f8', 'fortran_order': {order}, 'shape': {shape}, }}"),
+            &f(values),
+        )
+    }
+
     fn msg(e: IoError) -> String {
         e.to_string()
     }
 
     #[test]
     fn c_order_2d_f64() {
-        let b = file(
-            1,
-            "{'descr': '<f8', 'fortran_order': False, 'shape': (2, 3), }",
-            &f(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]),
-        );
+        let b = f8_file(false, "(2, 3)", &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
         let a = parse_npy(&b, "c.npy").unwrap();
         assert_eq!(a.shape, vec![2, 3]);
         assert_eq!(a.dtype(), NpyDtype::F64);
@@ -490,22 +501,14 @@ mod tests {
     #[test]
     fn fortran_order_2d_f64_comes_back_row_major() {
         // [[1, 2, 3], [4, 5, 6]] stored column by column.
-        let b = file(
-            1,
-            "{'descr': '<f8', 'fortran_order': True, 'shape': (2, 3), }",
-            &f(&[1.0, 4.0, 2.0, 5.0, 3.0, 6.0]),
-        );
+        let b = f8_file(true, "(2, 3)", &[1.0, 4.0, 2.0, 5.0, 3.0, 6.0]);
         let a = parse_npy(&b, "f.npy").unwrap();
         assert_eq!(a.as_f64().unwrap(), &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
         // A tall (n, 3) array as the comma2k19 IMU files have.
         let n = 5;
         let col_major: Vec<f64> =
             (0..3).flat_map(|c| (0..n).map(move |r| (10 * r + c) as f64)).collect();
-        let b = file(
-            1,
-            &format!("{{'descr': '<f8', 'fortran_order': True, 'shape': ({n}, 3), }}"),
-            &f(&col_major),
-        );
+        let b = f8_file(true, &format!("({n}, 3)"), &col_major);
         let a = parse_npy(&b, "imu").unwrap();
         for r in 0..n {
             let want = [(10 * r) as f64, (10 * r + 1) as f64, (10 * r + 2) as f64];
@@ -524,19 +527,21 @@ mod tests {
                 }
             }
         }
-        let words: Vec<[u8; 8]> = col.iter().map(|x| x.to_le_bytes()).collect();
-        let b = file(1, "{'descr': '<i8', 'fortran_order': True, 'shape': (2, 2, 2), }", &words);
+        let b =
+            file(1, "{'descr': '<i8', 'fortran_order': True, 'shape': (2, 2, 2), }", &ints(&col));
         let a = parse_npy(&b, "3d").unwrap();
         assert_eq!(a.as_i64().unwrap(), &[0, 1, 10, 11, 100, 101, 110, 111]);
-        let b =
-            file(1, "{'descr': '<f8', 'fortran_order': True, 'shape': (3,), }", &f(&[1., 2., 3.]));
+        let b = f8_file(true, "(3,)", &[1., 2., 3.]);
         assert_eq!(parse_npy(&b, "1d").unwrap().as_f64().unwrap(), &[1.0, 2.0, 3.0]);
     }
 
     #[test]
     fn i64_1d_version_2_and_key_order() {
-        let words: Vec<[u8; 8]> = [-3i64, 0, i64::MAX].iter().map(|x| x.to_le_bytes()).collect();
-        let b = file(2, "{'shape': (3,), 'fortran_order': False, 'descr': '<i8'}", &words);
+        let b = file(
+            2,
+            "{'shape': (3,), 'fortran_order': False, 'descr': '<i8'}",
+            &ints(&[-3, 0, i64::MAX]),
+        );
         let a = parse_npy(&b, "i.npy").unwrap();
         assert_eq!(a.shape, vec![3]);
         assert_eq!(a.as_i64().unwrap(), &[-3, 0, i64::MAX]);
@@ -545,7 +550,7 @@ mod tests {
 
     #[test]
     fn scalar_and_empty_arrays() {
-        let b = file(1, "{'descr': '<f8', 'fortran_order': False, 'shape': (), }", &f(&[2.5]));
+        let b = f8_file(false, "()", &[2.5]);
         let a = parse_npy(&b, "s").unwrap();
         assert!(a.shape.is_empty());
         assert_eq!(a.as_f64().unwrap(), &[2.5]);
@@ -556,7 +561,7 @@ mod tests {
 
     #[test]
     fn truncated_header_is_an_error_naming_the_file() {
-        let b = file(1, "{'descr': '<f8', 'fortran_order': False, 'shape': (2,), }", &f(&[1., 2.]));
+        let b = f8_file(false, "(2,)", &[1., 2.]);
         let e = parse_npy(&b[..30], "cut.npy").unwrap_err();
         let m = msg(e);
         assert!(m.contains("cut.npy") && m.contains("header truncated"), "{m}");
@@ -568,8 +573,7 @@ mod tests {
 
     #[test]
     fn truncated_or_overlong_data_is_an_error() {
-        let b =
-            file(1, "{'descr': '<f8', 'fortran_order': False, 'shape': (2, 2), }", &f(&[1.; 4]));
+        let b = f8_file(false, "(2, 2)", &[1.; 4]);
         let m = msg(parse_npy(&b[..b.len() - 3], "short").unwrap_err());
         assert!(
             m.contains("short") && m.contains("data truncated") && m.contains("32 bytes"),
@@ -592,10 +596,9 @@ mod tests {
         // read_npy_f64 refuses <i8.
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("ints");
-        let words: Vec<[u8; 8]> = [1i64].iter().map(|x| x.to_le_bytes()).collect();
         std::fs::write(
             &p,
-            file(1, "{'descr': '<i8', 'fortran_order': False, 'shape': (1,), }", &words),
+            file(1, "{'descr': '<i8', 'fortran_order': False, 'shape': (1,), }", &ints(&[1])),
         )
         .unwrap();
         let m = msg(read_npy_f64(&p).unwrap_err());
@@ -618,8 +621,7 @@ mod tests {
             let m = msg(parse_npy(&b, "h.npy").unwrap_err());
             assert!(m.contains("h.npy") && m.contains(want), "{h}: {m}");
         }
-        let mut b =
-            file(1, "{'descr': '<f8', 'fortran_order': False, 'shape': (1,), }", &f(&[1.0]));
+        let mut b = f8_file(false, "(1,)", &[1.0]);
         b[0] = b'X';
         assert!(msg(parse_npy(&b, "m").unwrap_err()).contains("magic"));
         b[0] = 0x93;
