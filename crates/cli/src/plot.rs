@@ -15,7 +15,8 @@ use infraloc_core::stream::TruthState;
 use infraloc_core::time::Timestamp;
 use infraloc_eval::crlb::PositionBound;
 use infraloc_eval::score::{Score, sigma_along_across};
-use plotters::coord::Shift;
+use plotters::coord::ranged1d::ValueFormatter;
+use plotters::coord::{CoordTranslate, Shift};
 use plotters::prelude::*;
 
 static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans-subset.ttf");
@@ -227,13 +228,7 @@ fn panel<DB: DrawingBackend>(
         .x_label_area_size(34)
         .y_label_area_size(58)
         .build_cartesian_2d(t0..t1, -h..h)?;
-    chart
-        .configure_mesh()
-        .x_desc("time (s)")
-        .y_desc("error (m)")
-        .label_style(("sans-serif", 12))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()?;
+    draw_mesh(&mut chart, ("time (s)", "error (m)"), 12)?;
     let clip = |v: f64| v.clamp(-h, h);
     if let (Some(b), Some(bsd)) = (bound, bound_sd) {
         let grey = RGBColor(140, 140, 140);
@@ -243,9 +238,7 @@ fn panel<DB: DrawingBackend>(
                 grey.stroke_width(2),
             ))?;
             if sign > 0.0 {
-                s.label("±2σ bound (PCRB)").legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], grey.stroke_width(2))
-                });
+                s.label("±2σ bound (PCRB)").legend(legend_line(grey.stroke_width(2)));
             }
         }
     }
@@ -257,23 +250,55 @@ fn panel<DB: DrawingBackend>(
             color.mix(0.7).stroke_width(1),
         ))?;
         if sign > 0.0 {
-            s.label("±2σ of the filter").legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], color.mix(0.7).stroke_width(1))
-            });
+            s.label("±2σ of the filter").legend(legend_line(color.mix(0.7).stroke_width(1)));
         }
     }
     chart
         .draw_series(LineSeries::new(t.iter().zip(err).map(|(x, v)| (*x, clip(*v))), &color))?
         .label("error")
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color));
+        .legend(legend_line(color));
+    draw_legend(&mut chart, 12, SeriesLabelPosition::UpperRight)
+}
+
+/// Draws the grid of `chart` with the axis descriptions `(x, y)`, labels of `font_px`.
+fn draw_mesh<DB, X, Y, XT, YT>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
+    (x_desc, y_desc): (&str, &str),
+    font_px: u32,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>>
+where
+    DB: DrawingBackend,
+    X: Ranged<ValueType = XT> + ValueFormatter<XT>,
+    Y: Ranged<ValueType = YT> + ValueFormatter<YT>,
+{
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(("sans-serif", font_px))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+}
+
+/// A legend entry's sample: a short horizontal stroke in `style`.
+fn legend_line(style: impl Into<ShapeStyle>) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    let style = style.into();
+    move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style)
+}
+
+/// Draws the legend box of `chart` at `position`, labels of `font_px`.
+fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    font_px: u32,
+    position: SeriesLabelPosition,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     chart
         .configure_series_labels()
-        .label_font(("sans-serif", 12))
+        .label_font(("sans-serif", font_px))
         .background_style(WHITE.mix(0.85))
         .border_style(RGBColor(200, 200, 200))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()?;
-    Ok(())
+        .position(position)
+        .draw()
 }
 
 /// One named curve of a [`series_plot`].
@@ -341,14 +366,7 @@ fn draw_series<DB: DrawingBackend>(
     macro_rules! body {
         ($chart:expr) => {{
             let mut chart = $chart;
-            chart
-                .configure_mesh()
-                .x_desc(x_desc)
-                .y_desc(y_desc)
-                .label_style(("sans-serif", 13))
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()
-                .map_err(e)?;
+            draw_mesh(&mut chart, (x_desc, y_desc), 13).map_err(e)?;
             for (i, s) in series.iter().enumerate() {
                 let color = COLORS[i % COLORS.len()];
                 chart
@@ -358,18 +376,9 @@ fn draw_series<DB: DrawingBackend>(
                     ))
                     .map_err(e)?
                     .label(s.label.as_str())
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-                    });
+                    .legend(legend_line(color.stroke_width(2)));
             }
-            chart
-                .configure_series_labels()
-                .label_font(("sans-serif", 13))
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(200, 200, 200))
-                .position(SeriesLabelPosition::UpperLeft)
-                .draw()
-                .map_err(e)?;
+            draw_legend(&mut chart, 13, SeriesLabelPosition::UpperLeft).map_err(e)?;
         }};
     }
     if log_y {
