@@ -1,7 +1,7 @@
 //! The ingredients of the bound recursion: the information of each step's possible
 //! measurements (IRF form) and the linearised process model of each step, at the true state.
 
-use infraloc_core::frames::{BodyFromSensor, Point2};
+use infraloc_core::frames::{BodyFromSensor, Enu, Point2};
 use infraloc_core::linalg::{Matrix, Vector};
 use infraloc_core::metrics::measurement_information;
 use infraloc_core::models::bicycle::{self, KinematicBicycle};
@@ -35,15 +35,22 @@ pub(super) struct Row<'a> {
     pub(super) dscale: f64,
 }
 
-/// One row per component `i` of a sign measurement with Jacobian `h` and noise sigmas `sigmas[i]`
-/// (independent components), detected with probability `q`.
+/// The sensor pose and landmark point of a sign measurement.
+fn sign_geometry(mount: &MountConfig, landmark_enu_m: &[f64; 2]) -> (BodyFromSensor, Point2<Enu>) {
+    (mount_pose(mount), Point2::new(landmark_enu_m[0], landmark_enu_m[1]))
+}
+
+/// One row per component `i` of a sign measurement by `model` (its Jacobian at `x`) with noise
+/// sigmas `sigmas[i]` (independent components), detected with probability `q`.
 fn push_sign_rows<'a, const M: usize>(
     out: &mut Vec<Row<'a>>,
-    h: &Matrix<M, 4>,
+    model: &impl SensorModel<4, M>,
+    x: &Vector<4>,
     sigmas: &[f64],
     q: f64,
     sign: &'a str,
 ) {
+    let h: Matrix<M, 4> = model.jacobian(x);
     for (i, sigma) in sigmas.iter().enumerate() {
         let h = h.fixed_rows::<1>(i).into_owned();
         out.push(Row { h, r: sigma.powi(2), q, sign: Some(sign), dscale: 0.0 });
@@ -57,29 +64,21 @@ pub(super) fn rows<'a>(step: &'a BoundStep, out: &mut Vec<Row<'a>>) {
     for m in &step.measurements {
         match &m.kind {
             MeasurementKind::Camera(c) => {
-                let model = RangeBearing {
-                    layout,
-                    mount: mount_pose(&c.mount),
-                    landmark: Point2::new(c.landmark_enu_m[0], c.landmark_enu_m[1]),
-                    cov: Matrix::<2, 2>::identity(),
-                };
-                let h: Matrix<2, 4> = model.jacobian(&x);
+                let (mount, landmark) = sign_geometry(&c.mount, &c.landmark_enu_m);
+                let model =
+                    RangeBearing { layout, mount, landmark, cov: Matrix::<2, 2>::identity() };
                 let sigmas = [c.sigma_range_m, c.sigma_bearing_rad];
-                push_sign_rows(out, &h, &sigmas, c.detection_probability, &c.sign_id);
+                push_sign_rows(out, &model, &x, &sigmas, c.detection_probability, &c.sign_id);
             }
             MeasurementKind::Radar(r) => {
-                let model = RangeBearingRate {
-                    layout,
-                    mount: mount_pose(&r.mount),
-                    landmark: Point2::new(r.landmark_enu_m[0], r.landmark_enu_m[1]),
-                    cov: Matrix::<3, 3>::identity(),
-                };
-                let h: Matrix<3, 4> = model.jacobian(&x);
+                let (mount, landmark) = sign_geometry(&r.mount, &r.landmark_enu_m);
+                let model =
+                    RangeBearingRate { layout, mount, landmark, cov: Matrix::<3, 3>::identity() };
                 let q = r.detection_probability * r.centroid_information_factor;
                 let sigmas = [r.sigma_range_m, r.sigma_azimuth_rad, r.sigma_range_rate_mps];
                 // The range rate only when it is usable (not aliased).
                 let used = if r.range_rate_usable { 3 } else { 2 };
-                push_sign_rows(out, &h, &sigmas[..used], q, &r.sign_id);
+                push_sign_rows(out, &model, &x, &sigmas[..used], q, &r.sign_id);
             }
             MeasurementKind::WheelSpeed(w) => {
                 let mut h = Matrix::<1, 4>::zeros();
