@@ -7,26 +7,27 @@ fn data(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/filterpy").join(name)
 }
 
+/// Replays fixture `name` (`<name>.csv` and `<name>.csv.json`) and checks it has `rows` rows and
+/// matches FilterPy to 1e-6 in every state and covariance entry.
+fn assert_matches_filterpy(name: &str, rows: usize) {
+    let r = infraloc_eval::crosscheck::run(
+        &data(&format!("{name}.csv")),
+        &data(&format!("{name}.csv.json")),
+    )
+    .unwrap();
+    assert_eq!(r.rows, rows, "{name}");
+    assert!(r.max_abs_state_diff < 1e-6, "{name}: {r:?}");
+    assert!(r.max_abs_cov_diff < 1e-6, "{name}: {r:?}");
+}
+
 #[test]
 fn kf_cv_matches_filterpy() {
-    let r =
-        infraloc_eval::crosscheck::run(&data("kf_cv_seed42.csv"), &data("kf_cv_seed42.csv.json"))
-            .unwrap();
-    assert_eq!(r.rows, 2000);
-    assert!(r.max_abs_state_diff < 1e-6, "{r:?}");
-    assert!(r.max_abs_cov_diff < 1e-6, "{r:?}");
+    assert_matches_filterpy("kf_cv_seed42", 2000);
 }
 
 #[test]
 fn ekf_bicycle_matches_filterpy() {
-    let r = infraloc_eval::crosscheck::run(
-        &data("ekf_bicycle_seed42.csv"),
-        &data("ekf_bicycle_seed42.csv.json"),
-    )
-    .unwrap();
-    assert_eq!(r.rows, 2000);
-    assert!(r.max_abs_state_diff < 1e-6, "{r:?}");
-    assert!(r.max_abs_cov_diff < 1e-6, "{r:?}");
+    assert_matches_filterpy("ekf_bicycle_seed42", 2000);
 }
 
 #[test]
@@ -50,12 +51,6 @@ fn malformed_fixture_is_a_clear_error() {
 #[test]
 fn other_seeds_steps_and_noise_match_filterpy_too() {
     for name in ["kf_cv_seed7", "ekf_bicycle_seed7"] {
-        let r = infraloc_eval::crosscheck::run(
-            &data(&format!("{name}.csv")),
-            &data(&format!("{name}.csv.json")),
-        )
-        .unwrap();
-        assert_eq!(r.rows, 300);
-        assert!(r.max_abs_state_diff < 1e-6 && r.max_abs_cov_diff < 1e-6, "{name}: {r:?}");
+        assert_matches_filterpy(name, 300);
     }
 }
