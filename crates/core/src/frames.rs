@@ -141,19 +141,28 @@ typed_vector!(
     [x, y, z]
 );
 
-impl<F: Frame> Sub for Point2<F> {
-    type Output = Vector2F<F>;
-    fn sub(self, o: Self) -> Vector2F<F> {
-        Vector2F::from_coords(self.coords - o.coords)
-    }
+/// Point arithmetic of one dimension: `point - point = displacement`, `point + displacement =
+/// point`, both in the same frame.
+macro_rules! point_ops {
+    ($point:ident, $disp:ident) => {
+        impl<F: Frame> Sub for $point<F> {
+            type Output = $disp<F>;
+            fn sub(self, o: Self) -> $disp<F> {
+                $disp::from_coords(self.coords - o.coords)
+            }
+        }
+
+        impl<F: Frame> Add<$disp<F>> for $point<F> {
+            type Output = $point<F>;
+            fn add(self, v: $disp<F>) -> $point<F> {
+                $point::from_coords(self.coords + v.coords)
+            }
+        }
+    };
 }
 
-impl<F: Frame> Add<Vector2F<F>> for Point2<F> {
-    type Output = Point2<F>;
-    fn add(self, v: Vector2F<F>) -> Point2<F> {
-        Point2::from_coords(self.coords + v.coords)
-    }
-}
+point_ops!(Point2, Vector2F);
+point_ops!(Point3, Vector3F);
 
 impl<F: Frame> Vector2F<F> {
     /// Euclidean length, metres.
@@ -182,20 +191,6 @@ impl<F: Frame> Point3<F> {
     /// As an `[x, y, z]` array (metres), for file and message edges.
     pub fn to_array(&self) -> [f64; 3] {
         [self.coords.x, self.coords.y, self.coords.z]
-    }
-}
-
-impl<F: Frame> Sub for Point3<F> {
-    type Output = Vector3F<F>;
-    fn sub(self, o: Self) -> Vector3F<F> {
-        Vector3F::from_coords(self.coords - o.coords)
-    }
-}
-
-impl<F: Frame> Add<Vector3F<F>> for Point3<F> {
-    type Output = Point3<F>;
-    fn add(self, v: Vector3F<F>) -> Point3<F> {
-        Point3::from_coords(self.coords + v.coords)
     }
 }
 
