@@ -141,6 +141,18 @@ fn check_x(x: f64) -> Result<(), Error> {
     }
 }
 
+/// `(CDF, SF)` of `χ²(dof)` at `x`: the checks and the `x = +∞` limit shared by [`chi2_cdf`]
+/// and [`chi2_sf`].
+fn chi2_cdf_sf(x: f64, dof: usize) -> Result<(f64, f64), Error> {
+    let k = check_dof(dof)?;
+    check_x(x)?;
+    if x == f64::INFINITY {
+        return Ok((1.0, 0.0));
+    }
+    let (p, q, _) = gamma_pq(0.5 * k, 0.5 * x);
+    Ok((p, q))
+}
+
 /// Chi-square cumulative distribution function `P[X ≤ x]` for `X ~ χ²(dof)`.
 ///
 /// `x ≤ 0` gives 0 and `x = +∞` gives 1.
@@ -158,12 +170,7 @@ fn check_x(x: f64) -> Result<(), Error> {
 /// # Ok::<(), infraloc_core::Error>(())
 /// ```
 pub fn chi2_cdf(x: f64, dof: usize) -> Result<f64, Error> {
-    let k = check_dof(dof)?;
-    check_x(x)?;
-    if x == f64::INFINITY {
-        return Ok(1.0);
-    }
-    Ok(gamma_pq(0.5 * k, 0.5 * x).0)
+    chi2_cdf_sf(x, dof).map(|(cdf, _)| cdf)
 }
 
 /// Chi-square survival function `P[X > x] = 1 − CDF(x)` for `X ~ χ²(dof)`,
@@ -182,12 +189,7 @@ pub fn chi2_cdf(x: f64, dof: usize) -> Result<f64, Error> {
 /// # Ok::<(), infraloc_core::Error>(())
 /// ```
 pub fn chi2_sf(x: f64, dof: usize) -> Result<f64, Error> {
-    let k = check_dof(dof)?;
-    check_x(x)?;
-    if x == f64::INFINITY {
-        return Ok(0.0);
-    }
-    Ok(gamma_pq(0.5 * k, 0.5 * x).1)
+    chi2_cdf_sf(x, dof).map(|(_, sf)| sf)
 }
 
 /// Standard normal quantile (Acklam's rational approximation, relative error
