@@ -862,6 +862,14 @@ mod tests {
             / (p.clutter_density * (1.0 - p.detection_probability * p.gate_probability))
     }
 
+    /// The hand-computed cases: likelihoods 0.05 and 0.02 laid out as `n x m`.
+    fn solve_hand_case(p: JpdaParams, n: usize, m: usize) -> JpdaResult {
+        Jpda::new(p)
+            .unwrap()
+            .solve_likelihoods(&CostMatrix::from_row_slice(n, m, &[0.05, 0.02]).unwrap())
+            .unwrap()
+    }
+
     fn assert_rows_sum_to_one(r: &JpdaResult) {
         for i in 0..r.tracks() {
             let s: f64 = r.beta_none(i).unwrap() + r.beta_row(i).unwrap().iter().sum::<f64>();
@@ -935,10 +943,7 @@ mod tests {
     #[test]
     fn one_track_two_measurements_hand_computed() {
         let p = params();
-        let r = Jpda::new(p)
-            .unwrap()
-            .solve_likelihoods(&CostMatrix::from_row_slice(1, 2, &[0.05, 0.02]).unwrap())
-            .unwrap();
+        let r = solve_hand_case(p, 1, 2);
         // r1 = 0.045 / 0.00109 = 41.2844, r2 = 16.5138, 1 + r1 + r2 = 58.7982,
         // so β1 = 0.7021376, β0 = 0.0170073.
         let (r1, r2) = (0.045 / 0.001_09, 0.018 / 0.001_09);
@@ -954,10 +959,7 @@ mod tests {
     #[test]
     fn two_tracks_one_shared_measurement_hand_computed() {
         let p = params();
-        let r = Jpda::new(p)
-            .unwrap()
-            .solve_likelihoods(&CostMatrix::from_row_slice(2, 1, &[0.05, 0.02]).unwrap())
-            .unwrap();
+        let r = solve_hand_case(p, 2, 1);
         // Events: {none, none}: 1, {A-m}: rA, {B-m}: rB.
         let (ra, rb) = (ratio(&p, 0.05), ratio(&p, 0.02));
         let z = 1.0 + ra + rb;
