@@ -8,27 +8,33 @@ use std::hint::black_box;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use infraloc_core::assoc::bench_support::{random_cost_matrix, random_scene};
 use infraloc_core::assoc::{
-    Assigner, Assignment, Gate, Jpda, JpdaParams, LnDetS, greedy_nearest_neighbour,
+    Assigner, Assignment, CostMatrix, Gate, Jpda, JpdaParams, LnDetS, greedy_nearest_neighbour,
 };
 
 /// Unassigned cost making every feasible pair of `random_cost_matrix`
 /// (costs in [0, 30)) eligible: the hard, dense case.
 const DENSE_UNASSIGNED: f64 = 15.0;
 
-fn gnn_dense(c: &mut Criterion) {
-    let mut group = c.benchmark_group("gnn_dense");
+/// Benchmarks `Assigner::solve_into` with unassigned cost `unassigned` on `cost_of(n)` for
+/// n = 10, 100, 1000; `few_samples_at_1000` cuts the sample count of the largest case.
+fn bench_gnn(
+    c: &mut Criterion,
+    group_name: &str,
+    few_samples_at_1000: bool,
+    unassigned: f64,
+    cost_of: impl Fn(usize) -> CostMatrix,
+) {
+    let mut group = c.benchmark_group(group_name);
     for &n in &[10usize, 100, 1000] {
-        if n >= 1000 {
+        if few_samples_at_1000 && n >= 1000 {
             group.sample_size(10);
         }
-        let cost = random_cost_matrix(n, n, 0xA55E_55ED + n as u64);
+        let cost = cost_of(n);
         let mut solver = Assigner::new();
         let mut out = Assignment::default();
         group.bench_with_input(BenchmarkId::from_parameter(n), &cost, |b, cost| {
             b.iter(|| {
-                solver
-                    .solve_into(black_box(cost), DENSE_UNASSIGNED, &mut out)
-                    .expect("valid problem");
+                solver.solve_into(black_box(cost), unassigned, &mut out).expect("valid problem");
                 black_box(out.total_cost)
             })
         });
@@ -36,23 +42,17 @@ fn gnn_dense(c: &mut Criterion) {
     group.finish();
 }
 
+fn gnn_dense(c: &mut Criterion) {
+    bench_gnn(c, "gnn_dense", true, DENSE_UNASSIGNED, |n| {
+        random_cost_matrix(n, n, 0xA55E_55ED + n as u64)
+    });
+}
+
 fn gnn_scene(c: &mut Criterion) {
     let gate = Gate::new(2, 0.99).expect("valid gate");
-    let mut group = c.benchmark_group("gnn_scene");
-    for &n in &[10usize, 100, 1000] {
-        let cost = random_scene(n, n + n / 10, 7 + n as u64);
-        let mut solver = Assigner::new();
-        let mut out = Assignment::default();
-        group.bench_with_input(BenchmarkId::from_parameter(n), &cost, |b, cost| {
-            b.iter(|| {
-                solver
-                    .solve_into(black_box(cost), gate.threshold() / 2.0, &mut out)
-                    .expect("valid problem");
-                black_box(out.total_cost)
-            })
-        });
-    }
-    group.finish();
+    bench_gnn(c, "gnn_scene", false, gate.threshold() / 2.0, |n| {
+        random_scene(n, n + n / 10, 7 + n as u64)
+    });
 }
 
 fn greedy_dense(c: &mut Criterion) {
