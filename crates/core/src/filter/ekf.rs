@@ -1,7 +1,7 @@
 //! The extended Kalman filter.
 
 use crate::error::Error;
-use crate::filter::{check_dt, check_finite_vec, innovation_with_chol, joseph_update, propagate};
+use crate::filter::{Linearised, check_finite_vec, check_predicted, check_step, propagate};
 use crate::linalg::sandwich;
 use crate::models::{MotionModel, SensorModel};
 use crate::{
@@ -27,8 +27,7 @@ pub fn predict<const N: usize, const U: usize, Mo: MotionModel<N, U>>(
     u: &Vector<U>,
     dt: f64,
 ) -> Result<Gaussian<N>, Error> {
-    check_dt(dt)?;
-    check_finite_vec(u, "input u")?;
+    check_step(u, dt)?;
     let f = model.jacobian_state(&prior.mean, u, dt);
     let q = model.process_noise(&prior.mean, u, dt);
     let mut g = propagate(model.transition(&prior.mean, u, dt), &prior.cov, &f, &q)?;
@@ -69,8 +68,7 @@ pub fn predict_static_tail<
     dt: f64,
 ) -> Result<Gaussian<N>, Error> {
     const { assert!(K <= N, "the moving block cannot be larger than the state") };
-    check_dt(dt)?;
-    check_finite_vec(u, "input u")?;
+    check_step(u, dt)?;
     let f = model.jacobian_state(&prior.mean, u, dt);
     let q = model.process_noise(&prior.mean, u, dt);
     debug_assert!(
@@ -91,10 +89,7 @@ pub fn predict_static_tail<
         cov.fixed_view_mut::<1, K>(j, 0).copy_from(&col.transpose());
     }
     let mut g = Gaussian { mean: model.transition(&prior.mean, u, dt), cov };
-    check_finite_vec(&g.mean, "predicted mean")?;
-    if !g.cov.iter().all(|v| v.is_finite()) {
-        return Err(Error::NonFinite { what: "predicted covariance" });
-    }
+    check_predicted(&g)?;
     g.wrap_angles(Mo::ANGLES);
     Ok(g)
 }
@@ -105,10 +100,7 @@ pub fn innovation<const N: usize, const M: usize, S: SensorModel<N, M>>(
     prior: &Gaussian<N>,
     z: &Vector<M>,
 ) -> Result<Innovation<M>, Error> {
-    check_finite_vec(z, "measurement z")?;
-    let y = sensor.residual(z, &sensor.measure(&prior.mean));
-    let h = sensor.jacobian(&prior.mean);
-    innovation_with_chol(prior, &h, &sensor.noise_covariance(&prior.mean), y).map(|(i, _, _)| i)
+    linearise(sensor, prior, z)?.innovation(prior)
 }
 
 /// Updates `prior` with measurement `z`, linearising h at the prior mean (Joseph form, Cholesky
@@ -132,8 +124,17 @@ pub fn update<const N: usize, const M: usize, S: SensorModel<N, M>>(
     prior: &Gaussian<N>,
     z: &Vector<M>,
 ) -> Result<Updated<N, M>, Error> {
+    linearise(sensor, prior, z)?.joseph_update(prior)
+}
+
+/// Checks `z` and linearises `sensor` at the prior mean: residual, Jacobian, noise.
+fn linearise<const N: usize, const M: usize, S: SensorModel<N, M>>(
+    sensor: &S,
+    prior: &Gaussian<N>,
+    z: &Vector<M>,
+) -> Result<Linearised<N, M>, Error> {
     check_finite_vec(z, "measurement z")?;
     let y = sensor.residual(z, &sensor.measure(&prior.mean));
     let h = sensor.jacobian(&prior.mean);
-    joseph_update(prior, &h, &sensor.noise_covariance(&prior.mean), y)
+    Ok(Linearised { y, h, r: sensor.noise_covariance(&prior.mean) })
 }

@@ -1,7 +1,7 @@
 //! The linear Kalman filter.
 
 use crate::error::Error;
-use crate::filter::{check_dt, check_finite_vec, innovation_with_chol, joseph_update, propagate};
+use crate::filter::{Linearised, check_finite_vec, check_step, propagate};
 use crate::linalg::mul_vec;
 use crate::models::{LinearMotionModel, LinearSensorModel};
 use crate::{
@@ -26,8 +26,7 @@ pub fn predict<const N: usize, const U: usize, Mo: LinearMotionModel<N, U>>(
     u: &Vector<U>,
     dt: f64,
 ) -> Result<Gaussian<N>, Error> {
-    check_dt(dt)?;
-    check_finite_vec(u, "input u")?;
+    check_step(u, dt)?;
     let f = model.transition_matrix(dt);
     let mean = mul_vec(&f, &prior.mean) + mul_vec(&model.control_matrix(dt), u);
     propagate(mean, &prior.cov, &f, &model.process_noise(&prior.mean, u, dt))
@@ -41,7 +40,7 @@ pub fn innovation<const N: usize, const M: usize, S: LinearSensorModel<N, M>>(
 ) -> Result<Innovation<M>, Error> {
     let h = sensor.matrix();
     let y = sensor.residual(z, &(h * prior.mean));
-    innovation_with_chol(prior, &h, &sensor.noise_covariance(&prior.mean), y).map(|(i, _, _)| i)
+    Linearised { y, h, r: sensor.noise_covariance(&prior.mean) }.innovation(prior)
 }
 
 /// Updates `prior` with measurement `z` (Joseph form, Cholesky solve of S).
@@ -64,5 +63,5 @@ pub fn update<const N: usize, const M: usize, S: LinearSensorModel<N, M>>(
     check_finite_vec(z, "measurement z")?;
     let h = sensor.matrix();
     let y = sensor.residual(z, &mul_vec(&h, &prior.mean));
-    joseph_update(prior, &h, &sensor.noise_covariance(&prior.mean), y)
+    Linearised { y, h, r: sensor.noise_covariance(&prior.mean) }.joseph_update(prior)
 }

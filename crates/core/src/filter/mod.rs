@@ -39,6 +39,24 @@ pub(crate) fn check_finite_vec<const M: usize>(
     if v.iter().all(|e| e.is_finite()) { Ok(()) } else { Err(Error::NonFinite { what }) }
 }
 
+/// Checks the time step and the input of a predict.
+#[inline]
+pub(crate) fn check_step<const U: usize>(u: &Vector<U>, dt: f64) -> Result<(), Error> {
+    check_dt(dt)?;
+    check_finite_vec(u, "input u")
+}
+
+/// Checks a predicted estimate: finite mean and covariance.
+#[inline]
+pub(crate) fn check_predicted<const N: usize>(g: &Gaussian<N>) -> Result<(), Error> {
+    check_finite_vec(&g.mean, "predicted mean")?;
+    if g.cov.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::NonFinite { what: "predicted covariance" })
+    }
+}
+
 /// Final sanity check of a posterior: finite, positive diagonal.
 #[inline]
 pub(crate) fn check_posterior<const N: usize>(g: &Gaussian<N>) -> Result<(), Error> {
@@ -64,50 +82,71 @@ pub(crate) fn propagate<const N: usize>(
     q: &Matrix<N, N>,
 ) -> Result<Gaussian<N>, Error> {
     let g = Gaussian { mean, cov: symmetrize(&(sandwich(f, prior_cov) + q)) };
-    check_finite_vec(&g.mean, "predicted mean")?;
-    if !g.cov.iter().all(|v| v.is_finite()) {
-        return Err(Error::NonFinite { what: "predicted covariance" });
-    }
+    check_predicted(&g)?;
     Ok(g)
 }
 
-/// The innovation of residual `y` with measurement matrix `h` and noise `r` against `prior`,
-/// plus `H P` and the Cholesky factor of S for the gain.
+/// The innovation of residual `y` with covariance `s` (residual checked finite, S factored),
+/// plus the Cholesky factor of S for the gain. Shared by the KF, the EKF and the UKF.
 #[inline]
-pub(crate) fn innovation_with_chol<const N: usize, const M: usize>(
-    prior: &Gaussian<N>,
-    h: &Matrix<M, N>,
-    r: &Matrix<M, M>,
+pub(crate) fn innovation_of<const M: usize>(
     y: Vector<M>,
-) -> Result<(Innovation<M>, Matrix<M, N>, Chol<M>), Error> {
+    s: Matrix<M, M>,
+) -> Result<(Innovation<M>, Chol<M>), Error> {
     check_finite_vec(&y, "innovation (measurement or prediction)")?;
-    let hp = mul(h, &prior.cov);
-    let s = symmetrize(&(mul_t(&hp, h) + r));
     let chol =
         Chol::new(&s).ok_or(Error::NotPositiveDefinite { what: "innovation covariance S" })?;
     let nis = chol.mahalanobis2(&y);
-    Ok((Innovation { residual: y, cov: s, nis }, hp, chol))
+    Ok((Innovation { residual: y, cov: s, nis }, chol))
 }
 
-/// The Joseph-form update shared by the KF and the EKF:
-/// `P' = (I - K H) P (I - K H)^T + K R K^T`, evaluated as `A = P - K (H P)` (= (I - K H) P),
-/// then `A (I - K H)^T = A - (A H^T) K^T`, plus `K R K^T` — the same products, associated to
-/// reuse `H P` (about 30 % fewer flops than forming I - K H first).
-#[inline]
-pub(crate) fn joseph_update<const N: usize, const M: usize>(
-    prior: &Gaussian<N>,
-    h: &Matrix<M, N>,
-    r: &Matrix<M, M>,
-    y: Vector<M>,
-) -> Result<Updated<N, M>, Error> {
-    let (innovation, hp, chol) = innovation_with_chol(prior, h, r, y)?;
-    // K = P H^T S^-1  <=>  K^T = S^-1 (H P)  (P, S symmetric).
-    let kt = chol.solve(&hp);
-    let k = kt.transpose();
-    let a = prior.cov - mul(&k, &hp);
-    let joseph = a - mul(&mul_t(&a, h), &kt) + mul(&mul(&k, r), &kt);
-    let posterior =
-        Gaussian { mean: prior.mean + mul_vec(&k, &innovation.residual), cov: symmetrize(&joseph) };
-    check_posterior(&posterior)?;
-    Ok(Updated { posterior, innovation })
+/// A measurement linearised at the prior mean, as the KF and the EKF see it: residual `y`,
+/// measurement matrix (or Jacobian) `h`, noise `r`.
+pub(crate) struct Linearised<const N: usize, const M: usize> {
+    /// Residual `z - h(x)` (angles wrapped by the sensor model).
+    pub y: Vector<M>,
+    /// Measurement matrix or Jacobian at the prior mean.
+    pub h: Matrix<M, N>,
+    /// Measurement noise covariance.
+    pub r: Matrix<M, M>,
+}
+
+impl<const N: usize, const M: usize> Linearised<N, M> {
+    /// The innovation against `prior`, plus `H P` and the Cholesky factor of S for the gain.
+    #[inline]
+    fn innovation_with_chol(
+        &self,
+        prior: &Gaussian<N>,
+    ) -> Result<(Innovation<M>, Matrix<M, N>, Chol<M>), Error> {
+        let hp = mul(&self.h, &prior.cov);
+        let s = symmetrize(&(mul_t(&hp, &self.h) + self.r));
+        let (innovation, chol) = innovation_of(self.y, s)?;
+        Ok((innovation, hp, chol))
+    }
+
+    /// The innovation against `prior` without updating (for gating).
+    #[inline]
+    pub(crate) fn innovation(&self, prior: &Gaussian<N>) -> Result<Innovation<M>, Error> {
+        self.innovation_with_chol(prior).map(|(i, _, _)| i)
+    }
+
+    /// The Joseph-form update of `prior`:
+    /// `P' = (I - K H) P (I - K H)^T + K R K^T`, evaluated as `A = P - K (H P)` (= (I - K H) P),
+    /// then `A (I - K H)^T = A - (A H^T) K^T`, plus `K R K^T` — the same products, associated to
+    /// reuse `H P` (about 30 % fewer flops than forming I - K H first).
+    #[inline]
+    pub(crate) fn joseph_update(&self, prior: &Gaussian<N>) -> Result<Updated<N, M>, Error> {
+        let (innovation, hp, chol) = self.innovation_with_chol(prior)?;
+        // K = P H^T S^-1  <=>  K^T = S^-1 (H P)  (P, S symmetric).
+        let kt = chol.solve(&hp);
+        let k = kt.transpose();
+        let a = prior.cov - mul(&k, &hp);
+        let joseph = a - mul(&mul_t(&a, &self.h), &kt) + mul(&mul(&k, &self.r), &kt);
+        let posterior = Gaussian {
+            mean: prior.mean + mul_vec(&k, &innovation.residual),
+            cov: symmetrize(&joseph),
+        };
+        check_posterior(&posterior)?;
+        Ok(Updated { posterior, innovation })
+    }
 }

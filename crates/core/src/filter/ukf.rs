@@ -2,7 +2,9 @@
 
 use crate::angle::wrap_angle;
 use crate::error::Error;
-use crate::filter::{check_dt, check_finite_vec, check_posterior};
+use crate::filter::{
+    check_finite_vec, check_posterior, check_predicted, check_step, innovation_of,
+};
 use crate::linalg::Chol;
 use crate::models::{MotionModel, SensorModel};
 use crate::{
@@ -176,8 +178,7 @@ impl Ukf {
         u: &Vector<U>,
         dt: f64,
     ) -> Result<Gaussian<N>, Error> {
-        check_dt(dt)?;
-        check_finite_vec(u, "input u")?;
+        check_step(u, dt)?;
         let (pts, w) = self.sigma_points(prior)?;
         let prop = pts.map(|x| model.transition(x, u, dt));
         let m = mean(&prop, &w, Mo::ANGLES);
@@ -185,10 +186,7 @@ impl Ukf {
             + model.process_noise(&prior.mean, u, dt);
         let mut g = Gaussian { mean: m, cov: symmetrize(&cov) };
         g.wrap_angles(Mo::ANGLES);
-        check_finite_vec(&g.mean, "predicted mean")?;
-        if !g.cov.iter().all(|v| v.is_finite()) {
-            return Err(Error::NonFinite { what: "predicted covariance" });
-        }
+        check_predicted(&g)?;
         Ok(g)
     }
 
@@ -221,14 +219,11 @@ impl Ukf {
         );
         let pxz = cross(&pts, &prior.mean, &[], &zs, &zm, S::ANGLES, &w);
         let y = sensor.residual(z, &zm);
-        check_finite_vec(&y, "innovation (measurement or prediction)")?;
-        let chol =
-            Chol::new(&s).ok_or(Error::NotPositiveDefinite { what: "innovation covariance S" })?;
-        let nis = chol.mahalanobis2(&y);
+        let (innovation, chol) = innovation_of(y, s)?;
         let k = chol.solve(&pxz.transpose()).transpose();
         let cov = symmetrize(&(prior.cov - k * s * k.transpose()));
         let posterior = Gaussian { mean: prior.mean + k * y, cov };
         check_posterior(&posterior)?;
-        Ok(Updated { posterior, innovation: Innovation { residual: y, cov: s, nis } })
+        Ok(Updated { posterior, innovation })
     }
 }
