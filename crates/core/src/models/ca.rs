@@ -2,7 +2,7 @@
 //! velocity, see [`crate::models::cv`]).
 
 use crate::linalg::{Matrix, Vector};
-use crate::models::motion::{LinearMotionModel, MotionModel, piecewise_white_block};
+use crate::models::motion::{LinearMotionModel, MotionModel, two_axis_white_noise};
 
 /// State index: east position, m.
 pub const X: usize = 0;
@@ -56,10 +56,7 @@ impl MotionModel<6, 0> for ConstantAcceleration {
         Matrix::<6, 0>::zeros()
     }
     fn process_noise(&self, _x: &Vector<6>, _u: &Vector<0>, dt: f64) -> Matrix<6, 6> {
-        let mut q = Matrix::<6, 6>::zeros();
-        q.fixed_view_mut::<3, 3>(X, X).copy_from(&piecewise_white_block::<3>(dt, self.jerk_var_x));
-        q.fixed_view_mut::<3, 3>(Y, Y).copy_from(&piecewise_white_block::<3>(dt, self.jerk_var_y));
-        q
+        two_axis_white_noise::<6, 3>(dt, self.jerk_var_x, self.jerk_var_y)
     }
 }
 

@@ -3,7 +3,7 @@
 //! y noise; here Q is block diagonal, one piecewise-white-acceleration block per axis).
 
 use crate::linalg::{Matrix, Vector};
-use crate::models::motion::{LinearMotionModel, MotionModel, piecewise_white_block};
+use crate::models::motion::{LinearMotionModel, MotionModel, two_axis_white_noise};
 
 /// State index: east position x, metres.
 pub const X: usize = 0;
@@ -55,10 +55,7 @@ impl MotionModel<4, 0> for ConstantVelocity {
         Matrix::<4, 0>::zeros()
     }
     fn process_noise(&self, _x: &Vector<4>, _u: &Vector<0>, dt: f64) -> Matrix<4, 4> {
-        let mut q = Matrix::<4, 4>::zeros();
-        q.fixed_view_mut::<2, 2>(X, X).copy_from(&piecewise_white_block::<2>(dt, self.accel_var_x));
-        q.fixed_view_mut::<2, 2>(Y, Y).copy_from(&piecewise_white_block::<2>(dt, self.accel_var_y));
-        q
+        two_axis_white_noise::<4, 2>(dt, self.accel_var_x, self.accel_var_y)
     }
 }
 

@@ -41,3 +41,18 @@ pub(crate) fn piecewise_white_block<const K: usize>(dt: f64, var: f64) -> Matrix
     let g = Vector::<K>::from_fn(|i, _| full[i]);
     g * g.transpose() * var
 }
+
+/// Block-diagonal process noise of two independent axes laid out `[east.., north..]`, each a
+/// `K`-state [`piecewise_white_block`]: east at index 0 with `var_east`, north at index `K` with
+/// `var_north` (state dimension `N = 2 K`). The constant-velocity and constant-acceleration Q.
+pub(crate) fn two_axis_white_noise<const N: usize, const K: usize>(
+    dt: f64,
+    var_east: f64,
+    var_north: f64,
+) -> Matrix<N, N> {
+    const { assert!(N == 2 * K, "two axes of K states each") };
+    let mut q = Matrix::<N, N>::zeros();
+    q.fixed_view_mut::<K, K>(0, 0).copy_from(&piecewise_white_block::<K>(dt, var_east));
+    q.fixed_view_mut::<K, K>(K, K).copy_from(&piecewise_white_block::<K>(dt, var_north));
+    q
+}
