@@ -230,6 +230,30 @@ pub struct SignLandmark {
     pub retroreflector: bool,
 }
 
+impl SignLandmark {
+    /// A square code of side `side_m` at `position`, perpendicular to the road (facing the
+    /// oncoming vehicle), without a retro-reflector: the common case of a map entry.
+    ///
+    /// ```
+    /// use infraloc_core::frames::Point3;
+    /// use infraloc_core::stream::{Facing, SignLandmark};
+    /// let s = SignLandmark::square("c0de01", Point3::new(42.0, -7.5, 1.4), 0.374);
+    /// assert_eq!((s.code_width_m, s.code_height_m), (0.374, 0.374));
+    /// assert_eq!(s.facing, Facing::PerpendicularToRoad);
+    /// assert!(!s.retroreflector);
+    /// ```
+    pub fn square(id: impl Into<String>, position: Point3<Enu>, side_m: f64) -> Self {
+        SignLandmark {
+            id: id.into(),
+            position,
+            code_width_m: side_m,
+            code_height_m: side_m,
+            facing: Facing::PerpendicularToRoad,
+            retroreflector: false,
+        }
+    }
+}
+
 /// How a sign faces: the horizontal direction of its outward normal.
 ///
 /// SI inside: the yaw is stored in radians, counter-clockwise from East in the

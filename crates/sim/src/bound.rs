@@ -37,6 +37,7 @@
 //! densities (per-sample variance / sample rate), so that the process noise over a step of `dt`
 //! is that of the *average* of the `rate dt` samples a best estimator could use.
 
+use infraloc_core::frames::{Enu, Point2};
 use infraloc_core::models::noise::{
     box_center_bearing_sigma_rad, box_width_range_sigma_m, quantisation_variance,
 };
@@ -94,14 +95,8 @@ impl Default for BoundOptions {
 /// decode with probability `detection_probability`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CameraMeasurement {
-    /// Id of the sign (in the map).
-    pub sign_id: String,
-    /// True horizontal position of the code centre, ENU m.
-    pub landmark_enu_m: [f64; 2],
-    /// The camera mount on the body.
-    pub mount: MountConfig,
-    /// True horizontal range from the camera to the code centre, m.
-    pub range_m: f64,
+    /// The sign and the camera's mount.
+    pub sight: SignSight,
     /// True bearing of the code centre in the camera frame, rad, left positive.
     pub bearing_rad: f64,
     /// Noise-free box width, px.
@@ -114,17 +109,31 @@ pub struct CameraMeasurement {
     pub detection_probability: f64,
 }
 
+/// What every possible measurement of a sign carries: which sign, where it truly is, and the
+/// mount of the sensor that sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SignSight {
+    /// Id of the sign (in the map).
+    pub sign_id: String,
+    /// True horizontal position of the code centre, ENU.
+    pub landmark: Point2<Enu>,
+    /// The sensor's mount on the body.
+    pub mount: MountConfig,
+    /// True horizontal (ground-plane) range from the sensor to the code centre, m.
+    pub range_m: f64,
+}
+
+impl SignSight {
+    fn new(sign: &SignTruth, mount: &MountConfig, range_m: f64) -> Self {
+        SignSight { sign_id: sign.id.clone(), landmark: sign.pos.xy(), mount: *mount, range_m }
+    }
+}
+
 /// A radar `[range m, azimuth rad, range rate m/s]` measurement of a sign.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RadarMeasurement {
-    /// Id of the sign (in the map).
-    pub sign_id: String,
-    /// True horizontal position of the code centre, ENU m.
-    pub landmark_enu_m: [f64; 2],
-    /// The radar mount on the body.
-    pub mount: MountConfig,
-    /// True ground-plane range, m.
-    pub range_m: f64,
+    /// The sign and the radar's mount.
+    pub sight: SignSight,
     /// True azimuth, rad, counter-clockwise from the boresight.
     pub azimuth_rad: f64,
     /// True (unaliased) range rate, m/s, positive receding.
@@ -286,7 +295,7 @@ pub fn bound_schedule(scenario: &Scenario, opts: &BoundOptions) -> BoundSchedule
     let mapped: Vec<&SignTruth> =
         world.signs.iter().filter(|s| world.map.iter().any(|m| m.id == s.id)).collect();
 
-    let measure = |ev: Ev, stamp: Timestamp, t: f64, out: &mut Vec<PossibleMeasurement>| {
+    let measure = |ev: Ev, t: f64, out: &mut Vec<MeasurementKind>| {
         let ego = world.ego_state(t);
         match ev {
             Ev::Camera => {
@@ -300,20 +309,15 @@ pub fn bound_schedule(scenario: &Scenario, opts: &BoundOptions) -> BoundSchedule
                     let wp = b.width();
                     let theta = (cam.cx - b.center().0).atan2(cam.fx);
                     let sp = c.edge_sigma_px;
-                    out.push(PossibleMeasurement {
-                        stamp,
-                        kind: MeasurementKind::Camera(CameraMeasurement {
-                            sign_id: sign.id.clone(),
-                            landmark_enu_m: [sign.pos.x(), sign.pos.y()],
-                            mount: c.mount,
-                            range_m: g.range,
-                            bearing_rad: g.az,
-                            box_width_px: wp,
-                            sigma_range_m: box_width_range_sigma_m(g.range, wp, sp),
-                            sigma_bearing_rad: box_center_bearing_sigma_rad(theta, cam.fx, sp),
-                            detection_probability: pd,
-                        }),
-                    });
+                    let sight = SignSight::new(sign, &c.mount, g.range);
+                    out.push(MeasurementKind::Camera(CameraMeasurement {
+                        sight,
+                        bearing_rad: g.az,
+                        box_width_px: wp,
+                        sigma_range_m: box_width_range_sigma_m(g.range, wp, sp),
+                        sigma_bearing_rad: box_center_bearing_sigma_rad(theta, cam.fx, sp),
+                        detection_probability: pd,
+                    }));
                 }
             }
             Ev::Radar => {
@@ -337,53 +341,48 @@ pub fn bound_schedule(scenario: &Scenario, opts: &BoundOptions) -> BoundSchedule
                         RangeRatePolicy::Unaliased => vmax <= 0.0 || g.rdot.abs() < vmax,
                         RangeRatePolicy::Never => false,
                     };
-                    out.push(PossibleMeasurement {
-                        stamp,
-                        kind: MeasurementKind::Radar(RadarMeasurement {
-                            sign_id: sign.id.clone(),
-                            landmark_enu_m: [sign.pos.x(), sign.pos.y()],
-                            mount: c.mount,
-                            range_m: g.range,
-                            azimuth_rad: g.az,
-                            range_rate_mps: g.rdot,
-                            snr_db: snr,
-                            sigma_range_m: sr,
-                            sigma_azimuth_rad: sa,
-                            sigma_range_rate_mps: sd,
-                            centroid_information_factor: centroid_information_factor(
-                                c,
-                                model.extra_points_mean(snr),
-                            ),
-                            detection_probability: pd,
-                            range_rate_usable: usable,
-                        }),
-                    });
+                    let sight = SignSight::new(sign, &c.mount, g.range);
+                    out.push(MeasurementKind::Radar(RadarMeasurement {
+                        sight,
+                        azimuth_rad: g.az,
+                        range_rate_mps: g.rdot,
+                        snr_db: snr,
+                        sigma_range_m: sr,
+                        sigma_azimuth_rad: sa,
+                        sigma_range_rate_mps: sd,
+                        centroid_information_factor: centroid_information_factor(
+                            c,
+                            model.extra_points_mean(snr),
+                        ),
+                        detection_probability: pd,
+                        range_rate_usable: usable,
+                    }));
                 }
             }
             Ev::Speed => {
                 let Some(c) = &sensors.can else { return };
-                out.push(PossibleMeasurement {
-                    stamp,
-                    kind: MeasurementKind::WheelSpeed(WheelSpeedMeasurement {
-                        scale: 1.0 + c.speed_scale_error,
-                        sigma_mps: (c.speed_sigma_mps.powi(2)
-                            + quantisation_variance(c.speed_quantum_mps))
-                        .sqrt(),
-                    }),
-                });
+                out.push(MeasurementKind::WheelSpeed(WheelSpeedMeasurement {
+                    scale: 1.0 + c.speed_scale_error,
+                    sigma_mps: (c.speed_sigma_mps.powi(2)
+                        + quantisation_variance(c.speed_quantum_mps))
+                    .sqrt(),
+                }));
             }
         }
     };
 
     let mut steps = Vec::with_capacity(times.len());
     let mut ev = events.iter().peekable();
+    let mut kinds = Vec::new();
     for &(stamp, t, on_grid) in &times {
         let mut measurements = Vec::new();
         while let Some(&&(es, et, kind)) = ev.peek() {
             if es > stamp {
                 break;
             }
-            measure(kind, es, et, &mut measurements);
+            measure(kind, et, &mut kinds);
+            measurements
+                .extend(kinds.drain(..).map(|kind| PossibleMeasurement { stamp: es, kind }));
             ev.next();
         }
         steps.push(BoundStep {
@@ -485,10 +484,13 @@ mod tests {
             match &m.kind {
                 MeasurementKind::Camera(c) => {
                     n_cam += 1;
-                    assert!(c.range_m <= cam.max_range_m && c.box_width_px >= cam.min_box_width_px);
+                    assert!(
+                        c.sight.range_m <= cam.max_range_m
+                            && c.box_width_px >= cam.min_box_width_px
+                    );
                     // A code facing along the road is nearly fronto-parallel: the box is
                     // fx w / Z wide, Z = d cos(theta) the depth.
-                    let w = fx * 0.3734 / (c.range_m * c.bearing_rad.cos());
+                    let w = fx * 0.3734 / (c.sight.range_m * c.bearing_rad.cos());
                     assert!((c.box_width_px / w - 1.0).abs() < 0.03, "{} vs {w}", c.box_width_px);
                     assert!(c.bearing_rad.abs() < 31f64.to_radians());
                     assert!((c.detection_probability - 0.95).abs() < 1e-12);
@@ -501,7 +503,7 @@ mod tests {
                 }
                 MeasurementKind::Radar(r) => {
                     n_radar += 1;
-                    assert!(r.range_m <= 80.0 && r.detection_probability <= 1.0);
+                    assert!(r.sight.range_m <= 80.0 && r.detection_probability <= 1.0);
                     assert!(r.sigma_range_m >= 0.1 && r.sigma_azimuth_rad >= 1f64.to_radians());
                     assert!(r.centroid_information_factor > 0.79);
                     assert!(r.centroid_information_factor <= 1.0);

@@ -334,14 +334,7 @@ mod tests {
     #[test]
     fn perpendicular_signs_face_the_oncoming_vehicle() {
         let truth = straight(50);
-        let s = SignLandmark {
-            id: "AB".into(),
-            position: Point3::new(20.0, -4.0, 1.4),
-            code_width_m: 0.3,
-            code_height_m: 0.3,
-            facing: Facing::PerpendicularToRoad,
-            retroreflector: false,
-        };
+        let s = SignLandmark::square("AB", Point3::new(20.0, -4.0, 1.4), 0.3);
         let t = sign_truth(0, &s, &truth).unwrap();
         assert!((t.normal_yaw.abs() - std::f64::consts::PI).abs() < 1e-12);
         assert_eq!(t.id, "ab");

@@ -445,19 +445,12 @@ impl Localizer {
 mod tests {
     use super::*;
     use crate::frames::Point3;
-    use crate::stream::{Facing, SignLandmark, WheelSpeed};
+    use crate::stream::{SignLandmark, WheelSpeed};
 
     fn localizer() -> Localizer {
         let cfg = LocalizerConfig::example();
         let origin = Geodetic::from_degrees(cfg.prior.lat_deg, cfg.prior.lon_deg, 100.0).unwrap();
-        let sign = SignLandmark {
-            id: "c0de01".into(),
-            position: Point3::new(40.0, -4.0, 1.4),
-            code_width_m: 0.37,
-            code_height_m: 0.37,
-            facing: Facing::PerpendicularToRoad,
-            retroreflector: false,
-        };
+        let sign = SignLandmark::square("c0de01", Point3::new(40.0, -4.0, 1.4), 0.37);
         let map = SignMap::new(vec![sign]).unwrap();
         Localizer::new(cfg, map, &LocalTangentPlane::new(origin), Method::Infraloc).unwrap()
     }

@@ -32,8 +32,8 @@ pub fn position_bound_augmented(
     if cfg.map_errors {
         for m in schedule.steps.iter().flat_map(|s| &s.measurements) {
             let id = match &m.kind {
-                MeasurementKind::Camera(c) => c.sign_id.as_str(),
-                MeasurementKind::Radar(r) => r.sign_id.as_str(),
+                MeasurementKind::Camera(c) => c.sight.sign_id.as_str(),
+                MeasurementKind::Radar(r) => r.sight.sign_id.as_str(),
                 MeasurementKind::WheelSpeed(_) => continue,
             };
             if !ids.contains(&id) {

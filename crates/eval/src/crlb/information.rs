@@ -8,7 +8,7 @@ use infraloc_core::models::bicycle::{self, KinematicBicycle};
 use infraloc_core::models::{MotionModel, PoseLayout, RangeBearing, RangeBearingRate, SensorModel};
 use infraloc_core::stream::TruthState;
 use infraloc_core::time::Timestamp;
-use infraloc_sim::bound::{BoundStep, InputNoise};
+use infraloc_sim::bound::{BoundStep, InputNoise, SignSight};
 use infraloc_sim::config::MountConfig;
 use infraloc_sim::{BoundSchedule, MeasurementKind};
 
@@ -36,8 +36,8 @@ pub(super) struct Row<'a> {
 }
 
 /// The sensor pose and landmark point of a sign measurement.
-fn sign_geometry(mount: &MountConfig, landmark_enu_m: &[f64; 2]) -> (BodyFromSensor, Point2<Enu>) {
-    (mount_pose(mount), Point2::new(landmark_enu_m[0], landmark_enu_m[1]))
+fn sign_geometry(sight: &SignSight) -> (BodyFromSensor, Point2<Enu>) {
+    (mount_pose(&sight.mount), sight.landmark)
 }
 
 /// One row per component `i` of a sign measurement by `model` (its Jacobian at `x`) with noise
@@ -64,21 +64,21 @@ pub(super) fn rows<'a>(step: &'a BoundStep, out: &mut Vec<Row<'a>>) {
     for m in &step.measurements {
         match &m.kind {
             MeasurementKind::Camera(c) => {
-                let (mount, landmark) = sign_geometry(&c.mount, &c.landmark_enu_m);
+                let (mount, landmark) = sign_geometry(&c.sight);
                 let model =
                     RangeBearing { layout, mount, landmark, cov: Matrix::<2, 2>::identity() };
                 let sigmas = [c.sigma_range_m, c.sigma_bearing_rad];
-                push_sign_rows(out, &model, &x, &sigmas, c.detection_probability, &c.sign_id);
+                push_sign_rows(out, &model, &x, &sigmas, c.detection_probability, &c.sight.sign_id);
             }
             MeasurementKind::Radar(r) => {
-                let (mount, landmark) = sign_geometry(&r.mount, &r.landmark_enu_m);
+                let (mount, landmark) = sign_geometry(&r.sight);
                 let model =
                     RangeBearingRate { layout, mount, landmark, cov: Matrix::<3, 3>::identity() };
                 let q = r.detection_probability * r.centroid_information_factor;
                 let sigmas = [r.sigma_range_m, r.sigma_azimuth_rad, r.sigma_range_rate_mps];
                 // The range rate only when it is usable (not aliased).
                 let used = if r.range_rate_usable { 3 } else { 2 };
-                push_sign_rows(out, &model, &x, &sigmas[..used], q, &r.sign_id);
+                push_sign_rows(out, &model, &x, &sigmas[..used], q, &r.sight.sign_id);
             }
             MeasurementKind::WheelSpeed(w) => {
                 let mut h = Matrix::<1, 4>::zeros();

@@ -313,6 +313,15 @@ impl<'a> CdrReader<'a> {
     }
     aligned_primitives!(read_prims);
 
+    /// Reads `N` finite f64s in order, each checked as [`Self::finite_f64`] under its field name.
+    pub fn finite_f64s<const N: usize>(&mut self, fields: [&str; N]) -> Result<[f64; N], CdrError> {
+        let mut out = [0.0; N];
+        for (v, field) in out.iter_mut().zip(fields) {
+            *v = self.finite_f64(field)?;
+        }
+        Ok(out)
+    }
+
     /// Reads a `float64` that must be finite (not NaN or infinite).
     pub fn finite_f64(&mut self, field: &str) -> Result<f64, CdrError> {
         let at = self.pos;

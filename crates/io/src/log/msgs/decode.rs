@@ -7,12 +7,8 @@ use super::*;
 // Decoding.
 
 fn read_pixel_box(r: &mut CdrReader<'_>) -> Result<PixelBox, CdrError> {
-    Ok(PixelBox {
-        u_min: r.finite_f64("u_min")?,
-        v_min: r.finite_f64("v_min")?,
-        u_max: r.finite_f64("u_max")?,
-        v_max: r.finite_f64("v_max")?,
-    })
+    let [u_min, v_min, u_max, v_max] = r.finite_f64s(["u_min", "v_min", "u_max", "v_max"])?;
+    Ok(PixelBox { u_min, v_min, u_max, v_max })
 }
 
 fn read_sign(r: &mut CdrReader<'_>) -> Result<SignDetection, CdrError> {
@@ -20,12 +16,9 @@ fn read_sign(r: &mut CdrReader<'_>) -> Result<SignDetection, CdrError> {
 }
 
 fn read_radar_point(r: &mut CdrReader<'_>) -> Result<RadarPoint, CdrError> {
-    Ok(RadarPoint {
-        range_m: r.finite_f64("range")?,
-        azimuth_rad: r.finite_f64("azimuth")?,
-        range_rate_mps: r.finite_f64("range_rate")?,
-        snr_db: r.finite_f64("snr")?,
-    })
+    let [range_m, azimuth_rad, range_rate_mps, snr_db] =
+        r.finite_f64s(["range", "azimuth", "range_rate", "snr"])?;
+    Ok(RadarPoint { range_m, azimuth_rad, range_rate_mps, snr_db })
 }
 
 fn finite_f32(r: &mut CdrReader<'_>, field: &str) -> Result<f64, CdrError> {
