@@ -15,12 +15,12 @@ fn default_sign_type() -> String {
     DEFAULT_SIGN_TYPE.to_owned()
 }
 
-/// One surveyed coded sign. See the [module documentation](self) for units and
+/// One surveyed coded sign. See the [module documentation](super) for units and
 /// conventions.
 ///
 /// Fields are public for convenient construction; a record is checked and
 /// normalised (id lower-cased, yaw wrapped, empty `sign_type` defaulted) when
-/// it enters a [`SignDatabase`].
+/// it enters a [`SignDatabase`](super::SignDatabase).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SignRecord {
     /// Code id: the hex string the code carries (lower-case, non-empty, unique).
