@@ -53,7 +53,8 @@ pub trait Config: DeserializeOwned {
 pub fn load<T: Config>(text: &str) -> Result<T, Error> {
     let table: toml::Table = toml::from_str(text).map_err(|e| Error::ConfigParse(e.to_string()))?;
     check_renamed(&table, T::RENAMED)?;
-    let value: T = T::deserialize(table).map_err(|e| Error::ConfigParse(e.to_string()))?;
+    // From the text, not the table: only the text's parser knows the line and column.
+    let value: T = toml::from_str(text).map_err(|e| Error::ConfigParse(e.to_string()))?;
     value.validate()?;
     Ok(value)
 }
@@ -189,6 +190,25 @@ mod tests {
         assert!(e.to_string().contains("range_rate_sigma_mps"), "{e}");
         assert!(check_renamed(&t, &[("sensors.radar.x", "sensors.radar.y")]).is_ok());
         assert!(check_renamed(&t, &[("sensors.camera.x", "sensors.camera.y")]).is_ok());
+    }
+
+    #[derive(Debug, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Tiny {
+        #[allow(dead_code)]
+        rate_hz: f64,
+    }
+    impl Config for Tiny {
+        fn validate(&self) -> Result<(), Error> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn an_unknown_key_is_reported_with_its_line() {
+        let e = load::<Tiny>("rate_hz = 1.0\nrate_hertz = 2.0\n").unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("rate_hertz") && msg.contains("line 2"), "{msg}");
     }
 
     #[test]

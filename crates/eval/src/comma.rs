@@ -41,7 +41,6 @@
 use std::path::{Path, PathBuf};
 
 use infraloc_core::angle::wrap_angle;
-use infraloc_core::frames::Point2;
 use infraloc_core::geo::LocalTangentPlane;
 use infraloc_core::passive::config::YawSource;
 use infraloc_core::passive::{Localizer, LocalizerConfig, LocalizerStats, Method, SignMap};
@@ -220,7 +219,7 @@ fn ublox_samples(seg: &Comma2k19Segment) -> impl Iterator<Item = PositionSample>
     seg.gnss.iter().filter_map(move |f| {
         let FrameData::Gnss(fix) = &f.data else { return None };
         let p = ltp.enu_from_geodetic(&fix.position);
-        Some(PositionSample { stamp: f.stamp, position: Point2::new(p.x(), p.y()), cov: None })
+        Some(PositionSample { stamp: f.stamp, position: p.xy(), cov: None })
     })
 }
 

@@ -125,7 +125,9 @@ impl ObserveConfig {
         let table: toml::Table =
             toml::from_str(text).map_err(|e| SimError::Parse(e.to_string()))?;
         infraloc_core::config::check_renamed(&table, Self::RENAMED)?;
-        let cfg = ObserveConfig::deserialize(table).map_err(|e| SimError::Parse(e.to_string()))?;
+        // From the text, not the table: only the text's parser knows the line and column.
+        let cfg: ObserveConfig =
+            toml::from_str(text).map_err(|e| SimError::Parse(e.to_string()))?;
         cfg.validate()?;
         Ok(cfg)
     }

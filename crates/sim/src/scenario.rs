@@ -130,8 +130,13 @@ pub struct Scenario {
 
 impl Scenario {
     fn from_text(text: &str, origin: Origin) -> Result<Self, SimError> {
-        let table = resolve(text, origin, &mut Vec::new())?;
-        Self::from_config(ScenarioConfig::from_table(table)?)
+        if parse_table(text)?.contains_key(EXTENDS_KEY) {
+            let table = resolve(text, origin, &mut Vec::new())?;
+            Self::from_config(ScenarioConfig::from_table(table)?)
+        } else {
+            // A file on its own is read from its text, so errors carry its line and column.
+            Self::from_config(ScenarioConfig::from_text(text)?)
+        }
     }
 
     /// Parses and validates a scenario from TOML text (an `extends` names an embedded
@@ -213,6 +218,13 @@ mod tests {
         merge(&mut base, parse_table("[t]\ny = [5]\n[t.u]\nw = 4").unwrap());
         let want = parse_table("a = 1\n[t]\nx = 1\ny = [5]\n[t.u]\nz = 3\nw = 4").unwrap();
         assert_eq!(base, want);
+    }
+
+    #[test]
+    fn a_standalone_file_reports_an_unknown_key_with_its_line() {
+        let text = embedded_text("passive-base").unwrap().replacen("\n", "\nbogus_key = 1\n", 1);
+        let msg = Scenario::from_toml_str(&text).unwrap_err().to_string();
+        assert!(msg.contains("bogus_key") && msg.contains("line 2"), "{msg}");
     }
 
     #[test]

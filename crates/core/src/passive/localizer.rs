@@ -284,10 +284,12 @@ impl Localizer {
                 self.fusion.stats.radar_frames_ignored += 1;
             }
             FrameData::RadarObjects(objs) => {
-                let pts: Vec<RadarPoint> = objs.iter().map(|o| o.point).collect();
-                let valid: Vec<RadarPoint> = pts.into_iter().filter(radar_point_is_valid).collect();
-                self.fusion.stats.invalid_radar_points += (objs.len() - valid.len()) as u64;
-                let clusters: Vec<RadarCluster> = valid.iter().map(RadarCluster::from).collect();
+                let clusters: Vec<RadarCluster> = objs
+                    .iter()
+                    .filter(|o| radar_point_is_valid(&o.point))
+                    .map(|o| RadarCluster::from(&o.point))
+                    .collect();
+                self.fusion.stats.invalid_radar_points += (objs.len() - clusters.len()) as u64;
                 self.on_radar_clusters(ts, &clusters);
             }
             FrameData::Gnss(_) => self.fusion.stats.gnss_ignored += 1,

@@ -147,6 +147,15 @@ impl ScenarioConfig {
         ScenarioConfig::deserialize(table).map_err(|e| SimError::Parse(e.to_string()))
     }
 
+    /// Parses a scenario that extends nothing from its TOML text: renamed keys refused, then
+    /// unknown keys and types with the line and column (not yet validated).
+    pub(crate) fn from_text(text: &str) -> Result<Self, SimError> {
+        let table: toml::Table =
+            toml::from_str(text).map_err(|e| SimError::Parse(e.to_string()))?;
+        infraloc_core::config::check_renamed(&table, Self::RENAMED)?;
+        toml::from_str(text).map_err(|e| SimError::Parse(e.to_string()))
+    }
+
     /// Checks every key once; the error names the key.
     pub fn validate(&self) -> Result<(), SimError> {
         let top = Check::at("");
