@@ -15,6 +15,7 @@
 //! - [`reorder`]: bounded reorder window for late measurements.
 //! - [`passive`]: the passive (sign-based) localizer.
 //! - [`assoc`]: chi-square gates, nearest neighbour, GNN, JPDA.
+//! - [`track`]: the road-side multi-target tracker and the detections it takes.
 //!
 //! ```
 //! use infraloc_core::filter::kf;
@@ -49,5 +50,6 @@ pub mod passive;
 pub mod reorder;
 pub mod stream;
 pub mod time;
+pub mod track;
 
 pub use error::Error;
