@@ -11,6 +11,7 @@
 //! - filters and Gaussians ([`crate::filter`], [`crate::gaussian`]): [`Error::NotPositiveDefinite`],
 //!   [`Error::NotSymmetric`], [`Error::NonFinite`], [`Error::BadTimeStep`],
 //!   [`Error::BadParameter`];
+//! - cameras ([`crate::models::camera`]): [`Error::Projection`];
 //! - geodesy ([`crate::geo`]): [`Error::Latitude`], [`Error::Longitude`], [`Error::Height`];
 //! - gating and association ([`crate::assoc`]): [`Error::InvalidProbability`],
 //!   [`Error::InvalidDof`], [`Error::InvalidParameter`], [`Error::InvalidEntry`],
@@ -54,6 +55,16 @@ pub enum Error {
     /// Invalid filter parameters (e.g. UKF alpha <= 0); the message names the rule broken.
     #[error("invalid filter parameter: {0}")]
     BadParameter(&'static str),
+
+    // Cameras.
+    /// A pixel or point that the camera model cannot map: behind the camera, a ray that does
+    /// not meet the road plane in front of the camera, or an undistortion that does not
+    /// converge (a pixel far outside the distortion model's valid region).
+    #[error("camera model: {what}")]
+    Projection {
+        /// What failed, in words.
+        what: &'static str,
+    },
 
     // Geodesy.
     /// Latitude outside [-90, 90] degrees or not finite, so it names no point on the ellipsoid.

@@ -93,6 +93,12 @@ frame!(
     pub Camera, "camera"
 );
 frame!(
+    /// OpenCV's camera optical frame (x right, y down, z forward along the optical axis), in
+    /// which the pinhole and distortion maths of [`crate::models::camera`] are written. A world
+    /// -> camera pose in OpenCV's convention (`x_cam = R X + t`) is a `Pose3<Optical, Enu>`.
+    pub Optical, "optical"
+);
+frame!(
     /// A road-side pole (unit) frame: x along the unit's reference direction, z up.
     pub Pole, "pole"
 );

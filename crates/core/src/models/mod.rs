@@ -2,6 +2,7 @@
 
 pub mod bicycle;
 pub mod ca;
+pub mod camera;
 pub mod ctrv;
 pub mod cv;
 pub mod motion;
@@ -10,6 +11,7 @@ pub mod sensor;
 
 pub use bicycle::KinematicBicycle;
 pub use ca::ConstantAcceleration;
+pub use camera::{CameraModel, Distortion, GroundPoint, Intrinsics};
 pub use ctrv::Ctrv;
 pub use cv::ConstantVelocity;
 pub use motion::{LinearMotionModel, MotionModel};
