@@ -20,6 +20,7 @@ use std::path::Path;
 use rusqlite::{Connection, OpenFlags, params};
 
 use super::{Facing, RawSign, SignRecord, locate, signs_error};
+use crate::atomic::AtomicFile;
 use crate::error::IoError;
 
 /// Name of the feature table / layer.
@@ -85,34 +86,13 @@ CREATE TABLE signs (
 
 /// Writes `records` to `path` as a GeoPackage, replacing any existing file.
 pub(crate) fn write(path: &Path, records: &[SignRecord]) -> Result<(), IoError> {
-    let io_err = |source| IoError::Io { path: path.to_path_buf(), source };
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    // The temporary file lives next to the target so that the rename is atomic;
-    // it is deleted on any error (dropped without `persist`).
-    let tmp = tempfile::Builder::new()
-        .prefix(&format!(".{file_name}."))
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(io_err)?;
-
+    // Written beside the target and renamed on success; deleted on any error.
+    let tmp = AtomicFile::create(path)?;
     let sql_err = |source| IoError::Sqlite { path: path.to_path_buf(), source };
-    let mut conn = Connection::open(tmp.path()).map_err(sql_err)?;
+    let mut conn = Connection::open(tmp.temp_path()).map_err(sql_err)?;
     fill(&mut conn, records).map_err(sql_err)?;
     conn.close().map_err(|(_, e)| sql_err(e))?;
-
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        // tempfile creates 0600; a database is an ordinary, shareable file.
-        std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644))
-            .map_err(io_err)?;
-    }
-    tmp.persist(path).map_err(|e| io_err(e.error))?;
-    Ok(())
+    tmp.commit()
 }
 
 fn fill(conn: &mut Connection, records: &[SignRecord]) -> rusqlite::Result<()> {
