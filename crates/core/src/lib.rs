@@ -15,6 +15,7 @@
 //! - [`reorder`]: bounded reorder window for late measurements.
 //! - [`passive`]: the passive (sign-based) localizer.
 //! - [`assoc`]: chi-square gates, nearest neighbour, GNN, JPDA.
+//! - [`calib`]: road-side sensor calibration (files and solvers).
 //! - [`track`]: the road-side multi-target tracker and the detections it takes.
 //!
 //! ```
@@ -37,6 +38,7 @@
 
 pub mod angle;
 pub mod assoc;
+pub mod calib;
 pub mod config;
 pub mod error;
 pub mod filter;
