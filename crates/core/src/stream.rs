@@ -7,8 +7,9 @@
 //! produced the frame.
 
 use crate::angle::{wrap_angle, wrap_deg};
-use crate::frames::{Enu, Point3};
+use crate::frames::{Enu, Point2, Point3, Vector2F};
 use crate::geo::Geodetic;
+use crate::linalg::Matrix;
 use crate::time::Timestamp;
 
 /// The name of a sensor, as configured (e.g. `"sign_camera"`, `"radar_front"`, `"can"`).
@@ -66,6 +67,8 @@ pub enum FrameData {
     Gnss(GnssFix),
     /// Object detections (bounding boxes) from a road-side camera's detector (one image).
     CameraDetections(Vec<BoxDetection>),
+    /// The tracks a road-side pack published at one instant (every road user it tracks).
+    RoadTracks(Vec<RoadTrack>),
 }
 
 impl FrameData {
@@ -80,6 +83,7 @@ impl FrameData {
             FrameData::RadarObjects(_) => "radar_objects",
             FrameData::Gnss(_) => "gnss",
             FrameData::CameraDetections(_) => "camera_detections",
+            FrameData::RoadTracks(_) => "road_tracks",
         }
     }
 }
@@ -191,6 +195,39 @@ pub struct BoxDetection {
     pub score: f64,
     /// Pixel box.
     pub bbox: PixelBox,
+}
+
+/// The life-cycle state of a road-side track as its pack reports it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrackStatus {
+    /// Not yet confirmed (M of N): may be clutter.
+    Tentative,
+    /// Confirmed and updated by the last scan.
+    Confirmed,
+    /// Confirmed but missed lately: predicted only.
+    Coasting,
+}
+
+/// One road user as a road-side pack tracks it: a horizontal position and velocity in the
+/// log's ENU frame with their joint covariance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RoadTrack {
+    /// The pack's track id.
+    pub track_id: u64,
+    /// Class label (`"car"`, `"pedestrian"`, ...).
+    pub class: String,
+    /// Life-cycle state.
+    pub status: TrackStatus,
+    /// Position of the tracked point (the object's box centre on the ground), ENU m.
+    pub position: Point2<Enu>,
+    /// Velocity, ENU m/s.
+    pub velocity: Vector2F<Enu>,
+    /// Covariance of `(x, y, vx, vy)`, m^2, m^2/s, (m/s)^2.
+    pub cov: Matrix<4, 4>,
+    /// The identity a connected road user announced and the pack associated with this track
+    /// (V2X), if any.
+    pub announced_id: Option<String>,
 }
 
 /// Ground truth of the vehicle at one instant (written by the simulator or an RTK reference,

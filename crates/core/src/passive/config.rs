@@ -338,6 +338,64 @@ pub struct ImuConfig {
     pub gyro_sigma_radps: f64,
 }
 
+/// How the road's track of the vehicle is fused (`road_tracks.fusion`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RoadFusion {
+    /// Covariance intersection (Julier and Uhlmann 1997): consistent whatever the unknown
+    /// cross-covariance between the road's track and the vehicle's estimate (default).
+    #[default]
+    CovarianceIntersection,
+    /// A plain Kalman update: right only when the road's track is independent of the vehicle's
+    /// estimate (the pack never fused anything the vehicle sent).
+    Independent,
+}
+
+/// The road's tracks of the vehicle (`[road_tracks]`; omit to ignore them).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RoadTrackConfig {
+    /// How a matched track is fused.
+    pub fusion: RoadFusion,
+    /// Chi-square gate probability of the self-match (2 or 4 degrees of freedom).
+    pub gate_probability: f64,
+    /// Consecutive pack frames a track must be the one plausible match before it is fused.
+    pub confirm_frames: u32,
+    /// The best match must be at least this many times as likely as the runner-up, else the
+    /// frame is ambiguous and nothing is fused.
+    pub min_likelihood_ratio: f64,
+    /// Fuse the track's velocity as well as its position.
+    pub use_velocity: bool,
+    /// Also accept coasting (predicted-only) tracks.
+    pub accept_coasting: bool,
+    /// Body x of the point the road tracks (the box centre) ahead of the centre of mass, m.
+    pub track_point_x_m: f64,
+    /// A track without the vehicle's announced id is matched only while the vehicle's own
+    /// horizontal position sigma is below this, m: with a vaguer position another road user in
+    /// the next lane (3.66 m away) could pass the gate while the pack misses the vehicle.
+    pub max_match_sigma_m: f64,
+    /// The identity this vehicle announces (V2X); a track the pack tagged with it is the
+    /// vehicle whatever the position sigma (still gated), a track tagged with another id never
+    /// is. Absent: the vehicle announces nothing.
+    pub own_id: Option<String>,
+}
+
+impl Default for RoadTrackConfig {
+    fn default() -> Self {
+        RoadTrackConfig {
+            fusion: RoadFusion::CovarianceIntersection,
+            gate_probability: 0.999,
+            confirm_frames: 3,
+            min_likelihood_ratio: 100.0,
+            use_velocity: true,
+            accept_coasting: false,
+            track_point_x_m: 0.0,
+            max_match_sigma_m: 1.0,
+            own_id: None,
+        }
+    }
+}
+
 /// Everything the passive localizer needs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -357,6 +415,9 @@ pub struct LocalizerConfig {
     pub can: CanConfig,
     /// IMU (omit to run without).
     pub imu: Option<ImuConfig>,
+    /// The road's tracks of the vehicle (omit to ignore them).
+    #[serde(default)]
+    pub road_tracks: Option<RoadTrackConfig>,
 }
 
 impl MountConfig {
@@ -461,6 +522,14 @@ impl LocalizerConfig {
         pc.positive("position_sigma_m", p.position_sigma_m)?;
         pc.positive("yaw_sigma_deg", p.yaw_sigma_deg)?;
         pc.positive("speed_sigma_mps", p.speed_sigma_mps)?;
+        if let Some(r) = &self.road_tracks {
+            let rc = Check::at("road_tracks");
+            rc.in_open_range("gate_probability", r.gate_probability, 0.0, 1.0)?;
+            rc.at_least("confirm_frames", r.confirm_frames as usize, 1)?;
+            rc.in_range("min_likelihood_ratio", r.min_likelihood_ratio, 1.0, f64::MAX)?;
+            rc.finite("track_point_x_m", r.track_point_x_m)?;
+            rc.positive("max_match_sigma_m", r.max_match_sigma_m)?;
+        }
         if let Some(c) = &self.sign_camera {
             let cc = Check::at("sign_camera");
             c.mount.validate(&cc)?;
@@ -557,6 +626,7 @@ impl LocalizerConfig {
                 speed_scale_walk_per_sqrt_s: default_scale_walk(),
             },
             imu: Some(ImuConfig { use_accel: false, gyro_sigma_radps: 0.01 }),
+            road_tracks: None,
         }
     }
 }

@@ -27,13 +27,14 @@ use crate::passive::frontend::{
 use crate::passive::fusion::{Fusion, survey_variance};
 use crate::passive::map::SignMap;
 use crate::passive::method::{CameraOutcome, MethodStrategy, RadarFrame, Sighting};
+use crate::passive::road::{SelfMatch, SelfMatcher, fuse_road_track};
 use crate::passive::state::{
     ACCEL_BIAS_WALK, PSI, V, X, Y, body_position_from_sighting, enu_from_sensor, pose_block,
     position_sd,
 };
 use crate::passive::vehicle::VehicleInputs;
 use crate::reorder::ReorderBuffer;
-use crate::stream::{FrameData, RadarPoint, SensorFrame, SensorId, SignDetection};
+use crate::stream::{FrameData, RadarPoint, RoadTrack, SensorFrame, SensorId, SignDetection};
 use crate::time::{Duration, Timestamp};
 
 pub use crate::passive::method::Method;
@@ -96,6 +97,8 @@ pub struct Localizer {
     last_seen: HashMap<SensorId, Timestamp>,
     /// Consecutive gated-out camera fixes.
     rejections: u32,
+    /// Finds the vehicle among the road's tracks.
+    self_match: SelfMatcher,
     events: EventQueue,
 }
 
@@ -154,6 +157,7 @@ impl Localizer {
             next_output: None,
             last_seen: HashMap::new(),
             rejections: 0,
+            self_match: SelfMatcher::default(),
             events: EventQueue::default(),
         })
     }
@@ -293,6 +297,7 @@ impl Localizer {
                 self.on_radar_clusters(ts, &clusters);
             }
             FrameData::Gnss(_) => self.fusion.stats.gnss_ignored += 1,
+            FrameData::RoadTracks(tracks) => self.on_road_tracks(tracks),
             _ => {}
         }
     }
@@ -426,6 +431,25 @@ impl Localizer {
         self.rejections = 0;
         fu.stats.reinitialisations += 1;
         self.events.record(LocalizerEvent::Reinitialised { stamp: ts, position: z });
+    }
+
+    fn on_road_tracks(&mut self, tracks: &[RoadTrack]) {
+        let Some(cfg) = self.fusion.cfg.road_tracks.clone() else {
+            self.fusion.stats.road_ignored += 1;
+            return;
+        };
+        self.fusion.stats.road_frames += 1;
+        match self.self_match.select(&self.fusion.est, tracks, &cfg) {
+            SelfMatch::Matched { index, .. } => {
+                if fuse_road_track(&mut self.fusion, &tracks[index], &cfg) {
+                    self.fusion.stats.road_fixes += 1;
+                }
+            }
+            SelfMatch::NoneInGate => self.fusion.stats.road_unmatched += 1,
+            SelfMatch::Ambiguous => self.fusion.stats.road_ambiguous += 1,
+            SelfMatch::TooUncertain => self.fusion.stats.road_too_uncertain += 1,
+            SelfMatch::NoTracks | SelfMatch::Confirming { .. } => {}
+        }
     }
 
     fn on_radar_points(&mut self, ts: Timestamp, points: &[RadarPoint]) {

@@ -28,6 +28,7 @@ pub mod map;
 pub mod method;
 pub mod output;
 pub mod radar;
+pub mod road;
 pub mod slots;
 pub mod state;
 pub mod thesis;

@@ -57,6 +57,20 @@ pub struct LocalizerStats {
     pub filter_errors: u64,
     /// GNSS frames ignored (the localizer runs GPS-denied).
     pub gnss_ignored: u64,
+    /// Road-track frames seen (each a pack's tracks at one instant).
+    pub road_frames: u64,
+    /// Road tracks of the vehicle fused.
+    pub road_fixes: u64,
+    /// Road-track frames with no track within the self-match gate.
+    pub road_unmatched: u64,
+    /// Road-track frames where two tracks were about equally likely to be the vehicle.
+    pub road_ambiguous: u64,
+    /// Road-track frames not matched because the vehicle's own position was too uncertain to
+    /// tell it from another road user (`road_tracks.max_match_sigma_m`) and no track carried
+    /// its announced id.
+    pub road_too_uncertain: u64,
+    /// Road-track frames ignored (no `[road_tracks]` section in the configuration).
+    pub road_ignored: u64,
     /// Silences longer than the configured warning: (sensor, from s, to s).
     pub silences: Vec<(String, f64, f64)>,
 }
