@@ -13,6 +13,7 @@ use infraloc_core::passive::{Localizer, LocalizerConfig, LocalizerStats, Method,
 use infraloc_core::stream::TruthState;
 use infraloc_core::time::Timestamp;
 use infraloc_eval::score::{PositionSample, score};
+use infraloc_io::atomic::{AtomicFile, refuse_output_over_input};
 use infraloc_io::log::{LogMetadata, LogReader, LogWriter, TruthReader, TruthWriter, truth_path};
 use infraloc_io::signs::{SignDatabase, landmark_from_record, record_from_landmark};
 use infraloc_sim::{Scenario, simulate};
@@ -118,6 +119,11 @@ impl EstimateRow {
 }
 
 /// `infraloc locate`: reads the log (streaming), runs the localizer, writes the estimate CSV.
+///
+/// The CSV is written to a temporary file beside `out` and renamed over it only when the whole
+/// run succeeded: a failed run leaves any earlier `out` untouched. An `out` that is one of the
+/// inputs is refused before anything is read. Frames with a NaN or infinite field are dropped
+/// by the log reader and counted in [`LocalizerStats::invalid_frames`] (the first few logged).
 pub fn locate(
     log: &Path,
     signs: &Path,
@@ -125,6 +131,10 @@ pub fn locate(
     method: Method,
     out: &Path,
 ) -> Result<LocalizerStats> {
+    let truth = truth_path(log);
+    let mut inputs = vec![log, signs, truth.as_path()];
+    inputs.extend(config);
+    refuse_output_over_input(out, &inputs)?;
     let cfg = load_config(config)?;
     let mut reader = LogReader::open(log)?;
     let ltp = LocalTangentPlane::new(reader.metadata().origin);
@@ -137,8 +147,7 @@ pub fn locate(
     let map = SignMap::new(landmarks)
         .map_err(|id| anyhow::anyhow!("{}: duplicate sign id {id}", signs.display()))?;
     let mut loc = Localizer::new(cfg, map, &ltp, method)?;
-    let mut w =
-        csv::Writer::from_path(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut w = csv::Writer::from_writer(AtomicFile::create(out)?);
     let mut write = |e: &infraloc_core::passive::PoseEstimate| -> Result<()> {
         let m = &e.state.mean;
         let c = &e.state.cov;
@@ -172,8 +181,16 @@ pub fn locate(
         write(&e)?;
     }
     log_events(&mut loc);
-    w.flush()?;
-    Ok(loc.stats().clone())
+    let skipped = reader.skipped();
+    for why in &skipped.examples {
+        tracing::warn!("{}: dropped a frame with a non-finite field: {why}", log.display());
+    }
+    let file =
+        w.into_inner().map_err(|e| anyhow::anyhow!("writing {}: {}", out.display(), e.error()))?;
+    file.commit()?;
+    let mut stats = loc.stats().clone();
+    stats.invalid_frames += skipped.count;
+    Ok(stats)
 }
 
 /// Logs what the localizer reported since the last call (core records, the edge logs).

@@ -113,23 +113,31 @@ impl BoundTrace {
     }
 }
 
-/// Runs `draw(root)` on a PNG or SVG drawing area of `size` px at `path`, by its extension.
+/// Runs `draw(root)` on a PNG or SVG drawing area of `size` px for `path`, by its extension;
+/// the picture is drawn into a temporary file beside `path` and renamed over it only when the
+/// drawing succeeded (a failed plot leaves an earlier one untouched).
 macro_rules! on_backend {
     ($path:expr, $size:expr, |$root:ident| $draw:expr) => {{
         let path: &Path = $path;
         let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-        match ext.as_deref() {
-            Some("png") => {
-                let $root = BitMapBackend::new(path, $size).into_drawing_area();
-                $draw
-            }
-            Some("svg") => {
-                let $root = SVGBackend::new(path, $size).into_drawing_area();
-                $draw
-            }
-            _ => bail!("{}: the plot file must end in .png or .svg", path.display()),
+        if !matches!(ext.as_deref(), Some("png") | Some("svg")) {
+            bail!("{}: the plot file must end in .png or .svg", path.display());
         }
-        .with_context(|| format!("drawing {}", path.display()))
+        let out = infraloc_io::atomic::AtomicFile::create_keeping_extension(path)?;
+        let tmp = out.temp_path().to_path_buf();
+        let drawn: Result<()> = match ext.as_deref() {
+            Some("png") => {
+                let $root = BitMapBackend::new(&tmp, $size).into_drawing_area();
+                $draw
+            }
+            _ => {
+                let $root = SVGBackend::new(&tmp, $size).into_drawing_area();
+                $draw
+            }
+        };
+        drawn
+            .and_then(|()| Ok(out.commit()?))
+            .with_context(|| format!("drawing {}", path.display()))
     }};
 }
 

@@ -78,8 +78,30 @@ fn a_truncated_log_is_an_error_naming_the_file_not_a_panic() {
     let bytes = std::fs::read(&log).unwrap();
     let cut = dir.join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
-    let err = locate(&cut, &signs, None, Method::Infraloc, &dir.join("e.csv")).unwrap_err();
+    // An earlier good result at the output path survives the failed run, and no temporary
+    // file is left beside it.
+    let out = dir.join("e.csv");
+    std::fs::write(&out, "earlier good result\n").unwrap();
+    let before: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    let err = locate(&cut, &signs, None, Method::Infraloc, &out).unwrap_err();
     assert!(format!("{err:#}").contains("cut.mcap"), "{err:#}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "earlier good result\n");
+    let after: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    assert_eq!(before.len(), after.len(), "{after:?}");
+}
+
+#[test]
+fn an_output_that_is_an_input_is_refused_and_the_input_kept() {
+    let dir = tmp("outin");
+    let (log, truth, signs) = simulate_to("passive-40mph", Some(2), &dir.join("run.mcap")).unwrap();
+    for victim in [&log, &signs, &truth] {
+        let bytes = std::fs::read(victim).unwrap();
+        // Also through another spelling of the same path.
+        let spelled = dir.join(".").join(victim.file_name().unwrap());
+        let err = locate(&log, &signs, None, Method::Infraloc, &spelled).unwrap_err();
+        assert!(format!("{err:#}").contains("also an input"), "{err:#}");
+        assert_eq!(std::fs::read(victim).unwrap(), bytes, "{} changed", victim.display());
+    }
 }
 
 #[test]

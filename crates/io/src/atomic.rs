@@ -45,6 +45,18 @@ impl AtomicFile {
     /// Starts writing `path` (its directory must exist). Nothing at `path` changes until
     /// [`Self::commit`].
     pub fn create(path: impl AsRef<Path>) -> Result<Self, IoError> {
+        Self::create_with_suffix(path, ".tmp")
+    }
+
+    /// As [`Self::create`], but the temporary file keeps the destination's extension
+    /// (`.out.png.XXXX.png`), for writers that choose the format by the file name (an image
+    /// encoder writing [`Self::temp_path`]).
+    pub fn create_keeping_extension(path: impl AsRef<Path>) -> Result<Self, IoError> {
+        let ext = path.as_ref().extension().map(|e| format!(".{}", e.to_string_lossy()));
+        Self::create_with_suffix(path, ext.as_deref().unwrap_or(".tmp"))
+    }
+
+    fn create_with_suffix(path: impl AsRef<Path>, suffix: &str) -> Result<Self, IoError> {
         let path = path.as_ref().to_path_buf();
         let io_err = |source| IoError::Io { path: path.clone(), source };
         let dir = match path.parent() {
@@ -54,7 +66,7 @@ impl AtomicFile {
         let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let (file, tmp) = tempfile::Builder::new()
             .prefix(&format!(".{name}."))
-            .suffix(".tmp")
+            .suffix(suffix)
             .tempfile_in(dir)
             .map_err(io_err)?
             .into_parts();

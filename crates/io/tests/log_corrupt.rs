@@ -199,21 +199,25 @@ fn bad_payloads_name_the_channel_offset_and_message() {
     assert!(err.is_none(), "{err:?}");
     assert_eq!(frames[0].data, FrameData::WheelSpeed(WheelSpeed { speed_mps: 3.0 }));
 
-    // NaN where a finite number is required.
+    // NaN where a finite number is required: the frame is dropped and counted (described with
+    // its channel, message number and field), and the reader goes on with the next frame.
     c.messages.push((ch, 2, wheel_speed_payload(f64::NAN)));
+    c.messages.push((ch, 3, wheel_speed_payload(4.0)));
     c.write(&file.0);
-    let (frames, err) = read_damaged(&file.0);
-    assert_eq!(frames.len(), 1);
-    let err = err.unwrap();
-    let (channel, offset, message) = log_error(&err);
-    assert_eq!(channel, Some("/can/wheel_speed"));
-    assert!(offset.is_some());
+    let mut reader = LogReader::open(&file.0).unwrap();
+    let frames: Vec<SensorFrame> = reader.frames().collect::<Result<_, _>>().unwrap();
+    assert_eq!(frames.len(), 2);
+    assert_eq!(frames[1].data, FrameData::WheelSpeed(WheelSpeed { speed_mps: 4.0 }));
+    let skipped = reader.skipped();
+    assert_eq!(skipped.count, 1);
+    let why = &skipped.examples[0];
     assert!(
-        message.contains("message #1") && message.contains("speed") && message.contains("NaN"),
-        "{err}"
+        why.contains("/can/wheel_speed") && why.contains("message #1") && why.contains("NaN"),
+        "{why}"
     );
+    c.messages.truncate(1);
 
-    // The element of a sequence is named.
+    // The element of a sequence is named; an infinite field drops the whole frame too.
     let ro = MsgKind::RadarObjects;
     let mut c2 = Crafted::new();
     let ch2 = c2.channel("/radar/objects", ro.schema_name(), &ro.schema_text(), "cdr");
@@ -231,10 +235,11 @@ fn bad_payloads_name_the_channel_offset_and_message() {
     }
     c2.messages.push((ch2, 5, w.into_bytes()));
     c2.write(&file.0);
-    let err = read_damaged(&file.0).1.unwrap();
-    let (channel, _, message) = log_error(&err);
-    assert_eq!(channel, Some("/radar/objects"));
-    assert!(message.contains("field `objects[1].point.range_rate`: inf"), "{err}");
+    let mut reader = LogReader::open(&file.0).unwrap();
+    assert_eq!(reader.frames().count(), 0);
+    let why = &reader.skipped().examples[0];
+    assert!(why.contains("/radar/objects"), "{why}");
+    assert!(why.contains("field `objects[1].point.range_rate`: inf"), "{why}");
 
     // Payload too short, at every length.
     let good = wheel_speed_payload(3.0);

@@ -49,6 +49,10 @@ pub struct CdrError {
     pub offset: usize,
     /// What went wrong, naming the field.
     pub message: String,
+    /// The problem is a NaN or infinite value where a finite number is required (the message
+    /// is otherwise well formed): a sensor reader drops such a frame and counts it instead of
+    /// failing.
+    pub non_finite: bool,
 }
 
 impl fmt::Display for CdrError {
@@ -189,11 +193,13 @@ impl CdrWriter {
             return Err(CdrError {
                 offset: self.buf.len(),
                 message: format!("string {s:?} contains a NUL byte"),
+                non_finite: false,
             });
         }
         let len = u32::try_from(s.len() + 1).map_err(|_| CdrError {
             offset: self.buf.len(),
             message: format!("string of {} bytes is too long for CDR", s.len()),
+            non_finite: false,
         })?;
         self.u32(len);
         self.buf.extend_from_slice(s.as_bytes());
@@ -205,6 +211,7 @@ impl CdrWriter {
         let n = u32::try_from(n).map_err(|_| CdrError {
             offset: self.buf.len(),
             message: format!("sequence of {n} elements is too long for CDR"),
+            non_finite: false,
         })?;
         self.u32(n);
         Ok(())
@@ -230,6 +237,7 @@ impl<'a> CdrReader<'a> {
                     "payload of {} bytes is shorter than the 4-byte encapsulation header",
                     payload.len()
                 ),
+                non_finite: false,
             });
         }
         let big_endian = match [payload[0], payload[1]] {
@@ -242,6 +250,7 @@ impl<'a> CdrReader<'a> {
                         "unsupported encapsulation {:02x} {:02x} (only plain CDR, 00 00 / 00 01)",
                         other[0], other[1]
                     ),
+                    non_finite: false,
                 });
             }
         };
@@ -259,7 +268,11 @@ impl<'a> CdrReader<'a> {
     }
 
     fn err(&self, field: &str, what: &str) -> CdrError {
-        CdrError { offset: self.pos, message: format!("field `{field}`: {what}") }
+        CdrError {
+            offset: self.pos,
+            message: format!("field `{field}`: {what}"),
+            non_finite: false,
+        }
     }
 
     fn too_short(&self, field: &str, need: usize) -> CdrError {
@@ -332,6 +345,7 @@ impl<'a> CdrReader<'a> {
             Err(CdrError {
                 offset: at,
                 message: format!("field `{field}`: {v} where a finite number is required"),
+                non_finite: true,
             })
         }
     }
@@ -382,6 +396,7 @@ impl<'a> CdrReader<'a> {
                     "field `{field}`: sequence of {n} elements needs at least {min} bytes, only {} left",
                     self.remaining()
                 ),
+                non_finite: false,
             });
         }
         Ok(n)
@@ -397,6 +412,7 @@ impl<'a> CdrReader<'a> {
                     "{} unread bytes after the last field: the payload does not match the schema",
                     self.remaining()
                 ),
+                non_finite: false,
             });
         }
         Ok(())

@@ -13,7 +13,7 @@ use infraloc_core::geo::Geodetic;
 use infraloc_core::stream::SensorFrame;
 
 pub use msgs::MsgKind;
-pub use reader::{Frames, LogReader, TruthReader, TruthStates};
+pub use reader::{Frames, LogReader, SKIPPED_EXAMPLES, SkippedFrames, TruthReader, TruthStates};
 pub use writer::{LogCompression, LogWriteOptions, LogWriter, TruthWriter};
 
 use crate::IoError;

@@ -282,6 +282,7 @@ impl Schema {
                 return Err(CdrError {
                     offset: r.position(),
                     message: format!("type {ty} is not decodable"),
+                    non_finite: false,
                 });
             }
         };
@@ -334,6 +335,7 @@ impl Schema {
                 return Err(CdrError {
                     offset: r.position(),
                     message: format!("field `{name}`: wstring is not supported"),
+                    non_finite: false,
                 });
             }
             _ => self.decode_type(ty, r, depth + 1)?,

@@ -290,7 +290,11 @@ impl From<CdrError> for EncodeError {
 impl EncodeError {
     /// Places the error inside element `index` of `prefix` (see [`CdrError::within`]).
     fn within(self, prefix: &str, index: usize) -> Self {
-        EncodeError(CdrError { offset: 0, message: self.0 }.within(prefix, index).message)
+        EncodeError(
+            CdrError { offset: 0, message: self.0, non_finite: false }
+                .within(prefix, index)
+                .message,
+        )
     }
 }
 
@@ -321,6 +325,7 @@ fn join_stamp(sec: i32, nanosec: u32, at: usize) -> Result<Timestamp, CdrError> 
         return Err(CdrError {
             offset: at,
             message: format!("field `header.stamp.nanosec`: {nanosec} is not below 1e9"),
+            non_finite: false,
         });
     }
     Ok(Timestamp::from_nanos(i64::from(sec) * 1_000_000_000 + i64::from(nanosec)))

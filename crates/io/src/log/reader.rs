@@ -168,7 +168,23 @@ struct McapSource {
     messages: u64,
     /// The payload of the last message event.
     payload: Vec<u8>,
+    /// Messages dropped for a NaN or infinite field (sensor logs only).
+    skipped: SkippedFrames,
 }
+
+/// How many sensor frames a [`LogReader`] dropped because a field was NaN or infinite, with the
+/// first few of them described (channel, message number, log time, field). A bad value in one
+/// frame is a documented recovery (the frame is dropped and counted), not the end of the run.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct SkippedFrames {
+    /// Frames dropped.
+    pub count: u64,
+    /// The first [`SKIPPED_EXAMPLES`] of them, described.
+    pub examples: Vec<String>,
+}
+
+/// How many dropped frames [`SkippedFrames`] describes.
+pub const SKIPPED_EXAMPLES: usize = 10;
 
 enum Event {
     Metadata(String, std::collections::BTreeMap<String, String>),
@@ -201,6 +217,7 @@ impl McapSource {
             done: false,
             messages: 0,
             payload: Vec::with_capacity(4096),
+            skipped: SkippedFrames::default(),
         })
     }
 
@@ -448,9 +465,12 @@ impl McapSource {
         }
     }
 
-    /// The next message decoded with `decode`, skipping nothing: any problem is an error.
+    /// The next message decoded with `decode`: any problem is an error, except, with
+    /// `skip_non_finite`, a NaN or infinite field, whose message is dropped and counted in
+    /// [`SkippedFrames`].
     fn next_decoded<T>(
         &mut self,
+        skip_non_finite: bool,
         accept: impl Fn(MsgKind) -> Result<(), String>,
         decode: impl Fn(MsgKind, &[u8]) -> Result<T, CdrError>,
     ) -> Option<Result<T, IoError>> {
@@ -475,8 +495,28 @@ impl McapSource {
             };
             let decoded = match &ch.kind {
                 Err(why) => Err(why.clone()),
-                Ok(kind) => accept(*kind)
-                    .and_then(|()| decode(*kind, &self.payload).map_err(|e| e.to_string())),
+                Ok(kind) => accept(*kind).and_then(|()| match decode(*kind, &self.payload) {
+                    Err(e) if skip_non_finite && e.non_finite => Ok(None),
+                    other => other.map(Some).map_err(|e| e.to_string()),
+                }),
+            };
+            let decoded = match decoded {
+                Ok(Some(v)) => Ok(v),
+                Err(why) => Err(why),
+                Ok(None) => {
+                    self.skipped.count += 1;
+                    if self.skipped.examples.len() < SKIPPED_EXAMPLES {
+                        let why = match ch.kind.as_ref().map(|k| decode(*k, &self.payload)) {
+                            Ok(Err(e)) => e.to_string(),
+                            _ => String::new(),
+                        };
+                        self.skipped.examples.push(format!(
+                            "channel {:?}, message #{index} (log time {log_time} ns): {why}",
+                            ch.topic
+                        ));
+                    }
+                    continue;
+                }
             };
             let why = match decoded {
                 Ok(v) => return Some(Ok(v)),
@@ -627,6 +667,7 @@ impl LogReader {
     /// The next frame in file order, `None` at the end of the file or after an error.
     pub fn next_frame(&mut self) -> Option<Result<SensorFrame, IoError>> {
         self.src.next_decoded(
+            true,
             |kind| {
                 if kind == MsgKind::Odometry {
                     Err("ground-truth odometry in a sensor log: estimators must not read \
@@ -638,6 +679,12 @@ impl LogReader {
             },
             msgs::decode_frame,
         )
+    }
+
+    /// The frames dropped so far because a field was NaN or infinite (each counted, the first
+    /// few described); the reader goes on with the next frame.
+    pub fn skipped(&self) -> &SkippedFrames {
+        &self.src.skipped
     }
 
     /// An iterator over the remaining frames, streaming (see the type's docs).
@@ -672,6 +719,7 @@ impl TruthReader {
     /// The next state in file order, `None` at the end of the file or after an error.
     pub fn next_state(&mut self) -> Option<Result<TruthState, IoError>> {
         self.src.next_decoded(
+            false,
             |kind| {
                 if kind == MsgKind::Odometry {
                     Ok(())

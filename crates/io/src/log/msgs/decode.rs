@@ -30,6 +30,7 @@ fn finite_f32(r: &mut CdrReader<'_>, field: &str) -> Result<f64, CdrError> {
         Err(CdrError {
             offset: at,
             message: format!("field `{field}`: {v} where a finite number is required"),
+            non_finite: true,
         })
     }
 }
@@ -60,7 +61,7 @@ fn skip_f64s(r: &mut CdrReader<'_>, n: usize, field: &str) -> Result<(), CdrErro
 }
 
 fn bad(r: &CdrReader<'_>, message: String) -> CdrError {
-    CdrError { offset: r.position(), message }
+    CdrError { offset: r.position(), message, non_finite: false }
 }
 
 /// Minimum CDR sizes of sequence elements, bytes (guards pre-allocation against corrupt counts).
@@ -192,6 +193,7 @@ pub(crate) fn decode_frame(kind: MsgKind, payload: &[u8]) -> Result<SensorFrame,
                     message: "field `position_covariance_type`: UNKNOWN; infraloc needs the \
                               horizontal accuracy"
                         .into(),
+                    non_finite: false,
                 });
             }
             let var = 0.5 * (cov[0] + cov[4]);
