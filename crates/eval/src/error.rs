@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+use crate::mot::{RowProblem, Side};
+
 /// Everything that can go wrong while evaluating, bounding or replaying.
 #[derive(Debug, thiserror::Error)]
 pub enum EvalError {
@@ -92,5 +94,45 @@ pub enum EvalError {
         line: u64,
         /// The filter's error.
         source: infraloc_core::Error,
+    },
+    /// An input row of a tracking evaluation that is wrong, named by its side and index.
+    #[error("{side} row {index}: {problem}")]
+    ObjectRow {
+        /// Truth or tracks.
+        side: Side,
+        /// The row's index (0-based) in its input.
+        index: usize,
+        /// What is wrong.
+        problem: RowProblem,
+    },
+    /// A truth or tracks CSV of `eval tracks` that cannot be scored as a whole (a missing or
+    /// ambiguous column, a truth file without rows).
+    #[error("{path}: {message}")]
+    TrackCsv {
+        /// The CSV file.
+        path: PathBuf,
+        /// What is wrong, naming the column.
+        message: String,
+    },
+    /// A row of a truth or tracks CSV that is wrong: a cell that is not a number or not finite,
+    /// a duplicate id within one time step, an id whose time goes backwards.
+    #[error("{path}: line {line}: {message}")]
+    TrackRow {
+        /// The CSV file.
+        path: PathBuf,
+        /// The line (1 is the header).
+        line: u64,
+        /// What is wrong, naming the column.
+        message: String,
+    },
+    /// A tracking-evaluation option out of its range.
+    #[error("{name} = {value}: must be {expected}")]
+    TrackOption {
+        /// The option (as the command line spells it).
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// The range it must be in.
+        expected: &'static str,
     },
 }

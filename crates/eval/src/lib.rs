@@ -11,6 +11,8 @@
 //! * [`passive`]: the simulated passive experiments (thesis section 3.2, Table 3.1).
 //! * [`comma`]: the real drive `passive-comma2k19` (real CAN + IMU, virtual signs).
 //! * [`crosscheck`]: the replay of FilterPy fixtures through infraloc's own filters.
+//! * [`mot`]: multi-target tracking evaluation (GOSPA, CLEAR-MOT, HOTA, spurious tracks, track
+//!   NEES) of any tracker's output against the true objects: `infraloc eval tracks`.
 //! * [`error`]: the crate-wide error type [`EvalError`].
 #![deny(missing_docs)]
 
@@ -18,6 +20,7 @@ pub mod comma;
 pub mod crlb;
 pub mod crosscheck;
 pub mod error;
+pub mod mot;
 pub mod passive;
 pub mod score;
 
