@@ -1,20 +1,22 @@
-//! CLEAR-MOT (Bernardin and Stiefelhagen 2008) as py-motmetrics 1.4.0 computes it from
-//! Euclidean distances gated at `gate_m` (a pair may match when `d <= gate_m`).
+//! CLEAR-MOT (Bernardin and Stiefelhagen 2008) as py-motmetrics 1.4.0 computes it for point
+//! targets: on squared Euclidean distances gated at `gate_m²` (motmetrics'
+//! `norm2squared_matrix(..., max_d2 = gate_m²)`: a pair may match when `d² <= gate_m²`).
 //!
 //! Per time step:
 //! 1. every true object that was matched before keeps its last track when that track is present
 //!    and still within the gate (true objects in input order; a track serves one object);
 //! 2. the remaining objects and tracks are matched by an optimal assignment: as many gated
-//!    pairs as possible, then the smallest sum of distances
+//!    pairs as possible, then the smallest sum of squared distances
 //!    ([`infraloc_core::assoc::gnn`] with an infinite unassigned cost, which is what
 //!    motmetrics' solvers compute with their large finite cost on missing edges);
 //! 3. a pair of step 2 is an **ID switch** when its object was matched before to another track
 //!    (motmetrics' `SWITCH`, with no time limit), else a match;
 //! 4. objects left are misses, tracks left are false positives.
 //!
-//! MOTA = 1 − (misses + switches + false positives) / true object rows; MOTP = the mean distance
-//! of the matched pairs (switches included), metres. An object is mostly tracked when matched in
-//! at least 80 % of its rows, mostly lost when matched in less than 20 %.
+//! MOTA = 1 − (misses + switches + false positives) / true object rows. motmetrics' MOTP is the
+//! mean of the matched pairs' costs, here m²; it is reported in metres as its square root
+//! (the root-mean-square matched distance, switches included). An object is mostly tracked
+//! when matched in at least 80 % of its rows, mostly lost when matched in less than 20 %.
 
 use infraloc_core::assoc::{Assigner, Assignment, CostMatrix};
 
@@ -35,6 +37,8 @@ pub struct Pair {
     pub track: usize,
     /// Their distance, m.
     pub distance_m: f64,
+    /// Its square, m^2 (the assignment's cost).
+    pub distance_squared_m2: f64,
     /// `true` when this pair is an ID switch.
     pub switch: bool,
 }
@@ -46,8 +50,8 @@ pub struct ClearMot {
     pub gate_m: f64,
     /// Multiple-object tracking accuracy, `1 - (misses + id_switches + false_positives) / objects`.
     pub mota: f64,
-    /// Multiple-object tracking precision: mean distance of the matched pairs, m (`None` when
-    /// nothing matched).
+    /// Multiple-object tracking precision: the root of motmetrics' mean squared distance of the
+    /// matched pairs, m (`None` when nothing matched).
     pub motp_m: Option<f64>,
     /// Matched pairs that are not switches.
     pub matches: usize,
@@ -91,6 +95,7 @@ pub struct ClearMot {
 /// ```
 pub fn clear_mot(seq: &Sequence, gate_m: f64) -> Result<(ClearMot, Vec<Vec<Pair>>), EvalError> {
     check_gate(gate_m)?;
+    let gate_m2 = gate_m * gate_m;
     let mut last_track: Vec<Option<usize>> = vec![None; seq.truth_ids.len()];
     let mut rows_of = vec![0usize; seq.truth_ids.len()];
     let mut matched_rows_of = vec![0usize; seq.truth_ids.len()];
@@ -106,7 +111,7 @@ pub fn clear_mot(seq: &Sequence, gate_m: f64) -> Result<(ClearMot, Vec<Vec<Pair>
         mostly_tracked: 0,
         mostly_lost: 0,
     };
-    let mut distance_sum = 0.0;
+    let mut cost_sum = 0.0;
     let mut solver = Assigner::new();
     let mut assignment = Assignment::default();
     let mut all_pairs = Vec::with_capacity(seq.steps.len());
@@ -121,17 +126,17 @@ pub fn clear_mot(seq: &Sequence, gate_m: f64) -> Result<(ClearMot, Vec<Vec<Pair>
             let Some(j) = (0..k).find(|&j| !track_taken[j] && step.tracks[j].id == h) else {
                 continue;
             };
-            let d = step.distance(i, j);
-            if d <= gate_m {
+            let d2 = step.distance_squared(i, j);
+            if d2 <= gate_m2 {
                 truth_taken[i] = true;
                 track_taken[j] = true;
-                pairs.push(Pair { truth: i, track: j, distance_m: d, switch: false });
+                pairs.push(pair(i, j, d2, false));
             }
         }
-        // 2. Optimal assignment of the rest: most gated pairs, then least total distance.
+        // 2. Optimal assignment of the rest: most gated pairs, then least total cost.
         let cost = CostMatrix::from_fn(n, k, |i, j| {
-            let d = step.distance(i, j);
-            if truth_taken[i] || track_taken[j] || d > gate_m { f64::INFINITY } else { d }
+            let d2 = step.distance_squared(i, j);
+            if truth_taken[i] || track_taken[j] || d2 > gate_m2 { f64::INFINITY } else { d2 }
         })?;
         solver.solve_into(&cost, f64::INFINITY, &mut assignment)?;
         for (i, j) in assignment.pairs() {
@@ -139,13 +144,13 @@ pub fn clear_mot(seq: &Sequence, gate_m: f64) -> Result<(ClearMot, Vec<Vec<Pair>
             let switch = last_track[o].is_some_and(|prev| prev != h);
             truth_taken[i] = true;
             track_taken[j] = true;
-            pairs.push(Pair { truth: i, track: j, distance_m: cost[(i, j)], switch });
+            pairs.push(pair(i, j, cost[(i, j)], switch));
         }
         for p in &pairs {
             let o = step.truths[p.truth].id;
             last_track[o] = Some(step.tracks[p.track].id);
             matched_rows_of[o] += 1;
-            distance_sum += p.distance_m;
+            cost_sum += p.distance_squared_m2;
             if p.switch {
                 m.id_switches += 1;
             } else {
@@ -168,13 +173,17 @@ pub fn clear_mot(seq: &Sequence, gate_m: f64) -> Result<(ClearMot, Vec<Vec<Pair>
     }
     m.mota = 1.0 - (m.misses + m.id_switches + m.false_positives) as f64 / m.objects as f64;
     let detections = m.matches + m.id_switches;
-    m.motp_m = (detections > 0).then(|| distance_sum / detections as f64);
+    m.motp_m = (detections > 0).then(|| (cost_sum / detections as f64).sqrt());
     for (&rows, &matched) in rows_of.iter().zip(&matched_rows_of) {
         let ratio = matched as f64 / rows.max(1) as f64;
         m.mostly_tracked += usize::from(ratio >= MOSTLY_TRACKED_RATIO);
         m.mostly_lost += usize::from(ratio < MOSTLY_LOST_RATIO);
     }
     Ok((m, all_pairs))
+}
+
+fn pair(truth: usize, track: usize, distance_squared_m2: f64, switch: bool) -> Pair {
+    Pair { truth, track, distance_m: distance_squared_m2.sqrt(), distance_squared_m2, switch }
 }
 
 /// The gate must be a positive, finite distance.
@@ -252,6 +261,20 @@ mod tests {
         let s = seq(&[(0.0, "a", 0.0), (0.0, "b", 4.0)], &[(0.0, "1", 0.1), (0.0, "2", -4.0)]);
         let (m, _) = clear_mot(&s, 4.5).unwrap();
         assert_eq!((m.matches, m.misses), (2, 0));
+    }
+
+    #[test]
+    fn the_assignment_minimises_squared_distances_as_motmetrics() {
+        // A sum of distances prefers a-2, b-1 (1 + 2.9 = 3.9 m < 2 + 2 m); motmetrics' squared
+        // distances prefer a-1, b-2 (8 m^2 < 1 + 8.41 m^2).
+        let truth = [ObjectRow::new(0.0, "a", 0.0, 0.0), ObjectRow::new(0.0, "b", 0.235, 1.848)];
+        let tracks = [ObjectRow::new(0.0, "1", -2.0, 0.0), ObjectRow::new(0.0, "2", 1.0, 0.0)];
+        let s = Sequence::new(&truth, &tracks).unwrap();
+        let (m, pairs) = clear_mot(&s, 5.0).unwrap();
+        assert_eq!((pairs[0][0].track, pairs[0][1].track), (0, 1));
+        assert!((pairs[0][1].distance_m - 2.0).abs() < 1e-3);
+        // MOTP is the root of the mean squared distance: sqrt((4 + 4) / 2).
+        assert!((m.motp_m.unwrap() - 2.0).abs() < 1e-3);
     }
 
     #[test]

@@ -94,9 +94,15 @@ pub struct Step {
 
 impl Step {
     /// Euclidean distance between true object `i` and track `j` of this step, m: the one
-    /// distance every metric here uses.
+    /// distance every metric here uses (CLEAR-MOT through its square).
     pub fn distance(&self, i: usize, j: usize) -> f64 {
-        (self.truths[i].position - self.tracks[j].position).norm()
+        self.distance_squared(i, j).sqrt()
+    }
+
+    /// Squared Euclidean distance between true object `i` and track `j`, m^2 (CLEAR-MOT's cost,
+    /// as motmetrics' `norm2squared_matrix` computes it).
+    pub fn distance_squared(&self, i: usize, j: usize) -> f64 {
+        (self.truths[i].position - self.tracks[j].position).coords.norm_squared()
     }
 }
 
@@ -237,10 +243,8 @@ impl Sequence {
             truth.iter().chain(tracks).map(|r| normalise_time(r.t_s)).collect();
         times.sort_by(f64::total_cmp);
         times.dedup();
-        let mut steps: Vec<Step> = times
-            .iter()
-            .map(|&t_s| Step { t_s, truths: Vec::new(), tracks: Vec::new() })
-            .collect();
+        let mut steps: Vec<Step> =
+            times.iter().map(|&t_s| Step { t_s, truths: Vec::new(), tracks: Vec::new() }).collect();
         let step_of = |t: f64| times.partition_point(|s| *s < normalise_time(t));
         for (row, &id) in truth.iter().zip(&truth_dense) {
             steps[step_of(row.t_s)].truths.push(state(row, id));

@@ -113,9 +113,8 @@ pub fn gospa(seq: &Sequence, c: f64) -> Result<Gospa, EvalError> {
     let mut solver = Assigner::new();
     let per_step: Vec<GospaStep> =
         seq.steps.iter().map(|s| gospa_step(s, c, &mut solver)).collect::<Result<_, _>>()?;
-    let mean_of = |f: fn(&GospaStep) -> f64| {
-        per_step.iter().map(f).sum::<f64>() / per_step.len() as f64
-    };
+    let mean_of =
+        |f: fn(&GospaStep) -> f64| per_step.iter().map(f).sum::<f64>() / per_step.len() as f64;
     Ok(Gospa {
         c_m: c,
         mean: mean_of(|s| s.distance),
@@ -151,9 +150,10 @@ mod tests {
             for j in 0..tracks.len() {
                 if !used[j] {
                     used[j] = true;
-                    let d = ((truth[i].0 - tracks[j].0).powi(2) + (truth[i].1 - tracks[j].1).powi(2))
-                        .sqrt()
-                        .min(c);
+                    let d = ((truth[i].0 - tracks[j].0).powi(2)
+                        + (truth[i].1 - tracks[j].1).powi(2))
+                    .sqrt()
+                    .min(c);
                     best = best.min(d + rec(i + 1, truth, tracks, used, c));
                     used[j] = false;
                 }

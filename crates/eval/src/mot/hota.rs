@@ -183,7 +183,8 @@ pub fn hota(seq: &Sequence, gate_m: f64) -> Result<Hota, EvalError> {
             }
         })
         .collect();
-    let mean = |f: fn(&HotaAtAlpha) -> f64| per_alpha.iter().map(f).sum::<f64>() / ALPHA_COUNT as f64;
+    let mean =
+        |f: fn(&HotaAtAlpha) -> f64| per_alpha.iter().map(f).sum::<f64>() / ALPHA_COUNT as f64;
     Ok(Hota {
         gate_m,
         hota: mean(|h| h.hota),

@@ -71,13 +71,16 @@ fn find_columns(path: &Path, headers: &csv::StringRecord) -> Result<Columns, Eva
     }
     let id = match ids.as_slice() {
         [(_, k)] => *k,
-        [] => return Err(err("no id column (`id`, `target_id` or `track_id`) in the header".into())),
+        [] => {
+            return Err(err("no id column (`id`, `target_id` or `track_id`) in the header".into()));
+        }
         many => {
             let names: Vec<&str> = many.iter().map(|(n, _)| *n).collect();
             return Err(err(format!("more than one id column: {}", names.join(", "))));
         }
     };
-    let cov: Vec<Option<usize>> = COV_COLUMNS.iter().map(|n| position(n)).collect::<Result<_, _>>()?;
+    let cov: Vec<Option<usize>> =
+        COV_COLUMNS.iter().map(|n| position(n)).collect::<Result<_, _>>()?;
     let cov = match cov.as_slice() {
         [Some(a), Some(b), Some(c)] => Some([*a, *b, *c]),
         [None, None, None] => None,
