@@ -58,13 +58,18 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Evaluate an estimate CSV against ground truth.
+    /// Evaluate an estimate CSV against ground truth (`eval EST.csv --truth TRUTH`), or a
+    /// multi-target tracker's output against the true objects (`eval tracks`).
+    #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
     Eval {
+        #[command(subcommand)]
+        command: Option<EvalCommand>,
         /// Estimates written by `locate`.
-        estimates: PathBuf,
+        #[arg(required = true)]
+        estimates: Option<PathBuf>,
         /// Ground truth (LOG.truth.mcap).
-        #[arg(long)]
-        truth: PathBuf,
+        #[arg(long, required = true)]
+        truth: Option<PathBuf>,
         /// Score only estimates from this time on, s.
         #[arg(long)]
         from_s: Option<f64>,
@@ -88,6 +93,29 @@ enum Command {
         /// Smaller batches: faster, noisier.
         #[arg(long)]
         quick: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum EvalCommand {
+    /// Score a multi-target tracker's output against the true objects: GOSPA, CLEAR-MOT, HOTA,
+    /// spurious tracks, track NEES (CSV columns in README.md).
+    Tracks {
+        /// The true objects (CSV: t, id / target_id / track_id, x, y).
+        #[arg(long)]
+        truth: PathBuf,
+        /// The tracker's output (CSV: the same columns, optionally p_xx, p_xy, p_yy, status).
+        #[arg(long)]
+        tracks: PathBuf,
+        /// GOSPA's cut-off c, m.
+        #[arg(long, default_value_t = infraloc_eval::mot::DEFAULT_GOSPA_C_M)]
+        gospa_c: f64,
+        /// The CLEAR-MOT match gate and HOTA's zero-similarity distance, m.
+        #[arg(long, default_value_t = infraloc_eval::mot::DEFAULT_MOT_GATE_M)]
+        mot_gate_m: f64,
+        /// Print one JSON object instead of the table.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -157,7 +185,23 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
-        Command::Eval { estimates, truth, from_s, json, plot } => {
+        Command::Eval {
+            command: Some(EvalCommand::Tracks { truth, tracks, gospa_c, mot_gate_m, json }),
+            ..
+        } => {
+            let options = infraloc_eval::mot::TrackEvalOptions { gospa_c_m: gospa_c, mot_gate_m };
+            let report = infraloc::eval_tracks::run(&truth, &tracks, &options)?;
+            if json {
+                println!("{}", serde_json::to_string(&report)?);
+            } else {
+                print!("{}", infraloc::eval_tracks::table(&report));
+            }
+            Ok(())
+        }
+        Command::Eval { command: None, estimates, truth, from_s, json, plot } => {
+            let (Some(estimates), Some(truth)) = (estimates, truth) else {
+                anyhow::bail!("eval needs EST.csv and --truth (or the subcommand `tracks`)");
+            };
             let s =
                 infraloc::commands::eval_with_plot(&estimates, &truth, from_s, plot.as_deref())?;
             if let Some(p) = &plot {
@@ -195,5 +239,46 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn both_eval_forms_parse() {
+        <Cli as clap::CommandFactory>::command().debug_assert();
+        let cli =
+            Cli::try_parse_from(["infraloc", "eval", "est.csv", "--truth", "t.mcap", "--json"])
+                .unwrap();
+        assert!(matches!(
+            cli.command,
+            Command::Eval { command: None, estimates: Some(_), truth: Some(_), json: true, .. }
+        ));
+        let cli = Cli::try_parse_from([
+            "infraloc",
+            "eval",
+            "tracks",
+            "--truth",
+            "t.csv",
+            "--tracks",
+            "k.csv",
+            "--gospa-c",
+            "20",
+        ])
+        .unwrap();
+        let Command::Eval {
+            command: Some(EvalCommand::Tracks { gospa_c, mot_gate_m, json, .. }),
+            ..
+        } = cli.command
+        else {
+            panic!("not eval tracks");
+        };
+        assert_eq!((gospa_c, mot_gate_m, json), (20.0, 5.0, false));
+        // The estimate form still requires its arguments; `tracks` requires its own.
+        assert!(Cli::try_parse_from(["infraloc", "eval", "est.csv"]).is_err());
+        assert!(Cli::try_parse_from(["infraloc", "eval"]).is_err());
+        assert!(Cli::try_parse_from(["infraloc", "eval", "tracks", "--truth", "t.csv"]).is_err());
     }
 }
