@@ -30,18 +30,18 @@ pub fn table(r: &TrackReport) -> String {
         r.gospa_missed_mean,
         r.gospa_false_mean
     );
-    let motp = r.motp_m.map_or_else(|| "-".to_string(), |m| format!("{m:.3} m"));
+    let motp = r.clear.motp_m.map_or_else(|| "-".to_string(), |m| format!("{m:.3} m"));
     let _ = writeln!(
         s,
         "CLEAR-MOT   MOTA {:.4}, MOTP {motp} (gate {} m): matches {}, ID switches {}, misses {}, false positives {}, mostly tracked {}, mostly lost {}",
-        r.mota,
-        r.mot_gate_m,
-        r.matches,
-        r.id_switches,
-        r.misses,
-        r.false_positives,
-        r.mostly_tracked,
-        r.mostly_lost
+        r.clear.mota,
+        r.clear.gate_m,
+        r.clear.matches,
+        r.clear.id_switches,
+        r.clear.misses,
+        r.clear.false_positives,
+        r.clear.mostly_tracked,
+        r.clear.mostly_lost
     );
     let _ = writeln!(
         s,
@@ -51,7 +51,10 @@ pub fn table(r: &TrackReport) -> String {
     let _ = writeln!(
         s,
         "tracks      spurious {} ({:.1} s), false tracks {}, missed targets {}",
-        r.spurious_tracks, r.spurious_track_duration_s, r.false_tracks, r.missed_targets
+        r.tracks.spurious_tracks,
+        r.tracks.spurious_track_duration_s,
+        r.tracks.false_tracks,
+        r.tracks.missed_targets
     );
     let _ = match r.nees_mean {
         Some(n) => writeln!(

@@ -14,23 +14,22 @@ fn infraloc(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_infraloc")).args(args).output().unwrap()
 }
 
+/// `infraloc eval tracks --truth <fixture truth> --tracks TRACKS EXTRA...`
+fn eval_tracks(tracks: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    let truth = fixture("truth.csv");
+    let mut args = vec!["eval", "tracks", "--truth", truth.to_str().unwrap()];
+    args.extend(["--tracks", tracks.to_str().unwrap()]);
+    args.extend(extra);
+    infraloc(&args)
+}
+
 fn fixture_json(name: &str) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(fixture(name)).unwrap()).unwrap()
 }
 
 #[test]
 fn eval_tracks_json_on_the_stone_soup_fixture() {
-    let truth = fixture("truth.csv");
-    let tracks = fixture("tracks.csv");
-    let out = infraloc(&[
-        "eval",
-        "tracks",
-        "--truth",
-        truth.to_str().unwrap(),
-        "--tracks",
-        tracks.to_str().unwrap(),
-        "--json",
-    ]);
+    let out = eval_tracks(&fixture("tracks.csv"), &["--json"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let scenario = fixture_json("scenario.json");
@@ -68,18 +67,7 @@ fn eval_tracks_json_on_the_stone_soup_fixture() {
 
 #[test]
 fn eval_tracks_prints_a_table_and_names_bad_input() {
-    let truth = fixture("truth.csv");
-    let tracks = fixture("tracks.csv");
-    let out = infraloc(&[
-        "eval",
-        "tracks",
-        "--truth",
-        truth.to_str().unwrap(),
-        "--tracks",
-        tracks.to_str().unwrap(),
-        "--mot-gate-m",
-        "3",
-    ]);
+    let out = eval_tracks(&fixture("tracks.csv"), &["--mot-gate-m", "3"]);
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("GOSPA") && text.contains("MOTA") && text.contains("HOTA"), "{text}");
@@ -87,28 +75,12 @@ fn eval_tracks_prints_a_table_and_names_bad_input() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.csv");
     std::fs::write(&bad, "track_id,t,x,y\n1,0.1,0,0\n1,0.0,0,0\n").unwrap();
-    let out = infraloc(&[
-        "eval",
-        "tracks",
-        "--truth",
-        truth.to_str().unwrap(),
-        "--tracks",
-        bad.to_str().unwrap(),
-    ]);
+    let out = eval_tracks(&bad, &[]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad.csv: line 3") && err.contains("backwards"), "{err}");
     // A gate that is not positive.
-    let out = infraloc(&[
-        "eval",
-        "tracks",
-        "--truth",
-        truth.to_str().unwrap(),
-        "--tracks",
-        tracks.to_str().unwrap(),
-        "--mot-gate-m",
-        "0",
-    ]);
+    let out = eval_tracks(&fixture("tracks.csv"), &["--mot-gate-m", "0"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("mot-gate-m"));
 }

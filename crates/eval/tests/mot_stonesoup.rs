@@ -51,15 +51,15 @@ fn reproduces_stone_soup_motmetrics_and_trackeval() {
     assert!((r.gospa_false_mean - number(&gospa_ref["false"])).abs() < 1e-6);
 
     // CLEAR-MOT, MOTA to 1e-9 (the counts exactly).
-    println!("MOTA diff {:e}", (r.mota - number(&mot_ref["mota"])).abs());
-    assert!((r.mota - number(&mot_ref["mota"])).abs() < 1e-9, "MOTA {}", r.mota);
-    assert_eq!(r.id_switches as u64, mot_ref["id_switches"].as_u64().unwrap());
-    assert_eq!(r.misses as u64, mot_ref["misses"].as_u64().unwrap());
-    assert_eq!(r.false_positives as u64, mot_ref["false_positives"].as_u64().unwrap());
-    assert_eq!(r.mostly_tracked as u64, mot_ref["mostly_tracked"].as_u64().unwrap());
+    println!("MOTA diff {:e}", (r.clear.mota - number(&mot_ref["mota"])).abs());
+    assert!((r.clear.mota - number(&mot_ref["mota"])).abs() < 1e-9, "MOTA {}", r.clear.mota);
+    assert_eq!(r.clear.id_switches as u64, mot_ref["id_switches"].as_u64().unwrap());
+    assert_eq!(r.clear.misses as u64, mot_ref["misses"].as_u64().unwrap());
+    assert_eq!(r.clear.false_positives as u64, mot_ref["false_positives"].as_u64().unwrap());
+    assert_eq!(r.clear.mostly_tracked as u64, mot_ref["mostly_tracked"].as_u64().unwrap());
     // motmetrics ran on squared distances (max_d2 = 25): its MOTP is a mean of m^2, the
     // fixture's motp_m its root.
-    assert!((r.motp_m.unwrap() - number(&mot_ref["motp_m"])).abs() < 1e-9);
+    assert!((r.clear.motp_m.unwrap() - number(&mot_ref["motp_m"])).abs() < 1e-9);
 
     // HOTA, DetA, AssA to 1e-9.
     for (name, ours) in [("hota", r.hota), ("deta", r.deta), ("assa", r.assa)] {

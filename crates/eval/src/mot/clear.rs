@@ -47,6 +47,7 @@ pub struct Pair {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ClearMot {
     /// The gate, m.
+    #[serde(rename = "mot_gate_m")]
     pub gate_m: f64,
     /// Multiple-object tracking accuracy, `1 - (misses + id_switches + false_positives) / objects`.
     pub mota: f64,
@@ -61,8 +62,8 @@ pub struct ClearMot {
     pub misses: usize,
     /// Track rows left unmatched.
     pub false_positives: usize,
-    /// True object rows (matches + switches + misses).
-    pub objects: usize,
+    /// True object rows (matches + switches + misses): MOTA's denominator.
+    pub truth_rows: usize,
     /// True objects matched in at least 80 % of their rows.
     pub mostly_tracked: usize,
     /// True objects matched in less than 20 % of their rows.
@@ -107,7 +108,7 @@ pub fn clear_mot(seq: &Sequence, gate_m: f64) -> Result<(ClearMot, Vec<Vec<Pair>
         id_switches: 0,
         misses: 0,
         false_positives: 0,
-        objects: 0,
+        truth_rows: 0,
         mostly_tracked: 0,
         mostly_lost: 0,
     };
@@ -162,16 +163,16 @@ pub fn clear_mot(seq: &Sequence, gate_m: f64) -> Result<(ClearMot, Vec<Vec<Pair>
         }
         m.misses += n - pairs.len();
         m.false_positives += k - pairs.len();
-        m.objects += n;
+        m.truth_rows += n;
         pairs.sort_by_key(|p| p.truth);
         all_pairs.push(pairs);
     }
-    if m.objects == 0 {
+    if m.truth_rows == 0 {
         return Err(EvalError::Experiment(
             "CLEAR-MOT: the truth has no object, MOTA is undefined".into(),
         ));
     }
-    m.mota = 1.0 - (m.misses + m.id_switches + m.false_positives) as f64 / m.objects as f64;
+    m.mota = 1.0 - (m.misses + m.id_switches + m.false_positives) as f64 / m.truth_rows as f64;
     let detections = m.matches + m.id_switches;
     m.motp_m = (detections > 0).then(|| (cost_sum / detections as f64).sqrt());
     for (&rows, &matched) in rows_of.iter().zip(&matched_rows_of) {

@@ -18,6 +18,7 @@
 use infraloc_core::assoc::{Assigner, Assignment, CostMatrix};
 
 use super::data::{Sequence, Step};
+use super::mean_of;
 use crate::error::EvalError;
 
 /// GOSPA's order `p` (fixed: the decomposition into localisation, missed and false is then in
@@ -113,14 +114,12 @@ pub fn gospa(seq: &Sequence, c: f64) -> Result<Gospa, EvalError> {
     let mut solver = Assigner::new();
     let per_step: Vec<GospaStep> =
         seq.steps.iter().map(|s| gospa_step(s, c, &mut solver)).collect::<Result<_, _>>()?;
-    let mean_of =
-        |f: fn(&GospaStep) -> f64| per_step.iter().map(f).sum::<f64>() / per_step.len() as f64;
     Ok(Gospa {
         c_m: c,
-        mean: mean_of(|s| s.distance),
-        localisation_mean: mean_of(|s| s.localisation),
-        missed_mean: mean_of(|s| s.missed),
-        false_mean: mean_of(|s| s.false_tracks),
+        mean: mean_of(&per_step, |s| s.distance),
+        localisation_mean: mean_of(&per_step, |s| s.localisation),
+        missed_mean: mean_of(&per_step, |s| s.missed),
+        false_mean: mean_of(&per_step, |s| s.false_tracks),
         per_step,
     })
 }

@@ -20,6 +20,7 @@ use infraloc_core::assoc::{Assigner, Assignment, CostMatrix};
 
 use super::clear::check_gate;
 use super::data::{Sequence, Step};
+use super::mean_of;
 use crate::error::EvalError;
 
 /// Number of localisation thresholds `α` (0.05 to 0.95 in steps of 0.05).
@@ -183,14 +184,12 @@ pub fn hota(seq: &Sequence, gate_m: f64) -> Result<Hota, EvalError> {
             }
         })
         .collect();
-    let mean =
-        |f: fn(&HotaAtAlpha) -> f64| per_alpha.iter().map(f).sum::<f64>() / ALPHA_COUNT as f64;
     Ok(Hota {
         gate_m,
-        hota: mean(|h| h.hota),
-        deta: mean(|h| h.deta),
-        assa: mean(|h| h.assa),
-        loca: mean(|h| h.loca),
+        hota: mean_of(&per_alpha, |h| h.hota),
+        deta: mean_of(&per_alpha, |h| h.deta),
+        assa: mean_of(&per_alpha, |h| h.assa),
+        loca: mean_of(&per_alpha, |h| h.loca),
         per_alpha,
     })
 }

@@ -24,7 +24,7 @@
 //!     (0..20).map(|k| ObjectRow::new(f64::from(k) * 0.1, "7", f64::from(k) + 0.3, 1.75)).collect();
 //! let r = evaluate(&Sequence::new(&truth, &tracks)?, &TrackEvalOptions::default())?;
 //! assert!((r.gospa_mean - 0.3).abs() < 1e-12);
-//! assert_eq!((r.mota, r.id_switches, r.spurious_tracks), (1.0, 0, 0));
+//! assert_eq!((r.clear.mota, r.clear.id_switches, r.tracks.spurious_tracks), (1.0, 0, 0));
 //! assert!(r.hota > 0.9);
 //! # Ok::<(), infraloc_eval::EvalError>(())
 //! ```
@@ -92,24 +92,9 @@ pub struct TrackReport {
     pub gospa_missed_mean: f64,
     /// Mean false part of GOSPA, m.
     pub gospa_false_mean: f64,
-    /// The CLEAR-MOT gate and HOTA's zero-similarity distance, m.
-    pub mot_gate_m: f64,
-    /// CLEAR-MOT accuracy.
-    pub mota: f64,
-    /// CLEAR-MOT precision: mean matched distance, m (`null` when nothing matched).
-    pub motp_m: Option<f64>,
-    /// Matched pairs that are not ID switches.
-    pub matches: usize,
-    /// ID switches.
-    pub id_switches: usize,
-    /// True object rows left unmatched.
-    pub misses: usize,
-    /// Track rows left unmatched.
-    pub false_positives: usize,
-    /// True objects matched in at least 80 % of their rows.
-    pub mostly_tracked: usize,
-    /// True objects matched in less than 20 % of their rows.
-    pub mostly_lost: usize,
+    /// CLEAR-MOT (its keys flat: `mot_gate_m`, `mota`, `motp_m`, `matches`, `id_switches`, ...).
+    #[serde(flatten)]
+    pub clear: ClearMot,
     /// HOTA (mean over the 19 thresholds).
     pub hota: f64,
     /// Detection accuracy (mean over the thresholds).
@@ -118,18 +103,19 @@ pub struct TrackReport {
     pub assa: f64,
     /// Localisation accuracy (mean over the thresholds).
     pub loca: f64,
-    /// Tracks whose confirmed states match no true object for more than 1 s.
-    pub spurious_tracks: usize,
-    /// Total duration of those unmatched runs, s.
-    pub spurious_track_duration_s: f64,
-    /// Track ids never matched to a true object.
-    pub false_tracks: usize,
-    /// True object ids never matched by a track.
-    pub missed_targets: usize,
+    /// The track-level figures (keys flat: `spurious_tracks`, `spurious_track_duration_s`,
+    /// `false_tracks`, `missed_targets`).
+    #[serde(flatten)]
+    pub tracks: TrackFigures,
     /// Mean position NEES of the matched tracks (`null` without covariance columns).
     pub nees_mean: Option<f64>,
     /// Matched track states with a covariance.
     pub nees_samples: usize,
+}
+
+/// The mean of `f` over `items` (callers guarantee at least one item).
+pub(crate) fn mean_of<T>(items: &[T], f: fn(&T) -> f64) -> f64 {
+    items.iter().map(f).sum::<f64>() / items.len() as f64
 }
 
 /// Runs every metric on `seq`.
@@ -141,7 +127,6 @@ pub fn evaluate(seq: &Sequence, options: &TrackEvalOptions) -> Result<TrackRepor
     let (clear, pairs) = clear_mot(seq, options.mot_gate_m)?;
     let g = gospa(seq, options.gospa_c_m)?;
     let h = hota(seq, options.mot_gate_m)?;
-    let figures = track_figures(seq, &pairs);
     let nees = track_nees(seq, &pairs)?;
     Ok(TrackReport {
         steps: seq.steps.len(),
@@ -154,23 +139,12 @@ pub fn evaluate(seq: &Sequence, options: &TrackEvalOptions) -> Result<TrackRepor
         gospa_localisation_mean: g.localisation_mean,
         gospa_missed_mean: g.missed_mean,
         gospa_false_mean: g.false_mean,
-        mot_gate_m: clear.gate_m,
-        mota: clear.mota,
-        motp_m: clear.motp_m,
-        matches: clear.matches,
-        id_switches: clear.id_switches,
-        misses: clear.misses,
-        false_positives: clear.false_positives,
-        mostly_tracked: clear.mostly_tracked,
-        mostly_lost: clear.mostly_lost,
+        clear,
         hota: h.hota,
         deta: h.deta,
         assa: h.assa,
         loca: h.loca,
-        spurious_tracks: figures.spurious_tracks,
-        spurious_track_duration_s: figures.spurious_track_duration_s,
-        false_tracks: figures.false_tracks,
-        missed_targets: figures.missed_targets,
+        tracks: track_figures(seq, &pairs),
         nees_mean: nees.map(|n| n.mean),
         nees_samples: nees.map_or(0, |n| n.samples),
     })
