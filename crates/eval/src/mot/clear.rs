@@ -288,6 +288,58 @@ mod tests {
         assert_eq!((m.mota, m.motp_m, m.mostly_lost), (0.0, None, 1));
     }
 
+    /// Over every partial one-to-one assignment of gated pairs: the largest number of pairs and,
+    /// among those, the smallest sum of squared distances.
+    fn brute_force(d2: &[Vec<f64>], gate2: f64) -> (usize, f64) {
+        fn rec(i: usize, d2: &[Vec<f64>], gate2: f64, used: &mut [bool]) -> (usize, f64) {
+            if i == d2.len() {
+                return (0, 0.0);
+            }
+            let mut best = rec(i + 1, d2, gate2, used);
+            for j in 0..used.len() {
+                if !used[j] && d2[i][j] <= gate2 {
+                    used[j] = true;
+                    let (k, c) = rec(i + 1, d2, gate2, used);
+                    used[j] = false;
+                    let cand = (k + 1, c + d2[i][j]);
+                    if cand.0 > best.0 || (cand.0 == best.0 && cand.1 < best.1) {
+                        best = cand;
+                    }
+                }
+            }
+            best
+        }
+        let cols = d2.first().map_or(0, Vec::len);
+        rec(0, d2, gate2, &mut vec![false; cols])
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+        /// A first step (no history) is motmetrics' assignment: most gated pairs, then least
+        /// sum of squared distances, against exhaustive search.
+        #[test]
+        fn first_step_matches_the_exhaustive_assignment(
+            truth in proptest::collection::vec((-6.0f64..6.0, -6.0f64..6.0), 1..=5),
+            tracks in proptest::collection::vec((-6.0f64..6.0, -6.0f64..6.0), 0..=5),
+            gate in 0.5f64..6.0,
+        ) {
+            let rows = |v: &[(f64, f64)], p: &str| -> Vec<ObjectRow> {
+                v.iter().enumerate().map(|(k, &(x, y))| ObjectRow::new(0.0, format!("{p}{k}"), x, y)).collect()
+            };
+            let s = Sequence::new(&rows(&truth, "t"), &rows(&tracks, "k")).unwrap();
+            let (m, pairs) = clear_mot(&s, gate).unwrap();
+            let step = &s.steps[0];
+            let d2: Vec<Vec<f64>> = (0..truth.len())
+                .map(|i| (0..tracks.len()).map(|j| step.distance_squared(i, j)).collect())
+                .collect();
+            let (k, cost) = brute_force(&d2, gate * gate);
+            prop_assert_eq!(m.matches, k);
+            prop_assert_eq!(m.id_switches, 0);
+            let ours: f64 = pairs[0].iter().map(|p| p.distance_squared_m2).sum();
+            prop_assert!((ours - cost).abs() < 1e-9, "{} vs {}", ours, cost);
+        }
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(200))]
         /// Invariants on random scenes: event counts add up to the rows, MOTA <= 1, MOTP inside

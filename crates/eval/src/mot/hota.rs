@@ -276,7 +276,10 @@ mod tests {
             for v in [h.hota, h.deta, h.assa] {
                 prop_assert!((0.0..=1.0).contains(&v), "{v}");
             }
-            prop_assert!(h.hota <= 1.0);
+            // HOTA is symmetric: the tracks scored against the truth as if they were the truth.
+            let swapped = hota(&Sequence::new(&noisy, &truth).unwrap(), 5.0).unwrap();
+            prop_assert!((swapped.hota - h.hota).abs() < 1e-12);
+            prop_assert!((swapped.assa - h.assa).abs() < 1e-12);
         }
     }
 }
