@@ -29,9 +29,9 @@ use crate::error::EvalError;
 const T: &str = "t";
 /// The accepted spellings of the id column (exactly one must be present).
 const ID_COLUMNS: [&str; 3] = ["id", "target_id", "track_id"];
-/// The position columns.
+/// The east position column, m.
 const X: &str = "x";
-/// The position columns.
+/// The north position column, m.
 const Y: &str = "y";
 /// The position covariance columns (upper triangle), as the shared tracks CSV names them.
 const COV_COLUMNS: [&str; 3] = ["p_xx", "p_xy", "p_yy"];
