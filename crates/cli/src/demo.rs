@@ -11,10 +11,11 @@ use infraloc_sim::{BoundOptions, Scenario, simulate};
 use std::path::Path;
 
 use infraloc_core::metrics::monte_carlo_nees;
-use infraloc_eval::comma::{CommaResult, run_comma2k19};
+use infraloc_eval::comma::{CommaResult, UbloxErrors, run_comma2k19};
 use infraloc_eval::crlb::{BoundConfig, crlb_ratio, prior_covariance, scenario_bound};
 use infraloc_eval::passive::{RunResult, default_config, median, run_on_with_estimates};
 use infraloc_eval::score::score_estimates;
+use infraloc_eval::sensitivity::thesis_doppler_sensitivity;
 
 use crate::plot::{BoundTrace, ErrorTrace, Series, error_plot, series_plot};
 
@@ -214,13 +215,17 @@ pub const COMMA2K19_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../test
 /// demo rows (RMSE over the whole drive, the acquisition from the prior included), plus the
 /// medians of dead reckoning and the car's own u-blox GPS. `None` when the data is not there
 /// (an installed binary away from the repository).
-pub fn comma_rows(seeds: u64, plots: Option<&Path>) -> Result<Option<(Vec<PassiveRow>, f64, f64)>> {
+pub fn comma_rows(
+    seeds: u64,
+    plots: Option<&Path>,
+) -> Result<Option<(Vec<PassiveRow>, f64, UbloxErrors)>> {
     let dir = std::path::Path::new(COMMA2K19_DIR);
     if !dir.exists() {
         return Ok(None);
     }
     let mut rows = Vec::new();
-    let (mut dr, mut ublox) = (Vec::new(), Vec::new());
+    let mut dr = Vec::new();
+    let mut ublox = UbloxErrors::default();
     let mut series = Vec::new();
     for m in [Method::Thesis, Method::Infraloc] {
         let mut rs = Vec::new();
@@ -231,7 +236,8 @@ pub fn comma_rows(seeds: u64, plots: Option<&Path>) -> Result<Option<(Vec<Passiv
             |f: &dyn Fn(&CommaResult) -> f64| median(&mut rs.iter().map(f).collect::<Vec<_>>());
         if m == Method::Infraloc {
             dr = rs.iter().map(|r| r.dead_reckoning.rmse_m).collect();
-            ublox = rs.iter().map(|r| r.ublox.rmse_m).collect();
+            // The same for every seed (the fixes are the car's own).
+            ublox = rs.first().map(|r| r.ublox).unwrap_or_default();
         }
         if let Some(r) = rs.first() {
             let label = format!("{} method, signs, no GPS", m.name());
@@ -268,7 +274,7 @@ pub fn comma_rows(seeds: u64, plots: Option<&Path>) -> Result<Option<(Vec<Passiv
         let path = dir.join("passive-comma2k19.png");
         series_plot(&path, title, ("time (s)", "error (m), log scale"), true, &series)?;
     }
-    Ok(Some((rows, median(&mut dr), median(&mut ublox))))
+    Ok(Some((rows, median(&mut dr), ublox)))
 }
 
 /// Runs the demo and prints the table (or one JSON object with `json`); with `plots`, also
@@ -279,12 +285,19 @@ pub fn run(json: bool, plots: Option<&Path>) -> Result<()> {
     }
     let mut rows = passive_rows(SEEDS, !json, plots)?;
     let comma = comma_rows(SEEDS, plots)?;
+    let doppler = thesis_doppler_sensitivity(&default_config()?, SEEDS)?;
     if json {
         let mut extra = serde_json::Map::new();
+        extra.insert("thesis_doppler_sensitivity".into(), serde_json::to_value(&doppler)?);
         if let Some((c, dr, ublox)) = &comma {
             rows.extend(c.iter().cloned());
             extra.insert("comma2k19_dead_reckoning_rmse_m".into(), serde_json::json!(dr));
-            extra.insert("comma2k19_ublox_rmse_m".into(), serde_json::json!(ublox));
+            extra.insert("comma2k19_ublox_rmse_m".into(), serde_json::json!(ublox.rmse_m));
+            extra.insert("comma2k19_ublox_latency_s".into(), serde_json::json!(ublox.latency_s));
+            extra.insert(
+                "comma2k19_ublox_latency_corrected_rmse_m".into(),
+                serde_json::json!(ublox.latency_corrected_rmse_m),
+            );
         }
         let mut obj = serde_json::Map::new();
         obj.insert("passive".into(), serde_json::to_value(&rows)?);
@@ -292,6 +305,17 @@ pub fn run(json: bool, plots: Option<&Path>) -> Result<()> {
         println!("{}", serde_json::Value::Object(obj));
     } else {
         print_table(&rows);
+        println!();
+        println!(
+            "The thesis method's radar at 30-40 mph depends on one assumed figure, the chirp's maximum"
+        );
+        println!("unambiguous radial speed (median of {SEEDS} seeds):");
+        for r in &doppler {
+            println!(
+                "  {:<14} limit {:>4.0} m/s: long {:.3} m, lat {:.3} m, {:.0} radar fixes",
+                r.scenario, r.max_unambiguous_speed_mps, r.rmse_long_m, r.rmse_lat_m, r.radar_fixes
+            );
+        }
         if let Some((c, dr, ublox)) = comma {
             println!();
             println!(
@@ -310,7 +334,13 @@ pub fn run(json: bool, plots: Option<&Path>) -> Result<()> {
                 );
             }
             println!("  {:<28} {:.3}", "dead reckoning (CAN + IMU)", dr);
-            println!("  {:<28} {:.3}", "the car's u-blox GPS", ublox);
+            println!("  {:<28} {:.3}", "the car's u-blox GPS", ublox.rmse_m);
+            println!(
+                "  {:<28} {:.3}  (its {:.0} ms latency removed, fitted against the reference)",
+                "  ... latency-corrected",
+                ublox.latency_corrected_rmse_m,
+                1e3 * ublox.latency_s
+            );
         }
     }
     Ok(())

@@ -23,9 +23,9 @@
 //!
 //! The whole-drive figure is dominated by the first seconds (the 2 m / 2 degree prior: the
 //! first sign is 42 m ahead, where a camera bearing cannot yet tell a lateral offset from a
-//! heading error). The u-blox fixes are compared at their log time; they are logged about
-//! 0.1 s after their epoch (at 17 m/s that is 1.7 m along the road: shifted by -0.1 s they are
-//! 0.55 m RMS from the reference).
+//! heading error). The u-blox fixes are compared at their log time and, as the receiver's
+//! best case, with their latency removed ([`UbloxErrors::latency_s`], fitted against the
+//! reference): they are logged about 0.1 s after their epoch, 1.7 m along the road at 17 m/s.
 //!
 //! ```
 //! use infraloc_eval::comma::run_comma2k19;
@@ -45,6 +45,7 @@ use infraloc_core::geo::LocalTangentPlane;
 use infraloc_core::passive::config::YawSource;
 use infraloc_core::passive::{Localizer, LocalizerConfig, LocalizerStats, Method, SignMap};
 use infraloc_core::stream::{FrameData, SensorFrame, SignLandmark};
+use infraloc_core::time::Duration;
 use infraloc_io::comma2k19::{Comma2k19Segment, load_segment};
 use infraloc_sim::observe::{ObserveConfig, observe_along};
 use infraloc_sim::placement::{VirtualSigns, path_length, place_signs};
@@ -100,7 +101,8 @@ pub struct RunErrors {
     pub nees_mean: f64,
 }
 
-/// The car's own u-blox fixes against the reference pose.
+/// The car's own u-blox fixes against the reference pose, as logged and with their latency
+/// removed.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct UbloxErrors {
     /// Fixes compared.
@@ -109,7 +111,18 @@ pub struct UbloxErrors {
     pub rmse_m: f64,
     /// Largest horizontal error, m.
     pub max_m: f64,
+    /// The latency of the fixes (log time minus epoch), s: the shift in
+    /// [`UBLOX_LATENCY_SEARCH_S`] that minimises their RMS error against the reference — the
+    /// receiver's best case, fitted with the reference (a comparison row, never an estimator
+    /// input).
+    pub latency_s: f64,
+    /// RMS horizontal error with each fix compared at its log time minus `latency_s`, m.
+    pub latency_corrected_rmse_m: f64,
 }
+
+/// The latencies tried for the u-blox fixes: from, to, step (s). A consumer receiver's
+/// navigation solution reaches the bus 50-150 ms after its epoch; +-0.5 s brackets it.
+pub const UBLOX_LATENCY_SEARCH_S: (f64, f64, f64) = (-0.5, 0.5, 0.005);
 
 /// What the experiment measured (serialisable).
 #[derive(Debug, Clone, Serialize)]
@@ -202,30 +215,50 @@ impl RunErrors {
 }
 
 impl UbloxErrors {
-    /// The figures of a [`Score`] of fixes (no covariance): the RMS horizontal error.
-    pub fn from_score(s: &Score) -> Self {
+    /// The segment's u-blox fixes scored against its reference: at their log time, and at the
+    /// latency that fits best ([`UBLOX_LATENCY_SEARCH_S`]).
+    pub fn measure(seg: &Comma2k19Segment) -> Self {
+        let raw = score(ublox_samples(seg, 0.0), &seg.reference, None);
+        let (from, to, step) = UBLOX_LATENCY_SEARCH_S;
+        let steps = ((to - from) / step).round() as usize;
+        let (latency_s, latency_corrected_rmse_m) = (0..=steps)
+            .map(|k| {
+                let lat = from + k as f64 * step;
+                let s = score(ublox_samples(seg, lat), &seg.reference, None);
+                (lat, s.horizontal.rms_m)
+            })
+            .filter(|(_, rms)| rms.is_finite())
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap_or((0.0, raw.horizontal.rms_m));
         UbloxErrors {
-            fixes: s.horizontal.samples,
-            rmse_m: s.horizontal.rms_m,
-            max_m: s.horizontal.max_m,
+            fixes: raw.horizontal.samples,
+            rmse_m: raw.horizontal.rms_m,
+            max_m: raw.horizontal.max_m,
+            latency_s,
+            latency_corrected_rmse_m,
         }
     }
 }
 
 /// The u-blox fixes of the segment as position samples in its tangent plane, each at its log
-/// time (no covariance: they are scored by distance).
-fn ublox_samples(seg: &Comma2k19Segment) -> impl Iterator<Item = PositionSample> + '_ {
+/// time minus `latency_s` (no covariance: they are scored by distance).
+fn ublox_samples(
+    seg: &Comma2k19Segment,
+    latency_s: f64,
+) -> impl Iterator<Item = PositionSample> + '_ {
     let ltp = seg.tangent_plane();
+    let shift = Duration::from_secs_f64(latency_s.abs());
     seg.gnss.iter().filter_map(move |f| {
         let FrameData::Gnss(fix) = &f.data else { return None };
         let p = ltp.enu_from_geodetic(&fix.position);
-        Some(PositionSample { stamp: f.stamp, position: p.xy(), cov: None })
+        let stamp = if latency_s >= 0.0 { f.stamp - shift } else { f.stamp + shift };
+        Some(PositionSample { stamp, position: p.xy(), cov: None })
     })
 }
 
-/// The u-blox fixes against the reference, each at its log time.
+/// The u-blox fixes against the reference ([`UbloxErrors::measure`]).
 pub fn ublox_errors(seg: &Comma2k19Segment) -> UbloxErrors {
-    UbloxErrors::from_score(&score(ublox_samples(seg), &seg.reference, None))
+    UbloxErrors::measure(seg)
 }
 
 /// Sets the prior of `cfg` to the first reference pose perturbed by seeded noise with the
@@ -330,7 +363,7 @@ pub fn run_comma2k19_with(
     let mut dr = Localizer::new(dr_cfg, map, &ltp, method)?;
     let dr_est = dr.run(seg.sensor_frames());
     let dr_scored = score_estimates(&dr_est, &seg.reference, None);
-    let ublox = score(ublox_samples(&seg), &seg.reference, None);
+    let ublox = score(ublox_samples(&seg, 0.0), &seg.reference, None);
 
     let first = seg.reference.first().map(|r| r.stamp).unwrap_or_default();
     let last = seg.reference.last().map(|r| r.stamp).unwrap_or_default();
@@ -352,7 +385,7 @@ pub fn run_comma2k19_with(
         with_signs_after_first_sign: RunErrors::from_score(&after_first_sign),
         first_sign_passed_s: window.map_or(f64::NAN, |t| t.secs_since(first)),
         dead_reckoning: RunErrors::from_score(&dr_scored),
-        ublox: UbloxErrors::from_score(&ublox),
+        ublox: UbloxErrors::measure(&seg),
         stats,
         error_series,
     })

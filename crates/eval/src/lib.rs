@@ -11,6 +11,8 @@
 //! * [`passive`]: the simulated passive experiments (thesis section 3.2, Table 3.1).
 //! * [`comma`]: the real drive `passive-comma2k19` (real CAN + IMU, virtual signs).
 //! * [`crosscheck`]: the replay of FilterPy fixtures through infraloc's own filters.
+//! * [`sensitivity`]: the baseline's sensitivity to an unstated assumption (the radar's Doppler
+//!   limit at 30-40 mph).
 //! * [`mot`]: multi-target tracking evaluation (GOSPA, CLEAR-MOT, HOTA, spurious tracks, track
 //!   NEES) of any tracker's output against the true objects: `infraloc eval tracks`.
 //! * [`error`]: the crate-wide error type [`EvalError`].
@@ -23,6 +25,7 @@ pub mod error;
 pub mod mot;
 pub mod passive;
 pub mod score;
+pub mod sensitivity;
 
 pub use error::EvalError;
 

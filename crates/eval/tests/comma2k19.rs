@@ -36,6 +36,16 @@ fn real_drive_gps_denied_meets_the_target() {
     assert!(dr.rmse_m > 10.0 * w.rmse_m, "dead reckoning {:.2} m", dr.rmse_m);
     // The car's own GNSS: 1.47 m RMS on this segment.
     assert!((1.3..=1.7).contains(&r.ublox.rmse_m), "u-blox {:.3} m", r.ublox.rmse_m);
+    // Logged about 0.1 s after their epoch: with that latency removed the fixes are within a
+    // metre (a consumer receiver's figure), and the fitted latency is a plausible one.
+    let u = r.ublox;
+    assert!((0.03..=0.2).contains(&u.latency_s), "u-blox latency {:.3} s", u.latency_s);
+    assert!(
+        u.latency_corrected_rmse_m < 0.7 * u.rmse_m && u.latency_corrected_rmse_m > 0.2,
+        "u-blox latency-corrected {:.3} m vs {:.3} m",
+        u.latency_corrected_rmse_m,
+        u.rmse_m
+    );
     assert_eq!(r.ublox.fixes, 579);
     // Nothing was lost or rejected on the way.
     let s = &r.stats;

@@ -1,7 +1,8 @@
 //! The thesis' method as printed (section 3.1), as a method strategy (`MethodStrategy`): each
 //! camera detection becomes a vehicle-position pseudo-measurement from `d = f w / w_p` and the
 //! linear-FOV bearing; radar objects pass the velocity filter `|rdot + v| < threshold` and are
-//! associated to recent camera detections by nearest neighbour, each a position fix of its own;
+//! associated to recent camera detections by nearest neighbour, each radar object fused once as a
+//! position fix of its own;
 //! constant R.
 
 use crate::angle::wrap_angle;
@@ -86,39 +87,104 @@ impl MethodStrategy for ThesisMethod {
             fusion.stats.radar_unassociated += stationary.len() as u64;
             return;
         }
-        // Nearest neighbour of each camera observation among the radar objects (Mahalanobis with
-        // the fixed spreads), gated at chi2(2).
+        // Nearest-neighbour pairs of radar objects and camera observations (Mahalanobis with
+        // the fixed spreads), gated at chi2(2), taken closest first with each radar object and
+        // each sign used once: a radar return is one measurement and is fused once, however
+        // many camera frames of its sign the window holds (fusing it once per buffered camera
+        // observation, about 5 times per radar frame at 10 mph, is not in the thesis and made
+        // the baseline over-confident).
         let (sr, sb) = (THESIS_RANGE_SPREAD_M, THESIS_BEARING_SPREAD_DEG.to_radians());
-        let ryaw = enu_from_sensor(&fusion.est.mean, &fusion.body_from_radar).yaw;
-        for o in &self.recent_camera {
-            let best = stationary
-                .iter()
-                .map(|c| {
-                    let d2 = ((c.range_m - o.range_m) / sr).powi(2)
-                        + (wrap_angle(c.azimuth_rad - o.bearing_rad) / sb).powi(2);
-                    (d2, *c)
-                })
-                .min_by(|a, b| a.0.total_cmp(&b.0));
-            if let Some((d2, c)) = best
-                && d2 <= fusion.gate2
-            {
-                let landmark = fusion.map.signs()[o.sign].position.xy();
-                let z = body_position_from_sighting(
-                    &fusion.est.mean,
-                    &landmark,
-                    c.range_m,
-                    c.azimuth_rad + ryaw,
-                    &fusion.body_from_radar,
-                );
-                let s = PositionSensor::new(
-                    X,
-                    Y,
-                    Matrix::<2, 2>::identity() * radar.thesis_sigma_m.powi(2),
-                );
-                if fusion.update(&s, &z.coords, fusion.gate2).is_some() {
-                    fusion.stats.radar_fixes += 1;
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        for (oi, o) in self.recent_camera.iter().enumerate() {
+            for (ci, c) in stationary.iter().enumerate() {
+                let d2 = ((c.range_m - o.range_m) / sr).powi(2)
+                    + (wrap_angle(c.azimuth_rad - o.bearing_rad) / sb).powi(2);
+                if d2 <= fusion.gate2 {
+                    pairs.push((d2, oi, ci));
                 }
             }
         }
+        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut cluster_used = vec![false; stationary.len()];
+        let mut signs_used: Vec<usize> = Vec::new();
+        let ryaw = enu_from_sensor(&fusion.est.mean, &fusion.body_from_radar).yaw;
+        for (_, oi, ci) in pairs {
+            let sign = self.recent_camera[oi].sign;
+            if cluster_used[ci] || signs_used.contains(&sign) {
+                continue;
+            }
+            cluster_used[ci] = true;
+            signs_used.push(sign);
+            let c = stationary[ci];
+            let landmark = fusion.map.signs()[sign].position.xy();
+            let z = body_position_from_sighting(
+                &fusion.est.mean,
+                &landmark,
+                c.range_m,
+                c.azimuth_rad + ryaw,
+                &fusion.body_from_radar,
+            );
+            let s = PositionSensor::new(
+                X,
+                Y,
+                Matrix::<2, 2>::identity() * radar.thesis_sigma_m.powi(2),
+            );
+            if fusion.update(&s, &z.coords, fusion.gate2).is_some() {
+                fusion.stats.radar_fixes += 1;
+            }
+        }
+        fusion.stats.radar_unassociated += cluster_used.iter().filter(|u| !**u).count() as u64;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frames::Point3;
+    use crate::gaussian::Gaussian;
+    use crate::linalg::Vector;
+    use crate::passive::config::LocalizerConfig;
+    use crate::passive::map::SignMap;
+    use crate::passive::state::STATE_DIM;
+    use crate::stream::SignLandmark;
+
+    #[test]
+    fn a_radar_return_is_fused_once_however_many_camera_frames_are_buffered() {
+        let cfg = LocalizerConfig::example();
+        let radar = cfg.radar.unwrap();
+        let map =
+            SignMap::new(vec![SignLandmark::square("c0de01", Point3::new(30.0, -4.0, 1.4), 0.37)])
+                .unwrap();
+        let est = Gaussian::new(
+            Vector::<STATE_DIM>::zeros(),
+            crate::linalg::Matrix::<STATE_DIM, STATE_DIM>::identity(),
+        )
+        .unwrap();
+        let mut fusion = Fusion::new(cfg, map, est);
+        let mut thesis = ThesisMethod::default();
+        let t0 = Timestamp::from_secs_f64(10.0);
+        // Five camera frames of the same sign in the last 0.5 s (a 10 Hz camera at 10 mph).
+        for k in 0..5 {
+            thesis.recent_camera.push(CameraObservation {
+                stamp: Timestamp::from_secs_f64(10.0 - 0.08 * k as f64),
+                sign: 0,
+                range_m: 30.0,
+                bearing_rad: -0.13,
+            });
+        }
+        let cluster = RadarCluster {
+            range_m: 30.1,
+            azimuth_rad: -0.125,
+            range_rate_mps: 0.0,
+            snr_db: 20.0,
+            points: 1,
+        };
+        thesis.radar(&mut fusion, &RadarFrame { ts: t0, clusters: &[cluster], radar: &radar });
+        assert_eq!(fusion.stats.radar_fixes, 1);
+        // A second, unrelated object stays unassociated and is counted.
+        let far = RadarCluster { range_m: 70.0, azimuth_rad: 0.5, ..cluster };
+        thesis.radar(&mut fusion, &RadarFrame { ts: t0, clusters: &[cluster, far], radar: &radar });
+        assert_eq!(fusion.stats.radar_fixes, 2);
+        assert_eq!(fusion.stats.radar_unassociated, 1);
     }
 }
