@@ -9,6 +9,15 @@
 //!   ([`box_width_range_sigma_m`]; it grows as `d^2`), and the bearing of the centre,
 //!   `theta = atan2(cx - u_c, fx)`, has sigma `(edge_sigma_px / sqrt 2) cos^2(theta) / fx`
 //!   ([`box_center_bearing_sigma_rad`]).
+//! - **Box contact point** (a road-side camera's object box): the bottom-centre pixel
+//!   `(u, v) = ((u_min + u_max) / 2, v_max)` of a box whose edges carry independent
+//!   `N(0, edge_sigma_px)` noise has sigmas `(edge_sigma_px / sqrt 2, edge_sigma_px)`,
+//!   uncorrelated ([`box_bottom_centre_sigma_px`]).
+//! - **Radar** (road-side or on a vehicle): the azimuth sigma grows toward the edges of the field
+//!   of view as the array's effective aperture shrinks with `cos(azimuth)`,
+//!   `sigma_az = boresight_sigma / max(cos az, RADAR_EDGE_COS_FLOOR)`
+//!   ([`radar_azimuth_sigma_rad`]); the range sigma is a floor plus a part proportional to range
+//!   ([`radar_range_sigma_m`]).
 //! - **Quantised readings** (CAN speed, steering): rounding to a quantum `q` adds the uniform
 //!   variance `q^2 / 12` ([`quantisation_variance`]).
 
@@ -36,6 +45,52 @@ pub fn box_width_range_sigma_m(range_m: f64, width_px: f64, edge_sigma_px: f64) 
 /// ```
 pub fn box_center_bearing_sigma_rad(bearing_rad: f64, fx_px: f64, edge_sigma_px: f64) -> f64 {
     edge_sigma_px / SQRT_2 * bearing_rad.cos().powi(2) / fx_px
+}
+
+/// Sigmas `(sigma_u, sigma_v)` of a box's bottom-centre pixel when each edge carries
+/// independent `N(0, edge_sigma_px)` noise: the centre of two edges, `edge_sigma_px / sqrt 2`,
+/// and the bottom edge itself, `edge_sigma_px`, px.
+///
+/// ```
+/// use infraloc_core::models::noise::box_bottom_centre_sigma_px;
+/// let (su, sv) = box_bottom_centre_sigma_px(2.0);
+/// assert!((su - 2f64.sqrt()).abs() < 1e-15 && sv == 2.0);
+/// ```
+pub fn box_bottom_centre_sigma_px(edge_sigma_px: f64) -> (f64, f64) {
+    (edge_sigma_px / SQRT_2, edge_sigma_px)
+}
+
+/// Smallest `cos(azimuth)` in [`radar_azimuth_sigma_rad`]: the azimuth sigma stops growing at
+/// 5 x its boresight value (78.5 degrees off boresight), where a real array's angle estimate is
+/// dominated by its side lobes and the field of view has ended anyway; without the floor the law
+/// diverges at 90 degrees.
+pub const RADAR_EDGE_COS_FLOOR: f64 = 0.2;
+
+/// Sigma of a radar azimuth at `azimuth_rad` off boresight, from its boresight sigma:
+/// `boresight_sigma_rad / max(cos(azimuth), RADAR_EDGE_COS_FLOOR)`, rad. The effective aperture
+/// of a linear array seen from `azimuth` is `cos(azimuth)` of its boresight aperture, and the
+/// angle sigma scales with the inverse aperture.
+///
+/// ```
+/// use infraloc_core::models::noise::{radar_azimuth_sigma_rad, RADAR_EDGE_COS_FLOOR};
+/// let s0 = 1f64.to_radians();
+/// assert_eq!(radar_azimuth_sigma_rad(0.0, s0), s0);
+/// assert!((radar_azimuth_sigma_rad(60f64.to_radians(), s0) - 2.0 * s0).abs() < 1e-12);
+/// assert_eq!(radar_azimuth_sigma_rad(1.55, s0), s0 / RADAR_EDGE_COS_FLOOR);
+/// ```
+pub fn radar_azimuth_sigma_rad(azimuth_rad: f64, boresight_sigma_rad: f64) -> f64 {
+    boresight_sigma_rad / azimuth_rad.cos().max(RADAR_EDGE_COS_FLOOR)
+}
+
+/// Sigma of a radar range: a floor plus a fraction of the range,
+/// `floor_m + per_m * range_m`, m.
+///
+/// ```
+/// use infraloc_core::models::noise::radar_range_sigma_m;
+/// assert!((radar_range_sigma_m(50.0, 0.1, 0.002) - 0.2).abs() < 1e-15);
+/// ```
+pub fn radar_range_sigma_m(range_m: f64, floor_m: f64, per_m: f64) -> f64 {
+    floor_m + per_m * range_m
 }
 
 /// Variance added by rounding a reading to multiples of `quantum`: `quantum^2 / 12`.
