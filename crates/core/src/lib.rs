@@ -17,6 +17,8 @@
 //! - [`assoc`]: chi-square gates, nearest neighbour, GNN, JPDA.
 //! - [`calib`]: road-side sensor calibration (files and solvers).
 //! - [`track`]: the road-side multi-target tracker and the detections it takes.
+//! - [`pack`]: the road-side sensor pack (MSSP) config and the front-ends that turn its camera
+//!   and radar frames into the tracker's scans.
 //!
 //! ```
 //! use infraloc_core::filter::kf;
@@ -48,6 +50,7 @@ pub mod geo;
 pub mod linalg;
 pub mod metrics;
 pub mod models;
+pub mod pack;
 pub mod passive;
 pub mod reorder;
 pub mod stream;

@@ -13,6 +13,20 @@
 //!   `(u, v) = ((u_min + u_max) / 2, v_max)` of a box whose edges carry independent
 //!   `N(0, edge_sigma_px)` noise has sigmas `(edge_sigma_px / sqrt 2, edge_sigma_px)`,
 //!   uncorrelated ([`box_bottom_centre_sigma_px`]).
+//! - **Box bottom vs contact point** (an object box from an elevated camera): the box's bottom
+//!   edge is the image of the object's footprint corner nearest the camera, not of the
+//!   footprint's centre, so the bottom-centre pixel back-projects to a ground point short of the
+//!   centre along the line of sight by `e = (L |cos b| + W |sin b|) / 2` (`L x W` the footprint,
+//!   `b` the object's heading relative to the line of sight). With the heading unknown
+//!   (uniform), `E[e] = (L + W) / pi` and `E[e^2] = (L^2 + W^2) / 8 + L W / (2 pi)`
+//!   ([`box_contact_offset_m`]). Across the line of sight, the box's horizontal centre is the
+//!   middle of the bearings of the two footprint corners of extreme bearing, which lie at
+//!   different depths: with `a` their half-extent across and `t` the depth of one relative to
+//!   the centre, the middle bearing is off by `a t / d^2`, i.e. `a t / d` metres at distance
+//!   `d`; over a uniform heading `E[a t] = 0` and
+//!   `E[(a t)^2] = (((l^2 - w^2) / 2)^2 + (l w)^2) / 2` (`l, w` the half-length and
+//!   half-width; [`box_centre_across_sigma_m`]). The object's height does not enter: the bottom corners are
+//!   lower in the image than the top ones from any camera above the object.
 //! - **Radar** (road-side or on a vehicle): the azimuth sigma grows toward the edges of the field
 //!   of view as the array's effective aperture shrinks with `cos(azimuth)`,
 //!   `sigma_az = boresight_sigma / max(cos az, RADAR_EDGE_COS_FLOOR)`
@@ -58,6 +72,44 @@ pub fn box_center_bearing_sigma_rad(bearing_rad: f64, fx_px: f64, edge_sigma_px:
 /// ```
 pub fn box_bottom_centre_sigma_px(edge_sigma_px: f64) -> (f64, f64) {
     (edge_sigma_px / SQRT_2, edge_sigma_px)
+}
+
+/// Mean and standard deviation, m, of the distance along the line of sight from the ground
+/// point under a box's bottom-centre pixel to the centre of the object's `length_m x width_m`
+/// footprint, its heading relative to the line of sight unknown (uniform):
+/// `mean = (L + W) / pi`, `sigma^2 = (L^2 + W^2) / 8 + L W / (2 pi) - mean^2`.
+///
+/// ```
+/// use infraloc_core::models::noise::box_contact_offset_m;
+/// let (mean, sigma) = box_contact_offset_m(4.5, 1.8); // a car
+/// assert!((mean - 2.005).abs() < 1e-3 && (sigma - 0.452).abs() < 1e-3);
+/// // A square footprint: between half its side (face on) and half its diagonal.
+/// let (m, _) = box_contact_offset_m(1.0, 1.0);
+/// assert!(m > 0.5 && m < 0.5 * 2f64.sqrt());
+/// ```
+pub fn box_contact_offset_m(length_m: f64, width_m: f64) -> (f64, f64) {
+    use core::f64::consts::PI;
+    let mean = (length_m + width_m) / PI;
+    let second = (length_m.powi(2) + width_m.powi(2)) / 8.0 + length_m * width_m / (2.0 * PI);
+    (mean, (second - mean * mean).max(0.0).sqrt())
+}
+
+/// Sigma, m, of the across-line-of-sight error of a box's horizontal centre at horizontal
+/// distance `distance_m` from the camera, for a `length_m x width_m` footprint of unknown
+/// heading: `sqrt((((l^2 - w^2) / 2)^2 + (l w)^2) / 2) / d` with `l, w` the half-length and
+/// half-width and `d` the distance, no less than the half-diagonal (the law is a far-field
+/// approximation).
+///
+/// ```
+/// use infraloc_core::models::noise::box_centre_across_sigma_m;
+/// let near = box_centre_across_sigma_m(4.5, 1.8, 14.0); // a car 14 m away: ~0.15 m
+/// assert!((near - 0.148).abs() < 1e-3);
+/// assert!((box_centre_across_sigma_m(4.5, 1.8, 28.0) - near / 2.0).abs() < 1e-12);
+/// ```
+pub fn box_centre_across_sigma_m(length_m: f64, width_m: f64, distance_m: f64) -> f64 {
+    let (l, w) = (0.5 * length_m, 0.5 * width_m);
+    let d = distance_m.max(l.hypot(w));
+    ((((l * l - w * w) / 2.0).powi(2) + (l * w).powi(2)) / 2.0).sqrt() / d
 }
 
 /// Smallest `cos(azimuth)` in [`radar_azimuth_sigma_rad`]: the azimuth sigma stops growing at
@@ -109,6 +161,24 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
+
+    /// Monte-Carlo over the heading: the contact offset's mean and sigma.
+    #[test]
+    fn contact_offset_matches_a_monte_carlo_over_heading() {
+        let (l, w) = (4.5, 1.8);
+        let n = 100_000;
+        let (mut s1, mut s2) = (0.0, 0.0);
+        for k in 0..n {
+            let b = (k as f64 + 0.5) / n as f64 * core::f64::consts::TAU;
+            let e = 0.5 * (l * b.cos().abs() + w * b.sin().abs());
+            s1 += e;
+            s2 += e * e;
+        }
+        let mean = s1 / n as f64;
+        let sigma = (s2 / n as f64 - mean * mean).sqrt();
+        let (m, s) = box_contact_offset_m(l, w);
+        assert!((m - mean).abs() < 1e-6 && (s - sigma).abs() < 1e-6, "{m} {s} vs {mean} {sigma}");
+    }
 
     /// Monte-Carlo: noisy box edges give the width-range and centre-bearing sigmas above.
     #[test]

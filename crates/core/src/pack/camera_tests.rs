@@ -1,0 +1,289 @@
+use super::*;
+use crate::frames::Point3;
+use crate::models::camera::Distortion;
+use crate::pack::config::ObjectSize;
+use crate::stream::PixelBox;
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+
+/// The first camera of the shared pack (thesis geometry, with lens distortion).
+fn spec() -> CameraSpec {
+    crate::pack::tests::pack().cameras()[&crate::stream::SensorId::new("rsu1_camera")]
+        .spec()
+        .clone()
+}
+
+/// A camera keeping only a point-like class, so that only pixel noise is left.
+fn point_spec() -> CameraSpec {
+    let mut s = spec();
+    s.classes =
+        BTreeMap::from([("point".to_string(), ObjectSize { length_m: 1e-3, width_m: 1e-3 })]);
+    s.min_score = 0.0;
+    s
+}
+
+fn pixel(s: &CameraSpec, p: Point3<Enu>) -> Vector2<f64> {
+    s.model.project(s.enu_from_optical.inverse() * p).unwrap()
+}
+
+fn boxed(class: &str, score: f64, u_min: f64, v_min: f64, u_max: f64, v_max: f64) -> BoxDetection {
+    BoxDetection { class: class.into(), score, bbox: PixelBox { u_min, v_min, u_max, v_max } }
+}
+
+/// A 60 x 40 px box whose bottom centre is `uv`.
+fn box_at(class: &str, uv: Vector2<f64>) -> BoxDetection {
+    boxed(class, 0.9, uv.x - 30.0, uv.y - 40.0, uv.x + 30.0, uv.y)
+}
+
+fn one(fe: &CameraFrontEnd, b: BoxDetection) -> (Point2<Enu>, Matrix<2, 2>) {
+    let out = fe.convert(Timestamp::ZERO, &[b]);
+    assert_eq!(out.dropped.total(), 0, "{:?}", out.dropped);
+    match out.scan.detections[0].measurement {
+        DetectionMeasurement::Position { position, cov } => (position, cov),
+        DetectionMeasurement::Radar { .. } => panic!("radar"),
+    }
+}
+
+fn nees(e: Vector2<f64>, cov: &Matrix<2, 2>) -> f64 {
+    e.dot(&(cov.try_inverse().unwrap() * e))
+}
+
+/// Monte-Carlo over ground points across the view: pixel noise on the box edges, back-projected
+/// through the distorting camera, gives errors whose NEES averages 2 (chi-square(2)).
+#[test]
+fn pixel_noise_back_projects_with_a_consistent_covariance() {
+    let s = point_spec();
+    let fe = CameraFrontEnd::new(s.clone());
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(42);
+    let edge = Normal::new(0.0, s.edge_sigma_px).unwrap();
+    let n = 4000;
+    let mut total = 0.0;
+    for k in 0..n {
+        let truth = Point3::<Enu>::new(10.0 + (k % 50) as f64 * 1.2, -3.0 + (k % 7) as f64, 0.0);
+        let uv = pixel(&s, truth);
+        let b = box_at("point", uv);
+        let noisy = boxed(
+            "point",
+            0.9,
+            b.bbox.u_min + edge.sample(&mut rng),
+            b.bbox.v_min + edge.sample(&mut rng),
+            b.bbox.u_max + edge.sample(&mut rng),
+            b.bbox.v_max + edge.sample(&mut rng),
+        );
+        let (p, cov) = one(&fe, noisy);
+        total += nees(p.coords - truth.xy().coords, &cov);
+    }
+    let mean = total / n as f64;
+    // chi-square(2) mean 2, standard error sqrt(4 / n) = 0.032.
+    assert!((1.85..2.15).contains(&mean), "mean NEES {mean}");
+}
+
+/// The covariance is mostly along the line of sight and grows with distance; the empirical
+/// spread along the line of sight matches it.
+#[test]
+fn ground_noise_grows_along_the_line_of_sight() {
+    let s = point_spec();
+    let fe = CameraFrontEnd::new(s.clone());
+    let centre = s.enu_from_optical.origin().xy();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let edge = Normal::new(0.0, s.edge_sigma_px).unwrap();
+    let mut major = Vec::new();
+    for x in [15.0, 60.0] {
+        let truth = Point3::<Enu>::new(x, 1.5, 0.0);
+        let uv = pixel(&s, truth);
+        let (p0, cov) = one(&fe, box_at("point", uv));
+        assert!((p0.coords - truth.xy().coords).norm() < 1e-3);
+        let eig = cov.symmetric_eigen();
+        let i = eig.eigenvalues.imax();
+        let los = (truth.xy() - centre).coords.normalize();
+        let cos = eig.eigenvectors.column(i).dot(&los).abs();
+        assert!(
+            cos > (10f64).to_radians().cos(),
+            "major axis {cos} off the line of sight at {x} m"
+        );
+        assert!(eig.eigenvalues[i] > 10.0 * eig.eigenvalues[1 - i], "{:?}", eig.eigenvalues);
+        let mut sq = 0.0;
+        let n = 2000;
+        for _ in 0..n {
+            let b = box_at("point", uv);
+            let noisy = boxed(
+                "point",
+                0.9,
+                b.bbox.u_min + edge.sample(&mut rng),
+                b.bbox.v_min,
+                b.bbox.u_max + edge.sample(&mut rng),
+                b.bbox.v_max + edge.sample(&mut rng),
+            );
+            let (p, _) = one(&fe, noisy);
+            sq += ((p.coords - truth.xy().coords).dot(&los)).powi(2);
+        }
+        let empirical = (sq / n as f64).sqrt();
+        let predicted = los.dot(&(cov * los)).sqrt();
+        assert!((empirical / predicted - 1.0).abs() < 0.08, "{x} m: {empirical} vs {predicted}");
+        major.push(predicted);
+    }
+    assert!(major[1] > 8.0 * major[0], "{major:?}");
+}
+
+/// The eight corners of a car at `centre` with heading `yaw`, their bounding box in the image
+/// (`None` when a corner leaves the image).
+fn car_box(
+    s: &CameraSpec,
+    centre: Point2<Enu>,
+    yaw: f64,
+    size: (f64, f64, f64),
+) -> Option<PixelBox> {
+    let (l, w, h) = size;
+    let (sn, cs) = yaw.sin_cos();
+    let mut b = PixelBox { u_min: f64::MAX, v_min: f64::MAX, u_max: f64::MIN, v_max: f64::MIN };
+    for (dl, dw, z) in [(-1.0, -1.0, 0.0), (-1.0, 1.0, 0.0), (1.0, -1.0, 0.0), (1.0, 1.0, 0.0)]
+        .into_iter()
+        .flat_map(|(a, c, _)| [(a, c, 0.0), (a, c, h)])
+    {
+        let (a, c) = (0.5 * l * dl, 0.5 * w * dw);
+        let p = Point3::new(centre.x() + a * cs - c * sn, centre.y() + a * sn + c * cs, z);
+        let uv = pixel(s, p);
+        if !s.model.contains(uv) {
+            return None;
+        }
+        b = PixelBox {
+            u_min: b.u_min.min(uv.x),
+            v_min: b.v_min.min(uv.y),
+            u_max: b.u_max.max(uv.x),
+            v_max: b.v_max.max(uv.y),
+        };
+    }
+    Some(b)
+}
+
+/// Cars of random heading projected the hard way (the box of their 3-D corners, noisy edges):
+/// with `contact = "centre"` the front-end recovers the footprint centre without the box-bottom
+/// bias and with a consistent covariance; with `"bottom"` the bias (~2 m short along the line
+/// of sight) is there but covered by the covariance.
+#[test]
+fn the_box_bottom_bias_is_modelled_for_3d_boxes() {
+    let mut s = spec();
+    s.min_score = 0.0;
+    let centre_cam = s.enu_from_optical.origin().xy();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let edge = Normal::new(0.0, s.edge_sigma_px).unwrap();
+    for (contact, bias_range, nees_range) in [
+        (ContactModel::Centre, (-0.25, 0.25), (1.5, 2.6)),
+        (ContactModel::Bottom, (-2.4, -1.6), (0.5, 2.2)),
+    ] {
+        s.contact = contact;
+        let fe = CameraFrontEnd::new(s.clone());
+        let (mut bias, mut total, mut n) = (0.0, 0.0, 0);
+        for k in 0..3000 {
+            let centre = Point2::<Enu>::new(14.0 + (k % 41) as f64, -2.0 + (k % 5) as f64);
+            let yaw = (k as f64 * 0.618_034 % 1.0) * std::f64::consts::TAU;
+            let Some(b) = car_box(&s, centre, yaw, (4.5, 1.8, 1.5)) else { continue };
+            let noisy = boxed(
+                "car",
+                0.9,
+                b.u_min + edge.sample(&mut rng),
+                b.v_min + edge.sample(&mut rng),
+                b.u_max + edge.sample(&mut rng),
+                b.v_max + edge.sample(&mut rng),
+            );
+            let (p, cov) = one(&fe, noisy);
+            let e = p.coords - centre.coords;
+            bias += e.dot(&(centre - centre_cam).coords.normalize());
+            total += nees(e, &cov);
+            n += 1;
+        }
+        assert!(n > 2000, "{n}");
+        let (bias, mean_nees) = (bias / n as f64, total / n as f64);
+        assert!(
+            (bias_range.0..bias_range.1).contains(&bias),
+            "{contact:?}: bias along the line of sight {bias}"
+        );
+        assert!(
+            (nees_range.0..nees_range.1).contains(&mean_nees),
+            "{contact:?}: mean NEES {mean_nees}"
+        );
+    }
+}
+
+/// Lens distortion is removed: a noiseless box near the image corner comes back exactly, and a
+/// front-end that ignored the distortion would be far off there.
+#[test]
+fn distortion_is_included() {
+    let s = point_spec();
+    assert!(s.model.distortion != Distortion::NONE);
+    let fe = CameraFrontEnd::new(s.clone());
+    let truth = Point3::<Enu>::new(11.0, 3.0, 0.0);
+    let uv = pixel(&s, truth);
+    assert!(uv.x < 300.0 && uv.y > 850.0, "{uv:?} not near the corner");
+    let (p, _) = one(&fe, box_at("point", uv));
+    assert!((p.coords - truth.xy().coords).norm() < 1e-3, "{p:?}");
+    let mut naive = s;
+    naive.model.distortion = Distortion::NONE;
+    let (q, _) = one(&CameraFrontEnd::new(naive), box_at("point", uv));
+    assert!((q.coords - truth.xy().coords).norm() > 0.3, "{q:?}");
+}
+
+#[test]
+fn border_cut_boxes_are_dropped_or_inflated() {
+    let mut s = spec();
+    let cut_left = boxed("car", 0.9, 1.0, 600.0, 120.0, 700.0);
+    let cut_bottom = boxed("car", 0.9, 800.0, 900.0, 950.0, 1079.0);
+    let cut_top = boxed("car", 0.9, 800.0, 0.0, 950.0, 700.0);
+    s.border = BorderPolicy::Drop;
+    let out = CameraFrontEnd::new(s.clone())
+        .convert(Timestamp::ZERO, &[cut_left.clone(), cut_bottom.clone(), cut_top.clone()]);
+    assert_eq!(out.dropped.get(DropReason::BorderCut), 2);
+    assert_eq!(out.scan.detections.len(), 1, "a cut top does not move the contact point");
+    s.border = BorderPolicy::Inflate;
+    let inflate = CameraFrontEnd::new(s.clone());
+    let out = inflate.convert(Timestamp::ZERO, &[cut_left.clone(), cut_bottom, cut_top]);
+    assert_eq!((out.scan.detections.len(), out.inflated), (3, 2));
+    s.border_margin_px = 0.0;
+    let (p0, c0) = one(&CameraFrontEnd::new(s.clone()), cut_left.clone());
+    let (p1, c1) = one(&inflate, cut_left);
+    assert_eq!(p0, p1);
+    assert!((c1 - c0 * s.border_inflation.powi(2)).abs().max() < 1e-9 * c1.abs().max());
+}
+
+#[test]
+fn each_drop_reason_is_counted() {
+    let fe = CameraFrontEnd::new(spec());
+    let good = boxed("car", 0.9, 900.0, 560.0, 1020.0, 700.0);
+    let boxes = [
+        good.clone(),
+        boxed("car", 0.9, f64::NAN, 560.0, 1020.0, 700.0),
+        boxed("car", 0.9, 900.0, 560.0, 900.0, 700.0),
+        boxed("car", 0.9, 900.0, 700.0, 1020.0, 560.0),
+        boxed("car", f64::NAN, 900.0, 560.0, 1020.0, 700.0),
+        boxed("bus", 0.9, 900.0, 560.0, 1020.0, 700.0),
+        boxed("car", 0.1, 900.0, 560.0, 1020.0, 700.0),
+        boxed("car", 0.9, 2000.0, 560.0, 2100.0, 700.0),
+        boxed("car", 0.9, 900.0, 100.0, 1020.0, 200.0),
+    ];
+    let out = fe.convert(Timestamp::from_nanos(7), &boxes);
+    let d = &out.dropped;
+    assert_eq!(d.get(DropReason::InvalidBox), 4);
+    assert_eq!(d.get(DropReason::ClassNotKept), 1);
+    assert_eq!(d.get(DropReason::LowScore), 1);
+    assert_eq!(d.get(DropReason::OutsideImage), 1);
+    assert_eq!(d.get(DropReason::AboveHorizon), 1);
+    assert_eq!(d.total(), 8);
+    assert_eq!(out.scan.detections.len(), 1);
+    let det = &out.scan.detections[0];
+    assert_eq!((det.class.as_str(), det.score, det.stamp), ("car", 0.9, Timestamp::from_nanos(7)));
+    assert_eq!(out.scan.sensor.as_str(), "rsu1_camera");
+    let names: Vec<&str> = d.iter().filter(|(_, n)| *n > 0).map(|(r, _)| r.name()).collect();
+    assert_eq!(
+        names,
+        ["invalid_box", "class_not_kept", "low_score", "outside_image", "above_horizon"]
+    );
+}
+
+#[test]
+fn the_time_offset_moves_the_stamp() {
+    let mut s = spec();
+    s.time_offset = crate::time::Duration::from_millis(-40);
+    let out = CameraFrontEnd::new(s).convert(Timestamp::from_nanos(1_000_000_000), &[]);
+    assert_eq!(out.scan.stamp, Timestamp::from_nanos(960_000_000));
+    assert!(out.scan.detections.is_empty());
+}

@@ -1,0 +1,653 @@
+//! The pack config (`MSSP.toml`): a multi smart sensor pack's road-side units, each a camera
+//! and optionally a radar, with their calibration and the front-ends' noise and policies.
+//!
+//! [`PackConfig`] is the file as written (plain serde, unknown keys refused, validated once by
+//! [`crate::config::load`], every error naming its dotted key, e.g. `unit[1].radar.fov_deg`).
+//! A camera's intrinsics and pose are either inline (`intrinsics = { ... }`, `pose = { ... }`,
+//! the same keys as `CAM.toml` / `POSE.toml`) or file references (`intrinsics_file`,
+//! `pose_file`). Core reads no files: [`PackConfig::resolve`] asks a [`PackFiles`] for each
+//! referenced file (`infraloc_io::pack` reads them relative to the pack file) and converts
+//! WGS84 positions to the pack's ENU frame, giving the [`ResolvedPack`] a
+//! [`super::Pack`] is built from. `examples/config/mssp.toml` documents every key.
+//!
+//! ```
+//! use infraloc_core::config;
+//! use infraloc_core::pack::PackConfig;
+//!
+//! let text = r#"
+//! id = "mssp1"
+//! origin = { lat_deg = 30.6, lon_deg = -96.3, height_m = 100.0 }
+//! [objects.car]
+//! length_m = 4.5
+//! width_m = 1.8
+//! [[unit]]
+//! id = "rsu1"
+//! position_m = [0.0, -4.5, 0.0]
+//! [unit.camera]
+//! id = "rsu1_camera"
+//! intrinsics = { fx = 1400.0, fy = 1400.0, cx = 960.0, cy = 540.0, width = 1920, height = 1080 }
+//! pose = { rotation = [0.0, -1.0, 0.0, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0], camera_centre_m = [0.0, -4.5, 5.5] }
+//! edge_sigma_px = 2.0
+//! classes = ["car"]
+//! "#;
+//! let cfg: PackConfig = config::load(text).unwrap();
+//! let pack = cfg.resolve_inline().unwrap();
+//! assert_eq!(pack.units[0].camera.id.as_str(), "rsu1_camera");
+//! let bad = config::load::<PackConfig>(&text.replace("edge_sigma_px = 2.0", "edge_sigma_px = -2.0"));
+//! assert!(bad.unwrap_err().to_string().contains("unit[0].camera.edge_sigma_px"));
+//! ```
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use crate::calib::files::{CameraIntrinsicsFile, CameraPoseFile};
+use crate::config::{Check, Config};
+use crate::error::Error;
+use crate::frames::{Enu, Optical, Point3, Pose2, Pose3, Radar};
+use crate::geo::{Geodetic, LocalTangentPlane};
+use crate::models::camera::CameraModel;
+use crate::stream::SensorId;
+use crate::time::Duration;
+
+/// Farthest a camera's calibrated centre may be from its unit's position, horizontally, m: a
+/// camera sits on its unit's pole, so a pose farther away than this is a pose file of another
+/// unit (or of another pack's origin).
+pub const MAX_CAMERA_FROM_UNIT_M: f64 = 10.0;
+
+/// Widest radar field of view, degrees: the azimuth model (boresight-relative, `cos az`
+/// aperture) covers a half-plane at most.
+const MAX_FOV_DEG: f64 = 180.0;
+
+/// `MSSP.toml`: one multi smart sensor pack.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PackConfig {
+    /// The pack's id (`"mssp1"`).
+    pub id: String,
+    /// Where the pack stands, free text (informative; `""` when absent).
+    #[serde(default)]
+    pub region: String,
+    /// The WGS84 origin of the pack's ENU frame.
+    pub origin: OriginConfig,
+    /// Footprint of each object class the cameras keep, for the box-bottom contact-point model.
+    #[serde(default)]
+    pub objects: BTreeMap<String, ObjectSize>,
+    /// The road-side units (`[[unit]]`).
+    pub unit: Vec<UnitConfig>,
+}
+
+/// `origin`: WGS84 origin of the pack's ENU frame.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OriginConfig {
+    /// Geodetic latitude, degrees.
+    pub lat_deg: f64,
+    /// Longitude, degrees (east positive).
+    pub lon_deg: f64,
+    /// Height above the WGS84 ellipsoid, m.
+    pub height_m: f64,
+}
+
+/// `objects.<class>`: the ground footprint of an object class.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSize {
+    /// Length along the object's heading, m.
+    pub length_m: f64,
+    /// Width across it, m.
+    pub width_m: f64,
+}
+
+/// `[[unit]]`: one road-side unit (a pole with a camera and optionally a radar).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UnitConfig {
+    /// The unit's id (`"rsu1"`).
+    pub id: String,
+    /// Position of the pole's foot, ENU `[x, y, z]` m about the pack origin (or give
+    /// `lat_deg`, `lon_deg`, `height_m`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_m: Option<[f64; 3]>,
+    /// Latitude of the pole's foot, degrees (with `lon_deg`, `height_m`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lat_deg: Option<f64>,
+    /// Longitude of the pole's foot, degrees.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lon_deg: Option<f64>,
+    /// Ellipsoidal height of the pole's foot, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub height_m: Option<f64>,
+    /// The unit's camera.
+    pub camera: CameraConfig,
+    /// The unit's radar, if it has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radar: Option<RadarConfig>,
+}
+
+/// What the camera front-end does with a box cut by the image border.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BorderPolicy {
+    /// Drop it (counted).
+    Drop,
+    /// Keep it with its position sigma multiplied by `border_inflation`.
+    #[default]
+    Inflate,
+}
+
+/// Where the camera front-end puts an object from its box bottom.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactModel {
+    /// At the expected footprint centre: the bottom-centre ground point moved away from the
+    /// camera along the line of sight by the class's mean contact offset, with the offset's
+    /// variance added along the line of sight.
+    #[default]
+    Centre,
+    /// At the bottom-centre ground point, with the offset's whole second moment (mean^2 +
+    /// variance) added along the line of sight as noise.
+    Bottom,
+}
+
+/// `[unit.camera]`: a road-side camera and its front-end.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraConfig {
+    /// The camera's sensor id, as its frames carry it (`"rsu1_camera"`).
+    pub id: String,
+    /// `CAM.toml` of this camera, relative to the pack file (or give `intrinsics`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intrinsics_file: Option<String>,
+    /// Inline intrinsics, the keys of `CAM.toml`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intrinsics: Option<CameraIntrinsicsFile>,
+    /// `POSE.toml` of this camera, relative to the pack file (or give `pose`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose_file: Option<String>,
+    /// Inline pose, the keys of `POSE.toml`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose: Option<CameraPoseFile>,
+    /// Detector noise on each box edge, px (1 sigma).
+    pub edge_sigma_px: f64,
+    /// Boxes cut by the image border: `"drop"` or `"inflate"` (default).
+    #[serde(default)]
+    pub border: BorderPolicy,
+    /// A box edge this close to the image border counts as cut, px. Default 2.
+    #[serde(default = "CameraConfig::default_border_margin_px")]
+    pub border_margin_px: f64,
+    /// Factor (>= 1) on the position sigma of a cut box kept by `border = "inflate"`.
+    /// Default 3.
+    #[serde(default = "CameraConfig::default_border_inflation")]
+    pub border_inflation: f64,
+    /// Object classes kept (each needs an `objects.<class>` footprint); others are dropped.
+    pub classes: Vec<String>,
+    /// Boxes with a detector score below this are dropped. Default 0 (all kept).
+    #[serde(default)]
+    pub min_score: f64,
+    /// Height of the road plane, m ENU. Default 0.
+    #[serde(default)]
+    pub road_height_m: f64,
+    /// `"centre"` (default) or `"bottom"`: see [`ContactModel`].
+    #[serde(default)]
+    pub contact: ContactModel,
+    /// Added to the camera's frame stamps to put them on the pack's clock, s. Default 0.
+    #[serde(default)]
+    pub time_offset_s: f64,
+}
+
+impl CameraConfig {
+    fn default_border_margin_px() -> f64 {
+        2.0
+    }
+    fn default_border_inflation() -> f64 {
+        3.0
+    }
+}
+
+/// `[unit.radar]`: a road-side traffic radar, `world = P + R(theta) r` with `r` in the radar
+/// frame (x along the boresight, y left).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RadarConfig {
+    /// The radar's sensor id (`"rsu1_radar"`).
+    pub id: String,
+    /// `P` east, m ENU.
+    pub px_m: f64,
+    /// `P` north, m ENU.
+    pub py_m: f64,
+    /// Boresight yaw `theta`, degrees counter-clockwise from East.
+    pub theta_deg: f64,
+    /// Full azimuth field of view, degrees (symmetric about the boresight), in (0, 180].
+    pub fov_deg: f64,
+    /// Farthest range kept, m.
+    pub max_range_m: f64,
+    /// Range sigma floor, m.
+    pub range_sigma_m: f64,
+    /// Range sigma per metre of range (a fraction). Default 0.
+    #[serde(default)]
+    pub range_sigma_per_m: f64,
+    /// Azimuth sigma at the boresight, degrees (grows toward the edges of the field of view).
+    pub azimuth_sigma_deg: f64,
+    /// Radial-velocity sigma, m/s.
+    pub range_rate_sigma_mps: f64,
+    /// Whether detections carry the radial velocity to the tracker. Default true.
+    #[serde(default = "RadarConfig::default_use_range_rate")]
+    pub use_range_rate: bool,
+    /// Added to the radar's frame stamps to put them on the pack's clock, s. Default 0.
+    #[serde(default)]
+    pub time_offset_s: f64,
+}
+
+impl RadarConfig {
+    fn default_use_range_rate() -> bool {
+        true
+    }
+}
+
+/// A file the pack config refers to, for [`PackFiles`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FileRef<'a> {
+    /// The dotted key that names it (`unit[0].camera.pose_file`).
+    pub key: String,
+    /// The path as written (relative to the pack file's directory unless absolute).
+    pub path: &'a str,
+}
+
+/// Loads the files a pack config refers to (the I/O layer implements it; core reads no files).
+pub trait PackFiles {
+    /// The loader's error (it must carry core's errors, for the resolution's own checks).
+    type Error: From<Error>;
+    /// The `CAM.toml` at `file`, parsed and validated.
+    fn intrinsics(&mut self, file: &FileRef<'_>) -> Result<CameraIntrinsicsFile, Self::Error>;
+    /// The `POSE.toml` at `file`, parsed and validated.
+    fn pose(&mut self, file: &FileRef<'_>) -> Result<CameraPoseFile, Self::Error>;
+}
+
+/// A [`PackFiles`] that has no files: every file reference is an error naming its key. For
+/// packs written fully inline (tests, the simulator).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct InlineOnly;
+
+impl PackFiles for InlineOnly {
+    type Error = Error;
+    fn intrinsics(&mut self, file: &FileRef<'_>) -> Result<CameraIntrinsicsFile, Error> {
+        Err(no_files(file))
+    }
+    fn pose(&mut self, file: &FileRef<'_>) -> Result<CameraPoseFile, Error> {
+        Err(no_files(file))
+    }
+}
+
+fn no_files(file: &FileRef<'_>) -> Error {
+    Error::Config {
+        key: file.key.clone(),
+        message: format!(
+            "refers to the file `{}`: load the pack with `infraloc_io::pack::load`",
+            file.path
+        ),
+    }
+}
+
+/// A pack with every file read and every position in its ENU frame: what [`super::Pack`] is
+/// built from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResolvedPack {
+    /// The pack's id.
+    pub id: String,
+    /// Where it stands (free text).
+    pub region: String,
+    /// The WGS84 origin of its ENU frame.
+    pub origin: Geodetic,
+    /// Its units, in file order.
+    pub units: Vec<ResolvedUnit>,
+}
+
+/// One resolved road-side unit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResolvedUnit {
+    /// The unit's id.
+    pub id: String,
+    /// The pole's foot, ENU.
+    pub position: Point3<Enu>,
+    /// Its camera.
+    pub camera: CameraSpec,
+    /// Its radar, if any.
+    pub radar: Option<RadarSpec>,
+}
+
+/// A road-side camera, calibrated, with its front-end settings (SI units).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraSpec {
+    /// Sensor id.
+    pub id: SensorId,
+    /// Intrinsics and distortion.
+    pub model: CameraModel,
+    /// Calibrated pose (optical frame -> ENU).
+    pub enu_from_optical: Pose3<Enu, Optical>,
+    /// Box-edge pixel sigma, px.
+    pub edge_sigma_px: f64,
+    /// Border policy.
+    pub border: BorderPolicy,
+    /// Border margin, px.
+    pub border_margin_px: f64,
+    /// Sigma factor of a kept cut box.
+    pub border_inflation: f64,
+    /// Kept classes with their footprints.
+    pub classes: BTreeMap<String, ObjectSize>,
+    /// Lowest score kept.
+    pub min_score: f64,
+    /// Road plane height, m ENU.
+    pub road_height_m: f64,
+    /// The contact-point model.
+    pub contact: ContactModel,
+    /// Added to the frame stamps.
+    pub time_offset: Duration,
+}
+
+/// A road-side radar, calibrated, with its noise (SI units).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RadarSpec {
+    /// Sensor id.
+    pub id: SensorId,
+    /// Calibrated extrinsics (`P`, `theta`).
+    pub enu_from_radar: Pose2<Enu, Radar>,
+    /// Half the azimuth field of view, rad.
+    pub half_fov_rad: f64,
+    /// Farthest range kept, m.
+    pub max_range_m: f64,
+    /// Range sigma floor, m.
+    pub range_sigma_m: f64,
+    /// Range sigma per metre of range.
+    pub range_sigma_per_m: f64,
+    /// Boresight azimuth sigma, rad.
+    pub azimuth_sigma_rad: f64,
+    /// Radial-velocity sigma, m/s.
+    pub range_rate_sigma_mps: f64,
+    /// Whether the radial velocity is passed on.
+    pub use_range_rate: bool,
+    /// Added to the frame stamps.
+    pub time_offset: Duration,
+}
+
+impl Config for PackConfig {
+    fn validate(&self) -> Result<(), Error> {
+        let top = Check::at("");
+        non_empty(&top, "id", &self.id)?;
+        origin(&self.origin)?;
+        for (class, size) in &self.objects {
+            let c = Check::at("objects").child(class);
+            c.positive("length_m", size.length_m)?;
+            c.positive("width_m", size.width_m)?;
+        }
+        if self.unit.is_empty() {
+            return Err(top.fail("unit", "a pack needs at least one [[unit]]"));
+        }
+        let mut unit_ids = BTreeSet::new();
+        let mut sensor_ids = BTreeSet::new();
+        for (i, u) in self.unit.iter().enumerate() {
+            let c = Check::at(format!("unit[{i}]"));
+            non_empty(&c, "id", &u.id)?;
+            if !unit_ids.insert(u.id.as_str()) {
+                return Err(c.fail("id", format!("`{}` is used by another unit", u.id)));
+            }
+            u.validate_position(&c)?;
+            let cam = c.child("camera");
+            non_empty(&cam, "id", &u.camera.id)?;
+            if !sensor_ids.insert(u.camera.id.as_str()) {
+                return Err(cam.fail("id", format!("`{}` is used by another sensor", u.camera.id)));
+            }
+            u.camera.validate(&cam, &self.objects)?;
+            if let Some(r) = &u.radar {
+                let rc = c.child("radar");
+                non_empty(&rc, "id", &r.id)?;
+                if !sensor_ids.insert(r.id.as_str()) {
+                    return Err(rc.fail("id", format!("`{}` is used by another sensor", r.id)));
+                }
+                r.validate(&rc)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn non_empty(c: &Check, k: &str, s: &str) -> Result<(), Error> {
+    if s.trim().is_empty() { Err(c.fail(k, "must not be empty")) } else { Ok(()) }
+}
+
+fn origin(o: &OriginConfig) -> Result<Geodetic, Error> {
+    geodetic(&Check::at("origin"), o.lat_deg, o.lon_deg, o.height_m)
+}
+
+/// A WGS84 position from degrees, its error naming the key under `c`.
+fn geodetic(c: &Check, lat_deg: f64, lon_deg: f64, height_m: f64) -> Result<Geodetic, Error> {
+    Geodetic::from_degrees(lat_deg, lon_deg, height_m).map_err(|e| {
+        let k = match e {
+            Error::Latitude(_) => "lat_deg",
+            Error::Longitude(_) => "lon_deg",
+            _ => "height_m",
+        };
+        c.fail(k, e.to_string())
+    })
+}
+
+/// Puts a nested file's own error key (`fx`) under the key that holds it
+/// (`unit[0].camera.intrinsics.fx`).
+fn nested(c: &Check, holder: &str, e: Error) -> Error {
+    match e {
+        Error::Config { key, message } => c.child(holder).fail(&key, message),
+        other => other,
+    }
+}
+
+impl UnitConfig {
+    fn validate_position(&self, c: &Check) -> Result<(), Error> {
+        match (self.position_m, self.lat_deg, self.lon_deg, self.height_m) {
+            (Some(p), None, None, None) => {
+                for v in p {
+                    c.finite("position_m", v)?;
+                }
+                Ok(())
+            }
+            (None, Some(lat), Some(lon), Some(h)) => geodetic(c, lat, lon, h).map(|_| ()),
+            (Some(_), ..) => Err(c.fail(
+                "position_m",
+                "give either `position_m` or `lat_deg`/`lon_deg`/`height_m`, not both",
+            )),
+            (None, ..) => Err(c.fail(
+                "position_m",
+                "missing: give `position_m = [x, y, z]` (ENU m) or all of \
+                 `lat_deg`, `lon_deg`, `height_m`",
+            )),
+        }
+    }
+
+    fn position(&self, ltp: &LocalTangentPlane, c: &Check) -> Result<Point3<Enu>, Error> {
+        match (self.position_m, self.lat_deg, self.lon_deg, self.height_m) {
+            (Some(p), ..) => Ok(Point3::from_array(p)),
+            (None, Some(lat), Some(lon), Some(h)) => {
+                Ok(ltp.enu_from_geodetic(&geodetic(c, lat, lon, h)?))
+            }
+            _ => self.validate_position(c).map(|_| Point3::origin()),
+        }
+    }
+}
+
+impl CameraConfig {
+    fn validate(&self, c: &Check, objects: &BTreeMap<String, ObjectSize>) -> Result<(), Error> {
+        match (&self.intrinsics_file, &self.intrinsics) {
+            (Some(f), None) => non_empty(c, "intrinsics_file", f)?,
+            (None, Some(k)) => k.validate().map_err(|e| nested(c, "intrinsics", e))?,
+            (Some(_), Some(_)) => {
+                return Err(
+                    c.fail("intrinsics_file", "give `intrinsics_file` or `intrinsics`, not both")
+                );
+            }
+            (None, None) => {
+                return Err(
+                    c.fail("intrinsics_file", "missing: give `intrinsics_file` or `intrinsics`")
+                );
+            }
+        }
+        match (&self.pose_file, &self.pose) {
+            (Some(f), None) => non_empty(c, "pose_file", f)?,
+            (None, Some(p)) => p.validate().map_err(|e| nested(c, "pose", e))?,
+            (Some(_), Some(_)) => {
+                return Err(c.fail("pose_file", "give `pose_file` or `pose`, not both"));
+            }
+            (None, None) => {
+                return Err(c.fail("pose_file", "missing: give `pose_file` or `pose`"));
+            }
+        }
+        c.positive("edge_sigma_px", self.edge_sigma_px)?;
+        c.non_negative("border_margin_px", self.border_margin_px)?;
+        if !(self.border_inflation.is_finite() && self.border_inflation >= 1.0) {
+            return Err(c.fail(
+                "border_inflation",
+                format!("must be a finite number >= 1, got {}", self.border_inflation),
+            ));
+        }
+        if self.classes.is_empty() {
+            return Err(c.fail("classes", "must name at least one class"));
+        }
+        for class in &self.classes {
+            if !objects.contains_key(class) {
+                return Err(c.fail(
+                    "classes",
+                    format!("`{class}` has no footprint: add `[objects.{class}]` with `length_m`, `width_m`"),
+                ));
+            }
+        }
+        c.in_range("min_score", self.min_score, 0.0, 1.0)?;
+        c.finite("road_height_m", self.road_height_m)?;
+        c.finite("time_offset_s", self.time_offset_s)
+    }
+
+    fn resolve<F: PackFiles>(
+        &self,
+        c: &Check,
+        files: &mut F,
+        objects: &BTreeMap<String, ObjectSize>,
+    ) -> Result<CameraSpec, F::Error> {
+        let intrinsics = match (&self.intrinsics, &self.intrinsics_file) {
+            (Some(k), _) => *k,
+            (None, Some(path)) => {
+                files.intrinsics(&FileRef { key: c.key("intrinsics_file"), path })?
+            }
+            (None, None) => return Err(c.fail("intrinsics_file", "missing").into()),
+        };
+        let pose = match (&self.pose, &self.pose_file) {
+            (Some(p), _) => p.clone(),
+            (None, Some(path)) => files.pose(&FileRef { key: c.key("pose_file"), path })?,
+            (None, None) => return Err(c.fail("pose_file", "missing").into()),
+        };
+        Ok(CameraSpec {
+            id: SensorId::new(&self.id),
+            model: intrinsics.model(),
+            enu_from_optical: pose.enu_from_optical(),
+            edge_sigma_px: self.edge_sigma_px,
+            border: self.border,
+            border_margin_px: self.border_margin_px,
+            border_inflation: self.border_inflation,
+            classes: self
+                .classes
+                .iter()
+                .filter_map(|k| objects.get(k).map(|s| (k.clone(), *s)))
+                .collect(),
+            min_score: self.min_score,
+            road_height_m: self.road_height_m,
+            contact: self.contact,
+            time_offset: Duration::from_secs_f64(self.time_offset_s),
+        })
+    }
+}
+
+impl RadarConfig {
+    fn validate(&self, c: &Check) -> Result<(), Error> {
+        c.finite("px_m", self.px_m)?;
+        c.finite("py_m", self.py_m)?;
+        c.in_range("theta_deg", self.theta_deg, -360.0, 360.0)?;
+        c.in_left_open_range("fov_deg", self.fov_deg, 0.0, MAX_FOV_DEG)?;
+        c.positive("max_range_m", self.max_range_m)?;
+        c.positive("range_sigma_m", self.range_sigma_m)?;
+        c.non_negative("range_sigma_per_m", self.range_sigma_per_m)?;
+        c.positive("azimuth_sigma_deg", self.azimuth_sigma_deg)?;
+        c.positive("range_rate_sigma_mps", self.range_rate_sigma_mps)?;
+        c.finite("time_offset_s", self.time_offset_s)
+    }
+
+    fn spec(&self) -> RadarSpec {
+        RadarSpec {
+            id: SensorId::new(&self.id),
+            enu_from_radar: Pose2::new(self.px_m, self.py_m, self.theta_deg.to_radians()),
+            half_fov_rad: 0.5 * self.fov_deg.to_radians(),
+            max_range_m: self.max_range_m,
+            range_sigma_m: self.range_sigma_m,
+            range_sigma_per_m: self.range_sigma_per_m,
+            azimuth_sigma_rad: self.azimuth_sigma_deg.to_radians(),
+            range_rate_sigma_mps: self.range_rate_sigma_mps,
+            use_range_rate: self.use_range_rate,
+            time_offset: Duration::from_secs_f64(self.time_offset_s),
+        }
+    }
+}
+
+impl PackConfig {
+    /// Every file the config refers to, with the key that names it.
+    pub fn file_references(&self) -> Vec<FileRef<'_>> {
+        let mut out = Vec::new();
+        for (i, u) in self.unit.iter().enumerate() {
+            let c = Check::at(format!("unit[{i}]")).child("camera");
+            if let Some(path) = &u.camera.intrinsics_file {
+                out.push(FileRef { key: c.key("intrinsics_file"), path });
+            }
+            if let Some(path) = &u.camera.pose_file {
+                out.push(FileRef { key: c.key("pose_file"), path });
+            }
+        }
+        out
+    }
+
+    /// Resolves a validated config: referenced files loaded through `files`, WGS84 unit
+    /// positions converted to the pack's ENU frame, and each camera's calibrated centre checked
+    /// to be within [`MAX_CAMERA_FROM_UNIT_M`] of its unit (an error naming the pose key).
+    pub fn resolve<F: PackFiles>(&self, files: &mut F) -> Result<ResolvedPack, F::Error> {
+        let origin = origin(&self.origin)?;
+        let ltp = LocalTangentPlane::new(origin);
+        let mut units = Vec::with_capacity(self.unit.len());
+        for (i, u) in self.unit.iter().enumerate() {
+            let c = Check::at(format!("unit[{i}]"));
+            let position = u.position(&ltp, &c)?;
+            let cam = c.child("camera");
+            let camera = u.camera.resolve(&cam, files, &self.objects)?;
+            let off = (camera.enu_from_optical.origin().xy() - position.xy()).norm();
+            if off > MAX_CAMERA_FROM_UNIT_M {
+                let k = if u.camera.pose.is_some() { "pose.camera_centre_m" } else { "pose_file" };
+                return Err(cam
+                    .fail(
+                        k,
+                        format!(
+                            "the camera centre is {off:.1} m from unit `{}` (at most \
+                             {MAX_CAMERA_FROM_UNIT_M} m): a pose of another unit or origin?",
+                            u.id
+                        ),
+                    )
+                    .into());
+            }
+            units.push(ResolvedUnit {
+                id: u.id.clone(),
+                position,
+                camera,
+                radar: u.radar.as_ref().map(RadarConfig::spec),
+            });
+        }
+        Ok(ResolvedPack { id: self.id.clone(), region: self.region.clone(), origin, units })
+    }
+
+    /// Resolves a config that refers to no file ([`InlineOnly`]).
+    pub fn resolve_inline(&self) -> Result<ResolvedPack, Error> {
+        self.resolve(&mut InlineOnly)
+    }
+}
+
+#[cfg(test)]
+#[path = "config_tests.rs"]
+mod tests;
