@@ -23,7 +23,7 @@
 //! [unit.camera]
 //! id = "cam1"
 //! intrinsics = { fx = 1400.0, fy = 1400.0, cx = 960.0, cy = 540.0, width = 1920, height = 1080 }
-//! # Looking east, level: optical z = east, x = south, y = down.
+//! ## Looking east, level: optical z = east, x = south, y = down.
 //! pose = { rotation = [0.0, -1.0, 0.0, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0], camera_centre_m = [0.0, -4.5, 5.5] }
 //! edge_sigma_px = 2.0
 //! classes = ["car"]
