@@ -132,6 +132,21 @@ pub enum IoError {
         message: String,
     },
 
+    /// A config or calibration file (`MSSP.toml`, `CAM.toml`, `POSE.toml`) that does not
+    /// parse or validate: the inner error names the key (and, for a parse error or an unknown
+    /// key, the line and column); `referenced_by` names the pack file's key that referred to
+    /// this file, if any.
+    #[error("{}: {source}{}", path.display(), fmt_referenced(referenced_by.as_deref()))]
+    Config {
+        /// The file.
+        path: PathBuf,
+        /// The key and file that referred to it (`` `unit[0].camera.pose_file` of MSSP.toml ``).
+        referenced_by: Option<String>,
+        /// What is wrong.
+        #[source]
+        source: infraloc_core::Error,
+    },
+
     /// A log of the wrong kind was opened: a ground-truth file given to the sensor-log reader
     /// (estimators must never read ground truth), or a sensor log given to the truth reader.
     #[error("{}: is a {found} file, not a {expected} file{}", path.display(), kind_hint(expected))]
@@ -158,6 +173,7 @@ impl IoError {
             | IoError::Csv { path, .. }
             | IoError::Log { path, .. }
             | IoError::LogKind { path, .. }
+            | IoError::Config { path, .. }
             | IoError::Npy { path, .. } => Some(path),
             IoError::InvalidArgument { .. } => None,
         }
@@ -181,6 +197,10 @@ fn fmt_log(
     s.push_str(": ");
     s.push_str(message);
     s
+}
+
+fn fmt_referenced(by: Option<&str>) -> String {
+    by.map(|b| format!(" (referenced by {b})")).unwrap_or_default()
 }
 
 fn kind_hint(expected: &str) -> &'static str {

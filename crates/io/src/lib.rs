@@ -4,6 +4,8 @@
 //!   GeoPackage writer, id lookup and spatial queries).
 //! * [`log`]: MCAP sensor logs (ROS 2 messages, CDR) and separate ground-truth files.
 //! * [`npy`]: NumPy `.npy` arrays; [`comma2k19`]: a comma2k19 drive segment as frames + reference.
+//! * [`pack`]: the pack config (`MSSP.toml`) with its calibration files, resolved for
+//!   `infraloc_core::pack::Pack`.
 //! * [`atomic`]: outputs written to a temporary file and renamed on success; an output that is
 //!   also an input refused.
 //! * [`error`]: the crate-wide error type [`IoError`].
@@ -14,6 +16,7 @@ pub mod comma2k19;
 pub mod error;
 pub mod log;
 pub mod npy;
+pub mod pack;
 pub mod signs;
 
 pub use error::IoError;
