@@ -147,6 +147,17 @@ pub enum IoError {
         source: infraloc_core::Error,
     },
 
+    /// An imported file (detector output, timing table) breaks its documented layout.
+    #[error("{}{}: {message}", path.display(), line.map(|l| format!(": line {l}")).unwrap_or_default())]
+    Import {
+        /// The file.
+        path: PathBuf,
+        /// The 1-based line, when the problem is on one.
+        line: Option<u64>,
+        /// What is wrong, naming the field.
+        message: String,
+    },
+
     /// A log of the wrong kind was opened: a ground-truth file given to the sensor-log reader
     /// (estimators must never read ground truth), or a sensor log given to the truth reader.
     #[error("{}: is a {found} file, not a {expected} file{}", path.display(), kind_hint(expected))]
@@ -174,6 +185,7 @@ impl IoError {
             | IoError::Log { path, .. }
             | IoError::LogKind { path, .. }
             | IoError::Config { path, .. }
+            | IoError::Import { path, .. }
             | IoError::Npy { path, .. } => Some(path),
             IoError::InvalidArgument { .. } => None,
         }

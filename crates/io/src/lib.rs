@@ -6,6 +6,7 @@
 //! * [`npy`]: NumPy `.npy` arrays; [`comma2k19`]: a comma2k19 drive segment as frames + reference.
 //! * [`pack`]: the pack config (`MSSP.toml`) with its calibration files, resolved for
 //!   `infraloc_core::pack::Pack`.
+//! * [`import`]: other tools' files as sensor frames (YOLO detector output).
 //! * [`atomic`]: outputs written to a temporary file and renamed on success; an output that is
 //!   also an input refused.
 //! * [`error`]: the crate-wide error type [`IoError`].
@@ -14,6 +15,7 @@
 pub mod atomic;
 pub mod comma2k19;
 pub mod error;
+pub mod import;
 pub mod log;
 pub mod npy;
 pub mod pack;
