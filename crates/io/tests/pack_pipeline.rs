@@ -96,5 +96,6 @@ fn yolo_boxes_survive_the_log_and_become_ground_positions() {
     // The nearer box (lower in the image) is nearer the camera and better known.
     let (near, far) = (positions[0], positions[1]);
     assert!(near.0.x() > 5.0 && near.0.x() < far.0.x(), "{near:?} {far:?}");
-    assert!(near.1.determinant() < far.1.determinant());
+    let major = |c: &infraloc_core::linalg::Matrix<2, 2>| c.symmetric_eigenvalues().max();
+    assert!(major(&near.1) < major(&far.1), "{near:?} {far:?}");
 }
