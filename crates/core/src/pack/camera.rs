@@ -33,6 +33,10 @@
 //!    across the line of sight in both models. The
 //!    model assumes the object's heading unknown; on a straight road seen along its axis the
 //!    offset is nearer `L / 2` and the residual bias is below the offset's sigma.
+//!
+//! The `thesis` method ([`Method::Thesis`], the baseline as printed) keeps steps 1 and 3 but
+//! has no border handling (cut boxes kept as they are) and no contact-point model, and gives
+//! every detection the constant covariance `thesis_sigma_m^2 I`.
 
 use std::collections::BTreeMap;
 
@@ -46,6 +50,7 @@ use crate::linalg::Matrix;
 use crate::models::noise::{
     box_bottom_centre_sigma_px, box_centre_across_sigma_m, box_contact_offset_m,
 };
+use crate::passive::Method;
 use crate::stream::BoxDetection;
 use crate::time::Timestamp;
 use crate::track::{Detection, DetectionMeasurement, Scan};
@@ -75,11 +80,17 @@ pub struct CameraFrontEnd {
     offsets: BTreeMap<String, ContactOffset>,
     /// The camera's forward axis on the ground (unit ENU), `None` when it looks straight down.
     forward: Option<Vector2<f64>>,
+    method: Method,
 }
 
 impl CameraFrontEnd {
-    /// The front-end of a resolved camera.
+    /// The front-end of a resolved camera, infraloc's method.
     pub fn new(spec: CameraSpec) -> Self {
+        Self::with_method(spec, Method::Infraloc)
+    }
+
+    /// The front-end of a resolved camera for `method`.
+    pub fn with_method(spec: CameraSpec, method: Method) -> Self {
         let offsets = spec
             .classes
             .iter()
@@ -91,7 +102,7 @@ impl CameraFrontEnd {
         let axis = spec.enu_from_optical.rotation() * Vector3::z();
         let forward = Vector2::new(axis.x, axis.y);
         let forward = (forward.norm() > MIN_LINE_OF_SIGHT_M).then(|| forward.normalize());
-        CameraFrontEnd { spec, offsets, forward }
+        CameraFrontEnd { spec, offsets, forward, method }
     }
 
     /// The camera this front-end serves.
@@ -142,7 +153,8 @@ impl CameraFrontEnd {
             return Err(DropReason::OutsideImage);
         }
         let m = s.border_margin_px;
-        let cut = bb.u_min <= m || bb.u_max >= w - m || bb.v_max >= h - m;
+        let thesis = self.method == Method::Thesis;
+        let cut = !thesis && (bb.u_min <= m || bb.u_max >= w - m || bb.v_max >= h - m);
         if cut && s.border == BorderPolicy::Drop {
             return Err(DropReason::BorderCut);
         }
@@ -154,6 +166,10 @@ impl CameraFrontEnd {
                     _ => DropReason::AboveHorizon,
                 }
             })?;
+        if thesis {
+            let cov = Matrix2::identity() * s.thesis_sigma_m.powi(2);
+            return Ok((Point2::new(g.point.x(), g.point.y()), cov, false));
+        }
         let (su, sv) = box_bottom_centre_sigma_px(s.edge_sigma_px);
         let j = g.jacobian;
         let mut cov = j * Matrix2::new(su * su, 0.0, 0.0, sv * sv) * j.transpose();

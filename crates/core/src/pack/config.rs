@@ -192,9 +192,17 @@ pub struct CameraConfig {
     /// Added to the camera's frame stamps to put them on the pack's clock, s. Default 0.
     #[serde(default)]
     pub time_offset_s: f64,
+    /// The `thesis` method only: the constant position sigma of every camera detection, m.
+    /// Default 0.5 (the thesis prints no value; the passive thesis method's camera fix uses
+    /// the same).
+    #[serde(default = "CameraConfig::default_thesis_sigma_m")]
+    pub thesis_sigma_m: f64,
 }
 
 impl CameraConfig {
+    fn default_thesis_sigma_m() -> f64 {
+        0.5
+    }
     fn default_border_margin_px() -> f64 {
         2.0
     }
@@ -341,6 +349,8 @@ pub struct CameraSpec {
     pub contact: ContactModel,
     /// Added to the frame stamps.
     pub time_offset: Duration,
+    /// The `thesis` method's constant position sigma, m.
+    pub thesis_sigma_m: f64,
 }
 
 /// A road-side radar, calibrated, with its noise (SI units).
@@ -518,6 +528,7 @@ impl CameraConfig {
         }
         c.in_range("min_score", self.min_score, 0.0, 1.0)?;
         c.finite("road_height_m", self.road_height_m)?;
+        c.positive("thesis_sigma_m", self.thesis_sigma_m)?;
         c.finite("time_offset_s", self.time_offset_s)
     }
 
@@ -556,6 +567,7 @@ impl CameraConfig {
             road_height_m: self.road_height_m,
             contact: self.contact,
             time_offset: Duration::from_secs_f64(self.time_offset_s),
+            thesis_sigma_m: self.thesis_sigma_m,
         })
     }
 }

@@ -60,6 +60,7 @@ pub use outcome::{DropCounts, DropReason, FrameOutcome, PackStats, ScanOutcome, 
 pub use radar::{RadarFrontEnd, detection_position_enu, radar_position_enu};
 
 use crate::geo::Geodetic;
+use crate::passive::Method;
 use crate::stream::{FrameData, SensorFrame, SensorId};
 
 /// A pack's front-ends, one per configured camera and radar (one verb: scans).
@@ -72,12 +73,20 @@ pub struct Pack {
 }
 
 impl Pack {
-    /// The front-ends of a resolved pack (sensor ids are unique: the config checked them).
+    /// The front-ends of a resolved pack, infraloc's method (sensor ids are unique: the config
+    /// checked them).
     pub fn new(resolved: ResolvedPack) -> Self {
+        Self::with_method(resolved, Method::Infraloc)
+    }
+
+    /// The front-ends of a resolved pack for `method`: [`Method::Thesis`] gives the cameras the
+    /// thesis' constant covariance without border or contact-point handling
+    /// ([`camera`]); the radars are the same for both methods.
+    pub fn with_method(resolved: ResolvedPack, method: Method) -> Self {
         let mut cameras = BTreeMap::new();
         let mut radars = BTreeMap::new();
         for u in resolved.units {
-            cameras.insert(u.camera.id.clone(), CameraFrontEnd::new(u.camera));
+            cameras.insert(u.camera.id.clone(), CameraFrontEnd::with_method(u.camera, method));
             if let Some(r) = u.radar {
                 radars.insert(r.id.clone(), RadarFrontEnd::new(r));
             }

@@ -36,6 +36,7 @@ min_score = 0.3
 road_height_m = 0.0
 contact = "centre"
 time_offset_s = 0.0
+thesis_sigma_m = 0.5
 [unit.radar]
 id = "rsu1_radar"
 px_m = 0.0
@@ -121,4 +122,31 @@ fn frames_go_to_their_front_end_and_unknown_ids_are_counted() {
     assert_eq!(stats.unconfigured.values().sum::<usize>(), 2);
     assert_eq!(stats.not_detections, 1);
     assert_eq!(stats.dropped().total(), 0);
+}
+
+#[test]
+fn the_thesis_method_has_a_constant_covariance_and_no_border_handling() {
+    let resolved = config::load::<PackConfig>(TEXT).unwrap().resolve_inline().unwrap();
+    let thesis = Pack::with_method(resolved, crate::passive::Method::Thesis);
+    let ours = pack();
+    let cut = BoxDetection {
+        class: "car".into(),
+        score: 0.9,
+        bbox: PixelBox { u_min: 0.0, v_min: 700.0, u_max: 200.0, v_max: 900.0 },
+    };
+    let f = frame("rsu1_camera", FrameData::CameraDetections(vec![cut]));
+    let (FrameOutcome::Scan(t), FrameOutcome::Scan(o)) = (thesis.scan(&f), ours.scan(&f)) else {
+        panic!("scans")
+    };
+    assert_eq!((t.inflated, o.inflated), (0, 1));
+    let pos = |s: &ScanOutcome| match s.scan.detections[0].measurement {
+        DetectionMeasurement::Position { position, cov } => (position, cov),
+        DetectionMeasurement::Radar { .. } => panic!("radar"),
+    };
+    let ((pt, ct), (po, co)) = (pos(&t), pos(&o));
+    assert_eq!(ct, crate::linalg::Matrix::<2, 2>::identity() * 0.25);
+    assert!(co[(0, 0)] > ct[(0, 0)]);
+    // No contact-point shift: the thesis' point is nearer the camera.
+    let cam = crate::frames::Point2::<crate::frames::Enu>::new(0.0, -4.5);
+    assert!((pt - cam).norm() < (po - cam).norm() - 0.5, "{pt:?} {po:?}");
 }
