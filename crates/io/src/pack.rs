@@ -137,7 +137,7 @@ mod tests {
     const PACK: &str = r#"
 id = "p"
 origin = { lat_deg = 30.0, lon_deg = -96.0, height_m = 0.0 }
-objects.car = { length_m = 4.5, width_m = 1.8 }
+objects.car = { length_m = 4.5, width_m = 1.8, height_m = 1.5 }
 [[unit]]
 id = "u1"
 position_m = [0.0, -4.5, 0.0]

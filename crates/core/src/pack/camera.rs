@@ -20,19 +20,19 @@
 //!    [`box_bottom_centre_sigma_px`]: `J` grows with the distance, mostly along the line of
 //!    sight (a pixel of `v` spans more road the flatter the ray).
 //! 4. **Contact point.** The box bottom is the image of the object's footprint corner nearest
-//!    the camera, not of the footprint's centre (the tracker's state, the truth's reference).
-//!    The bottom-centre ground point therefore falls short of the centre along the line of
-//!    sight by `e / cos(phi)`, `e` the footprint's half-extent along the camera's horizontal
-//!    forward axis ([`box_contact_offset_m`] over an unknown heading, from the class's
-//!    `objects.<class>` footprint) and `phi` the angle between the line of sight and that axis
-//!    (rows of the image are ground lines across the forward axis). With `contact = "centre"`
-//!    the point is moved by the mean offset and the offset's variance is added along the line
-//!    of sight; with `"bottom"` the point stays and the offset's second moment is added.
-//!    Across the line of sight the box's horizontal centre is off the footprint centre by a
-//!    perspective term falling as `1 / d` ([`box_centre_across_sigma_m`]), added as variance
-//!    across the line of sight in both models. The
-//!    model assumes the object's heading unknown; on a straight road seen along its axis the
-//!    offset is nearer `L / 2` and the residual bias is below the offset's sigma.
+//!    the camera, not of the footprint's centre (the tracker's state, the truth's reference),
+//!    and its column the middle of the object's extreme bearings: the bottom-centre ground
+//!    point falls short of the centre by about half the footprint's extent along the line of
+//!    sight (~2 m for a car) and off it across by a perspective term. [`super::contact`] models
+//!    the object as its class's cuboid (`objects.<class>`), finds the centres whose box would
+//!    give this bottom point over the class's heading prior (`heading = "any"` or `"road"`
+//!    about `road_yaw_deg`), and returns their mean and spread. With `contact = "centre"` the
+//!    detection is that mean with the spread added to the covariance; with `"bottom"` it stays
+//!    at the bottom point with the offsets' whole second moment added. Where the cuboid cannot
+//!    be projected (a corner behind the camera), the far-field laws stand in:
+//!    [`box_contact_offset_m`] along the line of sight (times `1 / cos(phi)`, `phi` the angle
+//!    between the line of sight and the camera's forward axis: the image rows are ground lines
+//!    across that axis) and [`box_centre_across_sigma_m`] across it.
 //!
 //! The `thesis` method ([`Method::Thesis`], the baseline as printed) keeps steps 1 and 3 but
 //! has no border handling (cut boxes kept as they are) and no contact-point model, and gives
@@ -42,7 +42,8 @@ use std::collections::BTreeMap;
 
 use nalgebra::{Matrix2, Vector2, Vector3};
 
-use super::config::{BorderPolicy, CameraSpec, ContactModel, ObjectSize};
+use super::config::{BorderPolicy, CameraSpec, ContactModel, HeadingPrior, ObjectClass};
+use super::contact::{self, Headings, View};
 use super::outcome::{DropReason, ScanOutcome};
 use crate::error::Error;
 use crate::frames::{Enu, Point2};
@@ -64,13 +65,14 @@ const CONTACT_COS_FLOOR: f64 = 0.5;
 /// direction, m; nearer, the contact offset is added isotropically.
 const MIN_LINE_OF_SIGHT_M: f64 = 0.01;
 
-/// The contact offset of one class: along the line of sight (before `1 / cos(phi)`), m, and
-/// its footprint for the across term.
+/// One kept class: its cuboid and heading prior, and the far-field offset laws' values (the
+/// fallback when the cuboid cannot be projected).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct ContactOffset {
     mean_m: f64,
     sigma_m: f64,
-    size: ObjectSize,
+    class: ObjectClass,
+    headings: Headings,
 }
 
 /// Turns one configured camera's boxes into position detections (one verb: converts).
@@ -96,7 +98,13 @@ impl CameraFrontEnd {
             .iter()
             .map(|(k, s)| {
                 let (mean_m, sigma_m) = box_contact_offset_m(s.length_m, s.width_m);
-                (k.clone(), ContactOffset { mean_m, sigma_m, size: *s })
+                let headings = match (s.heading, spec.road_yaw_rad) {
+                    (HeadingPrior::Road, Some(yaw_rad)) => {
+                        Headings::Road { yaw_rad, sigma_rad: spec.road_heading_sigma_rad }
+                    }
+                    _ => Headings::Any,
+                };
+                (k.clone(), ContactOffset { mean_m, sigma_m, class: *s, headings })
             })
             .collect();
         let axis = spec.enu_from_optical.rotation() * Vector3::z();
@@ -174,23 +182,21 @@ impl CameraFrontEnd {
         let j = g.jacobian;
         let mut cov = j * Matrix2::new(su * su, 0.0, 0.0, sv * sv) * j.transpose();
         let mut position = Vector2::new(g.point.x(), g.point.y());
-        let centre = s.enu_from_optical.origin();
-        let sight = position - Vector2::new(centre.x(), centre.y());
-        let (shift, second_moment) = match s.contact {
-            ContactModel::Centre => (offset.mean_m, offset.sigma_m.powi(2)),
-            ContactModel::Bottom => (0.0, offset.mean_m.powi(2) + offset.sigma_m.powi(2)),
+        let view = View {
+            model: &s.model,
+            enu_from_optical: &s.enu_from_optical,
+            optical_from_enu: s.enu_from_optical.inverse(),
+            road_height_m: s.road_height_m,
         };
-        if sight.norm() > MIN_LINE_OF_SIGHT_M {
-            let los = sight.normalize();
-            let across = Vector2::new(-los.y, los.x);
-            let cos_phi = self.forward.map_or(1.0, |f| f.dot(&los).max(CONTACT_COS_FLOOR));
-            let across_sigma =
-                box_centre_across_sigma_m(offset.size.length_m, offset.size.width_m, sight.norm());
-            position += los * (shift / cos_phi);
-            cov += los * los.transpose() * (second_moment / (cos_phi * cos_phi))
-                + across * across.transpose() * across_sigma.powi(2);
-        } else {
-            cov += Matrix2::identity() * second_moment;
+        let bottom = s.contact == ContactModel::Bottom;
+        match contact::centre_from_bottom(&view, position, &offset.class, offset.headings, bottom) {
+            Some((centre, offset_cov)) => {
+                if !bottom {
+                    position = centre;
+                }
+                cov += offset_cov;
+            }
+            None => self.far_field_offset(&offset, &mut position, &mut cov),
         }
         if cut {
             cov *= s.border_inflation.powi(2);
@@ -201,6 +207,41 @@ impl CameraFrontEnd {
             return Err(DropReason::Degenerate);
         }
         Ok((Point2::from_coords(position), cov, cut))
+    }
+}
+
+impl CameraFrontEnd {
+    /// The analytic far-field contact offset ([`box_contact_offset_m`] along the line of sight
+    /// times `1 / cos(phi)`, [`box_centre_across_sigma_m`] across), for when the cuboid model
+    /// cannot be projected (a corner behind the camera).
+    fn far_field_offset(
+        &self,
+        offset: &ContactOffset,
+        position: &mut Vector2<f64>,
+        cov: &mut Matrix2<f64>,
+    ) {
+        let s = &self.spec;
+        let centre = s.enu_from_optical.origin();
+        let sight = *position - Vector2::new(centre.x(), centre.y());
+        let (shift, second_moment) = match s.contact {
+            ContactModel::Centre => (offset.mean_m, offset.sigma_m.powi(2)),
+            ContactModel::Bottom => (0.0, offset.mean_m.powi(2) + offset.sigma_m.powi(2)),
+        };
+        if sight.norm() > MIN_LINE_OF_SIGHT_M {
+            let los = sight.normalize();
+            let across = Vector2::new(-los.y, los.x);
+            let cos_phi = self.forward.map_or(1.0, |f| f.dot(&los).max(CONTACT_COS_FLOOR));
+            let across_sigma = box_centre_across_sigma_m(
+                offset.class.length_m,
+                offset.class.width_m,
+                sight.norm(),
+            );
+            *position += los * (shift / cos_phi);
+            *cov += los * los.transpose() * (second_moment / (cos_phi * cos_phi))
+                + across * across.transpose() * across_sigma.powi(2);
+        } else {
+            *cov += Matrix2::identity() * second_moment;
+        }
     }
 }
 

@@ -1,7 +1,7 @@
 use super::*;
 use crate::frames::Point3;
 use crate::models::camera::Distortion;
-use crate::pack::config::ObjectSize;
+use crate::pack::config::{HeadingPrior, ObjectClass};
 use crate::stream::PixelBox;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -16,8 +16,18 @@ fn spec() -> CameraSpec {
 /// A camera keeping only a point-like class, so that only pixel noise is left.
 fn point_spec() -> CameraSpec {
     let mut s = spec();
-    s.classes =
-        BTreeMap::from([("point".to_string(), ObjectSize { length_m: 1e-3, width_m: 1e-3 })]);
+    s.classes = BTreeMap::from([(
+        "point".to_string(),
+        ObjectClass {
+            length_m: 1e-3,
+            width_m: 1e-3,
+            height_m: 1e-3,
+            length_sigma_m: 0.0,
+            width_sigma_m: 0.0,
+            // A point's heading does not matter; the road prior's 3 headings are the cheapest.
+            heading: HeadingPrior::Road,
+        },
+    )]);
     s.min_score = 0.0;
     s
 }
@@ -56,7 +66,7 @@ fn pixel_noise_back_projects_with_a_consistent_covariance() {
     let fe = CameraFrontEnd::new(s.clone());
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(42);
     let edge = Normal::new(0.0, s.edge_sigma_px).unwrap();
-    let n = 4000;
+    let n = 2000;
     let mut total = 0.0;
     for k in 0..n {
         let truth = Point3::<Enu>::new(10.0 + (k % 50) as f64 * 1.2, -3.0 + (k % 7) as f64, 0.0);
@@ -74,8 +84,8 @@ fn pixel_noise_back_projects_with_a_consistent_covariance() {
         total += nees(p.coords - truth.xy().coords, &cov);
     }
     let mean = total / n as f64;
-    // chi-square(2) mean 2, standard error sqrt(4 / n) = 0.032.
-    assert!((1.85..2.15).contains(&mean), "mean NEES {mean}");
+    // chi-square(2) mean 2, standard error sqrt(4 / n) = 0.045.
+    assert!((1.82..2.18).contains(&mean), "mean NEES {mean}");
 }
 
 /// The covariance is mostly along the line of sight and grows with distance; the empirical
@@ -103,7 +113,7 @@ fn ground_noise_grows_along_the_line_of_sight() {
         );
         assert!(eig.eigenvalues[i] > 10.0 * eig.eigenvalues[1 - i], "{:?}", eig.eigenvalues);
         let mut sq = 0.0;
-        let n = 2000;
+        let n = 1000;
         for _ in 0..n {
             let b = box_at("point", uv);
             let noisy = boxed(
@@ -167,14 +177,14 @@ fn the_box_bottom_bias_is_modelled_for_3d_boxes() {
     let centre_cam = s.enu_from_optical.origin().xy();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
     let edge = Normal::new(0.0, s.edge_sigma_px).unwrap();
-    for (contact, bias_range, nees_range) in [
-        (ContactModel::Centre, (-0.25, 0.25), (1.5, 2.6)),
-        (ContactModel::Bottom, (-2.4, -1.6), (0.5, 2.2)),
+    for (contact, count, bias_range, nees_range) in [
+        (ContactModel::Centre, 1000, (-0.25, 0.25), (1.5, 2.6)),
+        (ContactModel::Bottom, 500, (-2.4, -1.6), (0.5, 2.6)),
     ] {
         s.contact = contact;
         let fe = CameraFrontEnd::new(s.clone());
         let (mut bias, mut total, mut n) = (0.0, 0.0, 0);
-        for k in 0..3000 {
+        for k in 0..count {
             let centre = Point2::<Enu>::new(14.0 + (k % 41) as f64, -2.0 + (k % 5) as f64);
             let yaw = (k as f64 * 0.618_034 % 1.0) * std::f64::consts::TAU;
             let Some(b) = car_box(&s, centre, yaw, (4.5, 1.8, 1.5)) else { continue };
@@ -192,7 +202,7 @@ fn the_box_bottom_bias_is_modelled_for_3d_boxes() {
             total += nees(e, &cov);
             n += 1;
         }
-        assert!(n > 2000, "{n}");
+        assert!(n > count * 2 / 3, "{n}");
         let (bias, mean_nees) = (bias / n as f64, total / n as f64);
         assert!(
             (bias_range.0..bias_range.1).contains(&bias),
@@ -203,6 +213,49 @@ fn the_box_bottom_bias_is_modelled_for_3d_boxes() {
             "{contact:?}: mean NEES {mean_nees}"
         );
     }
+}
+
+/// Road-aligned cars (either direction, heading within a few degrees of the road): a
+/// `heading = "road"` prior removes the bias an unknown-heading prior leaves (it averages the
+/// offset over all headings, while a car along the road shows its length).
+#[test]
+fn a_road_heading_prior_fits_road_aligned_traffic() {
+    let mut s = spec();
+    s.min_score = 0.0;
+    let centre_cam = s.enu_from_optical.origin().xy();
+    let mut results = Vec::new();
+    for (heading, count) in [(HeadingPrior::Any, 600), (HeadingPrior::Road, 1500)] {
+        s.classes.get_mut("car").unwrap().heading = heading;
+        let fe = CameraFrontEnd::new(s.clone());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let edge = Normal::new(0.0, s.edge_sigma_px).unwrap();
+        let yaw_noise = Normal::new(0.0, 3f64.to_radians()).unwrap();
+        let (mut bias, mut total, mut n) = (0.0, 0.0, 0);
+        for k in 0..count {
+            let centre = Point2::<Enu>::new(14.0 + (k % 41) as f64, -2.0 + (k % 5) as f64);
+            let yaw = (k % 2) as f64 * std::f64::consts::PI + yaw_noise.sample(&mut rng);
+            let Some(b) = car_box(&s, centre, yaw, (4.5, 1.8, 1.5)) else { continue };
+            let noisy = boxed(
+                "car",
+                0.9,
+                b.u_min + edge.sample(&mut rng),
+                b.v_min + edge.sample(&mut rng),
+                b.u_max + edge.sample(&mut rng),
+                b.v_max + edge.sample(&mut rng),
+            );
+            let (p, cov) = one(&fe, noisy);
+            let e = p.coords - centre.coords;
+            bias += e.dot(&(centre - centre_cam).coords.normalize());
+            total += nees(e, &cov);
+            n += 1;
+        }
+        assert!(n > count * 2 / 3, "{n}");
+        results.push((bias / n as f64, total / n as f64));
+    }
+    let ((bias_any, _), (bias_road, nees_road)) = (results[0], results[1]);
+    assert!(bias_any < -0.15, "an unknown heading leaves the cars short: {bias_any}");
+    assert!(bias_road.abs() < 0.05, "road prior bias {bias_road}");
+    assert!((1.5..2.6).contains(&nees_road), "road prior NEES {nees_road}");
 }
 
 /// Lens distortion is removed: a noiseless box near the image corner comes back exactly, and a

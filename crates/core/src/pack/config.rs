@@ -20,6 +20,7 @@
 //! [objects.car]
 //! length_m = 4.5
 //! width_m = 1.8
+//! height_m = 1.5
 //! [[unit]]
 //! id = "rsu1"
 //! position_m = [0.0, -4.5, 0.0]
@@ -70,7 +71,7 @@ pub struct PackConfig {
     pub origin: OriginConfig,
     /// Footprint of each object class the cameras keep, for the box-bottom contact-point model.
     #[serde(default)]
-    pub objects: BTreeMap<String, ObjectSize>,
+    pub objects: BTreeMap<String, ObjectClass>,
     /// The road-side units (`[[unit]]`).
     pub unit: Vec<UnitConfig>,
 }
@@ -87,14 +88,38 @@ pub struct OriginConfig {
     pub height_m: f64,
 }
 
-/// `objects.<class>`: the ground footprint of an object class.
+/// `objects.<class>`: the cuboid a class of object is modelled as, for the box-bottom
+/// contact-point model ([`super::contact`]).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ObjectSize {
+pub struct ObjectClass {
     /// Length along the object's heading, m.
     pub length_m: f64,
     /// Width across it, m.
     pub width_m: f64,
+    /// Height, m.
+    pub height_m: f64,
+    /// Spread of the length over the class's objects, m (1 sigma). Default 0.
+    #[serde(default)]
+    pub length_sigma_m: f64,
+    /// Spread of the width, m (1 sigma). Default 0.
+    #[serde(default)]
+    pub width_sigma_m: f64,
+    /// `"any"` (default): the heading is unknown; `"road"`: the object moves along the road
+    /// (the camera's `road_yaw_deg`, either way).
+    #[serde(default)]
+    pub heading: HeadingPrior,
+}
+
+/// What the contact-point model assumes of an object's heading.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HeadingPrior {
+    /// Unknown (uniform).
+    #[default]
+    Any,
+    /// Along the road seen by the camera (`road_yaw_deg`, within `road_heading_sigma_deg`).
+    Road,
 }
 
 /// `[[unit]]`: one road-side unit (a pole with a camera and optionally a radar).
@@ -192,6 +217,14 @@ pub struct CameraConfig {
     /// Added to the camera's frame stamps to put them on the pack's clock, s. Default 0.
     #[serde(default)]
     pub time_offset_s: f64,
+    /// Direction of the road the camera watches, degrees counter-clockwise from East (either
+    /// direction of travel); needed when a kept class has `heading = "road"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub road_yaw_deg: Option<f64>,
+    /// Spread of road-aligned headings about `road_yaw_deg` (lane changes, curvature),
+    /// degrees. Default 5.
+    #[serde(default = "CameraConfig::default_road_heading_sigma_deg")]
+    pub road_heading_sigma_deg: f64,
     /// The `thesis` method only: the constant position sigma of every camera detection, m.
     /// Default 0.5 (the thesis prints no value; the passive thesis method's camera fix uses
     /// the same).
@@ -200,6 +233,9 @@ pub struct CameraConfig {
 }
 
 impl CameraConfig {
+    fn default_road_heading_sigma_deg() -> f64 {
+        5.0
+    }
     fn default_thesis_sigma_m() -> f64 {
         0.5
     }
@@ -340,13 +376,17 @@ pub struct CameraSpec {
     /// Sigma factor of a kept cut box.
     pub border_inflation: f64,
     /// Kept classes with their footprints.
-    pub classes: BTreeMap<String, ObjectSize>,
+    pub classes: BTreeMap<String, ObjectClass>,
     /// Lowest score kept.
     pub min_score: f64,
     /// Road plane height, m ENU.
     pub road_height_m: f64,
     /// The contact-point model.
     pub contact: ContactModel,
+    /// Direction of the road, rad (for classes with `heading = "road"`).
+    pub road_yaw_rad: Option<f64>,
+    /// Spread of road-aligned headings, rad.
+    pub road_heading_sigma_rad: f64,
     /// Added to the frame stamps.
     pub time_offset: Duration,
     /// The `thesis` method's constant position sigma, m.
@@ -387,6 +427,9 @@ impl Config for PackConfig {
             let c = Check::at("objects").child(class);
             c.positive("length_m", size.length_m)?;
             c.positive("width_m", size.width_m)?;
+            c.positive("height_m", size.height_m)?;
+            c.in_range("length_sigma_m", size.length_sigma_m, 0.0, 0.5 * size.length_m)?;
+            c.in_range("width_sigma_m", size.width_sigma_m, 0.0, 0.5 * size.width_m)?;
         }
         if self.unit.is_empty() {
             return Err(top.fail("unit", "a pack needs at least one [[unit]]"));
@@ -482,7 +525,7 @@ impl UnitConfig {
 }
 
 impl CameraConfig {
-    fn validate(&self, c: &Check, objects: &BTreeMap<String, ObjectSize>) -> Result<(), Error> {
+    fn validate(&self, c: &Check, objects: &BTreeMap<String, ObjectClass>) -> Result<(), Error> {
         match (&self.intrinsics_file, &self.intrinsics) {
             (Some(f), None) => non_empty(c, "intrinsics_file", f)?,
             (None, Some(k)) => k.validate().map_err(|e| nested(c, "intrinsics", e))?,
@@ -526,6 +569,22 @@ impl CameraConfig {
                 ));
             }
         }
+        if let Some(class) = self
+            .classes
+            .iter()
+            .find(|k| objects.get(*k).is_some_and(|o| o.heading == HeadingPrior::Road))
+        {
+            match self.road_yaw_deg {
+                Some(y) => c.in_range("road_yaw_deg", y, -360.0, 360.0)?,
+                None => {
+                    return Err(c.fail(
+                        "road_yaw_deg",
+                        format!("missing: class `{class}` has heading = \"road\""),
+                    ));
+                }
+            }
+        }
+        c.in_range("road_heading_sigma_deg", self.road_heading_sigma_deg, 0.0, 45.0)?;
         c.in_range("min_score", self.min_score, 0.0, 1.0)?;
         c.finite("road_height_m", self.road_height_m)?;
         c.positive("thesis_sigma_m", self.thesis_sigma_m)?;
@@ -536,7 +595,7 @@ impl CameraConfig {
         &self,
         c: &Check,
         files: &mut F,
-        objects: &BTreeMap<String, ObjectSize>,
+        objects: &BTreeMap<String, ObjectClass>,
     ) -> Result<CameraSpec, F::Error> {
         let intrinsics = match (&self.intrinsics, &self.intrinsics_file) {
             (Some(k), _) => *k,
@@ -566,6 +625,8 @@ impl CameraConfig {
             min_score: self.min_score,
             road_height_m: self.road_height_m,
             contact: self.contact,
+            road_yaw_rad: self.road_yaw_deg.map(f64::to_radians),
+            road_heading_sigma_rad: self.road_heading_sigma_deg.to_radians(),
             time_offset: Duration::from_secs_f64(self.time_offset_s),
             thesis_sigma_m: self.thesis_sigma_m,
         })

@@ -16,7 +16,7 @@
 //! let text = r#"
 //! id = "mssp1"
 //! origin = { lat_deg = 30.6, lon_deg = -96.3, height_m = 100.0 }
-//! objects.car = { length_m = 4.5, width_m = 1.8 }
+//! objects.car = { length_m = 4.5, width_m = 1.8, height_m = 1.5 }
 //! [[unit]]
 //! id = "rsu1"
 //! position_m = [0.0, -4.5, 0.0]
@@ -49,6 +49,7 @@
 
 pub mod camera;
 pub mod config;
+pub mod contact;
 pub mod outcome;
 pub mod radar;
 

@@ -16,9 +16,14 @@ origin = { lat_deg = 30.6185, lon_deg = -96.3365, height_m = 90.0 }
 [objects.car]
 length_m = 4.5
 width_m = 1.8
+height_m = 1.5
+length_sigma_m = 0.0
+width_sigma_m = 0.0
+heading = "any"
 [objects.pedestrian]
 length_m = 0.5
 width_m = 0.5
+height_m = 1.7
 
 [[unit]]
 id = "rsu1"
@@ -35,6 +40,8 @@ classes = ["car", "pedestrian"]
 min_score = 0.3
 road_height_m = 0.0
 contact = "centre"
+road_yaw_deg = 0.0
+road_heading_sigma_deg = 5.0
 time_offset_s = 0.0
 thesis_sigma_m = 0.5
 [unit.radar]
