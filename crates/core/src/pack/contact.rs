@@ -21,8 +21,10 @@
 use nalgebra::{Matrix2, Vector2, Vector3};
 
 use super::config::ObjectClass;
+use crate::error::Error;
 use crate::frames::{Enu, Optical, Point3, Pose3};
 use crate::models::camera::CameraModel;
+use crate::stream::PixelBox;
 
 /// Headings over a half turn for a class of unknown heading: 12 (every 15 degrees) puts the
 /// quadrature error of the mean offset below 1 cm for a car (the offset is a smooth function of
@@ -162,24 +164,60 @@ pub(crate) fn bottom_point(
     view: &View<'_>,
     c: Vector2<f64>,
     psi: f64,
-    (length, width, height): (f64, f64, f64),
+    size: (f64, f64, f64),
 ) -> Option<Vector2<f64>> {
-    let optical_from_enu = view.optical_from_enu;
-    let (s, co) = psi.sin_cos();
-    let (along, across) =
-        (Vector2::new(co, s) * (0.5 * length), Vector2::new(-s, co) * (0.5 * width));
-    let (mut u_min, mut u_max, mut v_max) = (f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
-    for (a, b) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
-        let xy = c + along * a + across * b;
-        for z in [0.0, height] {
-            let p = Point3::<Enu>::from_coords(Vector3::new(xy.x, xy.y, view.road_height_m + z));
-            let uv = view.model.project(optical_from_enu * p).ok()?;
-            u_min = u_min.min(uv.x);
-            u_max = u_max.max(uv.x);
-            v_max = v_max.max(uv.y);
-        }
-    }
-    let uv = Vector2::new(0.5 * (u_min + u_max), v_max);
+    let b =
+        cuboid_box(view.model, &view.optical_from_enu, c, psi, size, view.road_height_m).ok()?;
+    let uv = Vector2::new(0.5 * (b.u_min + b.u_max), b.v_max);
     let gp = view.model.ground_intersection(view.enu_from_optical, uv, view.road_height_m).ok()?;
     Some(Vector2::new(gp.point.x(), gp.point.y()))
+}
+
+/// The image box of a `length x width x height` cuboid standing on the road plane
+/// `z = road_height_m` at ground centre `centre` (ENU x, y) with heading `yaw_rad`: the bounding
+/// box of its eight projected corners (lens distortion included, not clipped to the image).
+/// The detector model the contact-point model inverts, for simulators and tests; an error when a
+/// corner is at or behind the camera.
+///
+/// ```
+/// use infraloc_core::frames::{Enu, Optical, Pose3};
+/// use infraloc_core::models::camera::{camera_from_optical, CameraModel, Intrinsics};
+/// use infraloc_core::pack::contact::cuboid_box;
+/// use nalgebra::Vector2;
+///
+/// let cam = CameraModel::pinhole(Intrinsics { fx: 1400.0, fy: 1400.0, cx: 960.0, cy: 540.0, width: 1920, height: 1080 });
+/// let enu_from_camera = Pose3::<Enu, _>::from_xyz_rpy(0.0, -4.5, 5.5, 0.0, 10f64.to_radians(), 0.0);
+/// let optical_from_enu: Pose3<Optical, Enu> = (enu_from_camera * camera_from_optical()).inverse();
+/// let b = cuboid_box(&cam, &optical_from_enu, Vector2::new(30.0, 0.0), 0.0, (4.5, 1.8, 1.5), 0.0).unwrap();
+/// assert!(b.u_min < b.u_max && b.v_min < b.v_max && b.v_max < 1080.0);
+/// ```
+pub fn cuboid_box(
+    model: &CameraModel,
+    optical_from_enu: &Pose3<Optical, Enu>,
+    centre: Vector2<f64>,
+    yaw_rad: f64,
+    (length_m, width_m, height_m): (f64, f64, f64),
+    road_height_m: f64,
+) -> Result<PixelBox, Error> {
+    let (s, co) = yaw_rad.sin_cos();
+    let along = Vector2::new(co, s) * (0.5 * length_m);
+    let across = Vector2::new(-s, co) * (0.5 * width_m);
+    let mut b = PixelBox {
+        u_min: f64::INFINITY,
+        v_min: f64::INFINITY,
+        u_max: f64::NEG_INFINITY,
+        v_max: f64::NEG_INFINITY,
+    };
+    for (a, w) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+        let xy = centre + along * a + across * w;
+        for z in [0.0, height_m] {
+            let p = Point3::<Enu>::from_coords(Vector3::new(xy.x, xy.y, road_height_m + z));
+            let uv = model.project(*optical_from_enu * p)?;
+            b.u_min = b.u_min.min(uv.x);
+            b.v_min = b.v_min.min(uv.y);
+            b.u_max = b.u_max.max(uv.x);
+            b.v_max = b.v_max.max(uv.y);
+        }
+    }
+    Ok(b)
 }
