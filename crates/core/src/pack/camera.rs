@@ -15,7 +15,8 @@
 //! 3. **Back-projection.** The bottom-centre pixel `((u_min + u_max) / 2, v_max)` goes through
 //!    [`CameraModel::ground_intersection`](crate::models::camera::CameraModel::ground_intersection)
 //!    (lens distortion removed) to the road plane `z = road_height_m`; a ray that does not meet
-//!    it in front of the camera is [`DropReason::AboveHorizon`]. Its covariance is
+//!    it in front of the camera (or a pixel the lens model cannot undistort) is
+//!    [`DropReason::AboveHorizon`]. Its covariance is
 //!    `J diag(su^2, sv^2) J^T` with `J = d(x, y) / d(u, v)` and `(su, sv)` from
 //!    [`box_bottom_centre_sigma_px`]: `J` grows with the distance, mostly along the line of
 //!    sight (a pixel of `v` spans more road the flatter the ray).
@@ -46,7 +47,7 @@ use super::config::{BorderPolicy, CameraSpec, ContactModel, HeadingPrior, Object
 use super::contact::{self, Headings, View};
 use super::outcome::{DropReason, ScanOutcome};
 use crate::error::Error;
-use crate::frames::{Enu, Point2};
+use crate::frames::{Enu, Optical, Point2, Pose3};
 use crate::linalg::Matrix;
 use crate::models::noise::{
     box_bottom_centre_sigma_px, box_centre_across_sigma_m, box_contact_offset_m,
@@ -82,6 +83,8 @@ pub struct CameraFrontEnd {
     offsets: BTreeMap<String, ContactOffset>,
     /// The camera's forward axis on the ground (unit ENU), `None` when it looks straight down.
     forward: Option<Vector2<f64>>,
+    /// The inverse of the calibrated pose, for projecting.
+    optical_from_enu: Pose3<Optical, Enu>,
     method: Method,
 }
 
@@ -110,7 +113,8 @@ impl CameraFrontEnd {
         let axis = spec.enu_from_optical.rotation() * Vector3::z();
         let forward = Vector2::new(axis.x, axis.y);
         let forward = (forward.norm() > MIN_LINE_OF_SIGHT_M).then(|| forward.normalize());
-        CameraFrontEnd { spec, offsets, forward, method }
+        let optical_from_enu = spec.enu_from_optical.inverse();
+        CameraFrontEnd { spec, offsets, forward, optical_from_enu, method }
     }
 
     /// The camera this front-end serves.
@@ -185,7 +189,7 @@ impl CameraFrontEnd {
         let view = View {
             model: &s.model,
             enu_from_optical: &s.enu_from_optical,
-            optical_from_enu: s.enu_from_optical.inverse(),
+            optical_from_enu: self.optical_from_enu,
             road_height_m: s.road_height_m,
         };
         let bottom = s.contact == ContactModel::Bottom;

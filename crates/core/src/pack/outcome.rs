@@ -19,7 +19,9 @@ pub enum DropReason {
     OutsideImage,
     /// A box cut by the image border, with `border = "drop"`.
     BorderCut,
-    /// A box whose bottom-centre ray does not meet the road plane in front of the camera.
+    /// A box whose bottom-centre ray does not meet the road plane in front of the camera (at or
+    /// above the horizon), or whose bottom-centre pixel the lens model cannot undistort (far
+    /// outside the image, beyond the distortion model's fold).
     AboveHorizon,
     /// A radar return with a NaN or infinite range, azimuth or (when used) radial velocity, or a
     /// negative range.
