@@ -43,6 +43,7 @@ use std::collections::BTreeMap;
 
 use nalgebra::{Matrix2, Vector2, Vector3};
 
+use super::config::on_pack_clock;
 use super::config::{BorderPolicy, CameraSpec, ContactModel, HeadingPrior, ObjectClass};
 use super::contact::{self, Headings, View};
 use super::outcome::{DropReason, ScanOutcome};
@@ -125,7 +126,7 @@ impl CameraFrontEnd {
     /// Converts the boxes of one image taken at `stamp` (the camera's clock; the configured
     /// time offset is added) into a [`Scan`] of position detections and the drop counts.
     pub fn convert(&self, stamp: Timestamp, boxes: &[BoxDetection]) -> ScanOutcome {
-        let stamp = stamp + self.spec.time_offset;
+        let stamp = on_pack_clock(stamp, self.spec.time_offset);
         let mut out = ScanOutcome::empty(Scan {
             stamp,
             sensor: self.spec.id.clone(),

@@ -339,4 +339,11 @@ fn the_time_offset_moves_the_stamp() {
     let out = CameraFrontEnd::new(s).convert(Timestamp::from_nanos(1_000_000_000), &[]);
     assert_eq!(out.scan.stamp, Timestamp::from_nanos(960_000_000));
     assert!(out.scan.detections.is_empty());
+    // A corrupt stamp at the end of the range saturates rather than overflowing.
+    let fe = CameraFrontEnd::new({
+        let mut s = spec();
+        s.time_offset = crate::time::Duration::from_millis(40);
+        s
+    });
+    assert_eq!(fe.convert(Timestamp::from_nanos(i64::MAX), &[]).scan.stamp.as_nanos(), i64::MAX);
 }

@@ -47,12 +47,16 @@ use crate::frames::{Enu, Optical, Point3, Pose2, Pose3, Radar};
 use crate::geo::{Geodetic, LocalTangentPlane};
 use crate::models::camera::CameraModel;
 use crate::stream::SensorId;
-use crate::time::Duration;
+use crate::time::{Duration, Timestamp};
 
 /// Farthest a camera's calibrated centre may be from its unit's position, horizontally, m: a
 /// camera sits on its unit's pole, so a pose farther away than this is a pose file of another
 /// unit (or of another pack's origin).
 pub const MAX_CAMERA_FROM_UNIT_M: f64 = 10.0;
+
+/// Largest clock offset a sensor may be given, s: a day. A larger one is a unit mistake (ms for
+/// s, an epoch for an offset), and it keeps `stamp + offset` far inside the nanosecond range.
+pub const MAX_TIME_OFFSET_S: f64 = 86_400.0;
 
 /// Widest radar field of view, degrees: the azimuth model (boresight-relative, `cos az`
 /// aperture) covers a half-plane at most.
@@ -285,6 +289,12 @@ impl RadarConfig {
     fn default_use_range_rate() -> bool {
         true
     }
+}
+
+/// `stamp` moved by a sensor's clock offset, saturating at the ends of the nanosecond range (a
+/// log's stamps are far inside it; never a panic on a corrupt one).
+pub(crate) fn on_pack_clock(stamp: Timestamp, offset: Duration) -> Timestamp {
+    Timestamp::from_nanos(stamp.as_nanos().saturating_add(offset.as_nanos()))
 }
 
 /// A file the pack config refers to, for [`PackFiles`].
@@ -588,7 +598,7 @@ impl CameraConfig {
         c.in_range("min_score", self.min_score, 0.0, 1.0)?;
         c.finite("road_height_m", self.road_height_m)?;
         c.positive("thesis_sigma_m", self.thesis_sigma_m)?;
-        c.finite("time_offset_s", self.time_offset_s)
+        c.in_range("time_offset_s", self.time_offset_s, -MAX_TIME_OFFSET_S, MAX_TIME_OFFSET_S)
     }
 
     fn resolve<F: PackFiles>(
@@ -644,7 +654,7 @@ impl RadarConfig {
         c.non_negative("range_sigma_per_m", self.range_sigma_per_m)?;
         c.positive("azimuth_sigma_deg", self.azimuth_sigma_deg)?;
         c.positive("range_rate_sigma_mps", self.range_rate_sigma_mps)?;
-        c.finite("time_offset_s", self.time_offset_s)
+        c.in_range("time_offset_s", self.time_offset_s, -MAX_TIME_OFFSET_S, MAX_TIME_OFFSET_S)
     }
 
     fn spec(&self) -> RadarSpec {

@@ -73,6 +73,7 @@ fn every_impossible_value_names_its_key() {
         ("min_score = 0.3", "min_score = 1.5", "unit[0].camera.min_score"),
         ("road_height_m = 0.0", "road_height_m = nan", "unit[0].camera.road_height_m"),
         ("time_offset_s = 0.0", "time_offset_s = inf", "unit[0].camera.time_offset_s"),
+        ("time_offset_s = 0.0", "time_offset_s = 1e12", "unit[0].camera.time_offset_s"),
         ("thesis_sigma_m = 0.5", "thesis_sigma_m = 0.0", "unit[0].camera.thesis_sigma_m"),
         ("\"car\", \"pedestrian\"", "\"car\", \"bus\"", "unit[0].camera.classes"),
         ("classes = [\"car\"]", "classes = []", "unit[1].camera.classes"),

@@ -20,6 +20,7 @@
 use nalgebra::{Matrix2, Matrix3, Vector2};
 
 use super::config::RadarSpec;
+use super::config::on_pack_clock;
 use super::outcome::{DropReason, ScanOutcome};
 use crate::angle::wrap_angle;
 use crate::frames::{Enu, Point2, Pose2, Radar};
@@ -56,7 +57,7 @@ impl RadarFrontEnd {
         stamp: Timestamp,
         returns: impl IntoIterator<Item = &'a RadarPoint>,
     ) -> ScanOutcome {
-        let stamp = stamp + self.spec.time_offset;
+        let stamp = on_pack_clock(stamp, self.spec.time_offset);
         let mut out =
             ScanOutcome::empty(Scan { stamp, sensor: self.spec.id.clone(), detections: vec![] });
         for p in returns {

@@ -115,8 +115,16 @@ pub fn read_dir(dir: impl AsRef<Path>, import: &YoloImport) -> Result<Vec<Sensor
             }
             let mut out = BTreeMap::new();
             for (n, path) in files {
-                let stamp = *start + Duration::from_secs_f64(n as f64 / rate_hz);
-                out.insert(n, (stamp, Some(path)));
+                let offset = Duration::from_secs_f64(n as f64 / rate_hz).as_nanos();
+                let Some(ns) = start.as_nanos().checked_add(offset).filter(|_| offset < i64::MAX)
+                else {
+                    return Err(IoError::Import {
+                        path,
+                        line: None,
+                        message: format!("frame {n} at {rate_hz} Hz is beyond the time range"),
+                    });
+                };
+                out.insert(n, (Timestamp::from_nanos(ns), Some(path)));
             }
             out
         }

@@ -109,6 +109,12 @@ fn bad_layouts_are_errors_naming_the_file() {
     let no_number = Dir::new(&[("classes.txt", "car\n"), ("frame.txt", "")]);
     let e = read_dir(no_number.path(), &import(rate())).unwrap_err();
     assert!(e.to_string().contains("frame.txt") && e.to_string().contains("frame number"), "{e}");
+    let far = Dir::new(&[("classes.txt", "car\n"), ("99999999999999999999.txt", "")]);
+    let e = read_dir(far.path(), &import(rate())).unwrap_err();
+    assert!(e.to_string().contains("frame number") || e.to_string().contains("time range"), "{e}");
+    let late = Dir::new(&[("classes.txt", "car\n"), ("9999999999999.txt", "")]);
+    let e = read_dir(late.path(), &import(rate())).unwrap_err();
+    assert!(e.to_string().contains("time range"), "{e}");
     let twice = Dir::new(&[("classes.txt", "car\n"), ("1.txt", ""), ("001.txt", "")]);
     assert!(read_dir(twice.path(), &import(rate())).unwrap_err().to_string().contains("frame 1"));
     let no_classes = Dir::new(&[("1.txt", "")]);
