@@ -43,10 +43,10 @@ use std::collections::BTreeMap;
 
 use nalgebra::{Matrix2, Vector2, Vector3};
 
-use super::config::on_pack_clock;
 use super::config::{BorderPolicy, CameraSpec, ContactModel, HeadingPrior, ObjectClass};
 use super::contact::{self, Headings, View};
 use super::outcome::{DropReason, ScanOutcome};
+use super::resolved::on_pack_clock;
 use crate::error::Error;
 use crate::frames::{Enu, Optical, Point2, Pose3};
 use crate::linalg::Matrix;

@@ -1,5 +1,6 @@
 use super::*;
 use crate::config;
+use crate::pack::resolved::no_files;
 use crate::pack::tests::TEXT;
 
 fn load(text: &str) -> Result<PackConfig, Error> {

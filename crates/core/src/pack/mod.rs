@@ -52,6 +52,7 @@ pub mod config;
 pub mod contact;
 pub mod outcome;
 pub mod radar;
+pub mod resolved;
 
 use std::collections::BTreeMap;
 

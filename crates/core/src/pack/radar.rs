@@ -20,8 +20,8 @@
 use nalgebra::{Matrix2, Matrix3, Vector2};
 
 use super::config::RadarSpec;
-use super::config::on_pack_clock;
 use super::outcome::{DropReason, ScanOutcome};
+use super::resolved::on_pack_clock;
 use crate::angle::wrap_angle;
 use crate::frames::{Enu, Point2, Pose2, Radar};
 use crate::linalg::Matrix;
