@@ -212,3 +212,12 @@ fn file_references_resolve_through_the_loader() {
     let e = cfg.resolve(&mut files).unwrap_err();
     assert!(matches!(&e, Error::Config { key, .. } if key == "unit[1].camera.pose_file"), "{e}");
 }
+
+/// A config written back to TOML (as a simulator writing the pack of its scenario would) loads
+/// to the same value.
+#[test]
+fn a_config_round_trips_through_toml() {
+    let cfg = load(TEXT).unwrap();
+    let text = toml::to_string(&cfg).unwrap();
+    assert_eq!(load(&text).unwrap(), cfg);
+}
