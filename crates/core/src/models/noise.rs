@@ -31,7 +31,8 @@
 //!   of view as the array's effective aperture shrinks with `cos(azimuth)`,
 //!   `sigma_az = boresight_sigma / max(cos az, RADAR_EDGE_COS_FLOOR)`
 //!   ([`radar_azimuth_sigma_rad`]); the range sigma is a floor plus a part proportional to range
-//!   ([`radar_range_sigma_m`]).
+//!   ([`radar_range_sigma_m`]); every sigma grows at low SNR by
+//!   `sqrt(1 + knee / snr)` (linear powers; [`radar_low_snr_factor`]).
 //! - **Quantised readings** (CAN speed, steering): rounding to a quantum `q` adds the uniform
 //!   variance `q^2 / 12` ([`quantisation_variance`]).
 
@@ -143,6 +144,19 @@ pub fn radar_azimuth_sigma_rad(azimuth_rad: f64, boresight_sigma_rad: f64) -> f6
 /// ```
 pub fn radar_range_sigma_m(range_m: f64, floor_m: f64, per_m: f64) -> f64 {
     floor_m + per_m * range_m
+}
+
+/// Factor on a radar return's sigmas at `snr_db`: `sqrt(1 + 10^(knee_db / 10) / 10^(snr_db / 10))`
+/// (noise-limited estimation: the variance grows as 1 / SNR; at the knee the sigmas are
+/// `sqrt 2` times their floors, far above it they are the floors).
+///
+/// ```
+/// use infraloc_core::models::noise::radar_low_snr_factor;
+/// assert!((radar_low_snr_factor(15.0, 15.0) - 2f64.sqrt()).abs() < 1e-12);
+/// assert!((radar_low_snr_factor(60.0, 15.0) - 1.0).abs() < 1e-4);
+/// ```
+pub fn radar_low_snr_factor(snr_db: f64, knee_db: f64) -> f64 {
+    (1.0 + 10f64.powf((knee_db - snr_db) / 10.0)).sqrt()
 }
 
 /// Variance added by rounding a reading to multiples of `quantum`: `quantum^2 / 12`.

@@ -279,6 +279,10 @@ pub struct RadarConfig {
     pub azimuth_sigma_deg: f64,
     /// Radial-velocity sigma, m/s.
     pub range_rate_sigma_mps: f64,
+    /// SNR at which the sigmas are `sqrt 2` times the floors above, dB (they grow as
+    /// `sqrt(1 + knee / snr)`); absent: the floors whatever the SNR.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub low_snr_knee_db: Option<f64>,
     /// Whether detections carry the radial velocity to the tracker. Default true.
     #[serde(default = "RadarConfig::default_use_range_rate")]
     pub use_range_rate: bool,
@@ -519,6 +523,9 @@ impl RadarConfig {
         c.non_negative("range_sigma_per_m", self.range_sigma_per_m)?;
         c.positive("azimuth_sigma_deg", self.azimuth_sigma_deg)?;
         c.positive("range_rate_sigma_mps", self.range_rate_sigma_mps)?;
+        if let Some(k) = self.low_snr_knee_db {
+            c.in_range("low_snr_knee_db", k, -50.0, 100.0)?;
+        }
         c.in_range("time_offset_s", self.time_offset_s, -MAX_TIME_OFFSET_S, MAX_TIME_OFFSET_S)
     }
 
@@ -532,6 +539,7 @@ impl RadarConfig {
             range_sigma_per_m: self.range_sigma_per_m,
             azimuth_sigma_rad: self.azimuth_sigma_deg.to_radians(),
             range_rate_sigma_mps: self.range_rate_sigma_mps,
+            low_snr_knee_db: self.low_snr_knee_db,
             use_range_rate: self.use_range_rate,
             time_offset: Duration::from_secs_f64(self.time_offset_s),
         }

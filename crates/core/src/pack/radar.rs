@@ -9,7 +9,9 @@
 //! covariance is `diag(sigma_r^2, sigma_az^2, sigma_rdot^2)` with `sigma_r` from
 //! [`radar_range_sigma_m`] (a floor plus a fraction of the range) and `sigma_az` from
 //! [`radar_azimuth_sigma_rad`] (growing toward the edges of the field of view, as the array's
-//! aperture shrinks with `cos az`). The radial velocity is passed on when `use_range_rate`.
+//! aperture shrinks with `cos az`), all three scaled by [`radar_low_snr_factor`] when the
+//! radar has a `low_snr_knee_db` (a NaN SNR is then [`DropReason::InvalidReturn`]). The radial
+//! velocity is passed on when `use_range_rate`.
 //!
 //! Raw points (`RadarPoints`) are converted one by one like objects: a vehicle may give several,
 //! which the tracker's association must absorb (no clustering here).
@@ -25,7 +27,7 @@ use super::resolved::on_pack_clock;
 use crate::angle::wrap_angle;
 use crate::frames::{Enu, Point2, Pose2, Radar};
 use crate::linalg::Matrix;
-use crate::models::noise::{radar_azimuth_sigma_rad, radar_range_sigma_m};
+use crate::models::noise::{radar_azimuth_sigma_rad, radar_low_snr_factor, radar_range_sigma_m};
 use crate::stream::RadarPoint;
 use crate::time::Timestamp;
 use crate::track::{Detection, DetectionMeasurement, Scan};
@@ -78,7 +80,10 @@ impl RadarFrontEnd {
     fn measurement(&self, p: &RadarPoint) -> Result<DetectionMeasurement, DropReason> {
         let s = &self.spec;
         let rate_ok = !s.use_range_rate || p.range_rate_mps.is_finite();
-        if !(p.range_m.is_finite() && p.azimuth_rad.is_finite() && rate_ok) || p.range_m < 0.0 {
+        let snr_ok = s.low_snr_knee_db.is_none() || p.snr_db.is_finite();
+        if !(p.range_m.is_finite() && p.azimuth_rad.is_finite() && rate_ok && snr_ok)
+            || p.range_m < 0.0
+        {
             return Err(DropReason::InvalidReturn);
         }
         let az = wrap_angle(p.azimuth_rad);
@@ -88,9 +93,10 @@ impl RadarFrontEnd {
         if p.range_m > s.max_range_m {
             return Err(DropReason::BeyondRange);
         }
-        let sr = radar_range_sigma_m(p.range_m, s.range_sigma_m, s.range_sigma_per_m);
-        let sa = radar_azimuth_sigma_rad(az, s.azimuth_sigma_rad);
-        let srr = s.range_rate_sigma_mps;
+        let low = s.low_snr_knee_db.map_or(1.0, |k| radar_low_snr_factor(p.snr_db, k));
+        let sr = low * radar_range_sigma_m(p.range_m, s.range_sigma_m, s.range_sigma_per_m);
+        let sa = low * radar_azimuth_sigma_rad(az, s.azimuth_sigma_rad);
+        let srr = low * s.range_rate_sigma_mps;
         Ok(DetectionMeasurement::Radar {
             enu_from_radar: s.enu_from_radar,
             range_m: p.range_m,
@@ -165,6 +171,7 @@ mod tests {
             range_sigma_per_m: 0.002,
             azimuth_sigma_rad: 1f64.to_radians(),
             range_rate_sigma_mps: 0.1,
+            low_snr_knee_db: None,
             use_range_rate: true,
             time_offset: Duration::from_millis(-20),
         }
@@ -249,5 +256,27 @@ mod tests {
         let strict = RadarFrontEnd::new(spec());
         let out = strict.convert(Timestamp::ZERO, &[ret(10.0, 0.1, f64::NAN)]);
         assert_eq!(out.dropped.get(DropReason::InvalidReturn), 1);
+    }
+
+    #[test]
+    fn low_snr_returns_are_noisier_when_the_radar_has_a_knee() {
+        let mut s = spec();
+        s.low_snr_knee_db = Some(15.0);
+        let fe = RadarFrontEnd::new(s);
+        let mut weak = ret(20.0, 0.0, 1.0);
+        weak.snr_db = 15.0;
+        let mut strong = weak;
+        strong.snr_db = 45.0;
+        let mut unknown = weak;
+        unknown.snr_db = f64::NAN;
+        let out = fe.convert(Timestamp::ZERO, &[weak, strong, unknown]);
+        assert_eq!(out.dropped.get(DropReason::InvalidReturn), 1);
+        let cov = |i: usize| match out.scan.detections[i].measurement {
+            DetectionMeasurement::Radar { cov, .. } => cov,
+            _ => panic!(),
+        };
+        let ratio = (cov(0)[(1, 1)] / cov(1)[(1, 1)]).sqrt();
+        assert!((ratio - 2f64.sqrt() / (1.001f64).sqrt()).abs() < 1e-9, "{ratio}");
+        assert!((cov(0)[(2, 2)] / cov(1)[(2, 2)] - 2.0 / 1.001).abs() < 1e-9);
     }
 }

@@ -144,6 +144,8 @@ pub struct RadarSpec {
     pub azimuth_sigma_rad: f64,
     /// Radial-velocity sigma, m/s.
     pub range_rate_sigma_mps: f64,
+    /// Low-SNR knee, dB (`None`: no SNR scaling).
+    pub low_snr_knee_db: Option<f64>,
     /// Whether the radial velocity is passed on.
     pub use_range_rate: bool,
     /// Added to the frame stamps.

@@ -55,6 +55,7 @@ range_sigma_m = 0.1
 range_sigma_per_m = 0.001
 azimuth_sigma_deg = 1.0
 range_rate_sigma_mps = 0.1
+low_snr_knee_db = 15.0
 use_range_rate = true
 time_offset_s = 0.0
 
