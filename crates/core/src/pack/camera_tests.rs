@@ -166,44 +166,58 @@ fn car_box(
     Some(b)
 }
 
-/// Cars of random heading projected the hard way (the box of their 3-D corners, noisy edges):
-/// with `contact = "centre"` the front-end recovers the footprint centre without the box-bottom
-/// bias and with a consistent covariance; with `"bottom"` the bias (~2 m short along the line
-/// of sight) is there but covered by the covariance.
+/// Cars projected the hard way (the box of their 3-D corners, noisy edges) at `count` places
+/// across the view with headings from `yaw_of(k, rng)`, through `fe`: the mean error along the
+/// line of sight and the mean NEES.
+fn car_monte_carlo(
+    fe: &CameraFrontEnd,
+    count: usize,
+    rng: &mut rand_chacha::ChaCha8Rng,
+    mut yaw_of: impl FnMut(usize, &mut rand_chacha::ChaCha8Rng) -> f64,
+) -> (f64, f64) {
+    let s = fe.spec();
+    let centre_cam = s.enu_from_optical.origin().xy();
+    let edge = Normal::new(0.0, s.edge_sigma_px).unwrap();
+    let (mut bias, mut total, mut n) = (0.0, 0.0, 0);
+    for k in 0..count {
+        let centre = Point2::<Enu>::new(14.0 + (k % 41) as f64, -2.0 + (k % 5) as f64);
+        let yaw = yaw_of(k, rng);
+        let Some(b) = car_box(s, centre, yaw, (4.5, 1.8, 1.5)) else { continue };
+        let noisy = boxed(
+            "car",
+            0.9,
+            b.u_min + edge.sample(rng),
+            b.v_min + edge.sample(rng),
+            b.u_max + edge.sample(rng),
+            b.v_max + edge.sample(rng),
+        );
+        let (p, cov) = one(fe, noisy);
+        let e = p.coords - centre.coords;
+        bias += e.dot(&(centre - centre_cam).coords.normalize());
+        total += nees(e, &cov);
+        n += 1;
+    }
+    assert!(n > count * 2 / 3, "{n}");
+    (bias / n as f64, total / n as f64)
+}
+
+/// Cars of any heading: with `contact = "centre"` the front-end recovers the footprint centre
+/// without the box-bottom bias and with a consistent covariance; with `"bottom"` the bias
+/// (~2 m short along the line of sight) is there but covered by the covariance.
 #[test]
 fn the_box_bottom_bias_is_modelled_for_3d_boxes() {
     let mut s = spec();
     s.min_score = 0.0;
-    let centre_cam = s.enu_from_optical.origin().xy();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-    let edge = Normal::new(0.0, s.edge_sigma_px).unwrap();
     for (contact, count, bias_range, nees_range) in [
         (ContactModel::Centre, 1000, (-0.25, 0.25), (1.5, 2.6)),
         (ContactModel::Bottom, 500, (-2.4, -1.6), (0.5, 2.6)),
     ] {
         s.contact = contact;
         let fe = CameraFrontEnd::new(s.clone());
-        let (mut bias, mut total, mut n) = (0.0, 0.0, 0);
-        for k in 0..count {
-            let centre = Point2::<Enu>::new(14.0 + (k % 41) as f64, -2.0 + (k % 5) as f64);
-            let yaw = (k as f64 * 0.618_034 % 1.0) * std::f64::consts::TAU;
-            let Some(b) = car_box(&s, centre, yaw, (4.5, 1.8, 1.5)) else { continue };
-            let noisy = boxed(
-                "car",
-                0.9,
-                b.u_min + edge.sample(&mut rng),
-                b.v_min + edge.sample(&mut rng),
-                b.u_max + edge.sample(&mut rng),
-                b.v_max + edge.sample(&mut rng),
-            );
-            let (p, cov) = one(&fe, noisy);
-            let e = p.coords - centre.coords;
-            bias += e.dot(&(centre - centre_cam).coords.normalize());
-            total += nees(e, &cov);
-            n += 1;
-        }
-        assert!(n > count * 2 / 3, "{n}");
-        let (bias, mean_nees) = (bias / n as f64, total / n as f64);
+        let (bias, mean_nees) = car_monte_carlo(&fe, count, &mut rng, |k, _| {
+            (k as f64 * 0.618_034 % 1.0) * std::f64::consts::TAU
+        });
         assert!(
             (bias_range.0..bias_range.1).contains(&bias),
             "{contact:?}: bias along the line of sight {bias}"
@@ -222,35 +236,15 @@ fn the_box_bottom_bias_is_modelled_for_3d_boxes() {
 fn a_road_heading_prior_fits_road_aligned_traffic() {
     let mut s = spec();
     s.min_score = 0.0;
-    let centre_cam = s.enu_from_optical.origin().xy();
+    let yaw_noise = Normal::new(0.0, 3f64.to_radians()).unwrap();
     let mut results = Vec::new();
     for (heading, count) in [(HeadingPrior::Any, 600), (HeadingPrior::Road, 1500)] {
         s.classes.get_mut("car").unwrap().heading = heading;
         let fe = CameraFrontEnd::new(s.clone());
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-        let edge = Normal::new(0.0, s.edge_sigma_px).unwrap();
-        let yaw_noise = Normal::new(0.0, 3f64.to_radians()).unwrap();
-        let (mut bias, mut total, mut n) = (0.0, 0.0, 0);
-        for k in 0..count {
-            let centre = Point2::<Enu>::new(14.0 + (k % 41) as f64, -2.0 + (k % 5) as f64);
-            let yaw = (k % 2) as f64 * std::f64::consts::PI + yaw_noise.sample(&mut rng);
-            let Some(b) = car_box(&s, centre, yaw, (4.5, 1.8, 1.5)) else { continue };
-            let noisy = boxed(
-                "car",
-                0.9,
-                b.u_min + edge.sample(&mut rng),
-                b.v_min + edge.sample(&mut rng),
-                b.u_max + edge.sample(&mut rng),
-                b.v_max + edge.sample(&mut rng),
-            );
-            let (p, cov) = one(&fe, noisy);
-            let e = p.coords - centre.coords;
-            bias += e.dot(&(centre - centre_cam).coords.normalize());
-            total += nees(e, &cov);
-            n += 1;
-        }
-        assert!(n > count * 2 / 3, "{n}");
-        results.push((bias / n as f64, total / n as f64));
+        results.push(car_monte_carlo(&fe, count, &mut rng, |k, rng| {
+            (k % 2) as f64 * std::f64::consts::PI + yaw_noise.sample(rng)
+        }));
     }
     let ((bias_any, _), (bias_road, nees_road)) = (results[0], results[1]);
     assert!(bias_any < -0.15, "an unknown heading leaves the cars short: {bias_any}");
