@@ -79,4 +79,4 @@ pub use bound::{
 pub use config::ScenarioConfig;
 pub use error::SimError;
 pub use scenario::{Scenario, embedded_scenarios};
-pub use sim::{LogInfo, LoggedFrame, SimOutput, Simulation, simulate};
+pub use sim::{LogInfo, LoggedFrame, SimOutput, Simulation, TargetTruth, simulate};

@@ -17,6 +17,11 @@ pub(crate) mod stream {
     pub const CAN_SPEED: u64 = 4;
     pub const CAN_STEERING: u64 = 5;
     pub const IMU: u64 = 6;
+    pub const GNSS: u64 = 7;
+    /// Road-side sensors: pole `i`'s camera is `ROADSIDE + 2 i`, its radar `ROADSIDE + 2 i + 1`.
+    pub const ROADSIDE: u64 = 1 << 16;
+    /// The calibration sessions (drive-through pairing, chessboards): `CALIBRATION + pole`.
+    pub const CALIBRATION: u64 = 1 << 24;
     /// Added to a sensor's tag for its arrival-jitter stream.
     pub const TIMING: u64 = 1 << 32;
 }

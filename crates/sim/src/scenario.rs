@@ -14,12 +14,18 @@ static EMBEDDED: &[(&str, &str)] = &[
     ("passive-40mph", include_str!("../scenarios/passive-40mph.toml")),
     ("passive-retroreflector", include_str!("../scenarios/passive-retroreflector.toml")),
     ("passive-curve", include_str!("../scenarios/passive-curve.toml")),
+    ("active-single-lane", include_str!("../scenarios/active-single-lane.toml")),
+    ("active-lane-change", include_str!("../scenarios/active-lane-change.toml")),
+    ("active-traffic", include_str!("../scenarios/active-traffic.toml")),
+    ("combined", include_str!("../scenarios/combined.toml")),
 ];
 
 /// Embedded bases: scenarios that others extend, not complete on their own (not listed by
 /// [`embedded_scenarios`]).
-static EMBEDDED_BASES: &[(&str, &str)] =
-    &[("passive-base", include_str!("../scenarios/passive-base.toml"))];
+static EMBEDDED_BASES: &[(&str, &str)] = &[
+    ("passive-base", include_str!("../scenarios/passive-base.toml")),
+    ("active-base", include_str!("../scenarios/active-base.toml")),
+];
 
 /// The key naming the scenario a file extends.
 pub const EXTENDS_KEY: &str = "extends";

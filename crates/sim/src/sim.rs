@@ -10,7 +10,9 @@ use infraloc_core::time::Timestamp;
 
 use crate::rng::stream;
 use crate::scenario::Scenario;
-use crate::sensors::{Arrived, Mount, SensorStream, camera, can, imu, radar};
+use crate::sensors::{
+    Arrived, Mount, Platform, SensorStream, camera, can, gnss, imu, radar, roadside_camera,
+};
 use crate::world::World;
 
 /// What a real log carries besides its frames.
@@ -53,8 +55,97 @@ pub struct SimOutput {
     pub truth: Vec<TruthState>,
     /// The sign database (ENU; surveyed positions, unmapped signs left out).
     pub signs: Vec<SignLandmark>,
+    /// The multi-target truth: every road user (the ego vehicle, id 0, then `traffic[i]` as id
+    /// `i + 1`) at `target_truth_rate_hz`, in time order, ids ascending within a time.
+    pub targets: Vec<TargetTruth>,
     /// Log metadata.
     pub info: LogInfo,
+}
+
+/// One road user's truth at one instant (a row of the multi-target truth CSV
+/// `t,target_id,class,x,y,vx,vy,yaw`; read only by evaluation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TargetTruth {
+    /// Time.
+    pub stamp: Timestamp,
+    /// Truth id: 0 is the ego vehicle, `i + 1` is `traffic[i]`.
+    pub target_id: u64,
+    /// Class label (`car`, `pedestrian`, `cyclist`, `base_station`, ...).
+    pub class: String,
+    /// Box centre on the ground, ENU m.
+    pub x_m: f64,
+    /// Box centre on the ground, ENU m.
+    pub y_m: f64,
+    /// ENU velocity, m/s.
+    pub vx_mps: f64,
+    /// ENU velocity, m/s.
+    pub vy_mps: f64,
+    /// Heading of the box's length axis, rad CCW from East, wrapped.
+    pub yaw_rad: f64,
+}
+
+/// The multi-target truth of `world` at `rate_hz` up to `end` s.
+pub(crate) fn target_truth(world: &World, rate_hz: f64, end: f64) -> Vec<TargetTruth> {
+    let n = (end * rate_hz + 1e-9).floor() as u64;
+    let mut out = Vec::new();
+    for k in 0..=n {
+        let t = k as f64 / rate_hz;
+        for u in world.road_users(t) {
+            out.push(TargetTruth {
+                stamp: Timestamp::from_secs_f64(t),
+                target_id: u.id,
+                class: u.class.to_string(),
+                x_m: u.state.center[0],
+                y_m: u.state.center[1],
+                vx_mps: u.state.velocity[0],
+                vy_mps: u.state.velocity[1],
+                yaw_rad: wrap_angle(u.state.yaw),
+            });
+        }
+    }
+    out
+}
+
+/// The body pose of pole `p` (on the ground at its station and offset, yawed by `yaw_deg`).
+pub(crate) fn enu_from_pole(
+    world: &World,
+    p: &crate::config::PoleConfig,
+) -> infraloc_core::frames::Pose3<infraloc_core::frames::Enu, infraloc_core::frames::Pole> {
+    let foot = world.road.point(p.s_m, p.offset_m);
+    infraloc_core::frames::Pose3::from_planar(foot[0], foot[1], 0.0, p.yaw_deg.to_radians())
+}
+
+/// The generators of the active system's sensors, after the ego vehicle's: the GNSS receiver,
+/// then per pole its camera and its radar.
+fn active_generators(
+    cfg: &crate::ScenarioConfig,
+    world: &World,
+    end: f64,
+    gens: &mut Vec<SensorStream>,
+    sensors: &mut Vec<SensorId>,
+) {
+    let seed = cfg.seed;
+    if let Some(c) = &cfg.sensors.gnss {
+        let model = Box::new(gnss::GnssSensor::new(c, Mount::ego(c.mount)));
+        gens.push(SensorStream::new(&c.name, &c.timing(), end, seed, stream::GNSS, model));
+        sensors.push(SensorId::new(c.name.clone()));
+    }
+    for (i, p) in cfg.poles.iter().enumerate() {
+        let pose = enu_from_pole(world, p);
+        let tag = stream::ROADSIDE + 2 * i as u64;
+        if let Some(c) = &p.camera {
+            let model = Box::new(roadside_camera::RoadsideCameraSensor::new(c, pose));
+            gens.push(SensorStream::new(&c.name, &c.timing(), end, seed, tag, model));
+            sensors.push(SensorId::new(c.name.clone()));
+        }
+        if let Some(c) = &p.radar {
+            let pole = Platform::Static { origin: pose.origin(), yaw: pose.yaw() };
+            let mount = Mount { platform: pole, body_from_sensor: c.mount };
+            let model = Box::new(radar::RadarSensor::new(c, mount));
+            gens.push(SensorStream::new(&c.name, &c.timing(), end, seed, tag + 1, model));
+            sensors.push(SensorId::new(c.name.clone()));
+        }
+    }
 }
 
 impl SimOutput {
@@ -170,6 +261,7 @@ pub struct Simulation {
     seq: u64,
     scratch: Vec<Arrived>,
     truth: Vec<TruthState>,
+    targets: Vec<TargetTruth>,
     info: LogInfo,
 }
 
@@ -180,7 +272,7 @@ impl Simulation {
         let world = World::build(cfg);
         let (n, end) = log_end(&world, cfg);
         let s = &cfg.sensors;
-        let (gens, sensors) = generators(
+        let (mut gens, mut sensors) = generators(
             s.imu.as_ref(),
             s.can.as_ref(),
             s.sign_camera.as_ref(),
@@ -188,6 +280,8 @@ impl Simulation {
             end,
             cfg.seed,
         );
+        active_generators(cfg, &world, end, &mut gens, &mut sensors);
+        let targets = target_truth(&world, cfg.target_truth_rate_hz, end);
         let truth = (0..=n).map(|k| truth_state(&world, k as f64 / cfg.truth_rate_hz)).collect();
         let info = LogInfo {
             scenario: cfg.name.clone(),
@@ -196,7 +290,9 @@ impl Simulation {
             end: Timestamp::from_secs_f64(end),
             sensors,
         };
-        Simulation::from_world(world, gens, truth, info)
+        let mut sim = Simulation::from_world(world, gens, truth, info);
+        sim.targets = targets;
+        sim
     }
 
     /// A simulation of `world` observed by `gens` (shared by [`Simulation::new`] and
@@ -214,6 +310,7 @@ impl Simulation {
             seq: 0,
             scratch: Vec::new(),
             truth,
+            targets: Vec::new(),
             info,
         }
     }
@@ -236,6 +333,11 @@ impl Simulation {
     /// Log metadata.
     pub fn info(&self) -> &LogInfo {
         &self.info
+    }
+
+    /// The multi-target truth (every road user at `target_truth_rate_hz`).
+    pub fn targets(&self) -> &[TargetTruth] {
+        &self.targets
     }
 }
 
@@ -340,6 +442,7 @@ pub fn simulate(scenario: &Scenario) -> SimOutput {
     let origin = sim.origin();
     let truth = std::mem::take(&mut sim.truth);
     let signs = sim.world.map.clone();
+    let targets = std::mem::take(&mut sim.targets);
     let info = sim.info.clone();
     let mut frames = Vec::new();
     let mut received = Vec::new();
@@ -347,5 +450,5 @@ pub fn simulate(scenario: &Scenario) -> SimOutput {
         received.push(lf.received);
         frames.push(lf.frame);
     }
-    SimOutput { origin, frames, received, truth, signs, info }
+    SimOutput { origin, frames, received, truth, signs, targets, info }
 }

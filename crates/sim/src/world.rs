@@ -14,6 +14,12 @@ use crate::road::Road;
 use crate::sensors::{Platform, PlatformState};
 use crate::trajectory::Trajectory;
 
+/// Class label of the ego vehicle in the multi-target truth and the road-side detections.
+pub(crate) const EGO_CLASS: &str = "car";
+
+/// Below this speed a road user's heading is the road's (its velocity has no direction), m/s.
+const MOVING_MPS: f64 = 0.05;
+
 /// A sign as it really is.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct SignTruth {
@@ -42,16 +48,72 @@ pub(crate) struct Scatterer {
     pub axis_yaw: f64,
 }
 
-/// Another car driving along a lane at constant speed.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Another road user moving along the road at constant speed (a car, a cyclist, a pedestrian,
+/// a stationary base station).
+#[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Car {
     pub offset: f64,
     pub s0: f64,
     /// Signed speed along the station, m/s.
     pub speed: f64,
     pub rcs_dbsm: f64,
+    /// Box length, m (also the radar points' spread).
     pub length: f64,
+    /// Height of the radar scattering centre, m.
     pub height: f64,
+    /// Box width, m.
+    pub width: f64,
+    /// Box height, m.
+    pub box_height: f64,
+    /// Class label.
+    pub class: String,
+    /// Drives towards decreasing station (its heading is the road's reversed).
+    pub oncoming: bool,
+    /// One sideways move: (start time s, duration s, target offset m).
+    pub lateral_move: Option<(f64, f64, f64)>,
+}
+
+impl Car {
+    /// Lateral offset (m) and its rate (m/s) at time `t`.
+    fn lateral(&self, t: f64) -> (f64, f64) {
+        let Some((t0, dur, to)) = self.lateral_move else {
+            return (self.offset, 0.0);
+        };
+        let u = ((t - t0) / dur).clamp(0.0, 1.0);
+        // Quintic smoothstep 10u^3 - 15u^4 + 6u^5 and its derivative 30u^2 (1 - u)^2.
+        let f = u * u * u * (10.0 + u * (-15.0 + 6.0 * u));
+        let df = 30.0 * u * u * (1.0 - u) * (1.0 - u) / dur;
+        (self.offset + (to - self.offset) * f, (to - self.offset) * df)
+    }
+}
+
+/// A road user's true state at one instant: its box centre on the ground, velocity and heading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct UserState {
+    /// Box centre on the ground, ENU m.
+    pub center: [f64; 2],
+    /// ENU velocity, m/s.
+    pub velocity: [f64; 2],
+    /// Heading of the box's length axis, rad (direction of motion; the road's for a road user
+    /// at rest).
+    pub yaw: f64,
+}
+
+/// A road user as the road-side sensors see it: its truth and its box.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct RoadUser<'a> {
+    /// Truth id: 0 is the ego vehicle, `i + 1` is `traffic[i]`.
+    pub id: u64,
+    /// Class label.
+    pub class: &'a str,
+    /// The state.
+    pub state: UserState,
+    /// Box (length, width, height), m.
+    pub size: [f64; 3],
+    /// Radar cross-section, dBsm, and scattering-centre height, m.
+    pub rcs_dbsm: f64,
+    /// Height of the radar scattering centre, m.
+    pub scatter_height: f64,
 }
 
 /// Everything the sensors observe.
@@ -68,6 +130,26 @@ pub(crate) struct World {
     pub rcs: SignRcsConfig,
     pub cg_height: f64,
     pub steering_ratio: f64,
+    /// The ego vehicle's box.
+    pub body: EgoBody,
+}
+
+/// The ego vehicle's box as road-side sensors see it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct EgoBody {
+    /// (length, width, height), m.
+    pub size: [f64; 3],
+    /// Box centre forward of the centre of mass, m.
+    pub center_x: f64,
+}
+
+impl EgoBody {
+    fn of(v: &crate::config::VehicleConfig) -> Self {
+        EgoBody {
+            size: [v.body_length_m, v.body_width_m, v.body_height_m],
+            center_x: v.body_center_x_m,
+        }
+    }
 }
 
 impl World {
@@ -175,11 +257,14 @@ impl World {
         for p in &cfg.clutter.points {
             scatterer(p.s_m, p.offset_m, p.height_m, p.rcs_dbsm, p.extent_m);
         }
+        let offset_of = |lane: Option<i32>, offset: Option<f64>| {
+            offset.unwrap_or_else(|| road.lane_offset(f64::from(lane.unwrap_or(1))))
+        };
         let cars = cfg
             .traffic
             .iter()
             .map(|c| Car {
-                offset: road.lane_offset(c.lane as f64),
+                offset: offset_of(c.lane, c.offset_m),
                 s0: c.start_s_m,
                 speed: match c.direction {
                     TrafficDirection::Same => c.speed(),
@@ -188,6 +273,13 @@ impl World {
                 rcs_dbsm: c.rcs_dbsm,
                 length: c.length_m,
                 height: c.height_m,
+                width: c.width_m,
+                box_height: c.box_height_m,
+                class: c.class.clone(),
+                oncoming: c.direction == TrafficDirection::Oncoming,
+                lateral_move: c
+                    .lateral_move
+                    .map(|m| (m.start_t_s, m.duration_s, offset_of(m.to_lane, m.to_offset_m))),
             })
             .collect();
 
@@ -196,6 +288,7 @@ impl World {
             clutter,
             cars,
             steering_ratio: cfg.vehicle.steering_ratio,
+            body: EgoBody::of(&cfg.vehicle),
             ..World::replay(origin, traj, signs, map, cfg.signs.rcs, cfg.vehicle.cg_height_m)
         }
     }
@@ -227,6 +320,7 @@ impl World {
             rcs,
             cg_height,
             steering_ratio: 1.0,
+            body: EgoBody { size: [4.93, 1.86, 1.48], center_x: -0.32 },
         }
     }
 
@@ -262,13 +356,60 @@ impl World {
         }
     }
 
-    /// A car's position (ENU, horizontal), velocity and heading at time `t`.
+    /// A car's position (ENU, horizontal), velocity and the road's heading at time `t`.
     pub(crate) fn car_state(&self, car: &Car, t: f64) -> ([f64; 2], [f64; 2], f64) {
         let s = car.s0 + car.speed * t;
-        let p = self.road.point(s, car.offset);
         let h = self.road.yaw(s);
         let (sn, cs) = h.sin_cos();
-        (p, [car.speed * cs, car.speed * sn], h)
+        if car.lateral_move.is_none() {
+            let p = self.road.point(s, car.offset);
+            return (p, [car.speed * cs, car.speed * sn], h);
+        }
+        // Road-relative motion (exact on a straight road): along the tangent at `speed`, along
+        // the left normal at the lateral rate.
+        let (d, d_rate) = car.lateral(t);
+        let p = self.road.point(s, d);
+        (p, [car.speed * cs - d_rate * sn, car.speed * sn + d_rate * cs], h)
+    }
+
+    /// Every road user at time `t`: the ego vehicle (id 0, its box centre) then the traffic.
+    pub(crate) fn road_users(&self, t: f64) -> Vec<RoadUser<'_>> {
+        let mut out = Vec::with_capacity(self.cars.len() + 1);
+        let ego = self.ego_state(t);
+        let (s, c) = ego.yaw.sin_cos();
+        let bx = self.body.center_x;
+        out.push(RoadUser {
+            id: 0,
+            class: EGO_CLASS,
+            state: UserState {
+                center: [ego.origin.x() + bx * c, ego.origin.y() + bx * s],
+                velocity: ego.velocity,
+                yaw: wrap_angle(ego.yaw),
+            },
+            size: self.body.size,
+            rcs_dbsm: crate::config::TrafficConfig::default_rcs_dbsm(),
+            scatter_height: crate::config::TrafficConfig::default_height_m(),
+        });
+        for (i, car) in self.cars.iter().enumerate() {
+            let (p, v, h) = self.car_state(car, t);
+            let speed = v[0].hypot(v[1]);
+            let yaw = if speed > MOVING_MPS {
+                v[1].atan2(v[0])
+            } else if car.oncoming {
+                wrap_angle(h + std::f64::consts::PI)
+            } else {
+                wrap_angle(h)
+            };
+            out.push(RoadUser {
+                id: i as u64 + 1,
+                class: &car.class,
+                state: UserState { center: p, velocity: v, yaw },
+                size: [car.length, car.width, car.box_height],
+                rcs_dbsm: car.rcs_dbsm,
+                scatter_height: car.height,
+            });
+        }
+        out
     }
 }
 

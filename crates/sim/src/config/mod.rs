@@ -34,6 +34,7 @@ macro_rules! serde_defaults {
 
 mod radar;
 mod road;
+mod roadside;
 mod scene;
 mod sensors;
 mod signs;
@@ -41,8 +42,12 @@ mod vehicle;
 
 pub use radar::{RadarConfig, RadarOutput};
 pub use road::{RoadConfig, SegmentConfig, TurnDirection};
+pub use roadside::{
+    CalibrationConfig, GnssConfig, PoleCalibrationConfig, PoleConfig, RoadsideCameraConfig,
+};
 pub use scene::{
-    ClutterConfig, ClutterPoint, ClutterRow, MAX_CLUTTER_ROW, TrafficConfig, TrafficDirection,
+    ClutterConfig, ClutterPoint, ClutterRow, LateralMoveConfig, MAX_CLUTTER_ROW, TrafficConfig,
+    TrafficDirection,
 };
 pub use sensors::{
     CameraConfig, CanConfig, DropoutConfig, ImuConfig, MAX_RATE_HZ, MountConfig, SensorTiming,
@@ -95,9 +100,20 @@ pub struct ScenarioConfig {
     /// Stationary radar clutter (poles, guard-rail posts, parked objects). Default: none.
     #[serde(default)]
     pub clutter: ClutterConfig,
-    /// Other vehicles (seen by the radar only). Default: none.
+    /// Other road users: vehicles, cyclists, pedestrians, a stationary base station (seen by
+    /// the radars and the road-side cameras). Default: none.
     #[serde(default)]
     pub traffic: Vec<TrafficConfig>,
+    /// Road-side units (`[[poles]]`): poles with a camera and optionally a radar. Default: none.
+    #[serde(default)]
+    pub poles: Vec<PoleConfig>,
+    /// The simulated calibration sessions of the poles' sensors (`[calibration]`). Default:
+    /// none (no calibration data).
+    #[serde(default)]
+    pub calibration: Option<CalibrationConfig>,
+    /// Rate of the multi-target truth (every road user, `LOG.targets.csv`), Hz. Default 10.
+    #[serde(default = "ScenarioConfig::default_target_truth_rate_hz")]
+    pub target_truth_rate_hz: f64,
 }
 
 /// `[origin]`: WGS84 origin of the local ENU tangent plane.
@@ -138,6 +154,7 @@ impl ScenarioConfig {
 
     serde_defaults! {
         fn default_truth_rate_hz() -> f64 = 100.0;
+        fn default_target_truth_rate_hz() -> f64 = 10.0;
     }
 
     /// Parses a scenario from a TOML table (after `extends` is resolved): renamed keys refused
@@ -177,12 +194,53 @@ impl ScenarioConfig {
         for (i, c) in self.traffic.iter().enumerate() {
             c.check(i)?;
         }
+        sensors::check_rate(&top, "target_truth_rate_hz", self.target_truth_rate_hz)?;
+        for (i, p) in self.poles.iter().enumerate() {
+            p.check(i)?;
+        }
+        if let Some(c) = &self.calibration {
+            c.check(self.road.lanes, self.sensors.gnss.is_some())?;
+        }
+        self.check_sensor_names()
+    }
+
+    /// Every sensor (on the ego vehicle and on the poles) has its own name, and every pole its
+    /// own id.
+    fn check_sensor_names(&self) -> Result<(), SimError> {
+        let s = &self.sensors;
+        let mut names: Vec<&str> = [
+            s.sign_camera.as_ref().map(|c| c.name.as_str()),
+            s.radar.as_ref().map(|c| c.name.as_str()),
+            s.can.as_ref().map(|c| c.name.as_str()),
+            s.imu.as_ref().map(|c| c.name.as_str()),
+            s.gnss.as_ref().map(|c| c.name.as_str()),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        for p in &self.poles {
+            names.extend(p.camera.as_ref().map(|c| c.name.as_str()));
+            names.extend(p.radar.as_ref().map(|c| c.name.as_str()));
+        }
+        for (i, n) in names.iter().enumerate() {
+            if names[..i].contains(n) {
+                return Err(SimError::invalid("sensors", format!("two sensors are named `{n}`")));
+            }
+        }
+        for (i, p) in self.poles.iter().enumerate() {
+            if self.poles[..i].iter().any(|q| q.id == p.id) {
+                return Err(SimError::invalid(
+                    format!("poles[{i}].id"),
+                    format!("two poles are named `{}`", p.id),
+                ));
+            }
+        }
         Ok(())
     }
 }
 
 impl SensorsConfig {
-    /// Checks every sensor section and that no two sensors share a name.
+    /// Checks every sensor section (names are checked with the poles' sensors).
     fn check(&self) -> Result<(), SimError> {
         if let Some(c) = &self.sign_camera {
             c.check("sensors.sign_camera")?;
@@ -196,19 +254,8 @@ impl SensorsConfig {
         if let Some(c) = &self.imu {
             c.check("sensors.imu")?;
         }
-        let names: Vec<&str> = [
-            self.sign_camera.as_ref().map(|c| c.name.as_str()),
-            self.radar.as_ref().map(|c| c.name.as_str()),
-            self.can.as_ref().map(|c| c.name.as_str()),
-            self.imu.as_ref().map(|c| c.name.as_str()),
-        ]
-        .into_iter()
-        .flatten()
-        .collect();
-        for (i, n) in names.iter().enumerate() {
-            if names[..i].contains(n) {
-                return Err(SimError::invalid("sensors", format!("two sensors are named `{n}`")));
-            }
+        if let Some(c) = &self.gnss {
+            c.check("sensors.gnss")?;
         }
         Ok(())
     }

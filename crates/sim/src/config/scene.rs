@@ -147,13 +147,21 @@ pub enum TrafficDirection {
     Oncoming,
 }
 
-/// One `[[traffic]]` entry: a car driving at constant speed along a lane centre from time 0.
+/// One `[[traffic]]` entry: a road user (a car, a truck, a cyclist, a pedestrian, a stationary
+/// RTK base station, ...) moving at constant speed along the road from time 0, in a lane
+/// (`lane`) or at a lateral offset (`offset_m`, e.g. along the kerb), optionally moving sideways
+/// once (`lateral_move`: a lane change, or a pedestrian crossing the road).
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 #[non_exhaustive]
 pub struct TrafficConfig {
-    /// Lane (1 = rightmost; may be outside `1..=lanes` for a parallel road).
-    pub lane: i32,
+    /// Lane (1 = rightmost; may be outside `1..=lanes` for a parallel road). Give exactly one of
+    /// `lane` / `offset_m`.
+    #[serde(default)]
+    pub lane: Option<i32>,
+    /// Lateral offset of its centre, m, left positive (instead of `lane`).
+    #[serde(default)]
+    pub offset_m: Option<f64>,
     /// Station at time 0, m.
     pub start_s_m: f64,
     /// Speed, mph (exactly one of `speed_mph` / `speed_mps`).
@@ -165,15 +173,47 @@ pub struct TrafficConfig {
     /// Direction. Default `"same"`.
     #[serde(default)]
     pub direction: TrafficDirection,
+    /// Class label the road-side detectors report (`car`, `truck`, `pedestrian`, `cyclist`,
+    /// `base_station`, ...). Default `"car"`.
+    #[serde(default = "TrafficConfig::default_class")]
+    pub class: String,
     /// RCS, dBsm. Default 10.
     #[serde(default = "TrafficConfig::default_rcs_dbsm")]
     pub rcs_dbsm: f64,
-    /// Length over which its points spread, m. Default 4.5.
+    /// Length of its box, m; the radar's points spread over it. Default 4.5.
     #[serde(default = "TrafficConfig::default_length_m")]
     pub length_m: f64,
-    /// Height of the scattering centre, m. Default 0.6.
+    /// Width of its box, m. Default 1.8.
+    #[serde(default = "TrafficConfig::default_width_m")]
+    pub width_m: f64,
+    /// Height of its box (ground to roof), m. Default 1.5.
+    #[serde(default = "TrafficConfig::default_box_height_m")]
+    pub box_height_m: f64,
+    /// Height of the radar scattering centre, m. Default 0.6.
     #[serde(default = "TrafficConfig::default_height_m")]
     pub height_m: f64,
+    /// One sideways move (`lateral_move = { start_t_s, duration_s, to_lane | to_offset_m }`).
+    /// Default: none.
+    #[serde(default)]
+    pub lateral_move: Option<LateralMoveConfig>,
+}
+
+/// A road user's sideways move: from `start_t_s` its lateral offset blends (quintic smoothstep)
+/// to the centre of `to_lane` or to `to_offset_m` over `duration_s`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+#[non_exhaustive]
+pub struct LateralMoveConfig {
+    /// Time the move starts, s.
+    pub start_t_s: f64,
+    /// Duration, s.
+    pub duration_s: f64,
+    /// Target lane (exactly one of `to_lane` / `to_offset_m`).
+    #[serde(default)]
+    pub to_lane: Option<i32>,
+    /// Target lateral offset, m, left positive.
+    #[serde(default)]
+    pub to_offset_m: Option<f64>,
 }
 
 impl TrafficConfig {
@@ -181,6 +221,9 @@ impl TrafficConfig {
         pub(crate) fn default_rcs_dbsm() -> f64 = 10.0;
         pub(crate) fn default_length_m() -> f64 = 4.5;
         pub(crate) fn default_height_m() -> f64 = 0.6;
+        pub(crate) fn default_width_m() -> f64 = 1.8;
+        pub(crate) fn default_box_height_m() -> f64 = 1.5;
+        pub(crate) fn default_class() -> String = "car".to_string();
     }
 
     /// The speed in m/s. Valid after validation.
@@ -191,6 +234,11 @@ impl TrafficConfig {
     /// Checks every key of traffic entry `i`.
     pub(crate) fn check(&self, i: usize) -> Result<(), SimError> {
         let cv = Check::at(format!("traffic[{i}]"));
+        match (self.lane, self.offset_m) {
+            (Some(_), None) => {}
+            (None, Some(d)) => cv.finite("offset_m", d)?,
+            _ => return Err(cv.fail("lane", "give exactly one of `lane`, `offset_m`").into()),
+        }
         cv.finite("start_s_m", self.start_s_m)?;
         match (self.speed_mph, self.speed_mps) {
             (Some(x), None) => cv.non_negative("speed_mph", x)?,
@@ -201,8 +249,27 @@ impl TrafficConfig {
                     .into());
             }
         }
+        if self.class.trim().is_empty() {
+            return Err(cv.fail("class", "must not be empty").into());
+        }
         cv.finite("rcs_dbsm", self.rcs_dbsm)?;
         cv.non_negative("length_m", self.length_m)?;
+        cv.non_negative("width_m", self.width_m)?;
+        cv.non_negative("box_height_m", self.box_height_m)?;
+        if let Some(m) = &self.lateral_move {
+            let mv = cv.child("lateral_move");
+            mv.finite("start_t_s", m.start_t_s)?;
+            mv.positive("duration_s", m.duration_s)?;
+            match (m.to_lane, m.to_offset_m) {
+                (Some(_), None) => {}
+                (None, Some(d)) => mv.finite("to_offset_m", d)?,
+                _ => {
+                    return Err(mv
+                        .fail("to_lane", "give exactly one of `to_lane`, `to_offset_m`")
+                        .into());
+                }
+            }
+        }
         Ok(cv.finite("height_m", self.height_m)?)
     }
 }

@@ -24,6 +24,8 @@ pub struct SensorsConfig {
     pub can: Option<CanConfig>,
     /// The IMU (`[sensors.imu]`).
     pub imu: Option<ImuConfig>,
+    /// The GNSS receiver (RTK rover, `[sensors.gnss]`).
+    pub gnss: Option<super::GnssConfig>,
 }
 
 /// A sensor mount in the body frame (`mount = { x_m, y_m, z_m, yaw_deg }`), every key default 0.

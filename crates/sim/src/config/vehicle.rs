@@ -27,6 +27,20 @@ pub struct VehicleConfig {
     /// Road-wheel angle limit, degrees. Default 30.
     #[serde(default = "VehicleConfig::default_max_steer_deg")]
     pub max_steer_deg: f64,
+    /// Length of the body's box (what a road-side camera sees), m. Default 4.93 (MKZ).
+    #[serde(default = "VehicleConfig::default_body_length_m")]
+    pub body_length_m: f64,
+    /// Width of the body's box, m. Default 1.86 (MKZ, without mirrors).
+    #[serde(default = "VehicleConfig::default_body_width_m")]
+    pub body_width_m: f64,
+    /// Height of the body's box (ground to roof), m. Default 1.48 (MKZ).
+    #[serde(default = "VehicleConfig::default_body_height_m")]
+    pub body_height_m: f64,
+    /// Centre of the body's box forward of the centre of mass, m. Default -0.32 (MKZ: front
+    /// bumper 2.15 m ahead of the centre of mass, 0.95 m overhang + `lf_m`; rear bumper 2.78 m
+    /// behind it).
+    #[serde(default = "VehicleConfig::default_body_center_x_m")]
+    pub body_center_x_m: f64,
     /// The track (`[vehicle.track]`).
     pub track: TrackConfig,
 }
@@ -38,6 +52,10 @@ impl VehicleConfig {
         fn default_cg_height_m() -> f64 = 0.55;
         fn default_steering_ratio() -> f64 = 14.8;
         fn default_max_steer_deg() -> f64 = 30.0;
+        fn default_body_length_m() -> f64 = 4.93;
+        fn default_body_width_m() -> f64 = 1.86;
+        fn default_body_height_m() -> f64 = 1.48;
+        fn default_body_center_x_m() -> f64 = -0.32;
     }
 }
 
@@ -161,6 +179,10 @@ impl VehicleConfig {
         vv.non_negative("cg_height_m", self.cg_height_m)?;
         vv.positive("steering_ratio", self.steering_ratio)?;
         vv.in_open_range("max_steer_deg", self.max_steer_deg, 0.0, 60.0)?;
+        vv.positive("body_length_m", self.body_length_m)?;
+        vv.positive("body_width_m", self.body_width_m)?;
+        vv.positive("body_height_m", self.body_height_m)?;
+        vv.finite("body_center_x_m", self.body_center_x_m)?;
         let tv = vv.child("track");
         let t = &self.track;
         tv.finite("start_s_m", t.start_s_m)?;

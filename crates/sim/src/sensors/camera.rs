@@ -94,20 +94,32 @@ impl Pinhole {
 
     /// Adds independent edge noise, keeps the box inside the image and ordered.
     pub(crate) fn noisy(&self, b: &PixelBox, sigma: f64, rng: &mut SimRng) -> PixelBox {
-        let mut u0 = (b.u_min + rng::normal(rng, sigma)).clamp(0.0, self.width);
-        let mut v0 = (b.v_min + rng::normal(rng, sigma)).clamp(0.0, self.height);
-        let mut u1 = (b.u_max + rng::normal(rng, sigma)).clamp(0.0, self.width);
-        let mut v1 = (b.v_max + rng::normal(rng, sigma)).clamp(0.0, self.height);
-        if u1 <= u0 {
-            let m = 0.5 * (u0 + u1);
-            (u0, u1) = (m - 0.5, m + 0.5);
-        }
-        if v1 <= v0 {
-            let m = 0.5 * (v0 + v1);
-            (v0, v1) = (m - 0.5, m + 0.5);
-        }
-        PixelBox { u_min: u0, v_min: v0, u_max: u1, v_max: v1 }
+        noisy_box(b, sigma, (self.width, self.height), rng)
     }
+}
+
+/// Adds independent N(0, sigma) noise to each edge of `b` (drawn in the order left, top, right,
+/// bottom), keeps it inside a `width` x `height` image and ordered (a box whose edges crossed
+/// becomes 1 px wide about their midpoint).
+pub(crate) fn noisy_box(
+    b: &PixelBox,
+    sigma: f64,
+    (width, height): (f64, f64),
+    rng: &mut SimRng,
+) -> PixelBox {
+    let mut u0 = (b.u_min + rng::normal(rng, sigma)).clamp(0.0, width);
+    let mut v0 = (b.v_min + rng::normal(rng, sigma)).clamp(0.0, height);
+    let mut u1 = (b.u_max + rng::normal(rng, sigma)).clamp(0.0, width);
+    let mut v1 = (b.v_max + rng::normal(rng, sigma)).clamp(0.0, height);
+    if u1 <= u0 {
+        let m = 0.5 * (u0 + u1);
+        (u0, u1) = (m - 0.5, m + 0.5);
+    }
+    if v1 <= v0 {
+        let m = 0.5 * (v0 + v1);
+        (v0, v1) = (m - 0.5, m + 0.5);
+    }
+    PixelBox { u_min: u0, v_min: v0, u_max: u1, v_max: v1 }
 }
 
 /// The sign camera as a [`SimSensor`].

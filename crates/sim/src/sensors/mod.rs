@@ -15,8 +15,10 @@
 
 pub(crate) mod camera;
 pub(crate) mod can;
+pub(crate) mod gnss;
 pub(crate) mod imu;
 pub(crate) mod radar;
+pub(crate) mod roadside_camera;
 
 use infraloc_core::frames::{Body, Enu, Point3, Pose3, Sensor};
 use infraloc_core::stream::{FrameData, SensorFrame, SensorId};
@@ -155,10 +157,8 @@ pub(crate) enum Platform {
     Ego,
     /// Vehicle `i` of the world's traffic (body origin on the ground under its centre).
     Traffic(usize),
-    /// A fixed platform, e.g. a road-side pole: its body's ENU pose (origin, yaw). No scenario
-    /// key mounts a sensor on it yet (the road-side sensors of the active system will); the
-    /// tests mount the radar model on one.
-    #[cfg_attr(not(test), allow(dead_code))]
+    /// A fixed platform, e.g. a road-side pole (`[[poles]]`): its body's ENU pose (origin,
+    /// yaw).
     Static {
         /// Body origin, ENU m.
         origin: Point3<Enu>,

@@ -1,0 +1,331 @@
+//! The road-side camera: an object detector's boxes of every road user, made the hard way.
+//!
+//! Per frame, each road user's 3-D box (length, width, height, heading; on the ground) is
+//! projected through the true camera ([`CameraModel`]: pinhole + Brown-Conrady distortion) by its
+//! 8 corners; the pixel box is their bounding box, so its bottom edge is not the ground contact
+//! point (it depends on the user's size and its yaw relative to the camera). Road users are then
+//! taken nearest first: the visible part of a box is what lies inside the image and outside the
+//! boxes of nearer road users, measured on a [`VISIBILITY_GRID`] x [`VISIBILITY_GRID`] grid of
+//! cells over the box. Less than `min_visible_fraction` visible, or a visible part lower than
+//! `min_box_height_px`, or beyond `max_range_m`: missed. Otherwise, with probability
+//! `detection_probability`, the detector reports the bounding box of the visible part (a box cut
+//! by the image border ends at the border), with N(0, edge_sigma_px) on each edge (kept inside
+//! the image), the user's class and a score. Then `false_positives_per_frame` (Poisson) random
+//! plausible boxes (a car or a pedestrian below the horizon) are added.
+//!
+//! A road user with a corner at or behind the camera plane (under or behind the pole) is not
+//! detected. Corners far outside the image (beyond [`DISTORTION_VALID_SCALE`] times the image's
+//! undistorted extent, where a distortion polynomial may fold back into the image) are
+//! projected without distortion: they are clipped at the border anyway.
+
+use infraloc_core::frames::{Camera, Enu, Optical, Point3, Pole, Pose3};
+use infraloc_core::models::camera::{CameraModel, Distortion, Intrinsics, camera_from_optical};
+use infraloc_core::stream::{BoxDetection, FrameData, PixelBox};
+use nalgebra::Vector2;
+
+use super::camera::noisy_box;
+use super::{Mount, Platform, SimSensor};
+use crate::config::RoadsideCameraConfig;
+use crate::rng::{self, SimRng};
+use crate::world::{RoadUser, World};
+
+/// Cells per side of the grid on which a box's visible share is measured (1/400 of the area).
+pub(crate) const VISIBILITY_GRID: usize = 20;
+/// Corners farther out than this multiple of the image's undistorted half-extent are projected
+/// without distortion (a fitted polynomial is only valid over the image).
+pub(crate) const DISTORTION_VALID_SCALE: f64 = 1.5;
+/// Nearest depth (optical z) of a box corner the camera images, m.
+const MIN_CORNER_DEPTH_M: f64 = 0.1;
+/// Score of a fully visible true detection; a partly hidden one scores less.
+const TRUE_SCORE_MAX: f64 = 0.95;
+/// Lowest score of a true detection (a box at `min_visible_fraction`).
+const TRUE_SCORE_MIN: f64 = 0.5;
+/// False boxes score uniformly in [FALSE_SCORE_MIN, FALSE_SCORE_MAX).
+const FALSE_SCORE_MIN: f64 = 0.3;
+const FALSE_SCORE_MAX: f64 = 0.7;
+/// Share of false boxes labelled `car` (the others `pedestrian`).
+const FALSE_CAR_SHARE: f64 = 0.7;
+/// A false car box is 30-250 px tall with width/height 1.2-2.2; a false pedestrian 40-200 px
+/// with 0.3-0.5 (the shapes a detector fires on).
+const FALSE_CAR_HEIGHT_PX: (f64, f64) = (30.0, 250.0);
+const FALSE_CAR_ASPECT: (f64, f64) = (1.2, 2.2);
+const FALSE_PEDESTRIAN_HEIGHT_PX: (f64, f64) = (40.0, 200.0);
+const FALSE_PEDESTRIAN_ASPECT: (f64, f64) = (0.3, 0.5);
+
+/// The true camera of a road-side camera section on a pole at `pole` (`enu_from_pole`):
+/// its model and its pose `enu_from_optical`.
+pub(crate) fn true_camera(
+    cfg: &RoadsideCameraConfig,
+    enu_from_pole: &Pose3<Enu, Pole>,
+) -> (CameraModel, Pose3<Enu, Optical>) {
+    let model = CameraModel {
+        intrinsics: Intrinsics {
+            fx: cfg.fx_px,
+            fy: cfg.fy_px,
+            cx: cfg.cx_px,
+            cy: cfg.cy_px,
+            width: cfg.image_width_px,
+            height: cfg.image_height_px,
+        },
+        distortion: Distortion::from_array(cfg.dist),
+    };
+    let m = &cfg.mount;
+    let pole_from_camera = Pose3::<Pole, Camera>::from_xyz_rpy(
+        m.x_m,
+        m.y_m,
+        m.z_m,
+        cfg.roll_deg.to_radians(),
+        cfg.pitch_deg.to_radians(),
+        m.yaw_deg.to_radians(),
+    );
+    (model, *enu_from_pole * pole_from_camera * camera_from_optical())
+}
+
+/// A road user's box in one image before occlusion: its pixel box (not clipped) and its
+/// distance from the camera centre.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ImageBox {
+    /// The projected 3-D box's bounding box, px (may extend beyond the image).
+    pub bbox: PixelBox,
+    /// Camera centre to the box centre, m.
+    pub range_m: f64,
+}
+
+/// A box after occlusion and clipping: what a perfect detector would report.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct VisibleBox {
+    /// Bounding box of the visible part, px (inside the image).
+    pub bbox: PixelBox,
+    /// Visible share of the whole box's area.
+    pub fraction: f64,
+}
+
+/// A camera that projects 3-D boxes: the model, the pose, and the distortion's valid radius.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BoxProjector {
+    pub model: CameraModel,
+    pub enu_from_optical: Pose3<Enu, Optical>,
+    optical_from_enu: Pose3<Optical, Enu>,
+    /// Squared normalised radius beyond which corners are projected without distortion.
+    r2_valid: f64,
+}
+
+impl BoxProjector {
+    pub(crate) fn new(model: CameraModel, enu_from_optical: Pose3<Enu, Optical>) -> Self {
+        let k = &model.intrinsics;
+        let (w, h) = (f64::from(k.width), f64::from(k.height));
+        let mut r2_max: f64 = 0.0;
+        for (u, v) in [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)] {
+            let d = Vector2::new((u - k.cx) / k.fx, (v - k.cy) / k.fy);
+            let xn = model.normalised_from_pixel(Vector2::new(u, v)).unwrap_or(d);
+            r2_max = r2_max.max(xn.norm_squared()).max(d.norm_squared());
+        }
+        BoxProjector {
+            model,
+            enu_from_optical,
+            optical_from_enu: enu_from_optical.inverse(),
+            r2_valid: r2_max * DISTORTION_VALID_SCALE * DISTORTION_VALID_SCALE,
+        }
+    }
+
+    /// The pixel of a world point (distortion applied inside its valid radius); `None` at or
+    /// behind the camera.
+    pub(crate) fn pixel(&self, p: Point3<Enu>) -> Option<Vector2<f64>> {
+        let q = self.optical_from_enu * p;
+        if q.z() < MIN_CORNER_DEPTH_M {
+            return None;
+        }
+        let xn = Vector2::new(q.x() / q.z(), q.y() / q.z());
+        if xn.norm_squared() <= self.r2_valid {
+            Some(self.model.pixel_from_normalised(xn))
+        } else {
+            let k = &self.model.intrinsics;
+            Some(Vector2::new(k.fx * xn.x + k.cx, k.fy * xn.y + k.cy))
+        }
+    }
+
+    /// The image box of a road user (by its 8 corners); `None` when a corner is at or behind
+    /// the camera.
+    pub(crate) fn project(&self, user: &RoadUser<'_>) -> Option<ImageBox> {
+        let [l, w, h] = user.size;
+        let (s, c) = user.state.yaw.sin_cos();
+        let [x0, y0] = user.state.center;
+        let mut b = PixelBox {
+            u_min: f64::INFINITY,
+            v_min: f64::INFINITY,
+            u_max: f64::NEG_INFINITY,
+            v_max: f64::NEG_INFINITY,
+        };
+        for (a, bb) in [(0.5, 0.5), (0.5, -0.5), (-0.5, 0.5), (-0.5, -0.5)] {
+            let (dx, dy) = (a * l, bb * w);
+            let (x, y) = (x0 + c * dx - s * dy, y0 + s * dx + c * dy);
+            for z in [0.0, h] {
+                let uv = self.pixel(Point3::new(x, y, z))?;
+                b.u_min = b.u_min.min(uv.x);
+                b.u_max = b.u_max.max(uv.x);
+                b.v_min = b.v_min.min(uv.y);
+                b.v_max = b.v_max.max(uv.y);
+            }
+        }
+        let centre = self.enu_from_optical.origin();
+        let range_m = (x0 - centre.x()).hypot(y0 - centre.y()).hypot(0.5 * h - centre.z());
+        Some(ImageBox { bbox: b, range_m })
+    }
+
+    /// The visible part of `own` given the boxes of the road users nearer the camera.
+    pub(crate) fn visible(&self, own: &PixelBox, nearer: &[PixelBox]) -> Option<VisibleBox> {
+        let k = &self.model.intrinsics;
+        let (w, h) = (f64::from(k.width), f64::from(k.height));
+        let n = VISIBILITY_GRID;
+        let (du, dv) = (own.width() / n as f64, own.height() / n as f64);
+        if !(du > 0.0 && dv > 0.0) {
+            return None;
+        }
+        let mut seen = 0usize;
+        let mut vb = PixelBox {
+            u_min: f64::INFINITY,
+            v_min: f64::INFINITY,
+            u_max: f64::NEG_INFINITY,
+            v_max: f64::NEG_INFINITY,
+        };
+        for i in 0..n {
+            let u = own.u_min + (i as f64 + 0.5) * du;
+            if !(0.0..=w).contains(&u) {
+                continue;
+            }
+            for j in 0..n {
+                let v = own.v_min + (j as f64 + 0.5) * dv;
+                if !(0.0..=h).contains(&v) {
+                    continue;
+                }
+                let hidden = nearer
+                    .iter()
+                    .any(|o| u >= o.u_min && u <= o.u_max && v >= o.v_min && v <= o.v_max);
+                if hidden {
+                    continue;
+                }
+                seen += 1;
+                vb.u_min = vb.u_min.min(u - 0.5 * du);
+                vb.u_max = vb.u_max.max(u + 0.5 * du);
+                vb.v_min = vb.v_min.min(v - 0.5 * dv);
+                vb.v_max = vb.v_max.max(v + 0.5 * dv);
+            }
+        }
+        if seen == 0 {
+            return None;
+        }
+        let bbox = PixelBox {
+            u_min: vb.u_min.max(0.0),
+            v_min: vb.v_min.max(0.0),
+            u_max: vb.u_max.min(w),
+            v_max: vb.v_max.min(h),
+        };
+        Some(VisibleBox { bbox, fraction: seen as f64 / (n * n) as f64 })
+    }
+
+    /// Every road user's visible box at time `t`, nearest first, with the user's index in
+    /// `users` (users out of view or entirely hidden are left out).
+    pub(crate) fn visible_boxes(
+        &self,
+        users: &[RoadUser<'_>],
+    ) -> Vec<(usize, ImageBox, VisibleBox)> {
+        let mut boxes: Vec<(usize, ImageBox)> =
+            users.iter().enumerate().filter_map(|(i, u)| Some((i, self.project(u)?))).collect();
+        boxes.sort_by(|a, b| a.1.range_m.total_cmp(&b.1.range_m));
+        let mut out = Vec::with_capacity(boxes.len());
+        for (k, (i, ib)) in boxes.iter().enumerate() {
+            let nearer: Vec<PixelBox> = boxes[..k].iter().map(|(_, b)| b.bbox).collect();
+            if let Some(v) = self.visible(&ib.bbox, &nearer) {
+                out.push((*i, *ib, v));
+            }
+        }
+        out
+    }
+}
+
+/// The road-side camera as a [`SimSensor`] on a pole.
+pub(crate) struct RoadsideCameraSensor {
+    cfg: RoadsideCameraConfig,
+    /// The pole (a [`Platform::Static`]) and the lever arm / boresight yaw on it.
+    #[allow(dead_code)] // the mount is the sensor's record of where it is; the pose is cached
+    mount: Mount,
+    projector: BoxProjector,
+}
+
+impl RoadsideCameraSensor {
+    /// The camera of `cfg` on a pole whose body is `enu_from_pole` (level, yawed).
+    pub(crate) fn new(cfg: &RoadsideCameraConfig, enu_from_pole: Pose3<Enu, Pole>) -> Self {
+        let (model, enu_from_optical) = true_camera(cfg, &enu_from_pole);
+        let o = enu_from_pole.origin();
+        let mount = Mount {
+            platform: Platform::Static { origin: o, yaw: enu_from_pole.yaw() },
+            body_from_sensor: cfg.mount,
+        };
+        RoadsideCameraSensor {
+            cfg: cfg.clone(),
+            mount,
+            projector: BoxProjector::new(model, enu_from_optical),
+        }
+    }
+
+    fn image_size(&self) -> (f64, f64) {
+        (f64::from(self.cfg.image_width_px), f64::from(self.cfg.image_height_px))
+    }
+
+    /// A random plausible false box.
+    fn false_box(&self, rng: &mut SimRng) -> BoxDetection {
+        let (w, h) = self.image_size();
+        let car = rng::chance(rng, FALSE_CAR_SHARE);
+        let (hr, ar) = if car {
+            (FALSE_CAR_HEIGHT_PX, FALSE_CAR_ASPECT)
+        } else {
+            (FALSE_PEDESTRIAN_HEIGHT_PX, FALSE_PEDESTRIAN_ASPECT)
+        };
+        let between = |r: (f64, f64), rng: &mut SimRng| r.0 + (r.1 - r.0) * rng::uniform(rng);
+        let bh = between(hr, rng);
+        let bw = bh * between(ar, rng);
+        let uc = rng::uniform(rng) * w;
+        // The bottom below the principal point: on the road, not in the sky.
+        let cy = self.cfg.cy_px;
+        let vb = cy + rng::uniform(rng) * (h - cy);
+        let bbox = PixelBox {
+            u_min: (uc - 0.5 * bw).max(0.0),
+            v_min: (vb - bh).max(0.0),
+            u_max: (uc + 0.5 * bw).min(w),
+            v_max: vb,
+        };
+        let score = between((FALSE_SCORE_MIN, FALSE_SCORE_MAX), rng);
+        BoxDetection { class: if car { "car" } else { "pedestrian" }.to_string(), score, bbox }
+    }
+}
+
+impl SimSensor for RoadsideCameraSensor {
+    fn sample(&mut self, t: f64, world: &World, rng: &mut SimRng) -> Vec<FrameData> {
+        let users = world.road_users(t);
+        let c = &self.cfg;
+        let size = self.image_size();
+        let mut dets = Vec::new();
+        for (i, ib, vis) in self.projector.visible_boxes(&users) {
+            if vis.fraction < c.min_visible_fraction
+                || vis.bbox.height() < c.min_box_height_px
+                || ib.range_m > c.max_range_m
+            {
+                continue;
+            }
+            if !rng::chance(rng, c.detection_probability) {
+                continue;
+            }
+            let bbox = noisy_box(&vis.bbox, c.edge_sigma_px, size, rng);
+            let share = (vis.fraction - c.min_visible_fraction) / (1.0 - c.min_visible_fraction);
+            let score = TRUE_SCORE_MIN
+                + (TRUE_SCORE_MAX - TRUE_SCORE_MIN)
+                    * share.clamp(0.0, 1.0)
+                    * (0.9 + 0.1 * rng::uniform(rng));
+            dets.push(BoxDetection { class: users[i].class.to_string(), score, bbox });
+        }
+        for _ in 0..rng::poisson(rng, c.false_positives_per_frame) {
+            dets.push(self.false_box(rng));
+        }
+        vec![FrameData::CameraDetections(dets)]
+    }
+}
