@@ -60,6 +60,7 @@
 #![deny(missing_docs)]
 
 pub mod bound;
+pub mod calib_data;
 pub mod config;
 mod error;
 pub mod observe;
@@ -76,6 +77,7 @@ pub use bound::{
     BoundOptions, BoundSchedule, BoundStep, MeasurementKind, PossibleMeasurement, RangeRatePolicy,
     bound_schedule,
 };
+pub use calib_data::{CalibrationData, RoadsideTruth, calibration_data, roadside_truth};
 pub use config::ScenarioConfig;
 pub use error::SimError;
 pub use scenario::{Scenario, embedded_scenarios};

@@ -525,7 +525,8 @@ fn every_embedded_scenario_parses_and_simulates() {
         assert_eq!(sc.name(), *name);
         assert_eq!(Scenario::from_toml_str(text).unwrap(), sc);
         let out = simulate(&sc);
-        assert!(!out.signs.is_empty(), "{name}");
+        // Every scenario has signs or road-side units (the active ones).
+        assert!(!out.signs.is_empty() || !sc.config().poles.is_empty(), "{name}");
         for s in &out.info.sensors {
             assert!(out.frames_of(s.as_str()).count() > 100, "{name}: {s}");
         }
@@ -601,6 +602,9 @@ fn thesis_geometry_and_noise_floors() {
     for (name, _) in infraloc_sim::embedded_scenarios() {
         let c = Scenario::embedded(name).unwrap().config().clone();
         assert_eq!(c.road.lane_width_m, 3.66, "{name}");
+        if !name.starts_with("passive-") {
+            continue; // the active scenarios' geometry: tests/active.rs
+        }
         let r = c.sensors.radar.as_ref().unwrap();
         assert!(
             r.range_sigma_m >= 0.10 && r.azimuth_sigma_deg >= 1.0 && r.range_rate_sigma_mps >= 0.1

@@ -329,3 +329,115 @@ impl SimSensor for RoadsideCameraSensor {
         vec![FrameData::CameraDetections(dets)]
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::UserState;
+
+    /// Camera 1 of active-base: 5.5 m up a pole at (0, -8.16), looking 20 deg left of East and
+    /// 14 deg down.
+    fn projector() -> BoxProjector {
+        let cfg = RoadsideCameraConfig {
+            mount: crate::config::MountConfig::new(0.0, 0.0, 5.5, 20.0),
+            pitch_deg: 14.0,
+            dist: [-0.12, 0.03, 0.0005, -0.0003, 0.0],
+            ..RoadsideCameraConfig::default()
+        };
+        let pole = Pose3::<Enu, Pole>::from_planar(0.0, -8.16, 0.0, 0.0);
+        let (model, pose) = true_camera(&cfg, &pole);
+        BoxProjector::new(model, pose)
+    }
+
+    fn car(id: u64, x: f64, y: f64) -> RoadUser<'static> {
+        RoadUser {
+            id,
+            class: "car",
+            state: UserState { center: [x, y], velocity: [5.0, 0.0], yaw: 0.0 },
+            size: [4.5, 1.8, 1.5],
+            rcs_dbsm: 10.0,
+            scatter_height: 0.6,
+        }
+    }
+
+    #[test]
+    fn the_box_bottom_is_below_the_contact_point_and_the_box_is_the_corners_hull() {
+        let p = projector();
+        let c = car(1, 30.0, -1.83);
+        let b = p.project(&c).unwrap().bbox;
+        // The centre's ground point projects above the box bottom (the near bottom edge).
+        let centre = p.pixel(Point3::new(30.0, -1.83, 0.0)).unwrap();
+        assert!(b.v_max > centre.y + 10.0, "{b:?} vs {centre:?}");
+        assert!(centre.x > b.u_min && centre.x < b.u_max);
+        // Every corner is inside the box, and the box touches corners on all four sides.
+        let mut touched = [false; 4];
+        for (dx, dy) in [(2.25, 0.9), (2.25, -0.9), (-2.25, 0.9), (-2.25, -0.9)] {
+            for z in [0.0, 1.5] {
+                let uv = p.pixel(Point3::new(30.0 + dx, -1.83 + dy, z)).unwrap();
+                assert!(uv.x >= b.u_min - 1e-9 && uv.x <= b.u_max + 1e-9);
+                assert!(uv.y >= b.v_min - 1e-9 && uv.y <= b.v_max + 1e-9);
+                touched[0] |= (uv.x - b.u_min).abs() < 1e-9;
+                touched[1] |= (uv.x - b.u_max).abs() < 1e-9;
+                touched[2] |= (uv.y - b.v_min).abs() < 1e-9;
+                touched[3] |= (uv.y - b.v_max).abs() < 1e-9;
+            }
+        }
+        assert!(touched.iter().all(|t| *t));
+        // Through the core model: the same pixel as CameraModel::project.
+        let q = p.enu_from_optical.inverse() * Point3::new(32.25, -0.93, 1.5);
+        let uv = p.model.project(q).unwrap();
+        assert!((uv - p.pixel(Point3::new(32.25, -0.93, 1.5)).unwrap()).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_car_behind_another_is_hidden_and_a_partly_hidden_one_reports_its_visible_part() {
+        let p = projector();
+        // A car in the right lane 1.5 m behind a box truck (8.5 x 2.5 x 3.4 m).
+        let near = RoadUser { size: [8.5, 2.5, 3.4], class: "truck", ..car(1, 25.0, -1.83) };
+        let far = car(2, 32.0, -1.83);
+        let users = [far, near];
+        let boxes = p.visible_boxes(&users);
+        assert_eq!(users[boxes[0].0].id, 1, "nearest first");
+        assert!((boxes[0].2.fraction - 1.0).abs() < 1e-12);
+        let hidden = boxes.iter().find(|(i, _, _)| users[*i].id == 2).map_or(0.0, |b| b.2.fraction);
+        assert!(hidden < 0.4, "the far car is mostly hidden: {hidden}");
+        // A car in the next lane is partly hidden (a corner of its box, behind the near car):
+        // its visible box lies inside its box.
+        let beside = car(3, 31.0, 1.83);
+        let users = [car(1, 25.0, -1.83), beside];
+        let boxes = p.visible_boxes(&users);
+        let (_, ib, vis) = boxes.iter().find(|(i, _, _)| users[*i].id == 3).unwrap();
+        assert!(vis.fraction > 0.3 && vis.fraction < 1.0, "{}", vis.fraction);
+        let b = ib.bbox;
+        assert!(vis.bbox.u_min >= b.u_min - 1e-9 && vis.bbox.u_max <= b.u_max + 1e-9);
+        assert!(vis.bbox.v_min >= b.v_min - 1e-9 && vis.bbox.v_max <= b.v_max + 1e-9);
+    }
+
+    #[test]
+    fn boxes_are_clipped_at_the_image_border() {
+        let p = projector();
+        let w = f64::from(p.model.intrinsics.width);
+        let h = f64::from(p.model.intrinsics.height);
+        // Near the bottom of the image, a car entering the view: its box extends beyond the
+        // bottom border; the visible part ends at the border.
+        let mut cut = None;
+        for k in 0..200 {
+            let x = 4.0 + 0.1 * f64::from(k);
+            let u = car(1, x, -3.0);
+            let ib = p.project(&u).unwrap();
+            if ib.bbox.v_max > h + 20.0 && ib.bbox.v_min < h - 100.0 {
+                cut = Some((ib, p.visible(&ib.bbox, &[]).unwrap()));
+                break;
+            }
+        }
+        let (ib, vis) = cut.expect("a car cut by the bottom border");
+        assert_eq!(vis.bbox.v_max, h);
+        assert!(vis.fraction < 1.0 && vis.bbox.u_max <= w && vis.bbox.u_min >= 0.0);
+        assert!((vis.bbox.v_min - ib.bbox.v_min).abs() < ib.bbox.height() / 20.0 + 1e-9);
+        // Entirely outside (behind the camera's view): nothing.
+        assert!(
+            p.project(&car(1, -30.0, -1.83)).is_none()
+                || p.visible(&p.project(&car(1, -30.0, -1.83)).unwrap().bbox, &[]).is_none()
+        );
+    }
+}
