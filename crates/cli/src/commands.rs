@@ -40,8 +40,11 @@ pub fn load_config(path: Option<&Path>) -> Result<LocalizerConfig> {
         .with_context(|| format!("in {}", path.display()))
 }
 
-/// `infraloc simulate`: writes the sensor log, its ground truth beside it (`LOG.truth.mcap`) and
-/// the sign database (`LOG.signs.gpkg`). Returns the three paths.
+/// `infraloc simulate`: writes the sensor log, its ground truth beside it (`LOG.truth.mcap`),
+/// the sign database (`LOG.signs.gpkg`), the multi-target truth (`LOG.targets.csv`) and, for a
+/// scenario with `[calibration]`, the calibration sessions (`LOG.calib/`), as one set
+/// ([`crate::sim_outputs`]: nothing is replaced unless everything was written). Returns the
+/// first three paths.
 pub fn simulate_to(
     spec: &str,
     seed: Option<u64>,
@@ -53,13 +56,14 @@ pub fn simulate_to(
     }
     let sim = simulate(&scenario);
     let meta = LogMetadata::new(sim.origin);
-    let mut w = LogWriter::create(out, &meta)?;
+    let mut set = crate::sim_outputs::PendingSet::default();
+    let mut w = LogWriter::create(set.temp_for(out)?, &meta)?;
     for f in &sim.frames {
         w.write(f)?;
     }
     w.finish()?;
     let tpath = truth_path(out);
-    let mut tw = TruthWriter::create(&tpath, &meta)?;
+    let mut tw = TruthWriter::create(set.temp_for(&tpath)?, &meta)?;
     for t in &sim.truth {
         tw.write(t)?;
     }
@@ -67,7 +71,10 @@ pub fn simulate_to(
     let ltp = LocalTangentPlane::new(sim.origin);
     let db = SignDatabase::new(sim.signs.iter().map(|s| record_from_landmark(s, &ltp)).collect())?;
     let spath = out.with_extension("signs.gpkg");
-    db.write_gpkg(&spath)?;
+    db.write_gpkg(set.temp_for(&spath)?)?;
+    let calibration = infraloc_sim::calibration_data(&scenario);
+    crate::sim_outputs::write_active(&mut set, out, &sim, calibration.as_ref())?;
+    set.commit()?;
     Ok((out.to_path_buf(), tpath, spath))
 }
 

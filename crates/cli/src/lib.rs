@@ -7,3 +7,4 @@ pub mod bench;
 pub mod commands;
 pub mod demo;
 pub mod plot;
+pub mod sim_outputs;

@@ -129,7 +129,18 @@ fn main() -> Result<()> {
         }
         Command::Simulate { scenario, out, seed } => {
             let (log, truth, signs) = infraloc::commands::simulate_to(&scenario, seed, &out)?;
-            eprintln!("wrote {}, {} and {}", log.display(), truth.display(), signs.display());
+            let targets = infraloc::sim_outputs::targets_path(&log);
+            eprintln!(
+                "wrote {}, {}, {} and {}",
+                log.display(),
+                truth.display(),
+                signs.display(),
+                targets.display()
+            );
+            let calib = infraloc::sim_outputs::calib_dir(&log);
+            if calib.is_dir() {
+                eprintln!("wrote the calibration sessions in {}", calib.display());
+            }
             Ok(())
         }
         Command::Locate { log, signs, config, method, out } => {

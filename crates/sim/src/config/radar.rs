@@ -87,6 +87,14 @@ sensor_config! {
         /// The on-chip tracker starts a new track id when a target was missed for longer, s.
         /// Default 0.5.
         pub track_timeout_s: f64,
+        /// Time constant of the on-chip tracker's smoothing of an object's position, s: each
+        /// object moves towards its frame's centroid by `1 - exp(-dt / object_lag_s)` of the
+        /// gap, so a moving object lags behind (by about speed x lag). 0: the object is the
+        /// frame's centroid. Default 0.
+        pub object_lag_s: f64,
+        /// Mean number of false objects per frame (Poisson; ghost tracks, multipath), each
+        /// uniform in range, azimuth and Doppler with a fresh id. Default 0.
+        pub false_objects_per_frame: f64,
     }
     impl Default {
         mount: MountConfig::default(),
@@ -115,6 +123,8 @@ sensor_config! {
         max_points_per_target: 4,
         false_alarms_per_frame: 1.0,
         track_timeout_s: 0.5,
+        object_lag_s: 0.0,
+        false_objects_per_frame: 0.0,
     }
 }
 
@@ -148,6 +158,8 @@ impl RadarConfig {
             return Err(rv.fail("max_points_per_target", "must be >= 1").into());
         }
         rv.in_range("false_alarms_per_frame", self.false_alarms_per_frame, 0.0, 1000.0)?;
+        rv.non_negative("object_lag_s", self.object_lag_s)?;
+        rv.in_range("false_objects_per_frame", self.false_objects_per_frame, 0.0, 1000.0)?;
         Ok(rv.non_negative("track_timeout_s", self.track_timeout_s)?)
     }
 }

@@ -18,8 +18,10 @@
 //! Range is the ground-plane range (the driver's x-y point), azimuth is counter-clockwise from the
 //! boresight, range rate is positive receding. The `RadarObjects` output is the per-target
 //! centroid (Cartesian mean) of its points, with a track id that is kept while the target keeps
-//! being detected and renewed after a gap longer than `track_timeout_s`; false alarms appear as
-//! points only.
+//! being detected and renewed after a gap longer than `track_timeout_s`; with `object_lag_s` the
+//! object's position is the tracker's exponential smoothing of the centroids (a moving object
+//! lags behind). False alarms appear as points only; `false_objects_per_frame` adds ghost
+//! objects.
 
 use infraloc_core::frames::{Enu, Point3};
 use infraloc_core::stream::{FrameData, RadarObject, RadarPoint};
@@ -191,8 +193,19 @@ impl RadarModel {
 
     /// Random false alarms of one frame.
     pub(crate) fn false_alarms(&self, rng: &mut SimRng) -> Vec<RadarPoint> {
+        self.random_points(self.cfg.false_alarms_per_frame, rng)
+    }
+
+    /// Random false objects of one frame (no draw when `false_objects_per_frame` is 0).
+    pub(crate) fn false_objects(&self, rng: &mut SimRng) -> Vec<RadarPoint> {
+        self.random_points(self.cfg.false_objects_per_frame, rng)
+    }
+
+    /// Poisson(`mean`) points uniform in range, azimuth and Doppler, with an SNR just above the
+    /// detection threshold.
+    fn random_points(&self, mean: f64, rng: &mut SimRng) -> Vec<RadarPoint> {
         let c = &self.cfg;
-        let n = rng::poisson(rng, c.false_alarms_per_frame);
+        let n = rng::poisson(rng, mean);
         let vspan =
             if c.max_unambiguous_speed_mps > 0.0 { c.max_unambiguous_speed_mps } else { 30.0 };
         (0..n)
@@ -256,12 +269,21 @@ pub(crate) struct RadarSensor {
     mount: Mount,
     /// Per physical target (signs, clutter, vehicles): (track id, last detection time).
     tracks: Vec<Option<(u32, f64)>>,
+    /// Per physical target: the tracker's smoothed position (x, y in the radar frame), with
+    /// `object_lag_s`.
+    smoothed: Vec<Option<[f64; 2]>>,
     next_track: u32,
 }
 
 impl RadarSensor {
     pub(crate) fn new(cfg: &RadarConfig, mount: Mount) -> Self {
-        RadarSensor { model: RadarModel::new(cfg), mount, tracks: Vec::new(), next_track: 1 }
+        RadarSensor {
+            model: RadarModel::new(cfg),
+            mount,
+            tracks: Vec::new(),
+            smoothed: Vec::new(),
+            next_track: 1,
+        }
     }
 
     /// All physical targets at time `t` seen from `pose` by a radar on `platform`: the signs,
@@ -314,6 +336,22 @@ impl RadarSensor {
     }
 }
 
+/// The on-chip tracker's smoothed object given this frame's centroid `c`, the time since the
+/// target's previous detection (`None` for a new track, which starts at the centroid) and the
+/// previous smoothed position `state` (x, y in the radar frame; updated).
+fn smooth(lag_s: f64, state: &mut Option<[f64; 2]>, dt: Option<f64>, c: RadarPoint) -> RadarPoint {
+    let m = [c.range_m * c.azimuth_rad.cos(), c.range_m * c.azimuth_rad.sin()];
+    let p = match (dt, *state) {
+        (Some(dt), Some(prev)) => {
+            let a = 1.0 - (-dt / lag_s).exp();
+            [prev[0] + a * (m[0] - prev[0]), prev[1] + a * (m[1] - prev[1])]
+        }
+        _ => m,
+    };
+    *state = Some(p);
+    RadarPoint { range_m: p[0].hypot(p[1]), azimuth_rad: p[1].atan2(p[0]), ..c }
+}
+
 impl SimSensor for RadarSensor {
     fn sample(&mut self, t: f64, world: &World, rng: &mut SimRng) -> Vec<FrameData> {
         let platform = world.platform_state(&self.mount.platform, t);
@@ -321,6 +359,7 @@ impl SimSensor for RadarSensor {
         let targets = Self::targets(world, &self.mount.platform, &pose, t);
         if self.tracks.len() < targets.len() {
             self.tracks.resize(targets.len(), None);
+            self.smoothed.resize(targets.len(), None);
         }
         let cfg = &self.model.cfg;
         let mut points = Vec::new();
@@ -329,19 +368,28 @@ impl SimSensor for RadarSensor {
             let Some(pts) = self.model.observe(&pose, platform.speed, tg, rng) else {
                 continue;
             };
-            let id = match self.tracks[k] {
-                Some((id, last)) if t - last <= cfg.track_timeout_s + 1e-9 => id,
+            let (id, kept) = match self.tracks[k] {
+                Some((id, last)) if t - last <= cfg.track_timeout_s + 1e-9 => (id, Some(last)),
                 _ => {
                     let id = self.next_track;
                     self.next_track = self.next_track.wrapping_add(1);
-                    id
+                    (id, None)
                 }
             };
             self.tracks[k] = Some((id, t));
-            objects.push(RadarObject { id, point: centroid(&pts, cfg.max_unambiguous_speed_mps) });
+            let mut point = centroid(&pts, cfg.max_unambiguous_speed_mps);
+            if cfg.object_lag_s > 0.0 {
+                let dt = kept.map(|last| t - last);
+                point = smooth(cfg.object_lag_s, &mut self.smoothed[k], dt, point);
+            }
+            objects.push(RadarObject { id, point });
             points.extend(pts);
         }
         points.extend(self.model.false_alarms(rng));
+        for ghost in self.model.false_objects(rng) {
+            objects.push(RadarObject { id: self.next_track, point: ghost });
+            self.next_track = self.next_track.wrapping_add(1);
+        }
         points.sort_by(|a, b| a.range_m.total_cmp(&b.range_m));
         objects.sort_by(|a, b| a.point.range_m.total_cmp(&b.point.range_m));
         let mut frames = Vec::with_capacity(2);
@@ -361,6 +409,38 @@ mod tests {
 
     fn model() -> RadarModel {
         RadarModel::new(&RadarConfig::default())
+    }
+
+    #[test]
+    fn the_object_lag_trails_a_moving_target_by_about_speed_times_lag() {
+        let (lag, dt, v) = (0.3, 0.05, 5.0);
+        let mut state = None;
+        let mut last = None;
+        for k in 0..200 {
+            let t = k as f64 * dt;
+            let c = RadarPoint {
+                range_m: 10.0 + v * t,
+                azimuth_rad: 0.0,
+                range_rate_mps: v,
+                snr_db: 20.0,
+            };
+            let out = smooth(lag, &mut state, last.map(|l| t - l), c);
+            last = Some(t);
+            if k == 0 {
+                assert_eq!(out, c, "a new track starts at the centroid");
+            }
+            if k == 199 {
+                // Discrete exponential smoothing: steady lag v dt (1 / a - 1), a = 1 - e^(-dt/lag).
+                let a = 1.0 - (-dt / lag).exp();
+                let want = v * dt * (1.0 / a - 1.0);
+                let got = c.range_m - out.range_m;
+                assert!(
+                    (got - want).abs() < 1e-6 && (got - v * lag).abs() < 0.2 * v * lag,
+                    "{got}"
+                );
+                assert_eq!(out.range_rate_mps, v);
+            }
+        }
     }
 
     #[test]

@@ -1,0 +1,164 @@
+//! What `infraloc simulate` writes beside the log, as one set: every file is written to a
+//! temporary file through [`infraloc_io::atomic`] and renamed over its destination only when
+//! all of them were written (a failure leaves every earlier output untouched).
+//!
+//! | file | content |
+//! |---|---|
+//! | `LOG` | the sensor log (MCAP) |
+//! | `LOG.truth.mcap` | the ego vehicle's ground truth |
+//! | `LOG.signs.gpkg` | the sign database (surveyed positions) |
+//! | `LOG.targets.csv` | the multi-target truth: `t,target_id,class,x,y,vx,vy,yaw` |
+//! | `LOG.calib/` | with a scenario `[calibration]`: `corners_<cam>.csv`, `points_<cam>.csv`, `radar_<radar>.csv`, `rover_track.csv` |
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use infraloc_io::atomic::AtomicFile;
+use infraloc_sim::calib_data::CalibrationData;
+use infraloc_sim::{SimOutput, TargetTruth};
+
+/// Header of the multi-target truth CSV (the shared format of issue 9).
+pub const TARGETS_HEADER: [&str; 8] = ["t", "target_id", "class", "x", "y", "vx", "vy", "yaw"];
+
+/// `LOG.targets.csv` of a log path.
+pub fn targets_path(log: &Path) -> PathBuf {
+    log.with_extension("targets.csv")
+}
+
+/// `LOG.calib/` of a log path.
+pub fn calib_dir(log: &Path) -> PathBuf {
+    log.with_extension("calib")
+}
+
+/// Outputs being written: each is committed (renamed over its destination) by
+/// [`PendingSet::commit`], none if the set is dropped.
+#[derive(Default)]
+pub struct PendingSet {
+    files: Vec<AtomicFile>,
+}
+
+impl PendingSet {
+    /// Starts `path` and returns its temporary path (for writers that open a path).
+    pub fn temp_for(&mut self, path: &Path) -> Result<PathBuf> {
+        let f = AtomicFile::create(path)?;
+        let tmp = f.temp_path().to_path_buf();
+        self.files.push(f);
+        Ok(tmp)
+    }
+
+    /// Writes `path` from a CSV header and rows.
+    pub fn csv<I, R>(&mut self, path: &Path, header: &[&str], rows: I) -> Result<()>
+    where
+        I: IntoIterator<Item = R>,
+        R: IntoIterator<Item = String>,
+    {
+        let file = AtomicFile::create(path)?;
+        let mut w = csv::Writer::from_writer(file);
+        let ctx = || format!("writing {}", path.display());
+        w.write_record(header).with_context(ctx)?;
+        for r in rows {
+            w.write_record(r).with_context(ctx)?;
+        }
+        let mut file = w.into_inner().map_err(|e| e.into_error()).with_context(ctx)?;
+        file.flush().with_context(ctx)?;
+        self.files.push(file);
+        Ok(())
+    }
+
+    /// Renames every file over its destination.
+    pub fn commit(self) -> Result<()> {
+        for f in self.files {
+            f.commit()?;
+        }
+        Ok(())
+    }
+}
+
+fn row_of<const N: usize>(values: [String; N]) -> Vec<String> {
+    values.into()
+}
+
+/// Adds `LOG.targets.csv` (the multi-target truth) to the set.
+pub fn write_targets(set: &mut PendingSet, log: &Path, targets: &[TargetTruth]) -> Result<()> {
+    let rows = targets.iter().map(|t| {
+        row_of([
+            t.stamp.as_secs_f64().to_string(),
+            t.target_id.to_string(),
+            t.class.clone(),
+            t.x_m.to_string(),
+            t.y_m.to_string(),
+            t.vx_mps.to_string(),
+            t.vy_mps.to_string(),
+            t.yaw_rad.to_string(),
+        ])
+    });
+    set.csv(&targets_path(log), &TARGETS_HEADER, rows)
+}
+
+/// Adds the calibration sessions' files in `LOG.calib/` (the directory is created now; its
+/// files appear at commit).
+pub fn write_calibration(set: &mut PendingSet, log: &Path, data: &CalibrationData) -> Result<()> {
+    let dir = calib_dir(log);
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    for cam in &data.cameras {
+        let corners = cam.corners.iter().map(|c| {
+            row_of([c.view.to_string(), c.corner.to_string(), c.u.to_string(), c.v.to_string()])
+        });
+        set.csv(
+            &dir.join(format!("corners_{}.csv", cam.camera)),
+            &["view", "corner", "u", "v"],
+            corners,
+        )?;
+        let points = cam.points.iter().map(|p| {
+            row_of([
+                p.u.to_string(),
+                p.v.to_string(),
+                p.x.to_string(),
+                p.y.to_string(),
+                p.z.to_string(),
+            ])
+        });
+        set.csv(
+            &dir.join(format!("points_{}.csv", cam.camera)),
+            &["u", "v", "x", "y", "z"],
+            points,
+        )?;
+    }
+    for radar in &data.radars {
+        let rows = radar.points.iter().map(|p| {
+            row_of([
+                p.radar_x_m.to_string(),
+                p.radar_y_m.to_string(),
+                p.x_m.to_string(),
+                p.y_m.to_string(),
+                p.t_s.to_string(),
+            ])
+        });
+        set.csv(
+            &dir.join(format!("radar_{}.csv", radar.radar)),
+            &["radar_x_m", "radar_y_m", "x_m", "y_m", "t_s"],
+            rows,
+        )?;
+    }
+    let track = data
+        .rover_track
+        .iter()
+        .map(|f| row_of([f.t_s.to_string(), f.x_m.to_string(), f.y_m.to_string()]));
+    set.csv(&dir.join("rover_track.csv"), &["t_s", "x_m", "y_m"], track)
+}
+
+/// Adds the active system's outputs of a run (targets always, calibration files when the
+/// scenario has a `[calibration]`) to the set.
+pub fn write_active(
+    set: &mut PendingSet,
+    log: &Path,
+    sim: &SimOutput,
+    calibration: Option<&CalibrationData>,
+) -> Result<()> {
+    write_targets(set, log, &sim.targets)?;
+    if let Some(data) = calibration {
+        write_calibration(set, log, data)?;
+    }
+    Ok(())
+}
