@@ -42,7 +42,8 @@ pub fn load_config(path: Option<&Path>) -> Result<LocalizerConfig> {
 
 /// `infraloc simulate`: writes the sensor log, its ground truth beside it (`LOG.truth.mcap`),
 /// the sign database (`LOG.signs.gpkg`), the multi-target truth (`LOG.targets.csv`) and, for a
-/// scenario with `[calibration]`, the calibration sessions (`LOG.calib/`), as one set
+/// scenario with `[calibration]`, the calibration sessions (`LOG.calib/`), and for one with
+/// poles the pack config (`LOG.mssp.toml`), as one set
 /// ([`crate::sim_outputs`]: nothing is replaced unless everything was written). Returns the
 /// first three paths.
 pub fn simulate_to(
@@ -72,8 +73,7 @@ pub fn simulate_to(
     let db = SignDatabase::new(sim.signs.iter().map(|s| record_from_landmark(s, &ltp)).collect())?;
     let spath = out.with_extension("signs.gpkg");
     db.write_gpkg(set.temp_for(&spath)?)?;
-    let calibration = infraloc_sim::calibration_data(&scenario);
-    crate::sim_outputs::write_active(&mut set, out, &sim, calibration.as_ref())?;
+    crate::sim_outputs::write_active(&mut set, out, &scenario, &sim)?;
     set.commit()?;
     Ok((out.to_path_buf(), tpath, spath))
 }

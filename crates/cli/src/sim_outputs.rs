@@ -9,6 +9,7 @@
 //! | `LOG.signs.gpkg` | the sign database (surveyed positions) |
 //! | `LOG.targets.csv` | the multi-target truth: `t,target_id,class,x,y,vx,vy,yaw` |
 //! | `LOG.calib/` | with a scenario `[calibration]`: `corners_<cam>.csv`, `points_<cam>.csv`, `radar_<radar>.csv`, `rover_track.csv` |
+//! | `LOG.mssp.toml` | with `[[poles]]`: the pack config an integrator writes from the datasheets and the site plan ([`mssp_text`]) |
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -29,6 +30,137 @@ pub fn targets_path(log: &Path) -> PathBuf {
 /// `LOG.calib/` of a log path.
 pub fn calib_dir(log: &Path) -> PathBuf {
     log.with_extension("calib")
+}
+
+/// `LOG.mssp.toml` of a log path.
+pub fn mssp_path(log: &Path) -> PathBuf {
+    log.with_extension("mssp.toml")
+}
+
+/// Datasheet figures the pack config states for the road-side sensors (never the simulator's
+/// own noise): a YOLO-class detector's box-edge noise, px, and its score threshold.
+const DATASHEET_EDGE_SIGMA_PX: f64 = 2.0;
+const DETECTOR_MIN_SCORE: f64 = 0.3;
+/// TI AWR1843 floors (docs/design.md 5): range m, azimuth degrees, range rate m/s.
+const DATASHEET_RADAR_SIGMAS: (f64, f64, f64) = (0.10, 1.0, 0.10);
+/// Object footprints the cameras keep, (class, length m, width m): typical sizes, as an
+/// integrator writes them (not the simulator's boxes).
+const FOOTPRINTS: [(&str, f64, f64); 5] = [
+    ("car", 4.5, 1.8),
+    ("truck", 10.0, 2.5),
+    ("pedestrian", 0.5, 0.5),
+    ("cyclist", 1.8, 0.6),
+    ("base_station", 0.4, 0.4),
+];
+
+/// The pack config (MSSP.toml, the schema of `examples/config/mssp.toml`) an integrator writes
+/// for `scenario`'s poles: the WGS84 origin, each unit at its pole's foot from the site plan,
+/// each camera's intrinsics and pose as the files the calibration commands write from
+/// `LOG.calib/` (`<calib>/<camera>.toml` from `calibrate intrinsics --out`,
+/// `<calib>/pose_<camera>.toml` from `calibrate camera --out`), each radar at its nominal
+/// (site-plan) mount, and datasheet noise figures. The simulator's as-built mounts and noise
+/// are not in it.
+pub fn mssp_text(scenario: &infraloc_sim::Scenario, calib_rel: &str) -> String {
+    use std::fmt::Write as _;
+    let cfg = scenario.config();
+    let o = &cfg.origin;
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "# Pack config of scenario `{}` written by `infraloc simulate`: what an",
+        cfg.name
+    );
+    let _ = writeln!(
+        t,
+        "# integrator writes from the datasheets and the site plan. Camera intrinsics and poses"
+    );
+    let _ = writeln!(
+        t,
+        "# are the files `infraloc calibrate intrinsics|camera --out` write from {calib_rel}/;"
+    );
+    let _ = writeln!(
+        t,
+        "# the radars are at their nominal mounts (replace with `infraloc calibrate radar`)."
+    );
+    let _ = writeln!(t, "id = {:?}", cfg.name);
+    let _ = writeln!(
+        t,
+        "region = {:?}
+",
+        format!("simulated: {}", cfg.description)
+    );
+    let _ = writeln!(
+        t,
+        "[origin]
+lat_deg = {}
+lon_deg = {}
+height_m = {}
+",
+        o.lat_deg, o.lon_deg, o.height_m
+    );
+    for (class, l, w) in FOOTPRINTS {
+        let _ = writeln!(
+            t,
+            "[objects.{class}]
+length_m = {l:?}
+width_m = {w:?}"
+        );
+    }
+    let classes: Vec<String> = FOOTPRINTS.iter().map(|(c, _, _)| format!("{c:?}")).collect();
+    let road = infraloc_sim::road_point(scenario);
+    for p in &cfg.poles {
+        let [x, y] = road(p.s_m, p.offset_m);
+        let _ = writeln!(t, "\n[[unit]]\nid = {:?}\nposition_m = [{x:?}, {y:?}, 0.0]", p.id);
+        if let Some(c) = &p.camera {
+            let _ = writeln!(t, "[unit.camera]\nid = {:?}", c.name);
+            let _ = writeln!(t, "intrinsics_file = {:?}", format!("{calib_rel}/{}.toml", c.name));
+            let _ = writeln!(t, "pose_file = {:?}", format!("{calib_rel}/pose_{}.toml", c.name));
+            let _ = writeln!(t, "edge_sigma_px = {DATASHEET_EDGE_SIGMA_PX:?}");
+            let _ = writeln!(
+                t,
+                "classes = [{}]\nmin_score = {DETECTOR_MIN_SCORE:?}",
+                classes.join(", ")
+            );
+        }
+        if let Some(r) = &p.radar {
+            let yaw = p.yaw_deg.to_radians();
+            let (s, c) = yaw.sin_cos();
+            let m = &r.mount;
+            let (px, py) = (x + c * m.x_m - s * m.y_m, y + s * m.x_m + c * m.y_m);
+            let theta = infraloc_core::angle::wrap_deg(p.yaw_deg + m.yaw_deg);
+            let (rs, az, rr) = DATASHEET_RADAR_SIGMAS;
+            let _ = writeln!(
+                t,
+                "[unit.radar]\nid = {:?}\npx_m = {px:?}\npy_m = {py:?}\ntheta_deg = {theta:?}",
+                r.name
+            );
+            let _ = writeln!(t, "fov_deg = {:?}\nmax_range_m = {:?}", r.hfov_deg, r.max_range_m);
+            let _ = writeln!(
+                t,
+                "range_sigma_m = {rs:?}\nazimuth_sigma_deg = {az:?}\nrange_rate_sigma_mps = {rr:?}"
+            );
+        }
+    }
+    t
+}
+
+/// Adds `LOG.mssp.toml` to the set (for a scenario with poles).
+pub fn write_mssp(
+    set: &mut PendingSet,
+    log: &Path,
+    scenario: &infraloc_sim::Scenario,
+) -> Result<()> {
+    if scenario.config().poles.is_empty() {
+        return Ok(());
+    }
+    let calib = calib_dir(log);
+    let rel = calib.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let path = mssp_path(log);
+    let mut f = AtomicFile::create(&path)?;
+    f.write_all(mssp_text(scenario, &rel).as_bytes())
+        .with_context(|| format!("writing {}", path.display()))?;
+    set.files.push(f);
+    Ok(())
 }
 
 /// Outputs being written: each is committed (renamed over its destination) by
@@ -148,17 +280,17 @@ pub fn write_calibration(set: &mut PendingSet, log: &Path, data: &CalibrationDat
     set.csv(&dir.join("rover_track.csv"), &["t_s", "x_m", "y_m"], track)
 }
 
-/// Adds the active system's outputs of a run (targets always, calibration files when the
-/// scenario has a `[calibration]`) to the set.
+/// Adds the active system's outputs of a run (targets always, the calibration files when the
+/// scenario has a `[calibration]`, the pack config when it has poles) to the set.
 pub fn write_active(
     set: &mut PendingSet,
     log: &Path,
+    scenario: &infraloc_sim::Scenario,
     sim: &SimOutput,
-    calibration: Option<&CalibrationData>,
 ) -> Result<()> {
     write_targets(set, log, &sim.targets)?;
-    if let Some(data) = calibration {
-        write_calibration(set, log, data)?;
+    if let Some(data) = infraloc_sim::calibration_data(scenario) {
+        write_calibration(set, log, &data)?;
     }
-    Ok(())
+    write_mssp(set, log, scenario)
 }

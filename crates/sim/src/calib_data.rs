@@ -34,11 +34,11 @@ use nalgebra::{UnitQuaternion, Vector2, Vector3};
 use serde::Serialize;
 
 use crate::config::{PoleConfig, RoadsideCameraConfig, ScenarioConfig};
+use crate::poles::{InstalledPole, installed_poles};
 use crate::rng::{self, SimRng};
 use crate::scenario::Scenario;
 use crate::sensors::roadside_camera::{BoxProjector, true_camera};
 use crate::sensors::{Mount, Platform, SimSensor, radar::RadarSensor};
-use crate::sim::enu_from_pole;
 use crate::world::World;
 
 /// Share of the rover's box that must be visible for a control point (a careful integrator
@@ -52,6 +52,8 @@ pub const PASS_GAP_S: f64 = 10.0;
 const BOARD_DISTANCE_M: (f64, f64) = (1.2, 3.0);
 /// Largest tilt of the chessboard about each axis, rad (30 degrees).
 const BOARD_TILT_RAD: f64 = std::f64::consts::PI / 6.0;
+/// Stream-tag stride between drive-through passes (more poles than this share streams).
+const MAX_POLES: u64 = 1 << 12;
 /// Attempts at a random board pose with every corner in the image, per view.
 const BOARD_ATTEMPTS: usize = 200;
 
@@ -176,8 +178,8 @@ pub fn roadside_truth(scenario: &Scenario) -> Vec<RoadsideTruth> {
     let cfg = scenario.config();
     let world = World::build(cfg);
     let mut out = Vec::new();
-    for p in &cfg.poles {
-        let pose = enu_from_pole(&world, p);
+    for p in installed_poles(cfg, &world) {
+        let pose = p.enu_from_pole;
         if let Some(c) = &p.camera {
             let (model, enu_from_optical) = true_camera(c, &pose);
             out.push(RoadsideTruth::Camera { name: c.name.clone(), model, enu_from_optical });
@@ -281,18 +283,19 @@ struct Candidate {
 
 fn camera_session(
     cfg: &ScenarioConfig,
-    pole: &PoleConfig,
+    pole: (&PoleConfig, &InstalledPole),
     cam: &RoadsideCameraConfig,
     passes: &[Pass],
     rng: &mut SimRng,
 ) -> CameraSession {
+    let (pole, installed) = pole;
     let cal = cfg.calibration.clone().unwrap_or_default();
     let pc = &pole.calibration;
     let mut candidates = Vec::new();
     let size = (f64::from(cam.image_width_px), f64::from(cam.image_height_px));
+    let (model, pose) = true_camera(cam, &installed.enu_from_pole);
+    let projector = BoxProjector::new(model, pose);
     for (k, pass) in passes.iter().enumerate() {
-        let (model, pose) = true_camera(cam, &enu_from_pole(&pass.world, pole));
-        let projector = BoxProjector::new(model, pose);
         for t in sample_times(cam.start_offset_s, cam.rate_hz, pass.world.traj.end_time) {
             let users = pass.world.road_users(t);
             let boxes = projector.visible_boxes(&users);
@@ -402,27 +405,38 @@ fn chessboard(
     out
 }
 
+/// A candidate radar control point: session time, the rover's object (radar frame), the RTK
+/// position, another object of the frame (radar frame) if there was one.
+#[derive(Clone, Copy)]
+struct RadarCandidate {
+    t: f64,
+    object: [f64; 2],
+    rtk: [f64; 2],
+    other: Option<[f64; 2]>,
+}
+
 fn radar_session(
     cfg: &ScenarioConfig,
-    pole: &PoleConfig,
+    pole: (&PoleConfig, &InstalledPole),
     index: usize,
     passes: &[Pass],
     rng: &mut SimRng,
 ) -> Option<RadarSession> {
-    let radar = pole.radar.as_ref()?;
+    let (pole, installed) = pole;
+    let radar = installed.radar.as_ref()?;
     let pc = &pole.calibration;
-    let mut candidates: Vec<(f64, [f64; 2], [f64; 2], Option<[f64; 2]>)> = Vec::new();
+    let mut candidates = Vec::new();
     for (k, pass) in passes.iter().enumerate() {
-        let pose = enu_from_pole(&pass.world, pole);
+        let pose = installed.enu_from_pole;
         let platform = Platform::Static { origin: pose.origin(), yaw: pose.yaw() };
         let mount = Mount { platform, body_from_sensor: radar.mount };
         let sp = mount.pose_at(&pass.world, 0.0);
         let (s, c) = sp.yaw.sin_cos();
         let mut sensor = RadarSensor::new(radar, mount);
-        let mut srng = rng::rng_for(
-            cfg.seed,
-            rng::stream::CALIBRATION + 2 * index as u64 + 1 + k as u64 * 4096,
-        );
+        // The radar's own noise in pass k: a stream of its own (odd tags; the poles' session
+        // streams are even).
+        let tag = rng::stream::CALIBRATION + 2 * (index as u64 + k as u64 * MAX_POLES) + 1;
+        let mut srng = rng::rng_for(cfg.seed, tag);
         for t in sample_times(radar.start_offset_s, radar.rate_hz, pass.world.traj.end_time) {
             let Some(rtk) = pass.rtk_at(t) else { continue };
             let ego = pass.world.ego_state(t);
@@ -451,25 +465,26 @@ fn radar_session(
                 continue;
             }
             let other = objects.iter().copied().find(|o| dist(o) > RADAR_MATCH_M);
-            candidates.push((t + pass.shift, best, rtk, other));
+            candidates.push(RadarCandidate { t: t + pass.shift, object: best, rtk, other });
         }
     }
     let chosen = pick(&candidates, pc.radar_points as usize, rng);
     let half_fov = 0.5 * radar.hfov_deg.to_radians();
     let points = chosen
         .iter()
-        .map(|&(t, obj, rtk, other)| {
+        .map(|c| {
             let r = if rng::chance(rng, pc.radar_outlier_fraction) {
-                other.unwrap_or_else(|| {
+                c.other.unwrap_or_else(|| {
                     let range = radar.min_range_m
                         + rng::uniform(rng) * (radar.max_range_m - radar.min_range_m);
                     let az = (2.0 * rng::uniform(rng) - 1.0) * half_fov;
                     [range * az.cos(), range * az.sin()]
                 })
             } else {
-                obj
+                c.object
             };
-            RadarControlPoint { radar_x_m: r[0], radar_y_m: r[1], x_m: rtk[0], y_m: rtk[1], t_s: t }
+            let [x_m, y_m] = c.rtk;
+            RadarControlPoint { radar_x_m: r[0], radar_y_m: r[1], x_m, y_m, t_s: c.t }
         })
         .collect();
     Some(RadarSession { radar: radar.name.clone(), points })
@@ -492,12 +507,13 @@ pub fn calibration_data(scenario: &Scenario) -> Option<CalibrationData> {
     let passes = drive_passes(cfg, &cal.drive_lanes, &mut rng);
     let mut cameras = Vec::new();
     let mut radars = Vec::new();
-    for (i, pole) in cfg.poles.iter().enumerate() {
+    let installed = installed_poles(cfg, &passes.first()?.world);
+    for (i, (pole, built)) in cfg.poles.iter().zip(&installed).enumerate() {
         let mut prng = rng::rng_for(cfg.seed, rng::stream::CALIBRATION + 2 * i as u64 + 2);
-        if let Some(cam) = &pole.camera {
-            cameras.push(camera_session(cfg, pole, cam, &passes, &mut prng));
+        if let Some(cam) = &built.camera {
+            cameras.push(camera_session(cfg, (pole, built), cam, &passes, &mut prng));
         }
-        radars.extend(radar_session(cfg, pole, i, &passes, &mut prng));
+        radars.extend(radar_session(cfg, (pole, built), i, &passes, &mut prng));
     }
     let rover_track = passes
         .iter()

@@ -65,6 +65,7 @@ pub mod config;
 mod error;
 pub mod observe;
 pub mod placement;
+mod poles;
 mod rng;
 mod road;
 mod scenario;
@@ -80,5 +81,6 @@ pub use bound::{
 pub use calib_data::{CalibrationData, RoadsideTruth, calibration_data, roadside_truth};
 pub use config::ScenarioConfig;
 pub use error::SimError;
+pub use poles::road_point;
 pub use scenario::{Scenario, embedded_scenarios};
 pub use sim::{LogInfo, LoggedFrame, SimOutput, Simulation, TargetTruth, simulate};

@@ -22,6 +22,8 @@ pub(crate) mod stream {
     pub const ROADSIDE: u64 = 1 << 16;
     /// The calibration sessions (drive-through pairing, chessboards): `CALIBRATION + pole`.
     pub const CALIBRATION: u64 = 1 << 24;
+    /// The poles' installation errors: `INSTALL + pole`.
+    pub const INSTALL: u64 = 1 << 28;
     /// Added to a sensor's tag for its arrival-jitter stream.
     pub const TIMING: u64 = 1 << 32;
 }

@@ -106,15 +106,6 @@ pub(crate) fn target_truth(world: &World, rate_hz: f64, end: f64) -> Vec<TargetT
     out
 }
 
-/// The body pose of pole `p` (on the ground at its station and offset, yawed by `yaw_deg`).
-pub(crate) fn enu_from_pole(
-    world: &World,
-    p: &crate::config::PoleConfig,
-) -> infraloc_core::frames::Pose3<infraloc_core::frames::Enu, infraloc_core::frames::Pole> {
-    let foot = world.road.point(p.s_m, p.offset_m);
-    infraloc_core::frames::Pose3::from_planar(foot[0], foot[1], 0.0, p.yaw_deg.to_radians())
-}
-
 /// The generators of the active system's sensors, after the ego vehicle's: the GNSS receiver,
 /// then per pole its camera and its radar.
 fn active_generators(
@@ -130,8 +121,8 @@ fn active_generators(
         gens.push(SensorStream::new(&c.name, &c.timing(), end, seed, stream::GNSS, model));
         sensors.push(SensorId::new(c.name.clone()));
     }
-    for (i, p) in cfg.poles.iter().enumerate() {
-        let pose = enu_from_pole(world, p);
+    for (i, p) in crate::poles::installed_poles(cfg, world).iter().enumerate() {
+        let pose = p.enu_from_pole;
         let tag = stream::ROADSIDE + 2 * i as u64;
         if let Some(c) = &p.camera {
             let model = Box::new(roadside_camera::RoadsideCameraSensor::new(c, pose));

@@ -32,6 +32,14 @@ pub struct PoleConfig {
     /// on the pole). Default: none.
     #[serde(default)]
     pub radar: Option<RadarConfig>,
+    /// 1-sigma installation error of each mount angle of its sensors (camera yaw, pitch, roll;
+    /// radar yaw), degrees: the sensors are mounted off the nominal keys by a seeded draw the
+    /// site plan does not know. Default 0.
+    #[serde(default)]
+    pub mount_error_sigma_deg: f64,
+    /// 1-sigma installation error of each lever-arm coordinate of its sensors, m. Default 0.
+    #[serde(default)]
+    pub mount_error_sigma_m: f64,
     /// How this pole's sensors are calibrated (`[poles.calibration]`). Default: the defaults
     /// of [`PoleCalibrationConfig`].
     #[serde(default)]
@@ -202,6 +210,8 @@ impl PoleConfig {
         v.finite("s_m", self.s_m)?;
         v.finite("offset_m", self.offset_m)?;
         v.in_range("yaw_deg", self.yaw_deg, -180.0, 180.0)?;
+        v.in_range("mount_error_sigma_deg", self.mount_error_sigma_deg, 0.0, 10.0)?;
+        v.in_range("mount_error_sigma_m", self.mount_error_sigma_m, 0.0, 1.0)?;
         if let Some(c) = &self.camera {
             c.check(&format!("poles[{i}].camera"))?;
         }

@@ -23,8 +23,8 @@ use infraloc_core::models::camera::{CameraModel, Distortion, Intrinsics, camera_
 use infraloc_core::stream::{BoxDetection, FrameData, PixelBox};
 use nalgebra::Vector2;
 
+use super::SimSensor;
 use super::camera::noisy_box;
-use super::{Mount, Platform, SimSensor};
 use crate::config::RoadsideCameraConfig;
 use crate::rng::{self, SimRng};
 use crate::world::{RoadUser, World};
@@ -243,12 +243,10 @@ impl BoxProjector {
     }
 }
 
-/// The road-side camera as a [`SimSensor`] on a pole.
+/// The road-side camera as a [`SimSensor`] on a pole (a fixed platform, so its pose, built
+/// from the pole's body pose and the camera's mount, pitch and roll, is computed once).
 pub(crate) struct RoadsideCameraSensor {
     cfg: RoadsideCameraConfig,
-    /// The pole (a [`Platform::Static`]) and the lever arm / boresight yaw on it.
-    #[allow(dead_code)] // the mount is the sensor's record of where it is; the pose is cached
-    mount: Mount,
     projector: BoxProjector,
 }
 
@@ -256,14 +254,8 @@ impl RoadsideCameraSensor {
     /// The camera of `cfg` on a pole whose body is `enu_from_pole` (level, yawed).
     pub(crate) fn new(cfg: &RoadsideCameraConfig, enu_from_pole: Pose3<Enu, Pole>) -> Self {
         let (model, enu_from_optical) = true_camera(cfg, &enu_from_pole);
-        let o = enu_from_pole.origin();
-        let mount = Mount {
-            platform: Platform::Static { origin: o, yaw: enu_from_pole.yaw() },
-            body_from_sensor: cfg.mount,
-        };
         RoadsideCameraSensor {
             cfg: cfg.clone(),
-            mount,
             projector: BoxProjector::new(model, enu_from_optical),
         }
     }
