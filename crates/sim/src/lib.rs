@@ -81,6 +81,6 @@ pub use bound::{
 pub use calib_data::{CalibrationData, RoadsideTruth, calibration_data, roadside_truth};
 pub use config::ScenarioConfig;
 pub use error::SimError;
-pub use poles::road_point;
+pub use poles::road_at;
 pub use scenario::{Scenario, embedded_scenarios};
 pub use sim::{LogInfo, LoggedFrame, SimOutput, Simulation, TargetTruth, simulate};

@@ -60,14 +60,15 @@ pub(crate) fn installed_poles(cfg: &ScenarioConfig, world: &World) -> Vec<Instal
 }
 
 /// The ENU point `[x, y]` (m) of station `s_m` and lateral offset `offset_m` (left positive) on
-/// `scenario`'s road: where a site plan puts a pole.
+/// `scenario`'s road, and the road's direction there (rad, counter-clockwise from East): where a
+/// site plan puts a pole and which way the road runs past it.
 ///
 /// ```
 /// let sc = infraloc_sim::Scenario::embedded("active-single-lane").unwrap();
-/// let at = infraloc_sim::road_point(&sc);
-/// assert_eq!(at(50.0, -8.16), [50.0, -8.16]); // the road runs due East from the origin
+/// let at = infraloc_sim::road_at(&sc);
+/// assert_eq!(at(50.0, -8.16), ([50.0, -8.16], 0.0)); // the road runs due East from the origin
 /// ```
-pub fn road_point(scenario: &crate::Scenario) -> impl Fn(f64, f64) -> [f64; 2] + use<> {
+pub fn road_at(scenario: &crate::Scenario) -> impl Fn(f64, f64) -> ([f64; 2], f64) + use<> {
     let road = crate::road::Road::new(&scenario.config().road);
-    move |s, d| road.point(s, d)
+    move |s, d| (road.point(s, d), infraloc_core::angle::wrap_angle(road.yaw(s)))
 }
