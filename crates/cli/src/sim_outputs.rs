@@ -186,8 +186,20 @@ impl PendingSet {
         for r in rows {
             w.write_record(r).with_context(ctx)?;
         }
-        let mut file = w.into_inner().map_err(|e| e.into_error()).with_context(ctx)?;
-        file.flush().with_context(ctx)?;
+        let file = w.into_inner().map_err(|e| e.into_error()).with_context(ctx)?;
+        self.files.push(file);
+        Ok(())
+    }
+
+    /// Writes `path` from serialisable rows (the header is their field names).
+    pub fn serialized<T: serde::Serialize>(&mut self, path: &Path, rows: &[T]) -> Result<()> {
+        let file = AtomicFile::create(path)?;
+        let mut w = csv::Writer::from_writer(file);
+        let ctx = || format!("writing {}", path.display());
+        for r in rows {
+            w.serialize(r).with_context(ctx)?;
+        }
+        let file = w.into_inner().map_err(|e| e.into_error()).with_context(ctx)?;
         self.files.push(file);
         Ok(())
     }
@@ -223,55 +235,18 @@ pub fn write_targets(set: &mut PendingSet, log: &Path, targets: &[TargetTruth]) 
 }
 
 /// Adds the calibration sessions' files in `LOG.calib/` (the directory is created now; its
-/// files appear at commit).
+/// files appear at commit). Each file's header is its row type's field names.
 pub fn write_calibration(set: &mut PendingSet, log: &Path, data: &CalibrationData) -> Result<()> {
     let dir = calib_dir(log);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     for cam in &data.cameras {
-        let corners = cam.corners.iter().map(|c| {
-            row_of([c.view.to_string(), c.corner.to_string(), c.u.to_string(), c.v.to_string()])
-        });
-        set.csv(
-            &dir.join(format!("corners_{}.csv", cam.camera)),
-            &["view", "corner", "u", "v"],
-            corners,
-        )?;
-        let points = cam.points.iter().map(|p| {
-            row_of([
-                p.u.to_string(),
-                p.v.to_string(),
-                p.x.to_string(),
-                p.y.to_string(),
-                p.z.to_string(),
-            ])
-        });
-        set.csv(
-            &dir.join(format!("points_{}.csv", cam.camera)),
-            &["u", "v", "x", "y", "z"],
-            points,
-        )?;
+        set.serialized(&dir.join(format!("corners_{}.csv", cam.camera)), &cam.corners)?;
+        set.serialized(&dir.join(format!("points_{}.csv", cam.camera)), &cam.points)?;
     }
     for radar in &data.radars {
-        let rows = radar.points.iter().map(|p| {
-            row_of([
-                p.radar_x_m.to_string(),
-                p.radar_y_m.to_string(),
-                p.x_m.to_string(),
-                p.y_m.to_string(),
-                p.t_s.to_string(),
-            ])
-        });
-        set.csv(
-            &dir.join(format!("radar_{}.csv", radar.radar)),
-            &["radar_x_m", "radar_y_m", "x_m", "y_m", "t_s"],
-            rows,
-        )?;
+        set.serialized(&dir.join(format!("radar_{}.csv", radar.radar)), &radar.points)?;
     }
-    let track = data
-        .rover_track
-        .iter()
-        .map(|f| row_of([f.t_s.to_string(), f.x_m.to_string(), f.y_m.to_string()]));
-    set.csv(&dir.join("rover_track.csv"), &["t_s", "x_m", "y_m"], track)
+    set.serialized(&dir.join("rover_track.csv"), &data.rover_track)
 }
 
 /// Adds the active system's outputs of a run (targets always, the calibration files when the

@@ -5,8 +5,8 @@ use serde::{Deserialize, Serialize};
 
 use infraloc_core::config::Check;
 
-use super::sensors::{check_common, sensor_config};
-use super::{MountConfig, RadarConfig, SensorTiming};
+use super::sensors::sensor_config;
+use super::{MountConfig, RadarConfig};
 use crate::error::SimError;
 
 /// `[[poles]]`: a road-side pole at a station and lateral offset of the road, its body frame on
@@ -117,15 +117,9 @@ sensor_config! {
 }
 
 impl RoadsideCameraConfig {
-    /// The sample timing.
-    pub fn timing(&self) -> SensorTiming {
-        self.timing_at(self.rate_hz)
-    }
-
     /// Checks every key of a road-side camera section whose dotted path is `prefix`.
     pub(crate) fn check(&self, prefix: &str) -> Result<(), SimError> {
-        let v = Check::at(prefix);
-        check_common(&v, &self.name, Some(&self.mount), &self.timing(), "rate_hz")?;
+        let v = self.check_shared(prefix)?;
         v.in_range("pitch_deg", self.pitch_deg, -90.0, 90.0)?;
         v.in_range("roll_deg", self.roll_deg, -180.0, 180.0)?;
         if self.image_width_px < 2 {
@@ -244,15 +238,9 @@ sensor_config! {
 }
 
 impl GnssConfig {
-    /// The fix timing.
-    pub fn timing(&self) -> SensorTiming {
-        self.timing_at(self.rate_hz)
-    }
-
     /// Checks every key of a GNSS section whose dotted path is `prefix`.
     pub(crate) fn check(&self, prefix: &str) -> Result<(), SimError> {
-        let v = Check::at(prefix);
-        check_common(&v, &self.name, Some(&self.mount), &self.timing(), "rate_hz")?;
+        let v = self.check_shared(prefix)?;
         Ok(v.non_negative("position_sigma_m", self.position_sigma_m)?)
     }
 }

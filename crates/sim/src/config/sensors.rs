@@ -207,7 +207,13 @@ macro_rules! single_rate_sensor {
     )+};
 }
 
-single_rate_sensor!(CameraConfig, ImuConfig, RadarConfig);
+single_rate_sensor!(
+    CameraConfig,
+    ImuConfig,
+    RadarConfig,
+    super::RoadsideCameraConfig,
+    super::GnssConfig
+);
 
 /// A positive sample rate up to [`MAX_RATE_HZ`].
 pub(crate) fn check_rate(v: &Check, k: &str, x: f64) -> Result<(), SimError> {

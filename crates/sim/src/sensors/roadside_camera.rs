@@ -52,6 +52,24 @@ const FALSE_CAR_ASPECT: (f64, f64) = (1.2, 2.2);
 const FALSE_PEDESTRIAN_HEIGHT_PX: (f64, f64) = (40.0, 200.0);
 const FALSE_PEDESTRIAN_ASPECT: (f64, f64) = (0.3, 0.5);
 
+/// The box that contains nothing (the start of a hull).
+const EMPTY_BOX: PixelBox = PixelBox {
+    u_min: f64::INFINITY,
+    v_min: f64::INFINITY,
+    u_max: f64::NEG_INFINITY,
+    v_max: f64::NEG_INFINITY,
+};
+
+/// `b` grown to contain the u range `(u0, u1)` and the v range `(v0, v1)`.
+fn grow(b: PixelBox, (u0, u1): (f64, f64), (v0, v1): (f64, f64)) -> PixelBox {
+    PixelBox {
+        u_min: b.u_min.min(u0),
+        v_min: b.v_min.min(v0),
+        u_max: b.u_max.max(u1),
+        v_max: b.v_max.max(v1),
+    }
+}
+
 /// The true camera of a road-side camera section on a pole at `pole` (`enu_from_pole`):
 /// its model and its pose `enu_from_optical`.
 pub(crate) fn true_camera(
@@ -150,21 +168,13 @@ impl BoxProjector {
         let [l, w, h] = user.size;
         let (s, c) = user.state.yaw.sin_cos();
         let [x0, y0] = user.state.center;
-        let mut b = PixelBox {
-            u_min: f64::INFINITY,
-            v_min: f64::INFINITY,
-            u_max: f64::NEG_INFINITY,
-            v_max: f64::NEG_INFINITY,
-        };
+        let mut b = EMPTY_BOX;
         for (a, bb) in [(0.5, 0.5), (0.5, -0.5), (-0.5, 0.5), (-0.5, -0.5)] {
             let (dx, dy) = (a * l, bb * w);
             let (x, y) = (x0 + c * dx - s * dy, y0 + s * dx + c * dy);
             for z in [0.0, h] {
                 let uv = self.pixel(Point3::new(x, y, z))?;
-                b.u_min = b.u_min.min(uv.x);
-                b.u_max = b.u_max.max(uv.x);
-                b.v_min = b.v_min.min(uv.y);
-                b.v_max = b.v_max.max(uv.y);
+                b = grow(b, (uv.x, uv.x), (uv.y, uv.y));
             }
         }
         let centre = self.enu_from_optical.origin();
@@ -182,12 +192,7 @@ impl BoxProjector {
             return None;
         }
         let mut seen = 0usize;
-        let mut vb = PixelBox {
-            u_min: f64::INFINITY,
-            v_min: f64::INFINITY,
-            u_max: f64::NEG_INFINITY,
-            v_max: f64::NEG_INFINITY,
-        };
+        let mut vb = EMPTY_BOX;
         for i in 0..n {
             let u = own.u_min + (i as f64 + 0.5) * du;
             if !(0.0..=w).contains(&u) {
@@ -205,10 +210,7 @@ impl BoxProjector {
                     continue;
                 }
                 seen += 1;
-                vb.u_min = vb.u_min.min(u - 0.5 * du);
-                vb.u_max = vb.u_max.max(u + 0.5 * du);
-                vb.v_min = vb.v_min.min(v - 0.5 * dv);
-                vb.v_max = vb.v_max.max(v + 0.5 * dv);
+                vb = grow(vb, (u - 0.5 * du, u + 0.5 * du), (v - 0.5 * dv, v + 0.5 * dv));
             }
         }
         if seen == 0 {
