@@ -7,7 +7,8 @@
 //!   road-side camera's detector finds the rover fully visible ([`FULLY_VISIBLE`] of its box,
 //!   after occlusion, inside the image, detected with `detection_probability`), the bottom
 //!   centre of its noisy box is paired with the rover's RTK fix (the receiver's 10 Hz track with
-//!   its noise, interpolated linearly at the image's stamp, as `calibrate collect` does) put on
+//!   its noise, interpolated linearly at the image's stamp (the camera's clock, off by its
+//!   `clock_offset_s`), as `calibrate collect` does) put on
 //!   the road plane (`z = 0`). So a control point carries the real errors: the box bottom is
 //!   not the antenna (the box's near bottom edge, lever arm, vehicle size and yaw), edge pixel
 //!   noise, RTK noise. A share `camera_outlier_fraction` of the points takes the box of another
@@ -20,7 +21,8 @@
 //!   corner outside the image are not taken.
 //! - **Radar control points**: the pole radar's object list (its own model: noise, misses,
 //!   clutter, lag) during the same passes; the object nearest the rover (within
-//!   [`RADAR_MATCH_M`]) is paired with the rover's RTK fix at the radar's stamp; a share
+//!   [`RADAR_MATCH_M`]) is paired with the rover's RTK fix at the radar's stamp (its own clock;
+//!   `t_s` is that stamp, so the radar-to-RTK offset can be estimated); a share
 //!   `radar_outlier_fraction` takes another object of the frame (or a random point of the field of
 //!   view) instead.
 //!
@@ -308,7 +310,8 @@ fn camera_session(
             {
                 continue;
             }
-            let Some(rtk) = pass.rtk_at(t) else { continue };
+            // The collector pairs by the image's stamp (the camera's own clock).
+            let Some(rtk) = pass.rtk_at(t + cam.clock_offset_s) else { continue };
             let noisy = crate::sensors::camera::noisy_box(&vis.bbox, cam.edge_sigma_px, size, rng);
             let other = boxes
                 .iter()
@@ -438,7 +441,10 @@ fn radar_session(
         let tag = rng::stream::CALIBRATION + 2 * (index as u64 + k as u64 * MAX_POLES) + 1;
         let mut srng = rng::rng_for(cfg.seed, tag);
         for t in sample_times(radar.start_offset_s, radar.rate_hz, pass.world.traj.end_time) {
-            let Some(rtk) = pass.rtk_at(t) else { continue };
+            // Paired by the radar's stamp (its own clock): `calibrate radar --track` can find the
+            // offset.
+            let stamp = t + radar.clock_offset_s;
+            let Some(rtk) = pass.rtk_at(stamp) else { continue };
             let ego = pass.world.ego_state(t);
             // The rover in the radar frame (truth, to find its object).
             let (dx, dy) = (ego.origin.x() - sp.position.x(), ego.origin.y() - sp.position.y());
@@ -465,7 +471,7 @@ fn radar_session(
                 continue;
             }
             let other = objects.iter().copied().find(|o| dist(o) > RADAR_MATCH_M);
-            candidates.push(RadarCandidate { t: t + pass.shift, object: best, rtk, other });
+            candidates.push(RadarCandidate { t: stamp + pass.shift, object: best, rtk, other });
         }
     }
     let chosen = pick(&candidates, pc.radar_points as usize, rng);

@@ -289,3 +289,19 @@ fn unknown_active_keys_are_refused() {
         assert!(e.contains(key), "{key}: {e}");
     }
 }
+
+#[test]
+fn unsynchronised_clocks_stamp_off_the_log_clock_and_latency_delays_arrival() {
+    let out = simulate(&Scenario::embedded("active-single-lane").unwrap());
+    // cam2: first sample at 0.037 s, 15 Hz, clock 35 ms ahead, 80 ms latency + up to 10 ms jitter.
+    let mut n = 0;
+    for (received, f) in out.logged().filter(|(_, f)| f.sensor.as_str() == "cam2") {
+        let k = (f.stamp.as_secs_f64() - 0.037 - 0.035) * 15.0;
+        assert!((k - k.round()).abs() < 1e-6, "stamp {}", f.stamp.as_secs_f64());
+        let delay = received.secs_since(f.stamp);
+        assert!((0.045 - 1e-6..0.055 + 1e-6).contains(&delay), "{delay}");
+        n += 1;
+    }
+    assert!(n > 1000);
+    assert!(out.frames.iter().all(|f| f.stamp <= out.info.end));
+}

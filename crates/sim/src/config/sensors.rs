@@ -70,9 +70,10 @@ pub struct DropoutConfig {
 }
 
 /// When a sensor samples and when its frames arrive: the timing keys every sensor section
-/// shares (`rate_hz`, `start_offset_s`, `latency_s`, `jitter_s`, `dropouts`; the CAN section
-/// has one rate per message). Sample `k` is at `start_offset_s + k / rate_hz`; a sample inside a
-/// dropout is not sent; a sent frame arrives `latency_s + U[0, jitter_s)` after its stamp.
+/// shares (`rate_hz`, `start_offset_s`, `latency_s`, `jitter_s`, `dropouts`, `clock_offset_s`;
+/// the CAN section has one rate per message). Sample `k` is at `start_offset_s + k / rate_hz`; a
+/// sample inside a dropout is not sent; a sent frame arrives `latency_s + U[0, jitter_s)` after
+/// it was sampled, stamped by the sensor's own clock: `t + clock_offset_s`.
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
 pub struct SensorTiming {
@@ -86,7 +87,12 @@ pub struct SensorTiming {
     pub jitter_s: f64,
     /// Silent periods.
     pub dropouts: Vec<DropoutConfig>,
+    /// Offset of the sensor's clock from the log clock, s (its stamps are `t + offset`).
+    pub clock_offset_s: f64,
 }
+
+/// Largest clock offset a sensor may have, s.
+pub const MAX_CLOCK_OFFSET_S: f64 = 10.0;
 
 impl SensorTiming {
     /// The timing of a section's keys.
@@ -97,7 +103,20 @@ impl SensorTiming {
         jitter_s: f64,
         dropouts: &[DropoutConfig],
     ) -> Self {
-        SensorTiming { rate_hz, start_offset_s, latency_s, jitter_s, dropouts: dropouts.to_vec() }
+        SensorTiming {
+            rate_hz,
+            start_offset_s,
+            latency_s,
+            jitter_s,
+            dropouts: dropouts.to_vec(),
+            clock_offset_s: 0.0,
+        }
+    }
+
+    /// The same timing stamped by a clock `clock_offset_s` ahead of the log clock.
+    pub fn with_clock_offset(mut self, clock_offset_s: f64) -> Self {
+        self.clock_offset_s = clock_offset_s;
+        self
     }
 
     /// Checks the timing keys of a section (`rate_key` names its rate key).
@@ -106,6 +125,7 @@ impl SensorTiming {
         v.non_negative("start_offset_s", self.start_offset_s)?;
         v.non_negative("latency_s", self.latency_s)?;
         v.non_negative("jitter_s", self.jitter_s)?;
+        v.in_range("clock_offset_s", self.clock_offset_s, -MAX_CLOCK_OFFSET_S, MAX_CLOCK_OFFSET_S)?;
         for (i, d) in self.dropouts.iter().enumerate() {
             let dv = v.child(&format!("dropouts[{i}]"));
             dv.finite("start_s", d.start_s)?;
@@ -117,7 +137,7 @@ impl SensorTiming {
 
 /// Declares a sensor section `Type("default name", "what one sample is called"[, " (dropout
 /// scope)"])`: `name` first, then the section's own head fields (mount, rates), then at `..timing`
-/// the shared timing keys (`start_offset_s`, `latency_s`, `jitter_s`, `dropouts`, documented and
+/// the shared timing keys (`start_offset_s`, `latency_s`, `jitter_s`, `dropouts`, `clock_offset_s`, documented and
 /// defaulted once here), then its own tail fields; `impl Default` lists the own fields' defaults
 /// the same way. The keys stay flat
 /// (no `flatten`, so unknown keys are still refused). It also writes `Default` and the private
@@ -152,6 +172,10 @@ macro_rules! sensor_config {
             pub jitter_s: f64,
             #[doc = concat!("Silent periods", $($scope,)? ". Default none.")]
             pub dropouts: Vec<$crate::config::DropoutConfig>,
+            /// Offset of the sensor's clock from the log clock, s: a frame sampled at time t is
+            /// stamped `t + clock_offset_s` (an unsynchronised clock; samples that would be
+            /// stamped before 0 or after the end of the log are not sent). Default 0.
+            pub clock_offset_s: f64,
             $( $(#[$fmeta])* pub $field: $ftype, )*
         }
 
@@ -164,6 +188,7 @@ macro_rules! sensor_config {
                     latency_s: 0.0,
                     jitter_s: 0.0,
                     dropouts: Vec::new(),
+                    clock_offset_s: 0.0,
                     $( $fd: $fdefault, )*
                 }
             }
@@ -179,6 +204,7 @@ macro_rules! sensor_config {
                     self.jitter_s,
                     &self.dropouts,
                 )
+                .with_clock_offset(self.clock_offset_s)
             }
         }
     };

@@ -36,6 +36,7 @@ pub(crate) struct Clock {
     latency: Duration,
     jitter_s: f64,
     dropouts: Vec<(f64, f64)>,
+    clock_offset_s: f64,
     end_s: f64,
     next: u64,
     rng: SimRng,
@@ -55,6 +56,7 @@ impl Clock {
                 .iter()
                 .map(|d| (d.start_s, d.start_s + d.duration_s))
                 .collect(),
+            clock_offset_s: timing.clock_offset_s,
             end_s,
             next: 0,
             rng: rng::rng_for(seed, tag + rng::stream::TIMING),
@@ -65,10 +67,11 @@ impl Clock {
         self.offset_s + k as f64 / self.rate_hz
     }
 
-    /// Time of the next sample (dropped or not), s; `None` after the end of the run.
+    /// Time of the next sample (dropped or not), s; `None` after the end of the run (by the log
+    /// clock or by the sensor's stamp).
     fn peek(&self) -> Option<f64> {
         let t = self.time_of(self.next);
-        (t <= self.end_s + 1e-9).then_some(t)
+        (t.max(t + self.clock_offset_s) <= self.end_s + 1e-9).then_some(t)
     }
 
     /// A lower bound of the arrival time of every frame this clock has yet to produce.
@@ -76,18 +79,24 @@ impl Clock {
         self.peek().map(|t| Timestamp::from_secs_f64(t) + self.latency)
     }
 
-    /// Advances to the next sample: `(time s, stamp, dropped)`.
+    /// Advances to the next sample: `(time s, stamp, dropped)`; the stamp is the sensor clock's
+    /// (`t + clock_offset_s`), and samples it would stamp before 0 are skipped.
     pub(crate) fn tick(&mut self) -> Option<(f64, Timestamp, bool)> {
-        let t = self.peek()?;
+        let mut t = self.peek()?;
+        while t + self.clock_offset_s < 0.0 {
+            self.next += 1;
+            t = self.peek()?;
+        }
         self.next += 1;
         let dropped = self.dropouts.iter().any(|&(a, b)| t >= a && t < b);
-        Some((t, Timestamp::from_secs_f64(t), dropped))
+        Some((t, Timestamp::from_secs_f64(t + self.clock_offset_s), dropped))
     }
 
-    /// The arrival time of a frame stamped `stamp` (always draws one jitter sample).
-    pub(crate) fn arrival(&mut self, stamp: Timestamp) -> Timestamp {
+    /// The arrival time (log clock) of a frame sampled at `sampled` (log clock; always draws one
+    /// jitter sample).
+    pub(crate) fn arrival(&mut self, sampled: Timestamp) -> Timestamp {
         let j = rng::uniform(&mut self.rng) * self.jitter_s;
-        stamp + self.latency + Duration::from_nanos((j * 1e9) as i64)
+        sampled + self.latency + Duration::from_nanos((j * 1e9) as i64)
     }
 }
 
@@ -142,7 +151,7 @@ impl SensorStream {
             return true;
         }
         let data = self.model.sample(t, world, &mut self.rng);
-        let arrival = self.clock.arrival(stamp);
+        let arrival = self.clock.arrival(Timestamp::from_secs_f64(t));
         for data in data {
             out.push((arrival, SensorFrame { stamp, sensor: self.id.clone(), data }));
         }
