@@ -23,7 +23,16 @@
 //!   points per target and tracker objects, clutter, false alarms, other cars, and the speed
 //!   effects of the thesis' Appendix A (Doppler error growing with speed, detections thinning
 //!   out at 30-40 mph, Doppler aliasing above the chirp's unambiguous speed);
-//! - latency / jitter (frames out of stamp order) and sensor dropouts.
+//! - latency / jitter (frames out of stamp order), unsynchronised sensor clocks and sensor
+//!   dropouts;
+//! - the active system: road-side units on poles (`[[poles]]`, installed off their nominal
+//!   mounts) with a road-side camera (each road user's 3-D box through the true camera with
+//!   distortion, occlusion, border clipping, misses, false boxes) and a traffic radar (the radar
+//!   model on a fixed platform, with its tracker's lag and ghost objects); road users of every
+//!   class ([`config::TrafficConfig`]: cars, trucks, cyclists, pedestrians, a stationary RTK base
+//!   station; lane changes, crossings); the ego vehicle's RTK rover; the multi-target truth
+//!   ([`SimOutput::targets`]); and the calibration sessions made the real way
+//!   ([`calibration_data`]).
 //!
 //! Every sensor has one shape: a measurement model (`SimSensor`: sample at time t from the
 //! world, with the sensor's own seeded random stream) inside one stream skeleton (clock from its

@@ -86,6 +86,7 @@ fn pole_camera_boxes_reproject_from_truth_within_the_edge_noise() {
     assert!(n > 400, "{n} edges");
     let mean = sum / n as f64;
     let rms = (sum2 / n as f64).sqrt();
+    eprintln!("cam3 box edges against the truth: mean {mean:.3} px, rms {rms:.3} px over {n}");
     // 2 px per edge (the scenario's edge_sigma_px) and 1/20 of the box from the visibility grid.
     assert!(mean.abs() < 0.4 && rms > 1.6 && rms < 2.6, "mean {mean} px, rms {rms} px over {n}");
 }
