@@ -110,10 +110,6 @@ pub(crate) struct RoadUser<'a> {
     pub state: UserState,
     /// Box (length, width, height), m.
     pub size: [f64; 3],
-    /// Radar cross-section, dBsm, and scattering-centre height, m.
-    pub rcs_dbsm: f64,
-    /// Height of the radar scattering centre, m.
-    pub scatter_height: f64,
 }
 
 /// Everything the sensors observe.
@@ -387,8 +383,6 @@ impl World {
                 yaw: wrap_angle(ego.yaw),
             },
             size: self.body.size,
-            rcs_dbsm: crate::config::TrafficConfig::default_rcs_dbsm(),
-            scatter_height: crate::config::TrafficConfig::default_height_m(),
         });
         for (i, car) in self.cars.iter().enumerate() {
             let (p, v, h) = self.car_state(car, t);
@@ -405,8 +399,6 @@ impl World {
                 class: &car.class,
                 state: UserState { center: p, velocity: v, yaw },
                 size: [car.length, car.width, car.box_height],
-                rcs_dbsm: car.rcs_dbsm,
-                scatter_height: car.height,
             });
         }
         out

@@ -40,6 +40,8 @@ const MIN_CORNER_DEPTH_M: f64 = 0.1;
 const TRUE_SCORE_MAX: f64 = 0.95;
 /// Lowest score of a true detection (a box at `min_visible_fraction`).
 const TRUE_SCORE_MIN: f64 = 0.5;
+/// A true detection's score varies by up to this share of its value from image to image.
+const TRUE_SCORE_JITTER: f64 = 0.1;
 /// False boxes score uniformly in [FALSE_SCORE_MIN, FALSE_SCORE_MAX).
 const FALSE_SCORE_MIN: f64 = 0.3;
 const FALSE_SCORE_MAX: f64 = 0.7;
@@ -314,7 +316,7 @@ impl SimSensor for RoadsideCameraSensor {
             let score = TRUE_SCORE_MIN
                 + (TRUE_SCORE_MAX - TRUE_SCORE_MIN)
                     * share.clamp(0.0, 1.0)
-                    * (0.9 + 0.1 * rng::uniform(rng));
+                    * (1.0 - TRUE_SCORE_JITTER * rng::uniform(rng));
             dets.push(BoxDetection { class: users[i].class.to_string(), score, bbox });
         }
         for _ in 0..rng::poisson(rng, c.false_positives_per_frame) {
@@ -349,8 +351,6 @@ mod tests {
             class: "car",
             state: UserState { center: [x, y], velocity: [5.0, 0.0], yaw: 0.0 },
             size: [4.5, 1.8, 1.5],
-            rcs_dbsm: 10.0,
-            scatter_height: 0.6,
         }
     }
 
