@@ -60,10 +60,14 @@ fn pole_camera_boxes_reproject_from_truth_within_the_edge_noise() {
     let out = simulate(&sc);
     let truth = roadside_truth(&sc);
     let cam = camera(&truth, "cam3");
+    // The image was taken at its stamp minus the camera clock's offset.
+    let pole = sc.config().poles.iter().find(|p| p.id == "rsu3").unwrap();
+    let clock_offset = pole.camera.as_ref().unwrap().clock_offset_s;
+    assert!(clock_offset != 0.0);
     let (mut n, mut sum, mut sum2) = (0usize, 0.0, 0.0);
     for f in out.frames_of("cam3") {
         let FrameData::CameraDetections(dets) = &f.data else { continue };
-        let t = f.stamp.as_secs_f64();
+        let t = f.stamp.as_secs_f64() - clock_offset;
         // Only frames where the ego vehicle is the only road user in the image, whole.
         let Some(want) = ego_box(&out, cam, &sc, t) else { continue };
         if want.height() < 30.0 {
@@ -87,8 +91,8 @@ fn pole_camera_boxes_reproject_from_truth_within_the_edge_noise() {
     let mean = sum / n as f64;
     let rms = (sum2 / n as f64).sqrt();
     eprintln!("cam3 box edges against the truth: mean {mean:.3} px, rms {rms:.3} px over {n}");
-    // 2 px per edge (the scenario's edge_sigma_px) and 1/20 of the box from the visibility grid.
-    assert!(mean.abs() < 0.4 && rms > 1.6 && rms < 2.6, "mean {mean} px, rms {rms} px over {n}");
+    // 2 px per edge (the scenario's edge_sigma_px).
+    assert!(mean.abs() < 0.3 && rms > 1.8 && rms < 2.2, "mean {mean} px, rms {rms} px over {n}");
 }
 
 #[test]
