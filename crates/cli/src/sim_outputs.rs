@@ -235,7 +235,9 @@ pub fn write_targets(set: &mut PendingSet, log: &Path, targets: &[TargetTruth]) 
 }
 
 /// Adds the calibration sessions' files in `LOG.calib/` (the directory is created now; its
-/// files appear at commit). Each file's header is its row type's field names.
+/// files appear at commit). Each file's header is its row type's field names; a session that
+/// collected nothing (a camera that never saw the rover) gives an empty file, which the
+/// calibration commands refuse as empty.
 pub fn write_calibration(set: &mut PendingSet, log: &Path, data: &CalibrationData) -> Result<()> {
     let dir = calib_dir(log);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
