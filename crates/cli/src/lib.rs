@@ -8,3 +8,4 @@ pub mod commands;
 pub mod demo;
 pub mod eval_tracks;
 pub mod plot;
+pub mod sim_outputs;
