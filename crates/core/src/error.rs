@@ -17,7 +17,8 @@
 //!   [`Error::ShapeMismatch`], [`Error::LengthMismatch`], [`Error::OutOfBounds`];
 //! - configuration ([`crate::config`]): [`Error::ConfigParse`], [`Error::Config`];
 //! - the passive localizer ([`crate::passive`]): [`Error::Config`], [`Error::EmptyMap`],
-//!   [`Error::Prior`].
+//!   [`Error::Prior`];
+//! - the multi-target tracker ([`crate::track`]): [`Error::Scan`].
 
 /// What went wrong inside the estimation core. A measurement rejected by a gate is *not* an
 /// error: gating returns an outcome.
@@ -156,6 +157,14 @@ pub enum Error {
     /// The sign map holds no signs, so the localizer has nothing to localize against.
     #[error("the sign map holds no signs: nothing to localize against")]
     EmptyMap,
+    /// A tracker scan whose detection `index` does not belong to it (another stamp or sensor).
+    #[error("scan detection {index}: {message}")]
+    Scan {
+        /// Index of the detection in the scan.
+        index: usize,
+        /// What is wrong.
+        message: &'static str,
+    },
     /// The prior is not a valid Gaussian; the inner error says why (e.g. a covariance that is
     /// not positive definite).
     #[error("prior: {0}")]

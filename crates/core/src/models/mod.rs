@@ -7,6 +7,7 @@ pub mod cv;
 pub mod motion;
 pub mod noise;
 pub mod sensor;
+pub mod station_radar;
 
 pub use bicycle::KinematicBicycle;
 pub use ca::ConstantAcceleration;
@@ -17,3 +18,4 @@ pub use sensor::{
     Bearing, LandmarkOffset, LinearSensorModel, PoseLayout, PositionSensor, RangeBearing,
     RangeBearingRate, ScalarSensor, SensorModel,
 };
+pub use station_radar::{StationRadar, StationRadarPolar};

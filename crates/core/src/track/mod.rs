@@ -1,7 +1,29 @@
-//! The active system's multi-target tracker (road-side packs): the detections it takes, and
-//! (to come) its named parts — predictor, hypothesiser, associator, initiator, deleter — and the
-//! tracker, a short loop over them.
+//! The active system's multi-target tracker (road-side packs), in Stone Soup's vocabulary: the
+//! detections it takes ([`detection`]), its named parts — [`predictor`], [`hypothesiser`]
+//! (gated costs with spatial gating, clusters), [`associator`] (GNN / NN / JPDA),
+//! [`initiator`] (new tracks, M-of-N confirmation), [`deleter`] (coasting, deletion) — and the
+//! [`tracker`], a short loop over them that returns tracks and events (no logging).
+//!
+//! Each track is a constant-velocity estimate `[x, vx, y, vy]` (`models::cv`); camera
+//! positions update it through the linear KF, radar returns (range, azimuth, range rate from the
+//! radar's world pose, `models::station_radar`) through the EKF.
 
+pub mod associator;
+pub mod bench_support;
+pub mod config;
+pub mod deleter;
 pub mod detection;
+pub mod hypothesiser;
+pub mod initiator;
+pub mod measurement;
+pub mod predictor;
+#[allow(clippy::module_inception)] // Stone Soup's name for the thing the tracker follows.
+pub mod track;
+pub mod tracker;
 
+pub use config::{Association, Method, TrackerConfig};
+pub use deleter::DeleteReason;
 pub use detection::{Detection, DetectionMeasurement, Scan};
+pub use measurement::Rejection;
+pub use track::{Track, TrackStatus};
+pub use tracker::{StepReport, StepStats, TrackEvent, Tracker};

@@ -1,0 +1,254 @@
+//! Configuration of the multi-target tracker: plain serde data, unknown keys rejected, validated
+//! once by [`TrackerConfig::validate`] (a [`crate::config::Config`]). Every key is documented in
+//! `examples/config/tracker.toml`; units are in the key names. An empty file is the default
+//! `infraloc` tracker.
+//!
+//! ```
+//! use infraloc_core::config;
+//! use infraloc_core::track::{Association, Method, TrackerConfig};
+//! let c: TrackerConfig = config::load("method = \"thesis\"").unwrap();
+//! assert_eq!(c.association(), Association::Nn);
+//! let d: TrackerConfig = config::load("").unwrap();
+//! assert_eq!((d.method, d.association()), (Method::Infraloc, Association::Gnn));
+//! assert!(config::load::<TrackerConfig>("gate_probability = 0.99").is_err()); // unknown key
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::{Check, Config};
+use crate::error::Error;
+
+/// Which tracker runs: the project's, or the thesis' as printed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// GNN (by default), each detection's own covariance, M-of-N confirmation.
+    #[default]
+    Infraloc,
+    /// The thesis (section 4): nearest neighbour, a constant position R
+    /// ([`ThesisConfig::position_sigma_m`]) instead of each detection's covariance (radar
+    /// detections become positions too, their range rate unused), naive one-point initiation (a
+    /// track is confirmed on its first detection).
+    Thesis,
+}
+
+/// How detections are associated to tracks inside each cluster of the gating graph.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Association {
+    /// Global nearest neighbour: the optimal one-to-one assignment (`assoc::gnn`).
+    Gnn,
+    /// Nearest neighbour: each track takes its nearest gated detection, which several tracks
+    /// may share (the thesis', `assoc::nn`).
+    Nn,
+    /// Joint probabilistic data association: each track is updated with every gated
+    /// detection weighted by its marginal association probability (`assoc::jpda`).
+    Jpda,
+}
+
+/// The constant-velocity motion model's noise (piecewise-white acceleration per axis).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotionConfig {
+    /// Acceleration sigma along east, m/s^2.
+    pub accel_sigma_x_mps2: f64,
+    /// Acceleration sigma along north, m/s^2.
+    pub accel_sigma_y_mps2: f64,
+}
+
+impl Default for MotionConfig {
+    fn default() -> Self {
+        // Road users: a car braking or accelerating moderately (about 0.2 g).
+        Self { accel_sigma_x_mps2: 2.0, accel_sigma_y_mps2: 2.0 }
+    }
+}
+
+/// Track initiation and confirmation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitiatorConfig {
+    /// Prior sigma of a new track's east velocity, m/s (its mean is 0).
+    pub vx_sigma_mps: f64,
+    /// Prior sigma of a new track's north velocity, m/s (its mean is 0).
+    pub vy_sigma_mps: f64,
+    /// M of M-of-N: hits needed among the last `confirm_window` looks to confirm.
+    pub confirm_hits: usize,
+    /// N of M-of-N: the looks considered (at most 32).
+    pub confirm_window: usize,
+}
+
+impl Default for InitiatorConfig {
+    fn default() -> Self {
+        // 20 m/s covers urban traffic in either direction; 3 of 4 looks confirm in 0.3-0.4 s at
+        // 10 Hz while two clutter hits in a row are rare.
+        Self { vx_sigma_mps: 20.0, vy_sigma_mps: 20.0, confirm_hits: 3, confirm_window: 4 }
+    }
+}
+
+/// Track deletion.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DeleterConfig {
+    /// Consecutive misses that delete a tentative track.
+    pub tentative_misses: usize,
+    /// Consecutive misses that delete a confirmed (coasting) track.
+    pub coast_misses: usize,
+    /// A track whose position sigma (square root of the largest eigenvalue of its 2x2 position
+    /// covariance) exceeds this is deleted, m.
+    pub max_position_sigma_m: f64,
+}
+
+impl Default for DeleterConfig {
+    fn default() -> Self {
+        Self { tentative_misses: 2, coast_misses: 10, max_position_sigma_m: 10.0 }
+    }
+}
+
+/// JPDA's physical parameters (used with `association = "jpda"`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct JpdaConfig {
+    /// Probability that a sensor detects a target it looks at, (0, 1].
+    pub detection_probability: f64,
+    /// Expected false detections per m^2 of road per scan (> 0).
+    pub clutter_density_per_m2: f64,
+}
+
+impl Default for JpdaConfig {
+    fn default() -> Self {
+        Self { detection_probability: 0.9, clutter_density_per_m2: 1e-4 }
+    }
+}
+
+/// The thesis method's constant measurement noise.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ThesisConfig {
+    /// Sigma of every position measurement on each axis, m (R = sigma^2 I).
+    pub position_sigma_m: f64,
+}
+
+impl Default for ThesisConfig {
+    fn default() -> Self {
+        Self { position_sigma_m: 1.0 }
+    }
+}
+
+/// The tracker's configuration (every key documented in `examples/config/tracker.toml`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackerConfig {
+    /// `infraloc` (default) or `thesis`.
+    pub method: Method,
+    /// `gnn`, `nn` or `jpda`; unset: `gnn` for `infraloc`, `nn` for `thesis` (which allows
+    /// nothing else).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub association: Option<Association>,
+    /// Chi-square gate probability of a detection's innovation, (0, 1).
+    pub gate_probability: GateProbability,
+    /// Motion model noise.
+    pub motion: MotionConfig,
+    /// Initiation and confirmation.
+    pub initiator: InitiatorConfig,
+    /// Deletion.
+    pub deleter: DeleterConfig,
+    /// JPDA parameters.
+    pub jpda: JpdaConfig,
+    /// The thesis method's constant R.
+    pub thesis: ThesisConfig,
+}
+
+/// The chi-square gate probability (default 0.99), a newtype so its default lives in one place.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct GateProbability(pub f64);
+
+impl Default for GateProbability {
+    fn default() -> Self {
+        GateProbability(0.99)
+    }
+}
+
+/// The most looks an M-of-N window may span (the hit history is a 32-bit mask).
+pub const MAX_CONFIRM_WINDOW: usize = 32;
+
+impl TrackerConfig {
+    /// The association in force (the configured one, or the method's default).
+    pub fn association(&self) -> Association {
+        match (self.association, self.method) {
+            (Some(a), _) => a,
+            (None, Method::Infraloc) => Association::Gnn,
+            (None, Method::Thesis) => Association::Nn,
+        }
+    }
+}
+
+impl Config for TrackerConfig {
+    fn validate(&self) -> Result<(), Error> {
+        let top = Check::at("");
+        if self.method == Method::Thesis && self.association() != Association::Nn {
+            return Err(top.fail("association", "the thesis method associates by `nn` only"));
+        }
+        top.in_open_range("gate_probability", self.gate_probability.0, 0.0, 1.0)?;
+        let m = Check::at("motion");
+        m.positive("accel_sigma_x_mps2", self.motion.accel_sigma_x_mps2)?;
+        m.positive("accel_sigma_y_mps2", self.motion.accel_sigma_y_mps2)?;
+        let i = Check::at("initiator");
+        i.positive("vx_sigma_mps", self.initiator.vx_sigma_mps)?;
+        i.positive("vy_sigma_mps", self.initiator.vy_sigma_mps)?;
+        i.at_least("confirm_hits", self.initiator.confirm_hits, 1)?;
+        i.at_least("confirm_window", self.initiator.confirm_window, self.initiator.confirm_hits)?;
+        if self.initiator.confirm_window > MAX_CONFIRM_WINDOW {
+            return Err(i.fail(
+                "confirm_window",
+                format!("must be <= {MAX_CONFIRM_WINDOW}, got {}", self.initiator.confirm_window),
+            ));
+        }
+        let d = Check::at("deleter");
+        d.at_least("tentative_misses", self.deleter.tentative_misses, 1)?;
+        d.at_least("coast_misses", self.deleter.coast_misses, 1)?;
+        d.positive("max_position_sigma_m", self.deleter.max_position_sigma_m)?;
+        let j = Check::at("jpda");
+        j.in_left_open_range("detection_probability", self.jpda.detection_probability, 0.0, 1.0)?;
+        j.positive("clutter_density_per_m2", self.jpda.clutter_density_per_m2)?;
+        Check::at("thesis").positive("position_sigma_m", self.thesis.position_sigma_m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config;
+
+    #[test]
+    fn the_example_file_loads_and_equals_the_defaults_it_documents() {
+        let text = include_str!("../../../../examples/config/tracker.toml");
+        let c: TrackerConfig = config::load(text).unwrap();
+        assert_eq!(c.association(), Association::Gnn);
+        let defaults = TrackerConfig { association: Some(Association::Gnn), ..Default::default() };
+        assert_eq!(c, defaults);
+    }
+
+    #[test]
+    fn bad_values_name_their_key() {
+        let cases = [
+            ("method = \"thesis\"\nassociation = \"gnn\"", "association"),
+            ("gate_probability = 1.0", "gate_probability"),
+            ("[initiator]\nconfirm_hits = 4\nconfirm_window = 3", "initiator.confirm_window"),
+            ("[initiator]\nconfirm_hits = 3\nconfirm_window = 40", "initiator.confirm_window"),
+            ("[deleter]\nmax_position_sigma_m = -1", "deleter.max_position_sigma_m"),
+            ("[jpda]\ndetection_probability = 0", "jpda.detection_probability"),
+            ("[motion]\naccel_sigma_x_mps2 = nan", "motion.accel_sigma_x_mps2"),
+        ];
+        for (text, key) in cases {
+            match config::load::<TrackerConfig>(text) {
+                Err(Error::Config { key: k, .. }) => assert_eq!(k, key, "{text}"),
+                other => panic!("{text}: expected an error at {key}, got {other:?}"),
+            }
+        }
+        assert!(matches!(
+            config::load::<TrackerConfig>("[deleter]\ncoast_frames = 3"),
+            Err(Error::ConfigParse(_))
+        ));
+    }
+}

@@ -1,0 +1,217 @@
+//! A detection as the filters see it: a validated measurement model with its measurement
+//! vector, and the ENU position it implies (for spatial gating and initiation).
+//!
+//! - camera `Position`: linear `H` on `(x, y)` with the detection's covariance (or, for the
+//!   thesis method, the constant R);
+//! - radar with a range rate: [`StationRadar`] (range, azimuth, range rate) through the EKF;
+//! - radar without one: [`StationRadarPolar`] (range, azimuth).
+//!
+//! The thesis method turns a radar return into a position (polar to ENU) with the constant R.
+
+use crate::error::Error;
+use crate::filter::{ekf, kf};
+use crate::frames::{Enu, Point2, Pose2, Radar};
+use crate::gaussian::{Gaussian, check_spd};
+use crate::linalg::{Matrix, Vector};
+use crate::models::cv::{X, Y};
+use crate::models::station_radar::CartesianLayout;
+use crate::models::{PositionSensor, StationRadar, StationRadarPolar};
+use crate::track::detection::{Detection, DetectionMeasurement};
+
+/// The filter-side form of one detection.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Model {
+    /// A linear position measurement.
+    Position { sensor: PositionSensor, z: Vector<2> },
+    /// Range, azimuth, range rate.
+    Radar { sensor: StationRadar, z: Vector<3> },
+    /// Range, azimuth.
+    RadarPolar { sensor: StationRadarPolar, z: Vector<2> },
+}
+
+/// A validated detection: its model, and the position it implies with that position's
+/// covariance (exact for a camera, first order for a radar).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Measurement {
+    /// Index of the detection in its scan.
+    pub index: usize,
+    /// What the filters update with.
+    pub model: Model,
+    /// The implied ENU position, m.
+    pub position: Vector<2>,
+    /// Its covariance, m^2.
+    pub position_cov: Matrix<2, 2>,
+}
+
+/// The gate / innovation of a measurement against a prediction: squared Mahalanobis distance,
+/// measurement dimension and ln det(2 pi S).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Fit {
+    /// y^T S^-1 y.
+    pub d2: f64,
+    /// Measurement dimension (the gate's degrees of freedom).
+    pub dof: usize,
+    /// ln det(2 pi S) (JPDA's likelihood normaliser).
+    pub ln_det_2pi_s: f64,
+}
+
+impl Measurement {
+    /// Validates detection `index` of a scan: finite values, symmetric positive-definite
+    /// covariance, non-negative range. `thesis_r` is the thesis method's constant position
+    /// covariance (every detection becomes a position with it).
+    pub(crate) fn new(
+        index: usize,
+        d: &Detection,
+        thesis_r: Option<Matrix<2, 2>>,
+    ) -> Result<Self, Rejection> {
+        match d.measurement {
+            DetectionMeasurement::Position { position, cov } => {
+                let z = Vector::<2>::new(position.x(), position.y());
+                finite(&z, "position")?;
+                spd(&cov, "position covariance")?;
+                Ok(Self::position(index, z, thesis_r.unwrap_or(cov)))
+            }
+            DetectionMeasurement::Radar {
+                enu_from_radar,
+                range_m,
+                azimuth_rad,
+                range_rate_mps,
+                cov,
+            } => {
+                let t = enu_from_radar.translation;
+                finite(&Vector::<4>::new(t.x, t.y, enu_from_radar.yaw, azimuth_rad), "radar pose")?;
+                finite(&Vector::<1>::new(range_m), "radar range")?;
+                if range_m <= 0.0 {
+                    return Err(Rejection::Range);
+                }
+                let polar_cov = cov.fixed_view::<2, 2>(0, 0).into_owned();
+                spd(&polar_cov, "radar range/azimuth covariance")?;
+                let (position, position_cov) =
+                    polar_to_enu(&enu_from_radar, range_m, azimuth_rad, &polar_cov);
+                if let Some(r) = thesis_r {
+                    return Ok(Self::position(index, position, r));
+                }
+                let layout = CartesianLayout::CV;
+                let model = match range_rate_mps {
+                    Some(rate) => {
+                        finite(&Vector::<1>::new(rate), "radar range rate")?;
+                        spd(&cov, "radar covariance")?;
+                        Model::Radar {
+                            sensor: StationRadar { enu_from_radar, layout, cov },
+                            z: Vector::<3>::new(range_m, azimuth_rad, rate),
+                        }
+                    }
+                    None => Model::RadarPolar {
+                        sensor: StationRadarPolar { enu_from_radar, layout, cov: polar_cov },
+                        z: Vector::<2>::new(range_m, azimuth_rad),
+                    },
+                };
+                Ok(Self { index, model, position, position_cov })
+            }
+        }
+    }
+
+    fn position(index: usize, z: Vector<2>, cov: Matrix<2, 2>) -> Self {
+        Self {
+            index,
+            model: Model::Position { sensor: PositionSensor::new(X, Y, cov), z },
+            position: z,
+            position_cov: cov,
+        }
+    }
+
+    /// The fit of this measurement against a predicted state.
+    pub(crate) fn fit(&self, prior: &Gaussian<4>) -> Result<Fit, Error> {
+        let (d2, dof, inn_ln_det) = match &self.model {
+            Model::Position { sensor, z } => {
+                let i = kf::innovation(sensor, prior, z)?;
+                (i.nis, 2, i.ln_det_2pi_s())
+            }
+            Model::Radar { sensor, z } => {
+                let i = ekf::innovation(sensor, prior, z)?;
+                (i.nis, 3, i.ln_det_2pi_s())
+            }
+            Model::RadarPolar { sensor, z } => {
+                let i = ekf::innovation(sensor, prior, z)?;
+                (i.nis, 2, i.ln_det_2pi_s())
+            }
+        };
+        Ok(Fit { d2, dof, ln_det_2pi_s: inn_ln_det })
+    }
+
+    /// The squared Mahalanobis distance only (the hypothesiser's hot path: no log-determinant).
+    pub(crate) fn d2(&self, prior: &Gaussian<4>) -> Result<(f64, usize), Error> {
+        Ok(match &self.model {
+            Model::Position { sensor, z } => (kf::innovation(sensor, prior, z)?.nis, 2),
+            Model::Radar { sensor, z } => (ekf::innovation(sensor, prior, z)?.nis, 3),
+            Model::RadarPolar { sensor, z } => (ekf::innovation(sensor, prior, z)?.nis, 2),
+        })
+    }
+
+    /// The posterior of `prior` updated with this measurement.
+    pub(crate) fn update(&self, prior: &Gaussian<4>) -> Result<Gaussian<4>, Error> {
+        Ok(match &self.model {
+            Model::Position { sensor, z } => kf::update(sensor, prior, z)?.posterior,
+            Model::Radar { sensor, z } => ekf::update(sensor, prior, z)?.posterior,
+            Model::RadarPolar { sensor, z } => ekf::update(sensor, prior, z)?.posterior,
+        })
+    }
+
+    /// For a radar return with a range rate: the unit line of sight (radar to target, ENU), the
+    /// range rate and its variance (the initiator's radial-velocity information).
+    pub(crate) fn radial(&self) -> Option<(Vector<2>, f64, f64)> {
+        match &self.model {
+            Model::Radar { sensor, z } => {
+                let t = sensor.enu_from_radar.translation;
+                let los = self.position - Vector::<2>::new(t.x, t.y);
+                let n = los.norm();
+                (n > 0.0).then(|| (los / n, z[2], sensor.cov[(2, 2)]))
+            }
+            _ => None,
+        }
+    }
+}
+
+/// A radar return (range, azimuth with covariance) as an ENU position with its first-order
+/// covariance `J C J^T`, `J` the Jacobian of `(r, az) -> P + R(theta) r (cos az, sin az)`.
+pub(crate) fn polar_to_enu(
+    enu_from_radar: &Pose2<Enu, Radar>,
+    range: f64,
+    azimuth: f64,
+    cov: &Matrix<2, 2>,
+) -> (Vector<2>, Matrix<2, 2>) {
+    let (s, c) = azimuth.sin_cos();
+    let p = *enu_from_radar * Point2::<Radar>::new(range * c, range * s);
+    let rot = enu_from_radar.rotation();
+    let j_radar = Matrix::<2, 2>::new(c, -range * s, s, range * c);
+    let j = rot.matrix() * j_radar;
+    (Vector::<2>::new(p.x(), p.y()), j * cov * j.transpose())
+}
+
+fn finite<const N: usize>(v: &Vector<N>, what: &'static str) -> Result<(), Rejection> {
+    if v.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(Rejection::NonFinite { what }) }
+}
+
+fn spd<const N: usize>(m: &Matrix<N, N>, what: &'static str) -> Result<(), Rejection> {
+    check_spd(m, what).map_err(|_| Rejection::NotPositiveDefinite { what })
+}
+
+/// Why a detection was refused (an outcome the tracker counts and reports, never a panic).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum Rejection {
+    /// A value that must be finite is NaN or infinite.
+    #[error("{what} is not finite")]
+    NonFinite {
+        /// Which value.
+        what: &'static str,
+    },
+    /// A covariance that is not symmetric positive definite.
+    #[error("{what} is not symmetric positive definite")]
+    NotPositiveDefinite {
+        /// Which covariance.
+        what: &'static str,
+    },
+    /// A radar range that is not > 0.
+    #[error("radar range is not > 0")]
+    Range,
+}

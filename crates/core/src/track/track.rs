@@ -1,0 +1,227 @@
+//! A track: one object the tracker follows, its estimate, its life-cycle status, its class vote
+//! and its hit / miss history.
+
+use crate::gaussian::Gaussian;
+use crate::linalg::{Matrix, Vector};
+use crate::models::cv::{VX, VY, X, Y};
+use crate::time::Timestamp;
+
+/// Where a track is in its life cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrackStatus {
+    /// Born from an unassociated detection, not yet confirmed (M of N).
+    Tentative,
+    /// Confirmed and hit on its last look.
+    Confirmed,
+    /// Confirmed, missed on its last look (predicted only).
+    Coasting,
+    /// Deleted (only seen in a [`crate::track::TrackEvent::Deleted`]).
+    Deleted,
+}
+
+impl TrackStatus {
+    /// The lower-case name (`tentative`, `confirmed`, `coasting`, `deleted`), as in the tracks CSV.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TrackStatus::Tentative => "tentative",
+            TrackStatus::Confirmed => "confirmed",
+            TrackStatus::Coasting => "coasting",
+            TrackStatus::Deleted => "deleted",
+        }
+    }
+
+    /// Confirmed or coasting: a track the tracker reports as an object.
+    pub fn is_confirmed(self) -> bool {
+        matches!(self, TrackStatus::Confirmed | TrackStatus::Coasting)
+    }
+}
+
+/// The class a track carries before any labelled detection voted.
+pub const UNKNOWN_CLASS: &str = "unknown";
+
+/// The hits and misses of a track's last looks (a look: a scan of a sensor that has seen the
+/// track), newest in bit 0.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LookHistory {
+    bits: u32,
+    len: u32,
+    consecutive_misses: u32,
+}
+
+impl LookHistory {
+    /// Records one look.
+    pub fn record(&mut self, hit: bool) {
+        self.bits = (self.bits << 1) | u32::from(hit);
+        self.len = (self.len + 1).min(u32::BITS);
+        self.consecutive_misses = if hit { 0 } else { self.consecutive_misses + 1 };
+    }
+
+    /// Hits among the last `window` looks (`window <= 32`).
+    pub fn hits_in(&self, window: usize) -> usize {
+        let w = window.min(self.len as usize);
+        let mask = if w >= 32 { u32::MAX } else { (1u32 << w) - 1 };
+        (self.bits & mask).count_ones() as usize
+    }
+
+    /// Looks recorded (saturating at 32).
+    pub fn looks(&self) -> usize {
+        self.len as usize
+    }
+
+    /// Misses since the last hit.
+    pub fn consecutive_misses(&self) -> usize {
+        self.consecutive_misses as usize
+    }
+}
+
+/// One tracked object.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Track {
+    /// Unique id, increasing in order of birth.
+    pub id: u64,
+    /// The constant-velocity estimate `[x, vx, y, vy]` (ENU m, m/s) at [`Track::stamp`].
+    pub state: Gaussian<4>,
+    /// Life-cycle status.
+    pub status: TrackStatus,
+    /// When the track was born (its first detection's stamp).
+    pub created: Timestamp,
+    /// Stamp of its last detection.
+    pub last_update: Timestamp,
+    /// Stamp the state refers to (the last scan it was predicted to).
+    pub stamp: Timestamp,
+    /// Hits and misses of its last looks.
+    pub history: LookHistory,
+    /// Class votes: (label, summed detector scores) of the labelled detections it took.
+    votes: Vec<(String, f64)>,
+    /// Indices (in the tracker's sensor registry) of the sensors that have seen it.
+    seen_by: Vec<u16>,
+}
+
+impl Track {
+    /// A new tentative track born from one detection of sensor `sensor` at `stamp`.
+    pub(crate) fn new(id: u64, state: Gaussian<4>, stamp: Timestamp, sensor: u16) -> Self {
+        let mut history = LookHistory::default();
+        history.record(true);
+        Self {
+            id,
+            state,
+            status: TrackStatus::Tentative,
+            created: stamp,
+            last_update: stamp,
+            stamp,
+            history,
+            votes: Vec::new(),
+            seen_by: vec![sensor],
+        }
+    }
+
+    /// The class with the largest summed detector score among the labelled detections the
+    /// track took ([`UNKNOWN_CLASS`] before any; ties go to the label seen first).
+    pub fn class(&self) -> &str {
+        let mut best: Option<&(String, f64)> = None;
+        for v in &self.votes {
+            if best.is_none_or(|b| v.1 > b.1) {
+                best = Some(v);
+            }
+        }
+        best.map_or(UNKNOWN_CLASS, |b| b.0.as_str())
+    }
+
+    /// Adds a detection's label to the vote; [`UNKNOWN_CLASS`] (a radar) does not vote.
+    pub(crate) fn vote(&mut self, class: &str, score: f64) {
+        if class == UNKNOWN_CLASS {
+            return;
+        }
+        // A detector score outside (0, 1] (or none) still counts as one vote.
+        let w = if score > 0.0 && score <= 1.0 { score } else { 1.0 };
+        match self.votes.iter_mut().find(|v| v.0 == class) {
+            Some(v) => v.1 += w,
+            None => self.votes.push((class.to_string(), w)),
+        }
+    }
+
+    /// `true` when sensor `sensor` (registry index) has seen this track.
+    pub(crate) fn seen_by(&self, sensor: u16) -> bool {
+        self.seen_by.contains(&sensor)
+    }
+
+    /// Marks sensor `sensor` as having seen this track.
+    pub(crate) fn mark_seen(&mut self, sensor: u16) {
+        if !self.seen_by(sensor) {
+            self.seen_by.push(sensor);
+        }
+    }
+
+    /// ENU position (x, y), m.
+    pub fn position(&self) -> Vector<2> {
+        Vector::<2>::new(self.state.mean[X], self.state.mean[Y])
+    }
+
+    /// ENU velocity (vx, vy), m/s.
+    pub fn velocity(&self) -> Vector<2> {
+        Vector::<2>::new(self.state.mean[VX], self.state.mean[VY])
+    }
+
+    /// The 2x2 position covariance, m^2.
+    pub fn position_cov(&self) -> Matrix<2, 2> {
+        position_cov(&self.state)
+    }
+
+    /// The state in the tracks-CSV order `(x, y, vx, vy)` and its 4x4 covariance in that order.
+    pub fn xy_vxvy(&self) -> (Vector<4>, Matrix<4, 4>) {
+        const ORDER: [usize; 4] = [X, Y, VX, VY];
+        let m = &self.state.mean;
+        let mean = Vector::<4>::new(m[X], m[Y], m[VX], m[VY]);
+        let cov = Matrix::<4, 4>::from_fn(|i, j| self.state.cov[(ORDER[i], ORDER[j])]);
+        (mean, cov)
+    }
+}
+
+/// The 2x2 position block of a CV covariance, m^2.
+pub(crate) fn position_cov(g: &Gaussian<4>) -> Matrix<2, 2> {
+    Matrix::<2, 2>::new(g.cov[(X, X)], g.cov[(X, Y)], g.cov[(Y, X)], g.cov[(Y, Y)])
+}
+
+/// Largest eigenvalue of a symmetric 2x2 matrix (closed form).
+pub(crate) fn max_eigenvalue_2x2(m: &Matrix<2, 2>) -> f64 {
+    let half_trace = 0.5 * (m[(0, 0)] + m[(1, 1)]);
+    let half_diff = 0.5 * (m[(0, 0)] - m[(1, 1)]);
+    half_trace + half_diff.hypot(m[(0, 1)])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn history_counts_hits_in_the_window_and_consecutive_misses() {
+        let mut h = LookHistory::default();
+        for hit in [true, false, true, true, false, false] {
+            h.record(hit);
+        }
+        assert_eq!(h.hits_in(4), 1);
+        assert_eq!(h.hits_in(6), 3);
+        assert_eq!(h.hits_in(32), 3);
+        assert_eq!(h.consecutive_misses(), 2);
+        assert_eq!(h.looks(), 6);
+    }
+
+    #[test]
+    fn class_is_the_heaviest_vote_and_radar_does_not_vote() {
+        let g = Gaussian { mean: Vector::<4>::zeros(), cov: Matrix::<4, 4>::identity() };
+        let mut t = Track::new(1, g, Timestamp::ZERO, 0);
+        assert_eq!(t.class(), UNKNOWN_CLASS);
+        t.vote("car", 0.6);
+        t.vote("truck", 0.9);
+        t.vote("unknown", 1.0);
+        t.vote("car", 0.5);
+        assert_eq!(t.class(), "car");
+    }
+
+    #[test]
+    fn max_eigenvalue() {
+        let m = Matrix::<2, 2>::new(3.0, 1.0, 1.0, 3.0);
+        assert!((max_eigenvalue_2x2(&m) - 4.0).abs() < 1e-12);
+    }
+}
