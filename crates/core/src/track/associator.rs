@@ -73,21 +73,32 @@ impl Associator {
         })
     }
 
-    /// Associates the clusters of `hyp` (tracks `tracks`, measurements `meas`); `gate` accepts
-    /// every candidate of `hyp` (the widest gate in use).
+    /// Starts a scan of `tracks` tracks and `meas` measurements: every track missed, every
+    /// measurement free.
+    pub(crate) fn reset(&mut self, tracks: usize, meas: usize) {
+        self.out.per_track.clear();
+        self.out.per_track.resize(tracks, Outcome::Missed);
+        self.out.used.clear();
+        self.out.used.resize(meas, false);
+        self.local_col.resize(meas, NONE);
+        self.local_row.resize(tracks, NONE);
+    }
+
+    /// The association so far.
+    pub fn associations(&self) -> &Associations {
+        &self.out
+    }
+
+    /// Associates the clusters of `hyp` (tracks `tracks`, measurements `meas`), recording the
+    /// outcomes of their tracks and marking their measurements used; `gate` accepts every
+    /// candidate of `hyp` (the widest gate in use).
     pub(crate) fn associate(
         &mut self,
         hyp: &Hypotheses,
         tracks: &[Track],
         meas: &[Measurement],
         gate: &Gate,
-    ) -> Result<&Associations, Error> {
-        self.out.per_track.clear();
-        self.out.per_track.resize(tracks.len(), Outcome::Missed);
-        self.out.used.clear();
-        self.out.used.resize(meas.len(), false);
-        self.local_col.resize(meas.len(), NONE);
-        self.local_row.resize(tracks.len(), NONE);
+    ) -> Result<(), Error> {
         for cluster in &hyp.clusters {
             let rows = &hyp.cluster_tracks[cluster.tracks.clone()];
             let cols = &hyp.cluster_dets[cluster.dets.clone()];
@@ -106,7 +117,7 @@ impl Associator {
             }
             self.solve(hyp, cluster, tracks, meas, gate)?;
         }
-        Ok(&self.out)
+        Ok(())
     }
 
     fn solve(

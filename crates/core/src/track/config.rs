@@ -91,7 +91,9 @@ impl Default for InitiatorConfig {
 pub struct DeleterConfig {
     /// Consecutive misses that delete a tentative track.
     pub tentative_misses: usize,
-    /// Consecutive misses that delete a confirmed (coasting) track.
+    /// Consecutive misses that delete a confirmed (coasting) track that has been hit at least
+    /// as often; a track with fewer hits is deleted after as many misses as hits (at least
+    /// `tentative_misses`).
     pub coast_misses: usize,
     /// A track whose position sigma (square root of the largest eigenvalue of its 2x2 position
     /// covariance) exceeds this is deleted, m.

@@ -1,6 +1,8 @@
 //! The deleter: after each look, a confirmed track that missed coasts (and is confirmed again
 //! when hit); a tentative track is deleted after `tentative_misses` consecutive misses, a
-//! confirmed one after `coast_misses`, and any track whose position sigma grew beyond
+//! confirmed one after as many consecutive misses as it has had hits, at least
+//! `tentative_misses` and at most `coast_misses` (a track earns its coasting time: a clutter
+//! track confirmed on three lucky hits does not coast for a second), and any track whose position sigma grew beyond
 //! `max_position_sigma_m`. Nothing here looks at speed: a stationary object (an RTK base
 //! station standing still) is a valid track and is never deleted for being still.
 
@@ -40,7 +42,10 @@ impl Deleter {
         }
         let limit = match track.status {
             TrackStatus::Tentative => self.cfg.tentative_misses,
-            _ => self.cfg.coast_misses,
+            _ => track.history.total_hits().clamp(
+                self.cfg.tentative_misses,
+                self.cfg.coast_misses.max(self.cfg.tentative_misses),
+            ),
         };
         if misses >= limit {
             return Some(DeleteReason::Misses);

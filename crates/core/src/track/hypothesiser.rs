@@ -104,34 +104,53 @@ impl Hypothesiser {
         self.gates[1].threshold()
     }
 
-    /// Gated pairs and clusters of `tracks` (already predicted to the scan) against `meas`.
-    pub(crate) fn hypothesise(&mut self, tracks: &[Track], meas: &[Measurement]) -> &Hypotheses {
+    /// Gated pairs and clusters of the tracks `i` with `take[i]` (already predicted to the
+    /// scan) against the measurements `j` with `free[j]`.
+    pub(crate) fn hypothesise(
+        &mut self,
+        tracks: &[Track],
+        take: &[bool],
+        meas: &[Measurement],
+        free: &[bool],
+    ) -> &Hypotheses {
         let (n, m) = (tracks.len(), meas.len());
         self.out.candidates.clear();
         self.out.clusters.clear();
         self.out.cluster_tracks.clear();
         self.out.cluster_dets.clear();
         self.out.failed_fits = 0;
-        if n == 0 || m == 0 {
+        let gamma = self.max_threshold();
+        let r_spread = meas
+            .iter()
+            .zip(free)
+            .filter(|(_, f)| **f)
+            .map(|(z, _)| max_eigenvalue_2x2(&z.position_cov))
+            .fold(0.0, f64::max);
+        self.radius.clear();
+        self.radius.extend(tracks.iter().zip(take).map(|(t, k)| {
+            if *k {
+                (gamma * (max_eigenvalue_2x2(&t.position_cov()) + r_spread)).sqrt()
+            } else {
+                f64::NAN
+            }
+        }));
+        self.scratch.clear();
+        self.scratch.extend(self.radius.iter().filter(|r| r.is_finite()));
+        if self.scratch.is_empty() || !free.iter().any(|f| *f) {
             return &self.out;
         }
-        let gamma = self.max_threshold();
-        let r_spread = meas.iter().map(|z| max_eigenvalue_2x2(&z.position_cov)).fold(0.0, f64::max);
-        self.radius.clear();
-        self.radius.extend(
-            tracks
-                .iter()
-                .map(|t| (gamma * (max_eigenvalue_2x2(&t.position_cov()) + r_spread)).sqrt()),
-        );
-        self.scratch.clone_from(&self.radius);
-        let mid = n / 2;
+        let mid = self.scratch.len() / 2;
         let cell = self.scratch.select_nth_unstable_by(mid, f64::total_cmp).1.max(MIN_CELL_M);
         let key = |v: f64| (v / cell).floor() as i64;
         self.cells.clear();
         self.cells.extend(
-            meas.iter().enumerate().map(|(j, z)| (key(z.position[0]), key(z.position[1]), j)),
+            meas.iter()
+                .enumerate()
+                .filter(|(j, _)| free[*j])
+                .map(|(j, z)| (key(z.position[0]), key(z.position[1]), j)),
         );
         self.cells.sort_unstable();
+        let free_count = self.cells.len();
         for (i, t) in tracks.iter().enumerate() {
             let p = t.position();
             let r = self.radius[i];
@@ -154,10 +173,10 @@ impl Hypothesiser {
                     Err(_) => out.failed_fits += 1,
                 }
             };
-            if columns > m {
+            if columns > free_count {
                 // A huge gate: a linear pass over the detections is cheaper than the cells.
-                for j in 0..m {
-                    visit(j, &mut self.out);
+                for c in 0..free_count {
+                    visit(self.cells[c].2, &mut self.out);
                 }
                 continue;
             }

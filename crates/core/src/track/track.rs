@@ -47,6 +47,7 @@ pub struct LookHistory {
     bits: u32,
     len: u32,
     consecutive_misses: u32,
+    hits: u32,
 }
 
 impl LookHistory {
@@ -54,7 +55,13 @@ impl LookHistory {
     pub fn record(&mut self, hit: bool) {
         self.bits = (self.bits << 1) | u32::from(hit);
         self.len = (self.len + 1).min(u32::BITS);
-        self.consecutive_misses = if hit { 0 } else { self.consecutive_misses + 1 };
+        self.consecutive_misses = if hit { 0 } else { self.consecutive_misses.saturating_add(1) };
+        self.hits = self.hits.saturating_add(u32::from(hit));
+    }
+
+    /// Hits over the track's whole life.
+    pub fn total_hits(&self) -> usize {
+        self.hits as usize
     }
 
     /// Hits among the last `window` looks (`window <= 32`).
@@ -205,6 +212,7 @@ mod tests {
         assert_eq!(h.hits_in(32), 3);
         assert_eq!(h.consecutive_misses(), 2);
         assert_eq!(h.looks(), 6);
+        assert_eq!(h.total_hits(), 3);
     }
 
     #[test]

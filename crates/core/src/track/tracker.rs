@@ -241,12 +241,22 @@ impl Tracker {
             remove(&mut self.tracks, &mut self.spare, verdict, &mut events, &mut stats);
         }
 
-        // Hypothesise, associate.
+        // Hypothesise, associate: confirmed tracks first, then tentative ones with the
+        // detections left (an established track is never robbed by a new one whose wide
+        // velocity prior makes every nearby detection look close).
         let widest = *self.hypothesiser.gate(3);
-        let hyp = self.hypothesiser.hypothesise(&self.tracks, &self.measurements);
-        stats.candidates = hyp.candidates.len();
-        stats.clusters = hyp.clusters.len();
-        let assoc = self.associator.associate(hyp, &self.tracks, &self.measurements, &widest)?;
+        let (n, m) = (self.tracks.len(), self.measurements.len());
+        self.associator.reset(n, m);
+        for confirmed in [true, false] {
+            let take: Vec<bool> =
+                self.tracks.iter().map(|t| t.status.is_confirmed() == confirmed).collect();
+            let free: Vec<bool> = self.associator.associations().used.iter().map(|u| !u).collect();
+            let hyp = self.hypothesiser.hypothesise(&self.tracks, &take, &self.measurements, &free);
+            stats.candidates += hyp.candidates.len();
+            stats.clusters += hyp.clusters.len();
+            self.associator.associate(hyp, &self.tracks, &self.measurements, &widest)?;
+        }
+        let assoc = self.associator.associations();
 
         // Update.
         let mut failed = vec![false; self.tracks.len()];
