@@ -259,3 +259,85 @@ impl Hypothesiser {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assoc::bench_support::SplitMix64;
+    use crate::frames::Point2;
+    use crate::gaussian::Gaussian;
+    use crate::linalg::{Matrix, Vector};
+    use crate::stream::SensorId;
+    use crate::time::Timestamp;
+    use crate::track::detection::{Detection, DetectionMeasurement};
+
+    /// The grid finds exactly the pairs an all-pairs pass finds, on scenes with tracks of very
+    /// different covariances (fresh and converged) and a few huge gates.
+    #[test]
+    fn spatial_gating_finds_every_pair_the_quadratic_pass_finds() {
+        let mut rng = SplitMix64::new(3);
+        for scene in 0..20 {
+            let n = 50 + scene * 10;
+            let side = 10.0 * (n as f64).sqrt();
+            let tracks: Vec<Track> = (0..n)
+                .map(|i| {
+                    let (x, y) = (side * rng.next_f64(), side * rng.next_f64());
+                    let sp = if i % 7 == 0 { 100.0 } else { 0.05 + 2.0 * rng.next_f64() };
+                    let cov =
+                        Matrix::<4, 4>::from_diagonal(&Vector::<4>::new(sp, 1.0, sp * 0.5, 1.0));
+                    let g = Gaussian { mean: Vector::<4>::new(x, 0.0, y, 0.0), cov };
+                    Track::new(i as u64, g, Timestamp::ZERO, 0)
+                })
+                .collect();
+            let meas: Vec<Measurement> = (0..n + 20)
+                .map(|j| {
+                    let (x, y) = if j < n {
+                        let p = tracks[j].position();
+                        (p[0] + 2.0 * rng.next_normal(), p[1] + 2.0 * rng.next_normal())
+                    } else {
+                        (side * rng.next_f64(), side * rng.next_f64())
+                    };
+                    let s = 0.1 + rng.next_f64();
+                    let d = Detection {
+                        stamp: Timestamp::ZERO,
+                        sensor: SensorId::new("c"),
+                        class: "car".into(),
+                        score: 1.0,
+                        measurement: DetectionMeasurement::Position {
+                            position: Point2::new(x, y),
+                            cov: Matrix::<2, 2>::new(s, 0.3 * s, 0.3 * s, 2.0 * s),
+                        },
+                    };
+                    Measurement::new(j, &d, None).unwrap()
+                })
+                .collect();
+            let mut h = Hypothesiser::new(0.99).unwrap();
+            let take = vec![true; tracks.len()];
+            let free = vec![true; meas.len()];
+            let got = h.hypothesise(&tracks, &take, &meas, &free).clone();
+            let mut want = Vec::new();
+            for (i, t) in tracks.iter().enumerate() {
+                for (j, z) in meas.iter().enumerate() {
+                    let (d2, dof) = z.d2(&t.state).unwrap();
+                    if h.gate(dof).accepts(d2) {
+                        want.push((i, j));
+                    }
+                }
+            }
+            let mut found: Vec<(usize, usize)> =
+                got.candidates.iter().map(|c| (c.track, c.det)).collect();
+            found.sort_unstable();
+            assert_eq!(found, want, "scene {scene}");
+            // Clusters partition the candidates, and no pair crosses two clusters.
+            let total: usize = got.clusters.iter().map(|c| c.candidates.len()).sum();
+            assert_eq!(total, got.candidates.len());
+            for c in &got.clusters {
+                let ts = &got.cluster_tracks[c.tracks.clone()];
+                let ds = &got.cluster_dets[c.dets.clone()];
+                for p in &got.candidates[c.candidates.clone()] {
+                    assert!(ts.contains(&p.track) && ds.contains(&p.det));
+                }
+            }
+        }
+    }
+}

@@ -207,7 +207,8 @@ mod tests {
         for hit in [true, false, true, true, false, false] {
             h.record(hit);
         }
-        assert_eq!(h.hits_in(4), 1);
+        assert_eq!(h.hits_in(4), 2);
+        assert_eq!(h.hits_in(2), 0);
         assert_eq!(h.hits_in(6), 3);
         assert_eq!(h.hits_in(32), 3);
         assert_eq!(h.consecutive_misses(), 2);
