@@ -132,6 +132,18 @@ pub enum IoError {
         message: String,
     },
 
+    /// A tracks CSV (see [`crate::tracks`]) breaks its format: a wrong header, a malformed or
+    /// non-finite number, an invalid covariance or status, time going backwards.
+    #[error("tracks file {}{}: {message}", path.display(), line.map(|l| format!(": line {l}")).unwrap_or_default())]
+    Tracks {
+        /// The file.
+        path: PathBuf,
+        /// The line (1 = the header), when known.
+        line: Option<u64>,
+        /// What is wrong, naming the column.
+        message: String,
+    },
+
     /// A log of the wrong kind was opened: a ground-truth file given to the sensor-log reader
     /// (estimators must never read ground truth), or a sensor log given to the truth reader.
     #[error("{}: is a {found} file, not a {expected} file{}", path.display(), kind_hint(expected))]
@@ -158,6 +170,7 @@ impl IoError {
             | IoError::Csv { path, .. }
             | IoError::Log { path, .. }
             | IoError::LogKind { path, .. }
+            | IoError::Tracks { path, .. }
             | IoError::Npy { path, .. } => Some(path),
             IoError::InvalidArgument { .. } => None,
         }

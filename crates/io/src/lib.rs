@@ -3,14 +3,17 @@
 //! * [`signs`]: the surveyed sign database (GeoJSON / CSV / GeoPackage readers,
 //!   GeoPackage writer, id lookup and spatial queries).
 //! * [`log`]: MCAP sensor logs (ROS 2 messages, CDR) and separate ground-truth files.
+//! * [`tracks`]: the tracks CSV the tracker writes (atomic writer, validating reader).
 //! * [`npy`]: NumPy `.npy` arrays; [`comma2k19`]: a comma2k19 drive segment as frames + reference.
 //! * [`error`]: the crate-wide error type [`IoError`].
 #![deny(missing_docs)]
 
+mod atomic;
 pub mod comma2k19;
 pub mod error;
 pub mod log;
 pub mod npy;
 pub mod signs;
+pub mod tracks;
 
 pub use error::IoError;

@@ -85,34 +85,16 @@ CREATE TABLE signs (
 
 /// Writes `records` to `path` as a GeoPackage, replacing any existing file.
 pub(crate) fn write(path: &Path, records: &[SignRecord]) -> Result<(), IoError> {
-    let io_err = |source| IoError::Io { path: path.to_path_buf(), source };
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     // The temporary file lives next to the target so that the rename is atomic;
     // it is deleted on any error (dropped without `persist`).
-    let tmp = tempfile::Builder::new()
-        .prefix(&format!(".{file_name}."))
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(io_err)?;
+    let tmp = crate::atomic::temp_beside(path)?;
 
     let sql_err = |source| IoError::Sqlite { path: path.to_path_buf(), source };
     let mut conn = Connection::open(tmp.path()).map_err(sql_err)?;
     fill(&mut conn, records).map_err(sql_err)?;
     conn.close().map_err(|(_, e)| sql_err(e))?;
 
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        // tempfile creates 0600; a database is an ordinary, shareable file.
-        std::fs::set_permissions(tmp.path(), std::fs::Permissions::from_mode(0o644))
-            .map_err(io_err)?;
-    }
-    tmp.persist(path).map_err(|e| io_err(e.error))?;
-    Ok(())
+    crate::atomic::persist(tmp, path)
 }
 
 fn fill(conn: &mut Connection, records: &[SignRecord]) -> rusqlite::Result<()> {
