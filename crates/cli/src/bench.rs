@@ -10,6 +10,7 @@ use infraloc_core::assoc::Assigner;
 use infraloc_core::assoc::bench_support::random_cost_matrix;
 use infraloc_core::filter::{ekf, kf, ukf::Ukf};
 use infraloc_core::models::{ConstantVelocity, KinematicBicycle, PositionSensor};
+use infraloc_core::track::bench_support::{Corridor, confirmed_tracker};
 use infraloc_core::{
     gaussian::Gaussian,
     linalg::{Matrix, Vector},
@@ -105,6 +106,27 @@ impl BicycleStep {
     }
 }
 
+/// Median microseconds of one tracker scan (predict + hypothesise + associate + update +
+/// initiate + delete) on the multi-lane corridor of `targets` vehicles
+/// (`core::track::bench_support`), over `scans` scans after the tracks are confirmed; the
+/// scans are generated outside the timing.
+pub fn tracker_scan_us(targets: usize, scans: usize) -> f64 {
+    let mut corridor = Corridor::new(targets, 42 + targets as u64);
+    let Ok(mut tracker) = confirmed_tracker(&mut corridor) else { return f64::NAN };
+    let mut samples: Vec<f64> = (0..scans.max(1))
+        .map(|_| {
+            let scan = corridor.next_scan();
+            let t0 = Instant::now();
+            let updated = tracker.step(black_box(&scan)).map(|r| r.stats.updated);
+            let us = t0.elapsed().as_nanos() as f64 / 1000.0;
+            black_box(updated.ok());
+            us
+        })
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
+}
+
 /// The unassigned cost of the GNN benchmark: every feasible pair of `random_cost_matrix`
 /// (costs in [0, 30), about 75 % feasible) is eligible, the dense hard case the criterion bench
 /// `gnn_dense` measures too.
@@ -185,10 +207,22 @@ pub fn run(quick: bool) -> serde_json::Value {
         });
         gnn.insert(n.to_string(), serde_json::json!(ns / 1000.0));
     }
+    let mut tracker = serde_json::Map::new();
+    for n in [100usize, 1000, 10_000] {
+        let scans = match (quick, n) {
+            (true, 10_000) => 1,
+            (true, _) => 3,
+            (false, 10_000) => 21,
+            (false, 1000) => 101,
+            (false, _) => 301,
+        };
+        tracker.insert(n.to_string(), serde_json::json!(tracker_scan_us(n, scans)));
+    }
     let realtime = passive_realtime_factor(if quick { 1 } else { 5 });
     serde_json::json!({
         "passive_realtime_factor": realtime,
         "gnn_assign_us": gnn,
+        "tracker_scan_us": tracker,
         "kf_cv_step_ns": kf_ns,
         "ekf_bicycle_step_ns": ekf_ns,
         "ukf_bicycle_step_ns": ukf_ns,

@@ -1,16 +1,19 @@
-//! Benchmarks of the tracker's inner loop: one constant-velocity KF predict + update (the same
-//! workload as `infraloc bench`'s `kf_cv_step_ns`).
+//! Benchmarks of the tracker: one scan of the multi-lane corridor with 100, 1 000 and 10 000
+//! confirmed vehicles (`infraloc bench`'s `tracker_scan_us`: predict + hypothesise + associate +
+//! update + initiate + delete; the scan is generated outside the timing), and its inner loop,
+//! one constant-velocity KF predict + update (`kf_cv_step_ns`).
 //!
 //! Run with `cargo bench -p infraloc-core --bench tracker` (add `-- --quick` for a fast pass;
 //! `-- --save-baseline NAME` / `--baseline NAME` to compare two builds).
 
 use std::hint::black_box;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
 use infraloc_core::filter::kf;
 use infraloc_core::gaussian::Gaussian;
 use infraloc_core::linalg::{Matrix, Vector};
 use infraloc_core::models::{ConstantVelocity, PositionSensor};
+use infraloc_core::track::bench_support::{Corridor, confirmed_tracker};
 
 fn kf_cv(c: &mut Criterion) {
     let model = ConstantVelocity::new(1.0);
@@ -32,5 +35,24 @@ fn kf_cv(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, kf_cv);
+fn tracker_scan(c: &mut Criterion) {
+    let mut group = c.benchmark_group("tracker_scan");
+    for n in [100usize, 1000, 10_000] {
+        if n >= 10_000 {
+            group.sample_size(10);
+        }
+        let mut corridor = Corridor::new(n, 42 + n as u64);
+        let mut tracker = confirmed_tracker(&mut corridor).expect("valid default tracker");
+        group.bench_function(BenchmarkId::from_parameter(n), |b| {
+            b.iter_batched(
+                || corridor.next_scan(),
+                |scan| black_box(tracker.step(&scan).map(|r| r.stats.updated)),
+                BatchSize::LargeInput,
+            )
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, kf_cv, tracker_scan);
 criterion_main!(benches);

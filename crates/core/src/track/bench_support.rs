@@ -3,15 +3,23 @@
 //! [`LANES`] lanes (half eastbound, half westbound) spaced about [`SPACING_M`] apart, one
 //! position sensor seeing all of them at [`RATE_HZ`] with detection probability
 //! [`DETECTION_PROBABILITY`] and noise [`NOISE_SIGMA_M`], plus [`CLUTTER_PER_100`] false
-//! detections per scan per 100 targets, uniform over the road. Same seed, same scans, on
-//! every platform (the [`SplitMix64`] generator).
+//! detections per scan per 100 targets, uniform over the road. The road is a ring: a vehicle
+//! leaving one end comes back at the other (a new track there), so the load stays the same
+//! however many scans run. Same seed, same scans, on every platform (the [`SplitMix64`]
+//! generator).
 
 use crate::assoc::bench_support::SplitMix64;
+use crate::error::Error;
 use crate::frames::Point2;
 use crate::linalg::Matrix;
 use crate::stream::SensorId;
 use crate::time::Timestamp;
 use crate::track::detection::{Detection, DetectionMeasurement, Scan};
+use crate::track::{Tracker, TrackerConfig};
+
+/// Scans run before timing starts: every vehicle's track is confirmed by then (3 of 4 looks
+/// with detection probability 0.95).
+pub const WARM_UP_SCANS: usize = 10;
 
 /// Lanes of the corridor.
 pub const LANES: usize = 8;
@@ -81,7 +89,7 @@ impl Corridor {
         };
         let mut detections = Vec::with_capacity(self.targets.len() * 21 / 20);
         for t in &mut self.targets {
-            t[0] += t[1] * dt;
+            t[0] = (t[0] + t[1] * dt).rem_euclid(self.length_m);
             t[2] += t[3] * dt;
             if self.rng.next_f64() < DETECTION_PROBABILITY {
                 let (nx, ny) = (self.rng.next_normal(), self.rng.next_normal());
@@ -96,4 +104,22 @@ impl Corridor {
         }
         Scan { stamp, sensor, detections }
     }
+}
+
+/// A default tracker (method infraloc, GNN) that has run [`WARM_UP_SCANS`] scans of `corridor`,
+/// so its tracks are confirmed.
+///
+/// ```
+/// use infraloc_core::track::bench_support::{Corridor, confirmed_tracker};
+/// let mut corridor = Corridor::new(100, 7);
+/// let tracker = confirmed_tracker(&mut corridor).unwrap();
+/// let confirmed = tracker.tracks().iter().filter(|t| t.status.is_confirmed()).count();
+/// assert!(confirmed >= 98, "{confirmed}");
+/// ```
+pub fn confirmed_tracker(corridor: &mut Corridor) -> Result<Tracker, Error> {
+    let mut tracker = Tracker::new(TrackerConfig::default())?;
+    for _ in 0..WARM_UP_SCANS {
+        tracker.step(&corridor.next_scan())?;
+    }
+    Ok(tracker)
 }
