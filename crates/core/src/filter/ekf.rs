@@ -136,5 +136,5 @@ fn linearise<const N: usize, const M: usize, S: SensorModel<N, M>>(
     check_finite_vec(z, "measurement z")?;
     let y = sensor.residual(z, &sensor.measure(&prior.mean));
     let h = sensor.jacobian(&prior.mean);
-    Ok(Linearised { y, h, r: sensor.noise_covariance(&prior.mean) })
+    Ok(Linearised { y, h, r: sensor.noise_covariance(&prior.mean), sel: None })
 }

@@ -24,6 +24,21 @@ use crate::{
     linalg::{Matrix, Vector},
 };
 
+/// `a^T b` for small fixed sizes (`a` is `K x R`).
+#[inline(always)]
+fn mul_tn<const R: usize, const K: usize, const C: usize>(
+    a: &Matrix<K, R>,
+    b: &Matrix<K, C>,
+) -> Matrix<R, C> {
+    mul(&a.transpose(), b)
+}
+
+/// `a^T v` (`a` is `K x R`).
+#[inline(always)]
+fn mul_tn_vec<const R: usize, const K: usize>(a: &Matrix<K, R>, v: &Vector<K>) -> Vector<R> {
+    mul_vec(&a.transpose(), v)
+}
+
 /// Checks a time step.
 #[inline]
 pub(crate) fn check_dt(dt: f64) -> Result<(), Error> {
@@ -109,6 +124,10 @@ pub(crate) struct Linearised<const N: usize, const M: usize> {
     pub h: Matrix<M, N>,
     /// Measurement noise covariance.
     pub r: Matrix<M, M>,
+    /// When `h` only picks state components, those (see
+    /// [`crate::models::LinearSensorModel::selection`]): rows and columns are taken instead of
+    /// multiplying by `h`, with the same result.
+    pub sel: Option<[usize; M]>,
 }
 
 impl<const N: usize, const M: usize> Linearised<N, M> {
@@ -118,8 +137,17 @@ impl<const N: usize, const M: usize> Linearised<N, M> {
         &self,
         prior: &Gaussian<N>,
     ) -> Result<(Innovation<M>, Matrix<M, N>, Chol<M>), Error> {
-        let hp = mul(&self.h, &prior.cov);
-        let s = symmetrize(&(mul_t(&hp, &self.h) + self.r));
+        let (hp, hpht) = match self.sel {
+            Some(sel) => {
+                let hp = Matrix::<M, N>::from_fn(|i, j| prior.cov[(sel[i], j)]);
+                (hp, Matrix::<M, M>::from_fn(|i, j| hp[(i, sel[j])]))
+            }
+            None => {
+                let hp = mul(&self.h, &prior.cov);
+                (hp, mul_t(&hp, &self.h))
+            }
+        };
+        let s = symmetrize(&(hpht + self.r));
         let (innovation, chol) = innovation_of(self.y, s)?;
         Ok((innovation, hp, chol))
     }
@@ -132,20 +160,44 @@ impl<const N: usize, const M: usize> Linearised<N, M> {
 
     /// The Joseph-form update of `prior`:
     /// `P' = (I - K H) P (I - K H)^T + K R K^T`, evaluated as `A = P - K (H P)` (= (I - K H) P),
-    /// then `A (I - K H)^T = A - (A H^T) K^T`, plus `K R K^T` — the same products, associated to
-    /// reuse `H P` (about 30 % fewer flops than forming I - K H first).
+    /// then `A (I - K H)^T + K R K^T = A + (K R - A H^T) K^T` — the same products, associated to
+    /// reuse `H P` and to multiply by `K^T` once. `A` and `P'` are symmetric: only their upper
+    /// triangles are computed and mirrored (so `P'` is exactly symmetric), about half the flops
+    /// of forming `I - K H` and both products in full.
     #[inline]
     pub(crate) fn joseph_update(&self, prior: &Gaussian<N>) -> Result<Updated<N, M>, Error> {
         let (innovation, hp, chol) = self.innovation_with_chol(prior)?;
         // K = P H^T S^-1  <=>  K^T = S^-1 (H P)  (P, S symmetric).
         let kt = chol.solve(&hp);
-        let k = kt.transpose();
-        let a = prior.cov - mul(&k, &hp);
-        let joseph = a - mul(&mul_t(&a, &self.h), &kt) + mul(&mul(&k, &self.r), &kt);
-        let posterior = Gaussian {
-            mean: prior.mean + mul_vec(&k, &innovation.residual),
-            cov: symmetrize(&joseph),
+        let mut a = prior.cov;
+        for j in 0..N {
+            for i in 0..=j {
+                let mut v = prior.cov[(i, j)];
+                for m in 0..M {
+                    v -= kt[(m, i)] * hp[(m, j)];
+                }
+                a[(i, j)] = v;
+                a[(j, i)] = v;
+            }
+        }
+        let aht = match self.sel {
+            Some(sel) => Matrix::<N, M>::from_fn(|i, j| a[(i, sel[j])]),
+            None => mul_t(&a, &self.h),
         };
+        // D = K R - A H^T.
+        let d = mul_tn(&kt, &self.r) - aht;
+        let mut cov = a;
+        for j in 0..N {
+            for i in 0..=j {
+                let mut v = a[(i, j)];
+                for m in 0..M {
+                    v += d[(i, m)] * kt[(m, j)];
+                }
+                cov[(i, j)] = v;
+                cov[(j, i)] = v;
+            }
+        }
+        let posterior = Gaussian { mean: prior.mean + mul_tn_vec(&kt, &innovation.residual), cov };
         check_posterior(&posterior)?;
         Ok(Updated { posterior, innovation })
     }

@@ -1,6 +1,6 @@
 //! The motion-model traits.
 
-use crate::linalg::{Matrix, Vector};
+use crate::linalg::{Matrix, Vector, sandwich};
 
 /// A discrete-time motion model `x_{k+1} = f(x_k, u_k, dt) + w_k`, `w_k ~ N(0, Q)`, with `N`
 /// state components and `U` inputs (`U = 0` for models without inputs).
@@ -30,6 +30,13 @@ pub trait LinearMotionModel<const N: usize, const U: usize>: MotionModel<N, U> {
     fn transition_matrix(&self, dt: f64) -> Matrix<N, N>;
     /// The control matrix B(dt).
     fn control_matrix(&self, dt: f64) -> Matrix<N, U>;
+    /// `F(dt) P F(dt)^T`. The default is the dense product; a model whose F is sparse may
+    /// override it with the same sums (skipping the products by 0 and 1, so the result is the
+    /// same to the last bit).
+    #[inline]
+    fn propagate_covariance(&self, p: &Matrix<N, N>, dt: f64) -> Matrix<N, N> {
+        sandwich(&self.transition_matrix(dt), p)
+    }
 }
 
 /// The discrete piecewise-constant white-noise block for one axis (FilterPy's

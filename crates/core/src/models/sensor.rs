@@ -38,6 +38,13 @@ pub trait SensorModel<const N: usize, const M: usize> {
 pub trait LinearSensorModel<const N: usize, const M: usize>: SensorModel<N, M> {
     /// The measurement matrix H.
     fn matrix(&self) -> Matrix<M, N>;
+    /// When H only picks state components (row `k` of H is the unit row of component
+    /// `sel[k]`): those components. The KF then takes rows and columns instead of multiplying
+    /// by 0 and 1 (the same result to the last bit). Default: `None` (a general H).
+    #[inline]
+    fn selection(&self) -> Option<[usize; M]> {
+        None
+    }
 }
 
 /// Where the pose lives inside a state vector: east/north position (m), yaw (rad, CCW from
@@ -89,23 +96,31 @@ impl PositionSensor {
 }
 
 impl<const N: usize> SensorModel<N, 2> for PositionSensor {
+    #[inline]
     fn measure(&self, x: &Vector<N>) -> Vector<2> {
         Vector::<2>::new(x[self.x_index], x[self.y_index])
     }
+    #[inline]
     fn jacobian(&self, _x: &Vector<N>) -> Matrix<2, N> {
         self.matrix()
     }
+    #[inline]
     fn noise_covariance(&self, _x: &Vector<N>) -> Matrix<2, 2> {
         self.cov
     }
 }
 
 impl<const N: usize> LinearSensorModel<N, 2> for PositionSensor {
+    #[inline]
     fn matrix(&self) -> Matrix<2, N> {
         let mut h = Matrix::<2, N>::zeros();
         h[(0, self.x_index)] = 1.0;
         h[(1, self.y_index)] = 1.0;
         h
+    }
+    #[inline]
+    fn selection(&self) -> Option<[usize; 2]> {
+        Some([self.x_index, self.y_index])
     }
 }
 
@@ -327,6 +342,10 @@ impl<const N: usize> LinearSensorModel<N, 1> for ScalarSensor {
         let mut h = Matrix::<1, N>::zeros();
         h[(0, self.index)] = 1.0;
         h
+    }
+    #[inline]
+    fn selection(&self) -> Option<[usize; 1]> {
+        Some([self.index])
     }
 }
 

@@ -10,7 +10,7 @@
 //! assert_eq!(c.association(), Association::Nn);
 //! let d: TrackerConfig = config::load("").unwrap();
 //! assert_eq!((d.method, d.association()), (Method::Infraloc, Association::Gnn));
-//! assert!(config::load::<TrackerConfig>("gate_probability = 0.99").is_err()); // unknown key
+//! assert!(config::load::<TrackerConfig>("gate_sigma = 3").is_err()); // unknown key
 //! ```
 
 use serde::{Deserialize, Serialize};
