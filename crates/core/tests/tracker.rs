@@ -269,23 +269,15 @@ fn the_thesis_method_confirms_clutter_at_once() {
     world.clutter_per_scan = 10;
     let mut thesis = Tracker::new(cfg).unwrap();
     let mut ours = Tracker::new(matched_config(&world)).unwrap();
+    let confirmations = |t: &mut Tracker, scan: &Scan| {
+        let events = t.step(scan).unwrap().events;
+        events.iter().filter(|e| matches!(e, TrackEvent::Confirmed { .. })).count()
+    };
     let (mut thesis_confirmed, mut ours_confirmed) = (0, 0);
     for _ in 0..50 {
         let (scan, _) = world.next();
-        thesis_confirmed += thesis
-            .step(&scan)
-            .unwrap()
-            .events
-            .iter()
-            .filter(|e| matches!(e, TrackEvent::Confirmed { .. }))
-            .count();
-        ours_confirmed += ours
-            .step(&scan)
-            .unwrap()
-            .events
-            .iter()
-            .filter(|e| matches!(e, TrackEvent::Confirmed { .. }))
-            .count();
+        thesis_confirmed += confirmations(&mut thesis, &scan);
+        ours_confirmed += confirmations(&mut ours, &scan);
     }
     // One-point initiation: every clutter detection is a confirmed track (about 10 per scan).
     assert!(thesis_confirmed > 150, "{thesis_confirmed}");

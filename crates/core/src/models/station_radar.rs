@@ -66,7 +66,8 @@ impl Geometry {
     }
 }
 
-/// Range (m), azimuth (rad) and range rate (m/s) of a target from a road-side radar.
+/// Range (m), azimuth (rad) and range rate (m/s) of a target from a road-side radar (`M = 3`),
+/// or range and azimuth only (`M = 2`, [`StationRadarPolar`], a radar without range rate).
 ///
 /// ```
 /// use infraloc_core::frames::Pose2;
@@ -82,16 +83,19 @@ impl Geometry {
 /// assert!((z[0] - 10.0).abs() < 1e-12 && z[1].abs() < 1e-12 && (z[2] - 2.0).abs() < 1e-12);
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StationRadar {
+pub struct StationRadar<const M: usize = 3> {
     /// The radar's calibrated pose in the world.
     pub enu_from_radar: Pose2<Enu, Radar>,
     /// Where the target's position and velocity are in the state.
     pub layout: CartesianLayout,
-    /// Noise covariance of (range m, azimuth rad, range rate m/s).
-    pub cov: Matrix<3, 3>,
+    /// Noise covariance of (range m, azimuth rad[, range rate m/s]).
+    pub cov: Matrix<M, M>,
 }
 
-impl<const N: usize> SensorModel<N, 3> for StationRadar {
+/// Range (m) and azimuth (rad) only, for a radar that gives no range rate.
+pub type StationRadarPolar = StationRadar<2>;
+
+impl<const N: usize> SensorModel<N, 3> for StationRadar<3> {
     const ANGLES: &'static [usize] = &[1];
 
     fn measure(&self, x: &Vector<N>) -> Vector<3> {
@@ -116,18 +120,7 @@ impl<const N: usize> SensorModel<N, 3> for StationRadar {
     }
 }
 
-/// Range (m) and azimuth (rad) only, for a radar that gives no range rate.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StationRadarPolar {
-    /// The radar's calibrated pose in the world.
-    pub enu_from_radar: Pose2<Enu, Radar>,
-    /// Where the target's position and velocity are in the state.
-    pub layout: CartesianLayout,
-    /// Noise covariance of (range m, azimuth rad).
-    pub cov: Matrix<2, 2>,
-}
-
-impl<const N: usize> SensorModel<N, 2> for StationRadarPolar {
+impl<const N: usize> SensorModel<N, 2> for StationRadar<2> {
     const ANGLES: &'static [usize] = &[1];
 
     fn measure(&self, x: &Vector<N>) -> Vector<2> {
