@@ -500,7 +500,7 @@ fn bad_detections_are_counted_never_a_panic() {
         .collect();
     assert_eq!(rejected, vec![0, 2, 3, 4]);
     assert_eq!(r.tracks.len(), 2);
-    assert!(r.tracks.iter().all(|t| t.state.mean.iter().all(|v| v.is_finite())));
+    assert!(r.tracks.iter().all(|t| t.state.is_finite()));
     // A detection of another sensor or stamp inside a scan is an error naming it.
     let wrong = Scan {
         stamp,
@@ -543,4 +543,83 @@ fn the_gate_is_the_chi_square_quantile() {
             .unwrap();
         assert_eq!(r.stats.updated == 1, taken, "scale {scale}");
     }
+}
+
+/// A car accelerating at 3 m/s^2 from rest for 8 s: constant acceleration follows it with one
+/// confirmed track; constant velocity tuned for cruising traffic (0.5 m/s^2) lags until the car
+/// leaves its gate and the track breaks (another is confirmed), or at best follows it with a
+/// larger error.
+#[test]
+fn constant_acceleration_follows_an_accelerating_car() {
+    // (confirmed track ids seen after 2 s, position RMSE of the nearest confirmed track then).
+    let run_model = |model: MotionKind| {
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let noise = Normal::new(0.0, 0.3).unwrap();
+        let mut cfg = TrackerConfig::default();
+        cfg.motion.model = model;
+        cfg.motion.accel_sigma_x_mps2 = 0.5;
+        cfg.motion.accel_sigma_y_mps2 = 0.5;
+        cfg.motion.jerk_sigma_x_mps3 = 0.5;
+        cfg.motion.jerk_sigma_y_mps3 = 0.5;
+        let mut tracker = Tracker::new(cfg).unwrap();
+        let (mut sq, mut ids) = (Vec::new(), std::collections::BTreeSet::<u64>::new());
+        for k in 0..80u64 {
+            let t = k as f64 * DT;
+            let truth = Vector::<2>::new(1.5 * t * t, 2.0);
+            let stamp = Timestamp::from_nanos(k as i64 * 100_000_000);
+            let det = position(
+                stamp,
+                "cam",
+                truth[0] + noise.sample(&mut rng),
+                truth[1] + noise.sample(&mut rng),
+                0.3,
+                "car",
+            );
+            let r = tracker
+                .step(&Scan { stamp, sensor: SensorId::new("cam"), detections: vec![det] })
+                .unwrap();
+            if k >= 20 {
+                ids.extend(r.tracks.iter().filter(|t| t.status.is_confirmed()).map(|t| t.id));
+                let errors = r
+                    .tracks
+                    .iter()
+                    .filter(|t| t.status.is_confirmed())
+                    .map(|t| (t.position() - truth).norm_squared());
+                if let Some(e) = errors.min_by(f64::total_cmp) {
+                    sq.push(e);
+                }
+                if model == MotionKind::Ca {
+                    assert!(r.tracks.iter().all(|t| matches!(t.state, TrackState::Ca(_))));
+                }
+            }
+        }
+        (ids.len(), (sq.iter().sum::<f64>() / sq.len().max(1) as f64).sqrt())
+    };
+    let (cv, ca) = (run_model(MotionKind::Cv), run_model(MotionKind::Ca));
+    eprintln!(
+        "accelerating car: CV {} confirmed tracks, RMSE {:.3} m; CA {}, RMSE {:.3} m",
+        cv.0, cv.1, ca.0, ca.1
+    );
+    assert_eq!(ca.0, 1, "CA broke the track");
+    assert!(ca.1 < 0.3, "CA RMSE {}", ca.1);
+    assert!(cv.0 > 1 || cv.1 > 1.5 * ca.1, "CV {cv:?} vs CA {ca:?}");
+}
+
+#[test]
+fn constant_acceleration_recovers_the_lanes() {
+    let mut world = World::lanes(4, 4);
+    let mut cfg = matched_config(&world);
+    cfg.motion.model = MotionKind::Ca;
+    // The truth's acceleration (sigma 1 and 0.05 m/s^2) is redrawn every 0.1 s: a jerk of
+    // about sqrt(2) sigma / 0.1 s.
+    cfg.motion.jerk_sigma_x_mps3 = 14.0;
+    cfg.motion.jerk_sigma_y_mps3 = 0.7;
+    let expected = noise_limited_rmse(&world);
+    let s = run(&mut world, cfg, 100, 30);
+    assert!(s.confirmed_at.iter().all(|c| c.is_some_and(|k| k <= 6)), "{:?}", s.confirmed_at);
+    assert_eq!(s.spurious_long, 0);
+    let rmse = (s.sq_err.iter().sum::<f64>() / s.sq_err.len() as f64).sqrt();
+    eprintln!("lanes, constant acceleration: RMSE {rmse:.3} m (CV noise-limited {expected:.3} m)");
+    // A worse model of this truth (white acceleration) than CV, so less accurate, but bounded.
+    assert!(rmse < 2.0 * expected, "CA lanes RMSE {rmse} vs {expected}");
 }

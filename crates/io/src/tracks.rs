@@ -353,7 +353,7 @@ mod tests {
             .unwrap()
             .tracks[0]
             .clone();
-        t.state = g;
+        t.state = infraloc_core::track::TrackState::Cv(g);
         t
     }
 

@@ -13,7 +13,7 @@
 use crate::angle::wrap_angle;
 use crate::frames::{Enu, Pose2, Radar};
 use crate::linalg::{Matrix, Vector};
-use crate::models::SensorModel;
+use crate::models::{SensorModel, ca, cv};
 
 /// Where the Cartesian kinematics live inside a state vector.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -30,7 +30,9 @@ pub struct CartesianLayout {
 
 impl CartesianLayout {
     /// The constant-velocity state `[x, vx, y, vy]` ([`crate::models::cv`]).
-    pub const CV: CartesianLayout = CartesianLayout { x: 0, vx: 1, y: 2, vy: 3 };
+    pub const CV: CartesianLayout = CartesianLayout { x: cv::X, vx: cv::VX, y: cv::Y, vy: cv::VY };
+    /// The constant-acceleration state `[x, vx, ax, y, vy, ay]` ([`crate::models::ca`]).
+    pub const CA: CartesianLayout = CartesianLayout { x: ca::X, vx: ca::VX, y: ca::Y, vy: ca::VY };
 }
 
 /// Range, azimuth and their derivatives for one state.

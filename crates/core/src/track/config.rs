@@ -46,20 +46,44 @@ pub enum Association {
     Jpda,
 }
 
-/// The constant-velocity motion model's noise (piecewise-white acceleration per axis).
+/// The per-track motion model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum MotionKind {
+    /// Constant velocity `[x, vx, y, vy]`, piecewise-white acceleration noise.
+    #[default]
+    Cv,
+    /// Constant acceleration `[x, vx, ax, y, vy, ay]`, piecewise-white jerk noise.
+    Ca,
+}
+
+/// The motion model and its noise (per axis).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MotionConfig {
-    /// Acceleration sigma along east, m/s^2.
+    /// `cv` (default) or `ca`.
+    pub model: MotionKind,
+    /// Constant velocity: acceleration sigma along east, m/s^2.
     pub accel_sigma_x_mps2: f64,
-    /// Acceleration sigma along north, m/s^2.
+    /// Constant velocity: acceleration sigma along north, m/s^2.
     pub accel_sigma_y_mps2: f64,
+    /// Constant acceleration: jerk sigma along east, m/s^3.
+    pub jerk_sigma_x_mps3: f64,
+    /// Constant acceleration: jerk sigma along north, m/s^3.
+    pub jerk_sigma_y_mps3: f64,
 }
 
 impl Default for MotionConfig {
     fn default() -> Self {
-        // Road users: a car braking or accelerating moderately (about 0.2 g).
-        Self { accel_sigma_x_mps2: 2.0, accel_sigma_y_mps2: 2.0 }
+        // Road users: a car braking or accelerating moderately (about 0.2 g); the same
+        // manoeuvre started or ended within about a second (jerk).
+        Self {
+            model: MotionKind::Cv,
+            accel_sigma_x_mps2: 2.0,
+            accel_sigma_y_mps2: 2.0,
+            jerk_sigma_x_mps3: 2.0,
+            jerk_sigma_y_mps3: 2.0,
+        }
     }
 }
 
@@ -71,6 +95,9 @@ pub struct InitiatorConfig {
     pub vx_sigma_mps: f64,
     /// Prior sigma of a new track's north velocity, m/s (its mean is 0).
     pub vy_sigma_mps: f64,
+    /// Constant acceleration only: prior sigma of a new track's acceleration on each axis,
+    /// m/s^2 (its mean is 0).
+    pub accel_sigma_mps2: f64,
     /// M of M-of-N: hits needed among the last `confirm_window` looks to confirm.
     pub confirm_hits: usize,
     /// N of M-of-N: the looks considered (at most 32).
@@ -81,7 +108,13 @@ impl Default for InitiatorConfig {
     fn default() -> Self {
         // 20 m/s covers urban traffic in either direction; 3 of 4 looks confirm in 0.3-0.4 s at
         // 10 Hz while two clutter hits in a row are rare.
-        Self { vx_sigma_mps: 20.0, vy_sigma_mps: 20.0, confirm_hits: 3, confirm_window: 4 }
+        Self {
+            vx_sigma_mps: 20.0,
+            vy_sigma_mps: 20.0,
+            accel_sigma_mps2: 3.0,
+            confirm_hits: 3,
+            confirm_window: 4,
+        }
     }
 }
 
@@ -195,9 +228,12 @@ impl Config for TrackerConfig {
         let m = Check::at("motion");
         m.positive("accel_sigma_x_mps2", self.motion.accel_sigma_x_mps2)?;
         m.positive("accel_sigma_y_mps2", self.motion.accel_sigma_y_mps2)?;
+        m.positive("jerk_sigma_x_mps3", self.motion.jerk_sigma_x_mps3)?;
+        m.positive("jerk_sigma_y_mps3", self.motion.jerk_sigma_y_mps3)?;
         let i = Check::at("initiator");
         i.positive("vx_sigma_mps", self.initiator.vx_sigma_mps)?;
         i.positive("vy_sigma_mps", self.initiator.vy_sigma_mps)?;
+        i.positive("accel_sigma_mps2", self.initiator.accel_sigma_mps2)?;
         i.at_least("confirm_hits", self.initiator.confirm_hits, 1)?;
         i.at_least("confirm_window", self.initiator.confirm_window, self.initiator.confirm_hits)?;
         if self.initiator.confirm_window > MAX_CONFIRM_WINDOW {

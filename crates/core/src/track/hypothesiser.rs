@@ -270,6 +270,7 @@ mod tests {
     use crate::stream::SensorId;
     use crate::time::Timestamp;
     use crate::track::detection::{Detection, DetectionMeasurement};
+    use crate::track::state::TrackState;
 
     /// The grid finds exactly the pairs an all-pairs pass finds, on scenes with tracks of very
     /// different covariances (fresh and converged) and a few huge gates.
@@ -286,7 +287,7 @@ mod tests {
                     let cov =
                         Matrix::<4, 4>::from_diagonal(&Vector::<4>::new(sp, 1.0, sp * 0.5, 1.0));
                     let g = Gaussian { mean: Vector::<4>::new(x, 0.0, y, 0.0), cov };
-                    Track::new(i as u64, g, Timestamp::ZERO, 0)
+                    Track::new(i as u64, TrackState::Cv(g), Timestamp::ZERO, 0)
                 })
                 .collect();
             let meas: Vec<Measurement> = (0..n + 20)

@@ -6,25 +6,26 @@
 //! velocity prior with `rdot = u . v` (`u` the unit line of sight from the radar). The thesis'
 //! naive one-point initiation confirms a track on its first detection.
 
-use crate::gaussian::Gaussian;
 use crate::linalg::{Matrix, Vector};
-use crate::models::cv::{VX, VY, X, Y};
 use crate::time::Timestamp;
 use crate::track::config::InitiatorConfig;
 use crate::track::measurement::Measurement;
+use crate::track::state::Motion;
 use crate::track::track::{Track, TrackStatus};
 
 /// Starts and confirms tracks.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Initiator {
     cfg: InitiatorConfig,
+    motion: Motion,
     one_point: bool,
 }
 
 impl Initiator {
-    /// M-of-N initiation (`one_point = false`) or the thesis' one-point initiation.
-    pub fn new(cfg: InitiatorConfig, one_point: bool) -> Self {
-        Self { cfg, one_point }
+    /// M-of-N initiation (`one_point = false`) or the thesis' one-point initiation, of tracks
+    /// of the motion model `motion`.
+    pub fn new(cfg: InitiatorConfig, motion: Motion, one_point: bool) -> Self {
+        Self { cfg, motion, one_point }
     }
 
     /// A new track `id` from measurement `z` of sensor `sensor` at `stamp`.
@@ -48,20 +49,9 @@ impl Initiator {
             pv -= k * pu.transpose();
             pv = (pv + pv.transpose()) * 0.5;
         }
-        let mut mean = Vector::<4>::zeros();
-        mean[X] = z.position[0];
-        mean[Y] = z.position[1];
-        mean[VX] = v[0];
-        mean[VY] = v[1];
-        let mut cov = Matrix::<4, 4>::zeros();
-        let (p, vel) = ([X, Y], [VX, VY]);
-        for a in 0..2 {
-            for b in 0..2 {
-                cov[(p[a], p[b])] = z.position_cov[(a, b)];
-                cov[(vel[a], vel[b])] = pv[(a, b)];
-            }
-        }
-        let mut track = Track::new(id, Gaussian { mean, cov }, stamp, sensor);
+        let accel_var = self.cfg.accel_sigma_mps2.powi(2);
+        let state = self.motion.initial_state(&z.position, &z.position_cov, &v, &pv, accel_var);
+        let mut track = Track::new(id, state, stamp, sensor);
         if self.one_point {
             track.status = TrackStatus::Confirmed;
         }

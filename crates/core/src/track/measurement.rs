@@ -2,7 +2,7 @@
 //! vector, and the ENU position it implies (for spatial gating and initiation).
 //!
 //! - camera `Position`: linear `H` on `(x, y)` with the detection's covariance (or, for the
-//!   thesis method, the constant R);
+//!   thesis method, the constant R), the KF;
 //! - radar with a range rate: [`StationRadar`] (range, azimuth, range rate) through the EKF;
 //! - radar without one: [`StationRadarPolar`] (range, azimuth).
 //!
@@ -13,20 +13,21 @@ use crate::filter::{ekf, kf};
 use crate::frames::{Enu, Point2, Pose2, Radar};
 use crate::gaussian::{Gaussian, check_spd};
 use crate::linalg::{Matrix, Vector};
-use crate::models::cv::{X, Y};
 use crate::models::station_radar::CartesianLayout;
 use crate::models::{PositionSensor, StationRadar, StationRadarPolar};
 use crate::track::detection::{Detection, DetectionMeasurement};
+use crate::track::state::{TrackState, with_state};
 
-/// The filter-side form of one detection.
+/// The filter-side form of one detection (the sensor models are built for the state's layout
+/// when used).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum Model {
-    /// A linear position measurement.
-    Position { sensor: PositionSensor, z: Vector<2> },
+    /// A linear position measurement with its covariance.
+    Position { z: Vector<2>, cov: Matrix<2, 2> },
     /// Range, azimuth, range rate.
-    Radar { sensor: StationRadar, z: Vector<3> },
+    Radar { enu_from_radar: Pose2<Enu, Radar>, z: Vector<3>, cov: Matrix<3, 3> },
     /// Range, azimuth.
-    RadarPolar { sensor: StationRadarPolar, z: Vector<2> },
+    RadarPolar { enu_from_radar: Pose2<Enu, Radar>, z: Vector<2>, cov: Matrix<2, 2> },
 }
 
 /// A validated detection: its model, and the position it implies with that position's
@@ -91,19 +92,20 @@ impl Measurement {
                 if let Some(r) = thesis_r {
                     return Ok(Self::position(index, position, r));
                 }
-                let layout = CartesianLayout::CV;
                 let model = match range_rate_mps {
                     Some(rate) => {
                         finite(&Vector::<1>::new(rate), "radar range rate")?;
                         spd(&cov, "radar covariance")?;
                         Model::Radar {
-                            sensor: StationRadar { enu_from_radar, layout, cov },
+                            enu_from_radar,
                             z: Vector::<3>::new(range_m, azimuth_rad, rate),
+                            cov,
                         }
                     }
                     None => Model::RadarPolar {
-                        sensor: StationRadarPolar { enu_from_radar, layout, cov: polar_cov },
+                        enu_from_radar,
                         z: Vector::<2>::new(range_m, azimuth_rad),
+                        cov: polar_cov,
                     },
                 };
                 Ok(Self { index, model, position, position_cov })
@@ -112,48 +114,89 @@ impl Measurement {
     }
 
     fn position(index: usize, z: Vector<2>, cov: Matrix<2, 2>) -> Self {
-        Self {
-            index,
-            model: Model::Position { sensor: PositionSensor::new(X, Y, cov), z },
-            position: z,
-            position_cov: cov,
-        }
+        Self { index, model: Model::Position { z, cov }, position: z, position_cov: cov }
     }
 
     /// The fit of this measurement against a predicted state.
-    pub(crate) fn fit(&self, prior: &Gaussian<4>) -> Result<Fit, Error> {
-        let (d2, dof, inn_ln_det) = match &self.model {
-            Model::Position { sensor, z } => {
-                let i = kf::innovation(sensor, prior, z)?;
-                (i.nis, 2, i.ln_det_2pi_s())
-            }
-            Model::Radar { sensor, z } => {
-                let i = ekf::innovation(sensor, prior, z)?;
-                (i.nis, 3, i.ln_det_2pi_s())
-            }
-            Model::RadarPolar { sensor, z } => {
-                let i = ekf::innovation(sensor, prior, z)?;
-                (i.nis, 2, i.ln_det_2pi_s())
-            }
-        };
-        Ok(Fit { d2, dof, ln_det_2pi_s: inn_ln_det })
+    pub(crate) fn fit(&self, prior: &TrackState) -> Result<Fit, Error> {
+        with_state!(prior, g, l => self.fit_n(g, l))
     }
 
-    /// The squared Mahalanobis distance only (the hypothesiser's hot path: no log-determinant).
-    pub(crate) fn d2(&self, prior: &Gaussian<4>) -> Result<(f64, usize), Error> {
-        Ok(match &self.model {
-            Model::Position { sensor, z } => (kf::innovation(sensor, prior, z)?.nis, 2),
-            Model::Radar { sensor, z } => (ekf::innovation(sensor, prior, z)?.nis, 3),
-            Model::RadarPolar { sensor, z } => (ekf::innovation(sensor, prior, z)?.nis, 2),
-        })
+    /// The squared Mahalanobis distance and the measurement dimension only (the
+    /// hypothesiser's hot path: no log-determinant).
+    pub(crate) fn d2(&self, prior: &TrackState) -> Result<(f64, usize), Error> {
+        with_state!(prior, g, l => self.d2_n(g, l))
     }
 
     /// The posterior of `prior` updated with this measurement.
-    pub(crate) fn update(&self, prior: &Gaussian<4>) -> Result<Gaussian<4>, Error> {
-        Ok(match &self.model {
-            Model::Position { sensor, z } => kf::update(sensor, prior, z)?.posterior,
-            Model::Radar { sensor, z } => ekf::update(sensor, prior, z)?.posterior,
-            Model::RadarPolar { sensor, z } => ekf::update(sensor, prior, z)?.posterior,
+    pub(crate) fn update(&self, prior: &TrackState) -> Result<TrackState, Error> {
+        Ok(match prior {
+            TrackState::Cv(g) => TrackState::Cv(self.update_n(g, CartesianLayout::CV)?),
+            TrackState::Ca(g) => TrackState::Ca(self.update_n(g, CartesianLayout::CA)?),
+        })
+    }
+
+    fn fit_n<const N: usize>(&self, prior: &Gaussian<N>, l: CartesianLayout) -> Result<Fit, Error> {
+        let fit = |nis: f64, dof: usize, ln_det_2pi_s: f64| Fit { d2: nis, dof, ln_det_2pi_s };
+        match self.model {
+            Model::Position { z, cov } => {
+                let i = kf::innovation(&PositionSensor::new(l.x, l.y, cov), prior, &z)?;
+                Ok(fit(i.nis, 2, i.ln_det_2pi_s()))
+            }
+            Model::Radar { enu_from_radar, z, cov } => {
+                let i =
+                    ekf::innovation(&StationRadar { enu_from_radar, layout: l, cov }, prior, &z)?;
+                Ok(fit(i.nis, 3, i.ln_det_2pi_s()))
+            }
+            Model::RadarPolar { enu_from_radar, z, cov } => {
+                let i = ekf::innovation(
+                    &StationRadarPolar { enu_from_radar, layout: l, cov },
+                    prior,
+                    &z,
+                )?;
+                Ok(fit(i.nis, 2, i.ln_det_2pi_s()))
+            }
+        }
+    }
+
+    fn d2_n<const N: usize>(
+        &self,
+        prior: &Gaussian<N>,
+        l: CartesianLayout,
+    ) -> Result<(f64, usize), Error> {
+        Ok(match self.model {
+            Model::Position { z, cov } => {
+                (kf::innovation(&PositionSensor::new(l.x, l.y, cov), prior, &z)?.nis, 2)
+            }
+            Model::Radar { enu_from_radar, z, cov } => (
+                ekf::innovation(&StationRadar { enu_from_radar, layout: l, cov }, prior, &z)?.nis,
+                3,
+            ),
+            Model::RadarPolar { enu_from_radar, z, cov } => (
+                ekf::innovation(&StationRadarPolar { enu_from_radar, layout: l, cov }, prior, &z)?
+                    .nis,
+                2,
+            ),
+        })
+    }
+
+    /// The posterior of a Gaussian of layout `l` updated with this measurement.
+    pub(crate) fn update_n<const N: usize>(
+        &self,
+        prior: &Gaussian<N>,
+        l: CartesianLayout,
+    ) -> Result<Gaussian<N>, Error> {
+        Ok(match self.model {
+            Model::Position { z, cov } => {
+                kf::update(&PositionSensor::new(l.x, l.y, cov), prior, &z)?.posterior
+            }
+            Model::Radar { enu_from_radar, z, cov } => {
+                ekf::update(&StationRadar { enu_from_radar, layout: l, cov }, prior, &z)?.posterior
+            }
+            Model::RadarPolar { enu_from_radar, z, cov } => {
+                ekf::update(&StationRadarPolar { enu_from_radar, layout: l, cov }, prior, &z)?
+                    .posterior
+            }
         })
     }
 
@@ -161,11 +204,11 @@ impl Measurement {
     /// range rate and its variance (the initiator's radial-velocity information).
     pub(crate) fn radial(&self) -> Option<(Vector<2>, f64, f64)> {
         match &self.model {
-            Model::Radar { sensor, z } => {
-                let t = sensor.enu_from_radar.translation;
+            Model::Radar { enu_from_radar, z, cov } => {
+                let t = enu_from_radar.translation;
                 let los = self.position - Vector::<2>::new(t.x, t.y);
                 let n = los.norm();
-                (n > 0.0).then(|| (los / n, z[2], sensor.cov[(2, 2)]))
+                (n > 0.0).then(|| (los / n, z[2], cov[(2, 2)]))
             }
             _ => None,
         }

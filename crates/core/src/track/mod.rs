@@ -4,9 +4,10 @@
 //! [`initiator`] (new tracks, M-of-N confirmation), [`deleter`] (coasting, deletion) — and the
 //! [`tracker`], a short loop over them that returns tracks and events (no logging).
 //!
-//! Each track is a constant-velocity estimate `[x, vx, y, vy]` (`models::cv`); camera
-//! positions update it through the linear KF, radar returns (range, azimuth, range rate from the
-//! radar's world pose, `models::station_radar`) through the EKF.
+//! Each track is a constant-velocity (`[x, vx, y, vy]`, `models::cv`, the default) or
+//! constant-acceleration (`models::ca`) estimate ([`state`]); camera positions update it through
+//! the linear KF, radar returns (range, azimuth, range rate from the radar's world pose,
+//! `models::station_radar`) through the EKF.
 
 pub mod associator;
 pub mod bench_support;
@@ -17,13 +18,15 @@ pub mod hypothesiser;
 pub mod initiator;
 pub mod measurement;
 pub mod predictor;
+pub mod state;
 #[allow(clippy::module_inception)] // Stone Soup's name for the thing the tracker follows.
 pub mod track;
 pub mod tracker;
 
-pub use config::{Association, Method, TrackerConfig};
+pub use config::{Association, Method, MotionKind, TrackerConfig};
 pub use deleter::DeleteReason;
 pub use detection::{Detection, DetectionMeasurement, Scan};
 pub use measurement::Rejection;
+pub use state::{Motion, TrackState};
 pub use track::{Track, TrackStatus};
 pub use tracker::{StepReport, StepStats, TrackEvent, Tracker};

@@ -6,27 +6,26 @@
 //! outcome), so a step is never negative.
 
 use crate::error::Error;
-use crate::filter::kf;
-use crate::linalg::Vector;
-use crate::models::ConstantVelocity;
 use crate::time::Timestamp;
 use crate::track::config::MotionConfig;
+use crate::track::state::Motion;
 use crate::track::track::Track;
 
-/// Predicts tracks with a constant-velocity model.
+/// Predicts tracks with the configured motion model (constant velocity or acceleration).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Predictor {
-    model: ConstantVelocity,
+    model: Motion,
 }
 
 impl Predictor {
     /// The predictor of a motion configuration.
     pub fn new(cfg: &MotionConfig) -> Self {
-        let model = ConstantVelocity {
-            accel_var_x: cfg.accel_sigma_x_mps2.powi(2),
-            accel_var_y: cfg.accel_sigma_y_mps2.powi(2),
-        };
-        Self { model }
+        Self { model: Motion::new(cfg) }
+    }
+
+    /// The motion model.
+    pub fn motion(&self) -> &Motion {
+        &self.model
     }
 
     /// Brings `track` to `stamp` (nothing to do when it is already there).
@@ -38,7 +37,7 @@ impl Predictor {
             return Ok(());
         }
         let dt = stamp.secs_since(track.stamp);
-        track.state = kf::predict(&self.model, &track.state, &Vector::<0>::zeros(), dt)?;
+        track.state = self.model.predict(&track.state, dt)?;
         track.stamp = stamp;
         Ok(())
     }

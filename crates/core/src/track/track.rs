@@ -1,10 +1,9 @@
 //! A track: one object the tracker follows, its estimate, its life-cycle status, its class vote
 //! and its hit / miss history.
 
-use crate::gaussian::Gaussian;
 use crate::linalg::{Matrix, Vector};
-use crate::models::cv::{VX, VY, X, Y};
 use crate::time::Timestamp;
+use crate::track::state::TrackState;
 
 /// Where a track is in its life cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -87,8 +86,8 @@ impl LookHistory {
 pub struct Track {
     /// Unique id, increasing in order of birth.
     pub id: u64,
-    /// The constant-velocity estimate `[x, vx, y, vy]` (ENU m, m/s) at [`Track::stamp`].
-    pub state: Gaussian<4>,
+    /// The estimate (ENU m, m/s) at [`Track::stamp`].
+    pub state: TrackState,
     /// Life-cycle status.
     pub status: TrackStatus,
     /// When the track was born (its first detection's stamp).
@@ -107,7 +106,7 @@ pub struct Track {
 
 impl Track {
     /// A new tentative track born from one detection of sensor `sensor` at `stamp`.
-    pub(crate) fn new(id: u64, state: Gaussian<4>, stamp: Timestamp, sensor: u16) -> Self {
+    pub(crate) fn new(id: u64, state: TrackState, stamp: Timestamp, sensor: u16) -> Self {
         let mut history = LookHistory::default();
         history.record(true);
         Self {
@@ -162,32 +161,23 @@ impl Track {
 
     /// ENU position (x, y), m.
     pub fn position(&self) -> Vector<2> {
-        Vector::<2>::new(self.state.mean[X], self.state.mean[Y])
+        self.state.position()
     }
 
     /// ENU velocity (vx, vy), m/s.
     pub fn velocity(&self) -> Vector<2> {
-        Vector::<2>::new(self.state.mean[VX], self.state.mean[VY])
+        self.state.velocity()
     }
 
     /// The 2x2 position covariance, m^2.
     pub fn position_cov(&self) -> Matrix<2, 2> {
-        position_cov(&self.state)
+        self.state.position_cov()
     }
 
     /// The state in the tracks-CSV order `(x, y, vx, vy)` and its 4x4 covariance in that order.
     pub fn xy_vxvy(&self) -> (Vector<4>, Matrix<4, 4>) {
-        const ORDER: [usize; 4] = [X, Y, VX, VY];
-        let m = &self.state.mean;
-        let mean = Vector::<4>::new(m[X], m[Y], m[VX], m[VY]);
-        let cov = Matrix::<4, 4>::from_fn(|i, j| self.state.cov[(ORDER[i], ORDER[j])]);
-        (mean, cov)
+        self.state.xy_vxvy()
     }
-}
-
-/// The 2x2 position block of a CV covariance, m^2.
-pub(crate) fn position_cov(g: &Gaussian<4>) -> Matrix<2, 2> {
-    Matrix::<2, 2>::new(g.cov[(X, X)], g.cov[(X, Y)], g.cov[(Y, X)], g.cov[(Y, Y)])
 }
 
 /// Largest eigenvalue of a symmetric 2x2 matrix (closed form).
@@ -218,8 +208,11 @@ mod tests {
 
     #[test]
     fn class_is_the_heaviest_vote_and_radar_does_not_vote() {
-        let g = Gaussian { mean: Vector::<4>::zeros(), cov: Matrix::<4, 4>::identity() };
-        let mut t = Track::new(1, g, Timestamp::ZERO, 0);
+        let g = crate::gaussian::Gaussian {
+            mean: Vector::<4>::zeros(),
+            cov: Matrix::<4, 4>::identity(),
+        };
+        let mut t = Track::new(1, TrackState::Cv(g), Timestamp::ZERO, 0);
         assert_eq!(t.class(), UNKNOWN_CLASS);
         t.vote("car", 0.6);
         t.vote("truck", 0.9);

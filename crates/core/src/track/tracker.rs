@@ -14,6 +14,7 @@
 use crate::error::Error;
 use crate::gaussian::{Gaussian, symmetrize};
 use crate::linalg::{Matrix, Vector};
+use crate::models::station_radar::CartesianLayout;
 use crate::stream::SensorId;
 use crate::time::Timestamp;
 use crate::track::associator::{Associator, Outcome};
@@ -24,6 +25,7 @@ use crate::track::hypothesiser::Hypothesiser;
 use crate::track::initiator::Initiator;
 use crate::track::measurement::{Measurement, Rejection};
 use crate::track::predictor::Predictor;
+use crate::track::state::{Motion, TrackState};
 use crate::track::track::{Track, TrackStatus};
 use crate::{assoc::JpdaParams, config::Config};
 
@@ -160,7 +162,7 @@ impl Tracker {
             predictor: Predictor::new(&config.motion),
             hypothesiser: Hypothesiser::new(config.gate_probability.0)?,
             associator: Associator::new(config.association(), jpda)?,
-            initiator: Initiator::new(config.initiator, thesis),
+            initiator: Initiator::new(config.initiator, Motion::new(&config.motion), thesis),
             deleter: Deleter::new(config.deleter),
             thesis_r: thesis
                 .then(|| Matrix::<2, 2>::identity() * config.thesis.position_sigma_m.powi(2)),
@@ -345,24 +347,36 @@ impl Tracker {
 /// The PDA mixture of a prior updated with each gated measurement (weight `w_j`) and not
 /// updated (weight `missed`): mean `sum w x`, covariance `sum w (P + (x - mean)(x - mean)^T)`.
 fn mixture_update(
-    prior: &Gaussian<4>,
+    prior: &TrackState,
     weights: &[(usize, f64)],
     missed: f64,
     meas: &[Measurement],
-) -> Result<Gaussian<4>, Error> {
-    let mut parts: Vec<(f64, Gaussian<4>)> = Vec::with_capacity(weights.len() + 1);
-    parts.push((missed, *prior));
-    for &(j, w) in weights {
-        parts.push((w, meas[j].update(prior)?));
+) -> Result<TrackState, Error> {
+    fn mix<const N: usize>(
+        prior: &Gaussian<N>,
+        layout: CartesianLayout,
+        weights: &[(usize, f64)],
+        missed: f64,
+        meas: &[Measurement],
+    ) -> Result<Gaussian<N>, Error> {
+        let mut parts: Vec<(f64, Gaussian<N>)> = Vec::with_capacity(weights.len() + 1);
+        parts.push((missed, *prior));
+        for &(j, w) in weights {
+            parts.push((w, meas[j].update_n(prior, layout)?));
+        }
+        let total: f64 = parts.iter().map(|p| p.0).sum();
+        let mean: Vector<N> = parts.iter().map(|(w, g)| g.mean * *w).sum::<Vector<N>>() / total;
+        let mut cov = Matrix::<N, N>::zeros();
+        for (w, g) in &parts {
+            let e = g.mean - mean;
+            cov += (g.cov + e * e.transpose()) * (*w / total);
+        }
+        Gaussian::new(mean, symmetrize(&cov))
     }
-    let total: f64 = parts.iter().map(|p| p.0).sum();
-    let mean: Vector<4> = parts.iter().map(|(w, g)| g.mean * *w).sum::<Vector<4>>() / total;
-    let mut cov = Matrix::<4, 4>::zeros();
-    for (w, g) in &parts {
-        let e = g.mean - mean;
-        cov += (g.cov + e * e.transpose()) * (*w / total);
-    }
-    Gaussian::new(mean, symmetrize(&cov))
+    Ok(match prior {
+        TrackState::Cv(g) => TrackState::Cv(mix(g, CartesianLayout::CV, weights, missed, meas)?),
+        TrackState::Ca(g) => TrackState::Ca(mix(g, CartesianLayout::CA, weights, missed, meas)?),
+    })
 }
 
 /// Removes the tracks `verdict` condemns (given their index and the track), order kept;
