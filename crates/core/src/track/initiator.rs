@@ -70,3 +70,66 @@ impl Initiator {
         false
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frames::Pose2;
+    use crate::stream::SensorId;
+    use crate::track::config::MotionConfig;
+    use crate::track::detection::{Detection, DetectionMeasurement};
+
+    fn radar(rate: Option<f64>) -> Measurement {
+        let d = Detection {
+            stamp: Timestamp::ZERO,
+            sensor: SensorId::new("r"),
+            class: "unknown".into(),
+            score: 1.0,
+            measurement: DetectionMeasurement::Radar {
+                // Looking north from the origin; a target 20 m ahead, 30 degrees left.
+                enu_from_radar: Pose2::new(0.0, 0.0, std::f64::consts::FRAC_PI_2),
+                range_m: 20.0,
+                azimuth_rad: 30f64.to_radians(),
+                range_rate_mps: rate,
+                cov: Matrix::<3, 3>::from_diagonal(&Vector::<3>::new(0.25, 1e-4, 0.01)),
+            },
+        };
+        Measurement::new(0, &d, None).unwrap()
+    }
+
+    #[test]
+    fn a_range_rate_informs_the_radial_velocity_only() {
+        let init = Initiator::new(
+            InitiatorConfig::default(),
+            Motion::new(&MotionConfig::default()),
+            false,
+        );
+        let with = init.initiate(&radar(Some(-8.0)), 0, Timestamp::ZERO, 0);
+        let without = init.initiate(&radar(None), 1, Timestamp::ZERO, 0);
+        // Line of sight: 120 degrees from east.
+        let u = Vector::<2>::new(120f64.to_radians().cos(), 120f64.to_radians().sin());
+        let v = with.velocity();
+        assert!((v.dot(&u) + 8.0).abs() < 0.05, "radial {}", v.dot(&u));
+        assert!(v.dot(&Vector::<2>::new(-u[1], u[0])).abs() < 1e-9, "no tangential information");
+        assert_eq!(without.velocity(), Vector::<2>::zeros());
+        assert!(
+            (with.position() - Vector::<2>::new(-10.0, 20.0 * 30f64.to_radians().cos())).norm()
+                < 1e-9
+        );
+        assert_eq!(with.status, TrackStatus::Tentative);
+        // The radial velocity variance shrank to about the range-rate variance.
+        let (_, cov) = with.xy_vxvy();
+        let pv = Matrix::<2, 2>::new(cov[(2, 2)], cov[(2, 3)], cov[(3, 2)], cov[(3, 3)]);
+        assert!(u.dot(&(pv * u)) < 0.011);
+    }
+
+    #[test]
+    fn one_point_initiation_confirms_at_birth() {
+        let init =
+            Initiator::new(InitiatorConfig::default(), Motion::new(&MotionConfig::default()), true);
+        assert_eq!(
+            init.initiate(&radar(None), 0, Timestamp::ZERO, 0).status,
+            TrackStatus::Confirmed
+        );
+    }
+}
