@@ -24,13 +24,12 @@
 //! assert_eq!(read_tracks(&path).unwrap(), vec![row]);
 //! ```
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use infraloc_core::linalg::Matrix;
 use infraloc_core::track::{Track, TrackStatus};
-use tempfile::NamedTempFile;
 
+use crate::atomic::AtomicFile;
 use crate::error::IoError;
 
 /// The header of a tracks CSV, in column order.
@@ -116,10 +115,9 @@ impl TrackRow {
 
 /// Writes rows to a tracks CSV atomically: rows go to a temporary file beside the target,
 /// which [`TracksWriter::finish`] renames over it (dropped unfinished, nothing is written).
-#[derive(Debug)]
 pub struct TracksWriter {
     path: PathBuf,
-    csv: csv::Writer<NamedTempFile>,
+    csv: csv::Writer<AtomicFile>,
     last_t: f64,
     line: u64,
 }
@@ -130,8 +128,7 @@ impl TracksWriter {
     /// # Errors
     /// The temporary file cannot be created or written.
     pub fn create(path: &Path) -> Result<Self, IoError> {
-        let tmp = crate::atomic::temp_beside(path)?;
-        let mut csv = csv::Writer::from_writer(tmp);
+        let mut csv = csv::Writer::from_writer(AtomicFile::create(path)?);
         csv.write_record(HEADER)
             .map_err(|source| IoError::Csv { path: path.to_path_buf(), source })?;
         Ok(Self { path: path.to_path_buf(), csv, last_t: f64::NEG_INFINITY, line: 1 })
@@ -174,12 +171,9 @@ impl TracksWriter {
     /// A flush or rename failure.
     pub fn finish(self) -> Result<(), IoError> {
         let path = self.path;
-        let mut tmp = self
-            .csv
-            .into_inner()
-            .map_err(|e| IoError::Io { path: path.clone(), source: e.into_error() })?;
-        tmp.flush().map_err(|source| IoError::Io { path: path.clone(), source })?;
-        crate::atomic::persist(tmp, &path)
+        let file =
+            self.csv.into_inner().map_err(|e| IoError::Io { path, source: e.into_error() })?;
+        file.commit()
     }
 }
 

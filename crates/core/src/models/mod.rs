@@ -2,6 +2,7 @@
 
 pub mod bicycle;
 pub mod ca;
+pub mod camera;
 pub mod ctrv;
 pub mod cv;
 pub mod motion;
@@ -11,6 +12,7 @@ pub mod station_radar;
 
 pub use bicycle::KinematicBicycle;
 pub use ca::ConstantAcceleration;
+pub use camera::{CameraModel, Distortion, GroundPoint, Intrinsics};
 pub use ctrv::Ctrv;
 pub use cv::ConstantVelocity;
 pub use motion::{LinearMotionModel, MotionModel};

@@ -20,6 +20,7 @@ use std::path::Path;
 use rusqlite::{Connection, OpenFlags, params};
 
 use super::{Facing, RawSign, SignRecord, locate, signs_error};
+use crate::atomic::AtomicFile;
 use crate::error::IoError;
 
 /// Name of the feature table / layer.
@@ -85,16 +86,13 @@ CREATE TABLE signs (
 
 /// Writes `records` to `path` as a GeoPackage, replacing any existing file.
 pub(crate) fn write(path: &Path, records: &[SignRecord]) -> Result<(), IoError> {
-    // The temporary file lives next to the target so that the rename is atomic;
-    // it is deleted on any error (dropped without `persist`).
-    let tmp = crate::atomic::temp_beside(path)?;
-
+    // Written beside the target and renamed on success; deleted on any error.
+    let tmp = AtomicFile::create(path)?;
     let sql_err = |source| IoError::Sqlite { path: path.to_path_buf(), source };
-    let mut conn = Connection::open(tmp.path()).map_err(sql_err)?;
+    let mut conn = Connection::open(tmp.temp_path()).map_err(sql_err)?;
     fill(&mut conn, records).map_err(sql_err)?;
     conn.close().map_err(|(_, e)| sql_err(e))?;
-
-    crate::atomic::persist(tmp, path)
+    tmp.commit()
 }
 
 fn fill(conn: &mut Connection, records: &[SignRecord]) -> rusqlite::Result<()> {
