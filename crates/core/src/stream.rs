@@ -209,6 +209,22 @@ pub enum TrackStatus {
     Coasting,
 }
 
+impl TrackStatus {
+    /// The lower-case name (`tentative`, `confirmed`, `coasting`), as in the tracks CSV.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TrackStatus::Tentative => "tentative",
+            TrackStatus::Confirmed => "confirmed",
+            TrackStatus::Coasting => "coasting",
+        }
+    }
+
+    /// Confirmed or coasting: a track reported as an object.
+    pub fn is_confirmed(self) -> bool {
+        matches!(self, TrackStatus::Confirmed | TrackStatus::Coasting)
+    }
+}
+
 /// One road user as a road-side pack tracks it: a horizontal position and velocity in the
 /// log's ENU frame with their joint covariance.
 #[derive(Debug, Clone, PartialEq)]

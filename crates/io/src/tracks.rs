@@ -26,7 +26,9 @@
 
 use std::path::{Path, PathBuf};
 
+use infraloc_core::frames::{Point2, Vector2F};
 use infraloc_core::linalg::Matrix;
+use infraloc_core::stream::RoadTrack;
 use infraloc_core::track::{Track, TrackStatus};
 
 use crate::atomic::AtomicFile;
@@ -77,6 +79,19 @@ impl TrackRow {
         }
     }
 
+    /// The row as the stream carries a road track (no announced identity; `t` is the frame's).
+    pub fn to_road_track(&self) -> RoadTrack {
+        RoadTrack {
+            track_id: self.track_id,
+            class: self.class.clone(),
+            status: self.status,
+            position: Point2::new(self.state[0], self.state[1]),
+            velocity: Vector2F::new(self.state[2], self.state[3]),
+            cov: self.cov,
+            announced_id: None,
+        }
+    }
+
     /// What is wrong with this row, if anything.
     fn problem(&self) -> Option<String> {
         if !self.t.is_finite() {
@@ -84,9 +99,6 @@ impl TrackRow {
         }
         if self.class.is_empty() {
             return Some("`class` is empty".into());
-        }
-        if self.status == TrackStatus::Deleted {
-            return Some("`status` must be tentative, confirmed or coasting, got deleted".into());
         }
         for (name, v) in HEADER[4..8].iter().zip(self.state) {
             if !v.is_finite() {
@@ -322,6 +334,9 @@ mod tests {
         let g = Gaussian { mean: Vector::<4>::new(1.0, 2.0, 3.0, 4.0), cov };
         let r = TrackRow::from_track(0.5, &track_with(g));
         assert_eq!(r.state, [1.0, 3.0, 2.0, 4.0]);
+        let road = r.to_road_track();
+        assert_eq!((road.position.x(), road.velocity.x()), (1.0, 2.0));
+        assert_eq!(road.cov, r.cov);
         assert_eq!(r.cov[(0, 2)], 0.2); // x-vx in the CSV order [x, y, vx, vy]
     }
 

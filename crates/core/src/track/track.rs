@@ -1,40 +1,16 @@
 //! A track: one object the tracker follows, its estimate, its life-cycle status, its class vote
 //! and its hit / miss history.
 
+use crate::frames::{Point2, Vector2F};
 use crate::linalg::{Matrix, Vector};
+use crate::stream::RoadTrack;
 use crate::time::Timestamp;
 use crate::track::state::TrackState;
 
-/// Where a track is in its life cycle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum TrackStatus {
-    /// Born from an unassociated detection, not yet confirmed (M of N).
-    Tentative,
-    /// Confirmed and hit on its last look.
-    Confirmed,
-    /// Confirmed, missed on its last look (predicted only).
-    Coasting,
-    /// Deleted (only seen in a [`crate::track::TrackEvent::Deleted`]).
-    Deleted,
-}
-
-impl TrackStatus {
-    /// The lower-case name (`tentative`, `confirmed`, `coasting`, `deleted`), as in the tracks CSV.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            TrackStatus::Tentative => "tentative",
-            TrackStatus::Confirmed => "confirmed",
-            TrackStatus::Coasting => "coasting",
-            TrackStatus::Deleted => "deleted",
-        }
-    }
-
-    /// Confirmed or coasting: a track the tracker reports as an object.
-    pub fn is_confirmed(self) -> bool {
-        matches!(self, TrackStatus::Confirmed | TrackStatus::Coasting)
-    }
-}
+/// Where a track is in its life cycle (the type road tracks carry in the stream: one fact in
+/// one place). A deleted track leaves the tracker's list and is reported, with its last status,
+/// in a [`crate::track::TrackEvent::Deleted`].
+pub use crate::stream::TrackStatus;
 
 /// The class a track carries before any labelled detection voted.
 pub const UNKNOWN_CLASS: &str = "unknown";
@@ -177,6 +153,20 @@ impl Track {
     /// The state in the tracks-CSV order `(x, y, vx, vy)` and its 4x4 covariance in that order.
     pub fn xy_vxvy(&self) -> (Vector<4>, Matrix<4, 4>) {
         self.state.xy_vxvy()
+    }
+
+    /// The track as the stream carries road tracks (no announced identity).
+    pub fn to_road_track(&self) -> RoadTrack {
+        let (m, cov) = self.xy_vxvy();
+        RoadTrack {
+            track_id: self.id,
+            class: self.class().to_string(),
+            status: self.status,
+            position: Point2::new(m[0], m[1]),
+            velocity: Vector2F::new(m[2], m[3]),
+            cov,
+            announced_id: None,
+        }
     }
 }
 

@@ -26,7 +26,7 @@ use crate::track::initiator::Initiator;
 use crate::track::measurement::{Measurement, Rejection};
 use crate::track::predictor::Predictor;
 use crate::track::state::{Motion, TrackState};
-use crate::track::track::{Track, TrackStatus};
+use crate::track::track::Track;
 use crate::{assoc::JpdaParams, config::Config};
 
 /// Something that happened during a step.
@@ -42,9 +42,9 @@ pub enum TrackEvent {
         /// Its id.
         id: u64,
     },
-    /// A track was deleted; its final state (status [`TrackStatus::Deleted`]).
+    /// A track was deleted (it has left [`Tracker::tracks`]).
     Deleted {
-        /// The track as it was deleted.
+        /// The track as it was deleted (with its last live status).
         track: Box<Track>,
         /// Why.
         reason: DeleteReason,
@@ -394,7 +394,6 @@ fn remove(
         match verdict(i, &mut t) {
             None => keep.push(t),
             Some(reason) => {
-                t.status = TrackStatus::Deleted;
                 stats.deleted += 1;
                 events.push(TrackEvent::Deleted { track: Box::new(t), reason });
             }
