@@ -7,6 +7,7 @@
 //! * [`pack`]: the pack config (`MSSP.toml`) with its calibration files, resolved for
 //!   `infraloc_core::pack::Pack`.
 //! * [`import`]: other tools' files as sensor frames (YOLO detector output).
+//! * [`tracks`]: the tracks CSV the tracker writes (atomic writer, validating reader).
 //! * [`atomic`]: outputs written to a temporary file and renamed on success; an output that is
 //!   also an input refused.
 //! * [`error`]: the crate-wide error type [`IoError`].
@@ -20,5 +21,6 @@ pub mod log;
 pub mod npy;
 pub mod pack;
 pub mod signs;
+pub mod tracks;
 
 pub use error::IoError;
