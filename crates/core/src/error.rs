@@ -12,6 +12,8 @@
 //!   [`Error::NotSymmetric`], [`Error::NonFinite`], [`Error::BadTimeStep`],
 //!   [`Error::BadParameter`];
 //! - cameras ([`crate::models::camera`]): [`Error::Projection`];
+//! - calibration ([`crate::calib`]): [`Error::CalibrationInput`], [`Error::NotConverged`]
+//!   (and [`Error::NonFinite`] for NaN inputs);
 //! - geodesy ([`crate::geo`]): [`Error::Latitude`], [`Error::Longitude`], [`Error::Height`];
 //! - gating and association ([`crate::assoc`]): [`Error::InvalidProbability`],
 //!   [`Error::InvalidDof`], [`Error::InvalidParameter`], [`Error::InvalidEntry`],
@@ -64,6 +66,26 @@ pub enum Error {
     Projection {
         /// What failed, in words.
         what: &'static str,
+    },
+
+    // Calibration.
+    /// Calibration input that cannot determine the estimate: too few points or views, collinear
+    /// control points, a degenerate homography or view. `input` names the input, `message`
+    /// says what is wrong with it.
+    #[error("calibration input {input}: {message}")]
+    CalibrationInput {
+        /// Which input: "control points", "view 3", "radar pairs", ...
+        input: &'static str,
+        /// What is wrong, in words (with the offending counts or indices).
+        message: String,
+    },
+    /// A calibration solver that did not converge to a usable estimate.
+    #[error("{what} did not converge: {message}")]
+    NotConverged {
+        /// Which solver: "radar calibration", "PnP refinement", ...
+        what: &'static str,
+        /// Why (iterations used, final cost, ...).
+        message: String,
     },
 
     // Geodesy.

@@ -1,5 +1,18 @@
-//! Calibration of road-side sensors: the calibration files ([`files`]: `CAM.toml`,
-//! `POSE.toml`) and (to come) the solvers — camera intrinsics (Zhang), planar PnP with RANSAC
-//! and Levenberg-Marquardt, radar extrinsics — in f64 on nalgebra.
+//! Calibration of road-side sensors (docs/design.md 3, "Camera calibration", "Radar
+//! calibration"), in f64 on nalgebra, each solver returning the estimate, its covariance and
+//! residual statistics, with typed errors ([`crate::Error::CalibrationInput`],
+//! [`crate::Error::NotConverged`], [`crate::Error::NonFinite`]) for input that cannot determine
+//! it:
+//!
+//! - [`files`]: the calibration files (`CAM.toml`, `POSE.toml`);
+//! - [`lm`]: the one Levenberg-Marquardt solver (robust losses as SciPy's `least_squares`
+//!   defines them) and the parameter covariance;
+//! - [`homography`]: the normalised DLT homography with its degeneracy checks.
 
 pub mod files;
+pub(crate) mod geometry;
+pub mod homography;
+pub mod lm;
+
+pub use homography::{Homography, fit_homography};
+pub use lm::{LeastSquaresProblem, LmConfig, LmReport, LmSolution, RobustLoss, Termination};
