@@ -370,6 +370,46 @@ pub fn covariance(j: &DMatrix<f64>, r: &DVector<f64>) -> Result<(DMatrix<f64>, f
     Ok((cov, s2))
 }
 
+/// The covariance of an M-estimate (a robust loss) that also holds when the residuals' noise
+/// differs between groups in a way the unweighted fit does not model (a radar's lateral noise
+/// growing with range): the sandwich (Huber 1967; HC1 small-sample factor)
+/// `A^-1 (sum_g s_g s_g^T) A^-1 m / (m - n)` with `A = sum_i (rho' + 2 z rho'') J_i^T J_i`
+/// and `s_g = sum_{i in g} rho'(z_i) r_i J_i^T` over groups of `group` consecutive residuals
+/// (2 for 2-D vector residuals; `z = r^2`). With [`RobustLoss::Linear`] it is the plain
+/// heteroscedasticity-robust covariance. Give it the inlier rows. Same errors as [`covariance`].
+pub fn sandwich_covariance(
+    j: &DMatrix<f64>,
+    r: &DVector<f64>,
+    group: usize,
+    loss: &RobustLoss,
+) -> Result<DMatrix<f64>, Error> {
+    let (m, n) = (j.nrows(), j.ncols());
+    covariance(j, r)?; // the same checks: redundancy and a regular J^T J
+    let mut bread = DMatrix::zeros(n, n);
+    let mut meat = DMatrix::zeros(n, n);
+    let group = group.max(1);
+    for start in (0..m).step_by(group) {
+        let mut s = DVector::zeros(n);
+        for i in start..(start + group).min(m) {
+            let z = r[i] * r[i];
+            let [_, r1, r2] = loss.rho(z);
+            let ji = j.row(i).transpose();
+            bread += (r1 + 2.0 * r2 * z).max(0.0) * &ji * ji.transpose();
+            s += r1 * r[i] * ji;
+        }
+        meat += &s * s.transpose();
+    }
+    let bread_inv =
+        bread.cholesky().map(|c| c.inverse()).ok_or_else(|| Error::CalibrationInput {
+            input: "residuals",
+            message: "the parameters are not determined by the inliers (robust Hessian singular)"
+                .into(),
+        })?;
+    let cov = &bread_inv * meat * &bread_inv * (m as f64 / (m - n) as f64);
+    check_finite(&DVector::from_column_slice(cov.as_slice()), "parameter covariance")?;
+    Ok(cov)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

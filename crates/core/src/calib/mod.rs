@@ -7,12 +7,16 @@
 //! - [`files`]: the calibration files (`CAM.toml`, `POSE.toml`);
 //! - [`lm`]: the one Levenberg-Marquardt solver (robust losses as SciPy's `least_squares`
 //!   defines them) and the parameter covariance;
-//! - [`homography`]: the normalised DLT homography with its degeneracy checks.
+//! - [`homography`]: the normalised DLT homography with its degeneracy checks;
+//! - [`radar`]: radar extrinsics `world = P + R(theta) r` (and the radar-to-RTK time offset)
+//!   from rover pairs.
 
 pub mod files;
 pub(crate) mod geometry;
 pub mod homography;
 pub mod lm;
+pub mod radar;
 
 pub use homography::{Homography, fit_homography};
 pub use lm::{LeastSquaresProblem, LmConfig, LmReport, LmSolution, RobustLoss, Termination};
+pub use radar::{RadarCalibConfig, RadarCalibration, RadarPair, RtkTrack, calibrate_radar};
