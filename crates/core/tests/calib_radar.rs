@@ -93,7 +93,7 @@ fn random_problem(seed: u64, outlier_rate: f64) -> Problem {
             let mut r = radar_noise(r_true.coords, &mut g);
             if uniform(&mut g, 0.0, 1.0) < outlier_rate {
                 let off = uniform(&mut g, 2.0, 8.0);
-                let dir = uniform(&mut g, -3.14, 3.14);
+                let dir = uniform(&mut g, -std::f64::consts::PI, std::f64::consts::PI);
                 r += Rotation2::new(dir) * Vector2::new(off, 0.0);
                 outliers.push(i);
             }

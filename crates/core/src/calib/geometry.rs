@@ -63,7 +63,7 @@ pub(crate) fn null_vector(a: &DMatrix<f64>) -> Result<(DVector<f64>, [f64; 2]), 
 /// The best-fit plane through 3-D points: centroid, the orthonormal basis `[u1 u2 n]` (columns;
 /// `u1`, `u2` in the plane, `n` its normal) and the singular values of the centred points
 /// (descending: spread along `u1`, `u2`, off the plane).
-pub(crate) fn fit_plane(points: &[Vector3<f64>]) -> Result<PlaneFit, Error> {
+pub(crate) fn fit_plane(points: &[Vector3<f64>]) -> PlaneFit {
     let centroid = points.iter().sum::<Vector3<f64>>() / points.len().max(1) as f64;
     let scatter = points.iter().fold(Matrix3::zeros(), |acc, p| {
         let d = p - centroid;
@@ -76,7 +76,7 @@ pub(crate) fn fit_plane(points: &[Vector3<f64>]) -> Result<PlaneFit, Error> {
     let u2: Vector3<f64> = eig.eigenvectors.column(order[1]).into();
     let normal = u1.cross(&u2);
     let spread = order.map(|k| eig.eigenvalues[k].max(0.0).sqrt());
-    Ok(PlaneFit { centroid, basis: Matrix3::from_columns(&[u1, u2, normal]), spread })
+    PlaneFit { centroid, basis: Matrix3::from_columns(&[u1, u2, normal]), spread }
 }
 
 /// A plane fitted to points ([`fit_plane`]).

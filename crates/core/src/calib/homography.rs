@@ -69,7 +69,7 @@ fn hartley_normalisation(
     let half_trace = 0.5 * (sxx + syy);
     let disc = (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt();
     let (major, minor) = (half_trace + disc, (half_trace - disc).max(0.0));
-    if !(mean_dist > 0.0) || minor < COLLINEAR_RATIO * COLLINEAR_RATIO * major {
+    if mean_dist.is_nan() || mean_dist <= 0.0 || minor < COLLINEAR_RATIO * COLLINEAR_RATIO * major {
         return Err(Error::CalibrationInput {
             input,
             message: format!("the {} points are all on one line (or coincide)", points.len()),

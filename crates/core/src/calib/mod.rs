@@ -8,6 +8,8 @@
 //! - [`lm`]: the one Levenberg-Marquardt solver (robust losses as SciPy's `least_squares`
 //!   defines them) and the parameter covariance;
 //! - [`homography`]: the normalised DLT homography with its degeneracy checks;
+//! - [`pnp`]: planar PnP (homography decomposition in seeded RANSAC, LM on the reprojection
+//!   error, the pose covariance) for road-side camera extrinsics from RTK control points;
 //! - [`radar`]: radar extrinsics `world = P + R(theta) r` (and the radar-to-RTK time offset)
 //!   from rover pairs.
 
@@ -15,8 +17,10 @@ pub mod files;
 pub(crate) mod geometry;
 pub mod homography;
 pub mod lm;
+pub mod pnp;
 pub mod radar;
 
 pub use homography::{Homography, fit_homography};
 pub use lm::{LeastSquaresProblem, LmConfig, LmReport, LmSolution, RobustLoss, Termination};
+pub use pnp::{ControlPoint, PnpConfig, PnpSolution, solve_planar_pnp};
 pub use radar::{RadarCalibConfig, RadarCalibration, RadarPair, RtkTrack, calibrate_radar};

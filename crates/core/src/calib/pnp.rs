@@ -1,0 +1,508 @@
+//! Camera extrinsics from control points on the road plane (docs/design.md 3, "Camera
+//! calibration"): DLT cannot be used for coplanar points, so
+//!
+//! 1. the pixels are undistorted (the camera's Brown-Conrady model) and a plane is fitted to
+//!    the world points (z = 0 everywhere, or any plane); collinear points are an error;
+//! 2. inside a **seeded RANSAC** (4-point samples, adaptive iteration count, an inlier
+//!    threshold in pixels), the plane-to-image homography ([`super::homography`]) is decomposed
+//!    into a pose (`[r1 r2 t] ~ H`, the rotation made orthonormal, the points put in front of the
+//!    camera) and scored (MSAC: the squared error truncated at the threshold) by the
+//!    reprojection error of every point through
+//!    [`CameraModel::project`];
+//! 3. Levenberg-Marquardt ([`super::lm`]) refines the rotation and the camera centre on the
+//!    reprojection error, first over all points with a Cauchy loss (scale half the threshold),
+//!    then over the inliers (distortion included), re-classifying the points
+//!    until the inlier set is stable;
+//! 4. the pose covariance is `(J^T J)^-1 s^2` over the inliers, 6x6 over (the rotation vector
+//!    `w` of a perturbation `R = exp([w]x) R0`, the camera centre), as `POSE.toml` stores it.
+//!
+//! ```
+//! use infraloc_core::calib::pnp::{ControlPoint, PnpConfig, solve_planar_pnp};
+//! use infraloc_core::frames::{Enu, Optical, Point3, Pose3};
+//! use infraloc_core::models::camera::{CameraModel, Intrinsics};
+//! use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+//!
+//! let cam = CameraModel::pinhole(Intrinsics { fx: 1400.0, fy: 1400.0, cx: 960.0, cy: 540.0, width: 1920, height: 1080 });
+//! let look = Vector3::new(0.94, 0.31, -0.15);
+//! let rot = Rotation3::face_towards(&look, &Vector3::new(0.0, 0.0, -1.0));
+//! let truth = Pose3::<Enu, Optical>::new(Vector3::new(0.0, -4.5, 5.5), UnitQuaternion::from_rotation_matrix(&rot));
+//! let points: Vec<ControlPoint> = (0..30)
+//!     .map(|i| {
+//!         let world = Point3::<Enu>::new(10.0 + 2.0 * i as f64, -3.0 + (i % 5) as f64 * 2.5, 0.0);
+//!         ControlPoint { pixel: cam.project(truth.inverse() * world).unwrap(), world }
+//!     })
+//!     .collect();
+//! let sol = solve_planar_pnp(&points, &cam, &PnpConfig::default()).unwrap();
+//! assert!((sol.camera_centre.coords - truth.origin().coords).norm() < 1e-6);
+//! assert!(sol.outliers.is_empty() && sol.reprojection_rmse_px < 1e-6);
+//! ```
+
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, UnitQuaternion, Vector2, Vector3};
+
+use crate::error::Error;
+use crate::frames::{Enu, Optical, Point3, Pose3};
+use crate::models::camera::CameraModel;
+
+use super::geometry::{
+    SplitMix64, fit_plane, nearest_rotation, ransac_iterations, rotation_matrix, rotation_vector,
+    skew,
+};
+use super::homography::{MIN_HOMOGRAPHY_POINTS, fit_homography};
+use super::lm::{self, LeastSquaresProblem, LmConfig, LmReport, RobustLoss};
+
+/// Fewest control points: a homography needs 4 (and 4 give 8 residuals for 6 pose parameters).
+pub const MIN_PNP_POINTS: usize = MIN_HOMOGRAPHY_POINTS;
+/// Smallest ratio of the control points' spread across their main direction to along it: below,
+/// they are (nearly) on one line and the pose about that line is not determined.
+const COLLINEAR_RATIO: f64 = 1e-3;
+/// Most rounds of refine -> re-classify before the inlier set must have settled.
+const MAX_REFINE_ROUNDS: usize = 5;
+/// The scale of the robust (Cauchy) refinement that follows RANSAC, as a fraction of the
+/// inlier threshold: a point at the threshold weighs 1 / (1 + 2^2) = 0.2 of an exact one.
+const ROBUST_SCALE_OF_THRESHOLD: f64 = 0.5;
+/// RANSAC's minimal sample.
+const SAMPLE_SIZE: usize = 4;
+
+/// A control point: a pixel and the surveyed world point it shows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlPoint {
+    /// Observed pixel `(u, v)` (distorted, as the image shows it).
+    pub pixel: Vector2<f64>,
+    /// The point in the world (ENU about the pack origin), m.
+    pub world: Point3<Enu>,
+}
+
+/// RANSAC and refinement settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PnpConfig {
+    /// A point whose reprojection error is below this (px) is an inlier.
+    pub inlier_threshold_px: f64,
+    /// Probability that RANSAC draws at least one all-inlier sample (sets the draw count).
+    pub confidence: f64,
+    /// Most RANSAC draws.
+    pub ransac_max_iterations: usize,
+    /// Seed of RANSAC's draws (the same seed gives the same result).
+    pub seed: u64,
+    /// The Levenberg-Marquardt iteration limit per refinement.
+    pub max_iterations: usize,
+}
+
+impl Default for PnpConfig {
+    /// 8 px threshold (OpenCV's `solvePnPRansac` default), 99.9 % confidence, at most 2000 draws,
+    /// seed 42, 100 LM iterations.
+    fn default() -> Self {
+        PnpConfig {
+            inlier_threshold_px: 8.0,
+            confidence: 0.999,
+            ransac_max_iterations: 2000,
+            seed: 42,
+            max_iterations: 100,
+        }
+    }
+}
+
+/// The estimated camera pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PnpSolution {
+    /// The camera in the world (optical frame -> ENU).
+    pub enu_from_optical: Pose3<Enu, Optical>,
+    /// World -> camera rotation (OpenCV's `x_cam = R X + t`).
+    pub rotation: Matrix3<f64>,
+    /// World -> camera translation `t = -R C`, m.
+    pub translation: Vector3<f64>,
+    /// Camera centre `C`, ENU m.
+    pub camera_centre: Point3<Enu>,
+    /// Covariance over (rotation vector of `R = exp([w]x) R0`, rad x 3; centre, m x 3).
+    pub covariance: Matrix6<f64>,
+    /// RMS over the inliers of the reprojection error's length, px.
+    pub reprojection_rmse_px: f64,
+    /// Indices of the points within the threshold of the final pose.
+    pub inliers: Vec<usize>,
+    /// Indices of the others.
+    pub outliers: Vec<usize>,
+    /// RANSAC draws made.
+    pub ransac_iterations: usize,
+    /// The last refinement's report.
+    pub report: LmReport,
+}
+
+impl PnpSolution {
+    /// Standard deviations of the rotation vector (rad) and the centre (m).
+    pub fn sigmas(&self) -> [f64; 6] {
+        std::array::from_fn(|k| self.covariance[(k, k)].max(0.0).sqrt())
+    }
+}
+
+/// Reprojection of the points on the inlier rows for a pose `x = [rotation vector, centre]`.
+struct ReprojectionProblem<'a> {
+    camera: &'a CameraModel,
+    points: &'a [ControlPoint],
+    rows: &'a [usize],
+}
+
+impl ReprojectionProblem<'_> {
+    fn pose(x: &DVector<f64>) -> (Matrix3<f64>, Vector3<f64>) {
+        (rotation_matrix(&Vector3::new(x[0], x[1], x[2])), Vector3::new(x[3], x[4], x[5]))
+    }
+}
+
+impl LeastSquaresProblem for ReprojectionProblem<'_> {
+    fn parameter_count(&self) -> usize {
+        6
+    }
+
+    fn residuals(&self, x: &DVector<f64>) -> Result<DVector<f64>, Error> {
+        let (r, c) = Self::pose(x);
+        let mut out = DVector::zeros(2 * self.rows.len());
+        for (k, &i) in self.rows.iter().enumerate() {
+            let p = self.points[i];
+            let uv = self.camera.project(Point3::from_coords(r * (p.world.coords - c)))?;
+            out[2 * k] = uv.x - p.pixel.x;
+            out[2 * k + 1] = uv.y - p.pixel.y;
+        }
+        Ok(out)
+    }
+
+    fn jacobian(&self, x: &DVector<f64>) -> Result<DMatrix<f64>, Error> {
+        let (r, c) = Self::pose(x);
+        let mut j = DMatrix::zeros(2 * self.rows.len(), 6);
+        for (k, &i) in self.rows.iter().enumerate() {
+            let q = r * (self.points[i].world.coords - c);
+            let (_, duv_dq) = self.camera.project_with_jacobian(Point3::from_coords(q))?;
+            // q(w) = exp([w]x) q: dq/dw = -[q]x; dq/dC = -R.
+            let dw = duv_dq * (-skew(&q));
+            let dc = duv_dq * (-r);
+            j.view_mut((2 * k, 0), (2, 3)).copy_from(&dw);
+            j.view_mut((2 * k, 3), (2, 3)).copy_from(&dc);
+        }
+        Ok(j)
+    }
+
+    fn retract(&self, x: &DVector<f64>, h: &DVector<f64>) -> DVector<f64> {
+        let (r, c) = Self::pose(x);
+        let w = rotation_vector(&(rotation_matrix(&Vector3::new(h[0], h[1], h[2])) * r));
+        let c = c + Vector3::new(h[3], h[4], h[5]);
+        DVector::from_vec(vec![w.x, w.y, w.z, c.x, c.y, c.z])
+    }
+}
+
+fn reprojection_errors(
+    camera: &CameraModel,
+    points: &[ControlPoint],
+    r: &Matrix3<f64>,
+    c: &Vector3<f64>,
+) -> Vec<f64> {
+    points
+        .iter()
+        .map(|p| {
+            camera
+                .project(Point3::from_coords(r * (p.world.coords - c)))
+                .map_or(f64::INFINITY, |uv| (uv - p.pixel).norm())
+        })
+        .collect()
+}
+
+/// The pose `(R world -> camera, C)` of a homography from plane coordinates to undistorted
+/// normalised image coordinates, the plane being `X = centroid + basis [a, b, 0]`.
+fn pose_from_homography(
+    h: &Matrix3<f64>,
+    centroid: &Vector3<f64>,
+    basis: &Matrix3<f64>,
+) -> Option<(Matrix3<f64>, Vector3<f64>)> {
+    let (h1, h2, h3) = (h.column(0), h.column(1), h.column(2));
+    let scale = 2.0 / (h1.norm() + h2.norm());
+    // The plane's origin (a, b) = (0, 0) is at camera point scale * h3: in front of the camera.
+    let scale = if h3.z < 0.0 { -scale } else { scale };
+    let (r1, r2) = (h1 * scale, h2 * scale);
+    let rp = nearest_rotation(&Matrix3::from_columns(&[r1, r2, r1.cross(&r2)])).ok()?;
+    let tp: Vector3<f64> = h3 * scale;
+    // x_cam = Rp B^T (X - centroid) + tp = R X + t.
+    let r = rp * basis.transpose();
+    let c = centroid - r.transpose() * tp;
+    (r.iter().all(|v| v.is_finite()) && c.iter().all(|v| v.is_finite())).then_some((r, c))
+}
+
+fn check_input(points: &[ControlPoint], cfg: &PnpConfig) -> Result<(), Error> {
+    if !(cfg.inlier_threshold_px.is_finite() && cfg.inlier_threshold_px > 0.0) {
+        return Err(Error::InvalidParameter {
+            name: "inlier_threshold_px",
+            value: cfg.inlier_threshold_px,
+            expected: "a finite number > 0",
+        });
+    }
+    if !(cfg.confidence > 0.0 && cfg.confidence < 1.0) {
+        return Err(Error::InvalidProbability {
+            name: "confidence",
+            value: cfg.confidence,
+            expected: "in (0, 1)",
+        });
+    }
+    if points.len() < MIN_PNP_POINTS {
+        return Err(Error::CalibrationInput {
+            input: "control points",
+            message: format!("{} points, planar PnP needs at least {MIN_PNP_POINTS}", points.len()),
+        });
+    }
+    for p in points {
+        let w = p.world.coords;
+        if !(p.pixel.x.is_finite() && p.pixel.y.is_finite() && w.iter().all(|v| v.is_finite())) {
+            return Err(Error::NonFinite { what: "control point" });
+        }
+    }
+    Ok(())
+}
+
+/// Solves the camera pose from control points on a plane (module docs). Errors: fewer than
+/// [`MIN_PNP_POINTS`] points, NaN values, collinear points, pixels the distortion model cannot
+/// undistort, no consensus (fewer than [`MIN_PNP_POINTS`] inliers for any pose RANSAC
+/// drew), a refinement that hits its iteration limit, a pose the inliers do not determine.
+pub fn solve_planar_pnp(
+    points: &[ControlPoint],
+    camera: &CameraModel,
+    cfg: &PnpConfig,
+) -> Result<PnpSolution, Error> {
+    check_input(points, cfg)?;
+    let n = points.len();
+    let world: Vec<Vector3<f64>> = points.iter().map(|p| p.world.coords).collect();
+    let plane = fit_plane(&world);
+    if plane.spread[1] < COLLINEAR_RATIO * plane.spread[0] {
+        return Err(Error::CalibrationInput {
+            input: "control points",
+            message: format!("the {n} world points are (nearly) all on one line"),
+        });
+    }
+    let ab: Vec<Vector2<f64>> = world
+        .iter()
+        .map(|w| {
+            let d = plane.basis.transpose() * (w - plane.centroid);
+            Vector2::new(d.x, d.y)
+        })
+        .collect();
+    let normalised = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            camera.normalised_from_pixel(p.pixel).map_err(|e| Error::CalibrationInput {
+                input: "control points",
+                message: format!(
+                    "point {i}: pixel ({}, {}) cannot be undistorted: {e}",
+                    p.pixel.x, p.pixel.y
+                ),
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+
+    // Seeded RANSAC over 4-point homographies, scored as MSAC (truncated squared error).
+    let t2 = cfg.inlier_threshold_px.powi(2);
+    let mut rng = SplitMix64::new(cfg.seed);
+    let mut best: Option<(usize, f64, Matrix3<f64>, Vector3<f64>)> = None;
+    let (mut needed, mut draws) = (cfg.ransac_max_iterations, 0);
+    while draws < needed {
+        draws += 1;
+        let sample: [usize; SAMPLE_SIZE] = rng.sample(n);
+        let src = sample.map(|i| ab[i]);
+        let dst = sample.map(|i| normalised[i]);
+        let Ok(h) = fit_homography(&src, &dst) else { continue };
+        let Some((r, c)) = pose_from_homography(&h.0, &plane.centroid, &plane.basis) else {
+            continue;
+        };
+        let errors = reprojection_errors(camera, points, &r, &c);
+        let count = errors.iter().filter(|&&e| e < cfg.inlier_threshold_px).count();
+        let score: f64 = errors.iter().map(|e| (e * e).min(t2)).sum();
+        if best.as_ref().is_none_or(|(_, bs, _, _)| score < *bs) {
+            needed = needed.min(ransac_iterations(
+                cfg.confidence,
+                count as f64 / n as f64,
+                SAMPLE_SIZE as i32,
+                cfg.ransac_max_iterations,
+            ));
+            best = Some((count, score, r, c));
+        }
+    }
+    let (count, _, mut r, mut c) = best.ok_or_else(|| Error::CalibrationInput {
+        input: "control points",
+        message: "no 4-point sample gave a homography (degenerate point layout)".into(),
+    })?;
+    if count < MIN_PNP_POINTS {
+        return Err(Error::NotConverged {
+            what: "PnP RANSAC",
+            message: format!(
+                "the best pose has {count} inliers within {} px of {n} points",
+                cfg.inlier_threshold_px
+            ),
+        });
+    }
+
+    // A robust refinement over every point first: a minimal sample's pose is noisy, and an
+    // outlier near the threshold would otherwise hold the inlier set where that pose put it.
+    let all: Vec<usize> = (0..n).collect();
+    let robust = LmConfig {
+        max_iterations: cfg.max_iterations,
+        loss: RobustLoss::Cauchy { f_scale: ROBUST_SCALE_OF_THRESHOLD * cfg.inlier_threshold_px },
+        ..LmConfig::default()
+    };
+    let w = rotation_vector(&r);
+    let x0 = DVector::from_vec(vec![w.x, w.y, w.z, c.x, c.y, c.z]);
+    if let Ok(sol) = lm::minimise(&ReprojectionProblem { camera, points, rows: &all }, x0, &robust)
+    {
+        (r, c) = ReprojectionProblem::pose(&sol.x);
+    }
+
+    // Refine on the inliers, re-classify, until the inlier set settles.
+    let lm_cfg = LmConfig { max_iterations: cfg.max_iterations, ..LmConfig::default() };
+    let mut inliers: Vec<usize> = classify(camera, points, &r, &c, cfg.inlier_threshold_px);
+    let mut solution = None;
+    for _ in 0..MAX_REFINE_ROUNDS {
+        if inliers.len() < MIN_PNP_POINTS {
+            return Err(Error::NotConverged {
+                what: "PnP refinement",
+                message: format!("only {} inliers left after refinement", inliers.len()),
+            });
+        }
+        let problem = ReprojectionProblem { camera, points, rows: &inliers };
+        let w = rotation_vector(&r);
+        let x0 = DVector::from_vec(vec![w.x, w.y, w.z, c.x, c.y, c.z]);
+        let sol = lm::minimise(&problem, x0, &lm_cfg)?;
+        if !sol.report.converged() {
+            return Err(Error::NotConverged {
+                what: "PnP refinement",
+                message: format!("no convergence in {} iterations", sol.report.iterations),
+            });
+        }
+        (r, c) = ReprojectionProblem::pose(&sol.x);
+        let next = classify(camera, points, &r, &c, cfg.inlier_threshold_px);
+        let settled = next == inliers;
+        solution = Some((sol, inliers.clone()));
+        if settled {
+            break;
+        }
+        inliers = next;
+    }
+    let (sol, inliers) = solution.ok_or(Error::NotConverged {
+        what: "PnP refinement",
+        message: "no refinement ran".into(),
+    })?;
+    let (cov, _) = lm::covariance(&sol.jacobian, &sol.residuals)?;
+    let covariance = Matrix6::from_fn(|i, j| cov[(i, j)]);
+    let outliers: Vec<usize> = (0..n).filter(|i| !inliers.contains(i)).collect();
+    let reprojection_rmse_px = (sol.residuals.norm_squared() / inliers.len() as f64).sqrt();
+    let enu_from_optical = Pose3::new(
+        c,
+        UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
+            r.transpose(),
+        )),
+    );
+    Ok(PnpSolution {
+        enu_from_optical,
+        rotation: r,
+        translation: -r * c,
+        camera_centre: Point3::from_coords(c),
+        covariance,
+        reprojection_rmse_px,
+        inliers,
+        outliers,
+        ransac_iterations: draws,
+        report: sol.report,
+    })
+}
+
+fn classify(
+    camera: &CameraModel,
+    points: &[ControlPoint],
+    r: &Matrix3<f64>,
+    c: &Vector3<f64>,
+    threshold: f64,
+) -> Vec<usize> {
+    reprojection_errors(camera, points, r, c)
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| **e < threshold)
+        .map(|(i, _)| i)
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::camera::{Distortion, Intrinsics};
+
+    fn camera() -> CameraModel {
+        CameraModel {
+            intrinsics: Intrinsics {
+                fx: 1200.0,
+                fy: 1210.0,
+                cx: 950.0,
+                cy: 530.0,
+                width: 1920,
+                height: 1080,
+            },
+            distortion: Distortion { k1: -0.12, k2: 0.03, p1: 4e-4, p2: -3e-4, k3: 0.0 },
+        }
+    }
+
+    fn truth() -> (Matrix3<f64>, Vector3<f64>) {
+        let look = Vector3::new(0.9, 0.3, -0.2).normalize();
+        let rot = nalgebra::Rotation3::face_towards(&look, &Vector3::new(0.0, 0.0, -1.0));
+        (rot.matrix().transpose(), Vector3::new(1.0, -4.5, 6.0))
+    }
+
+    #[test]
+    fn the_jacobian_matches_differences() {
+        let (r, c) = truth();
+        let cam = camera();
+        let points: Vec<ControlPoint> = (0..6)
+            .map(|i| ControlPoint {
+                pixel: Vector2::new(900.0, 600.0),
+                world: Point3::new(15.0 + 3.0 * i as f64, (i % 3) as f64, 0.2),
+            })
+            .collect();
+        let rows: Vec<usize> = (0..6).collect();
+        let p = ReprojectionProblem { camera: &cam, points: &points, rows: &rows };
+        let w = rotation_vector(&r);
+        let x = DVector::from_vec(vec![w.x, w.y, w.z, c.x, c.y, c.z]);
+        let j = p.jacobian(&x).unwrap();
+        for k in 0..6 {
+            let mut h = DVector::zeros(6);
+            h[k] = 1e-6;
+            let num = (p.residuals(&p.retract(&x, &h)).unwrap()
+                - p.residuals(&p.retract(&x, &(-&h))).unwrap())
+                / 2e-6;
+            assert!((j.column(k) - &num).amax() < 1e-4 * (1.0 + num.amax()), "column {k}");
+        }
+    }
+
+    #[test]
+    fn a_tilted_plane_and_bad_input() {
+        let (r, c) = truth();
+        let cam = camera();
+        // Points on a plane sloping 5 % along x and 2 % across.
+        let points: Vec<ControlPoint> = (0..25)
+            .map(|i| {
+                let (x, y) = (12.0 + 2.5 * (i / 5) as f64, -3.0 + 2.0 * (i % 5) as f64);
+                let world = Point3::<Enu>::new(x, y, 0.05 * x + 0.02 * y);
+                ControlPoint {
+                    pixel: cam.project(Point3::from_coords(r * (world.coords - c))).unwrap(),
+                    world,
+                }
+            })
+            .collect();
+        let sol = solve_planar_pnp(&points, &cam, &PnpConfig::default()).unwrap();
+        assert!((sol.camera_centre.coords - c).norm() < 1e-6 && (sol.rotation - r).norm() < 1e-8);
+        let e = solve_planar_pnp(&points[..3], &cam, &PnpConfig::default()).unwrap_err();
+        assert!(e.to_string().contains("at least 4"), "{e}");
+        let line: Vec<ControlPoint> = (0..10)
+            .map(|i| ControlPoint {
+                pixel: Vector2::new(100.0 * i as f64, 500.0 + i as f64),
+                world: Point3::new(10.0 + i as f64, 2.0, 0.0),
+            })
+            .collect();
+        let e = solve_planar_pnp(&line, &cam, &PnpConfig::default()).unwrap_err();
+        assert!(e.to_string().contains("one line"), "{e}");
+        let mut nan = points.clone();
+        nan[3].pixel.x = f64::NAN;
+        assert!(matches!(
+            solve_planar_pnp(&nan, &cam, &PnpConfig::default()),
+            Err(Error::NonFinite { .. })
+        ));
+    }
+}
