@@ -11,7 +11,9 @@
 //! - [`pnp`]: planar PnP (homography decomposition in seeded RANSAC, LM on the reprojection
 //!   error, the pose covariance) for road-side camera extrinsics from RTK control points;
 //! - [`radar`]: radar extrinsics `world = P + R(theta) r` (and the radar-to-RTK time offset)
-//!   from rover pairs.
+//!   from rover pairs;
+//! - [`zhang`]: camera intrinsics and Brown-Conrady distortion from chessboard views (Zhang's
+//!   method, refined by LM over all views).
 
 pub mod files;
 pub(crate) mod geometry;
@@ -19,8 +21,12 @@ pub mod homography;
 pub mod lm;
 pub mod pnp;
 pub mod radar;
+pub mod zhang;
 
 pub use homography::{Homography, fit_homography};
 pub use lm::{LeastSquaresProblem, LmConfig, LmReport, LmSolution, RobustLoss, Termination};
 pub use pnp::{ControlPoint, PnpConfig, PnpSolution, solve_planar_pnp};
 pub use radar::{RadarCalibConfig, RadarCalibration, RadarPair, RtkTrack, calibrate_radar};
+pub use zhang::{
+    Board, BoardCorner, IntrinsicsCalibration, ViewPose, ZhangConfig, calibrate_intrinsics,
+};
