@@ -71,7 +71,7 @@ fn random_problem(seed: u64) -> (Board, CameraModel, Vec<Vec<BoardCorner>>, f64)
         cols: uniform(&mut g, 5.0, 12.0) as usize,
         square_m: uniform(&mut g, 0.02, 0.1),
     };
-    let (w, h) = if seed % 2 == 0 { (1920u32, 1080u32) } else { (1280, 1024) };
+    let (w, h) = if seed.is_multiple_of(2) { (1920u32, 1080u32) } else { (1280, 1024) };
     let hfov = uniform(&mut g, 45f64, 90.0).to_radians();
     let f = 0.5 * f64::from(w) / (0.5 * hfov).tan();
     let cam = CameraModel {
