@@ -34,6 +34,18 @@ pub enum IoError {
         message: String,
     },
 
+    /// The content of a data table (a calibration CSV, [`crate::calib`]) breaks its documented
+    /// format: a missing column, a value that is not a finite number, no data rows.
+    #[error("{}: {location}: {message}", path.display())]
+    Table {
+        /// The file.
+        path: PathBuf,
+        /// Where: the header (`line 1 (header)`), a value (line and column name), or `file`.
+        location: String,
+        /// What is wrong.
+        message: String,
+    },
+
     /// A sign database file was read successfully but holds no signs.
     ///
     /// The readers refuse empty files (an empty database is almost always a
@@ -150,6 +162,7 @@ impl IoError {
     pub fn path(&self) -> Option<&std::path::Path> {
         match self {
             IoError::Signs { path, .. }
+            | IoError::Table { path, .. }
             | IoError::EmptySignDatabase { path }
             | IoError::UnsupportedFormat { path, .. }
             | IoError::Io { path, .. }

@@ -4,12 +4,15 @@
 //!   GeoPackage writer, id lookup and spatial queries).
 //! * [`log`]: MCAP sensor logs (ROS 2 messages, CDR) and separate ground-truth files.
 //! * [`npy`]: NumPy `.npy` arrays; [`comma2k19`]: a comma2k19 drive segment as frames + reference.
+//! * [`calib`]: the calibration tables (chessboard corners, control points, radar pairs, RTK
+//!   track) that `infraloc calibrate` reads.
 //! * [`atomic`]: outputs written to a temporary file and renamed on success; an output that is
 //!   also an input refused.
 //! * [`error`]: the crate-wide error type [`IoError`].
 #![deny(missing_docs)]
 
 pub mod atomic;
+pub mod calib;
 pub mod comma2k19;
 pub mod error;
 pub mod log;
