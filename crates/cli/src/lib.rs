@@ -4,6 +4,7 @@
 //! calls and prints (and draws the plots).
 
 pub mod bench;
+pub mod calibrate;
 pub mod commands;
 pub mod demo;
 pub mod plot;

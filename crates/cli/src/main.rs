@@ -75,6 +75,12 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         plot: Option<PathBuf>,
     },
+    /// Calibrate road-side sensors: camera intrinsics (chessboard), camera extrinsics (road
+    /// control points), radar extrinsics (rover pairs).
+    Calibrate {
+        #[command(subcommand)]
+        command: infraloc::calibrate::CalibrateCommand,
+    },
     /// Sign database tools.
     Signs {
         #[command(subcommand)]
@@ -180,6 +186,7 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
+        Command::Calibrate { command } => infraloc::calibrate::run(command),
         Command::Signs { command: SignsCommand::Import { file, out } } => {
             let db = infraloc_io::signs::SignDatabase::from_path(&file)?;
             db.write_gpkg(&out)?;

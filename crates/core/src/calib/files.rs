@@ -9,6 +9,10 @@
 //!   `camera_centre_m` (`[x, y, z]` ENU about the pack's origin; `t = -R C`), and optionally
 //!   `pose_covariance` (6x6 row-major over `[rotation vector (rad, a perturbation applied on
 //!   the world side: R = exp([w]x) R0) x 3, centre (m) x 3]`) and `reprojection_rmse_px`.
+//! - `RADAR.toml` ([`RadarExtrinsicsFile`]), from `calibrate radar --out`: `px_m, py_m`
+//!   (radar position, ENU m), `theta_deg` (boresight yaw, counter-clockwise from east) and
+//!   optionally their sigmas `sigma_px_m, sigma_py_m, sigma_theta_deg`, the radar-to-RTK
+//!   `time_offset_s` and `residual_rmse_m`.
 //!
 //! ```
 //! use infraloc_core::calib::files::{CameraIntrinsicsFile, CameraPoseFile};
@@ -199,6 +203,63 @@ impl Config for CameraPoseFile {
     }
 }
 
+/// `RADAR.toml`: a road-side radar's 2-D extrinsics, `world = P + R(theta) r`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RadarExtrinsicsFile {
+    /// Radar position east, m.
+    pub px_m: f64,
+    /// Radar position north, m.
+    pub py_m: f64,
+    /// Boresight yaw, counter-clockwise from east, degrees.
+    pub theta_deg: f64,
+    /// Sigma of `px_m`, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_px_m: Option<f64>,
+    /// Sigma of `py_m`, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_py_m: Option<f64>,
+    /// Sigma of `theta_deg`, degrees.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_theta_deg: Option<f64>,
+    /// Radar-to-RTK time offset, s (the rover was at its RTK position of `t + offset`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_offset_s: Option<f64>,
+    /// RMS residual of the calibration over its inliers, m (informative).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub residual_rmse_m: Option<f64>,
+}
+
+impl RadarExtrinsicsFile {
+    /// Radar -> ENU.
+    pub fn enu_from_radar(&self) -> crate::frames::Pose2<Enu, crate::frames::Radar> {
+        crate::frames::Pose2::new(self.px_m, self.py_m, self.theta_deg.to_radians())
+    }
+}
+
+impl Config for RadarExtrinsicsFile {
+    fn validate(&self) -> Result<(), Error> {
+        let c = Check::at("");
+        c.finite("px_m", self.px_m)?;
+        c.finite("py_m", self.py_m)?;
+        c.finite("theta_deg", self.theta_deg)?;
+        for (k, v) in [
+            ("sigma_px_m", self.sigma_px_m),
+            ("sigma_py_m", self.sigma_py_m),
+            ("sigma_theta_deg", self.sigma_theta_deg),
+            ("residual_rmse_m", self.residual_rmse_m),
+        ] {
+            if let Some(v) = v {
+                c.non_negative(k, v)?;
+            }
+        }
+        if let Some(v) = self.time_offset_s {
+            c.finite("time_offset_s", v)?;
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -236,6 +297,18 @@ mod tests {
         bad.pose_covariance = Some(vec![0.0; 35]);
         assert!(
             matches!(bad.validate(), Err(Error::Config { ref key, .. }) if key == "pose_covariance")
+        );
+    }
+
+    #[test]
+    fn radar_file_loads_and_refuses_a_negative_sigma() {
+        let text = "px_m = 10.9\npy_m = -1.2\ntheta_deg = 129.1\nsigma_px_m = 0.07\n";
+        let f: RadarExtrinsicsFile = config::load(text).unwrap();
+        assert!((f.enu_from_radar().yaw - 129.1f64.to_radians()).abs() < 1e-12);
+        let bad = config::load::<RadarExtrinsicsFile>(&text.replace("0.07", "-0.07"));
+        assert!(
+            matches!(bad, Err(Error::Config { ref key, .. }) if key == "sigma_px_m"),
+            "{bad:?}"
         );
     }
 }

@@ -1,0 +1,431 @@
+//! `infraloc calibrate ...`: camera intrinsics from a chessboard, camera extrinsics from road
+//! control points, radar extrinsics from rover pairs. Each reads its CSV through
+//! `infraloc_io::calib`, calls the solver in `infraloc_core::calib`, prints a table or (with
+//! `--json`) one JSON object, and writes its calibration file atomically with `--out`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use infraloc_core::calib::RobustLoss;
+use infraloc_core::calib::files::{CameraIntrinsicsFile, CameraPoseFile, RadarExtrinsicsFile};
+use infraloc_core::calib::pnp::{PnpConfig, solve_planar_pnp};
+use infraloc_core::calib::radar::{RadarCalibConfig, RtkTrack, calibrate_radar};
+use infraloc_core::calib::zhang::{Board, ZhangConfig, calibrate_intrinsics};
+use infraloc_io::atomic::{refuse_output_over_input, write_atomic};
+
+/// The `calibrate` subcommands.
+#[derive(Debug, clap::Subcommand)]
+pub enum CalibrateCommand {
+    /// Camera intrinsics and Brown-Conrady distortion from chessboard corners in several views
+    /// (Zhang's method). CSV header `view,corner,u,v`; corner = row * cols + col at
+    /// (col * S, row * S, 0).
+    Intrinsics {
+        /// Corner CSV (`view,corner,u,v`).
+        #[arg(long)]
+        corners: PathBuf,
+        /// Inner corners per column of the board (its rows).
+        #[arg(long)]
+        rows: usize,
+        /// Inner corners per row of the board (its columns).
+        #[arg(long)]
+        cols: usize,
+        /// Corner spacing, m.
+        #[arg(long = "square-m")]
+        square_m: f64,
+        /// Image width, px (written to CAM.toml; the start falls back to its centre).
+        #[arg(long)]
+        width: u32,
+        /// Image height, px.
+        #[arg(long)]
+        height: u32,
+        /// Write the result as CAM.toml (what `calibrate camera --intrinsics` reads).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Camera extrinsics from control points on the road plane (planar PnP in seeded RANSAC,
+    /// then Levenberg-Marquardt). CSV columns `u,v,x,y,z` (pixels, world ENU m).
+    Camera {
+        /// Control-point CSV (`u,v,x,y,z`).
+        #[arg(long)]
+        points: PathBuf,
+        /// The camera's CAM.toml (`calibrate intrinsics --out`).
+        #[arg(long)]
+        intrinsics: PathBuf,
+        /// RANSAC inlier threshold, px.
+        #[arg(long = "threshold-px", default_value_t = PnpConfig::default().inlier_threshold_px)]
+        threshold_px: f64,
+        /// RANSAC seed.
+        #[arg(long, default_value_t = PnpConfig::default().seed)]
+        seed: u64,
+        /// Write the pose (with its covariance) as POSE.toml.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Radar extrinsics world = P + R(theta) r from rover pairs (robust LM from a Kabsch
+    /// start); with `--track`, the radar-to-RTK time offset too. CSV header
+    /// `radar_x_m,radar_y_m,x_m,y_m` and optional `t_s`.
+    Radar {
+        /// Pair CSV (`radar_x_m,radar_y_m,x_m,y_m[,t_s]`).
+        #[arg(long)]
+        points: PathBuf,
+        /// The rover's RTK track (`t_s,x_m,y_m`): positions interpolated at each pair's `t_s`
+        /// plus the estimated offset.
+        #[arg(long)]
+        track: Option<PathBuf>,
+        /// Soft-L1 loss scale, m (SciPy's `f_scale`).
+        #[arg(long = "f-scale-m", default_value_t = 0.3)]
+        f_scale_m: f64,
+        /// Write the result as RADAR.toml (`px_m, py_m, theta_deg` and sigmas).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// What `calibrate intrinsics` reports.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct IntrinsicsReport {
+    /// Focal length u, px.
+    pub fx: f64,
+    /// Focal length v, px.
+    pub fy: f64,
+    /// Principal point u, px.
+    pub cx: f64,
+    /// Principal point v, px.
+    pub cy: f64,
+    /// `[k1, k2, p1, p2, k3]`.
+    pub dist: [f64; 5],
+    /// Sigmas of `fx, fy, cx, cy`, px.
+    pub sigma_fx: f64,
+    /// Sigma of fy, px.
+    pub sigma_fy: f64,
+    /// Sigma of cx, px.
+    pub sigma_cx: f64,
+    /// Sigma of cy, px.
+    pub sigma_cy: f64,
+    /// Sigmas of the distortion coefficients.
+    pub sigma_dist: [f64; 5],
+    /// RMS over corners of the reprojection error's length, px (OpenCV's figure).
+    pub reprojection_rmse_px: f64,
+    /// The views used.
+    pub views: usize,
+    /// RMSE per view, px, in view-number order.
+    pub view_rmse_px: Vec<f64>,
+    /// LM iterations.
+    pub iterations: usize,
+}
+
+/// What `calibrate camera` reports.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CameraReport {
+    /// Camera centre, ENU m.
+    pub camera_centre_m: [f64; 3],
+    /// World -> camera rotation, rows (OpenCV: x_cam = R X + t).
+    pub rotation: [[f64; 3]; 3],
+    /// t = -R C, m.
+    pub translation_m: [f64; 3],
+    /// RMS over the inliers of the reprojection error's length, px.
+    pub reprojection_rmse_px: f64,
+    /// Inlier rows (0-based, file order).
+    pub inliers: Vec<usize>,
+    /// Outlier rows.
+    pub outliers: Vec<usize>,
+    /// Sigmas of the rotation vector (rad) and the centre (m).
+    pub pose_sigma: PoseSigma,
+    /// The 6x6 covariance, row-major (as POSE.toml).
+    pub pose_covariance: Vec<f64>,
+    /// RANSAC draws.
+    pub ransac_iterations: usize,
+    /// LM iterations of the last refinement.
+    pub iterations: usize,
+}
+
+/// Pose sigmas.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct PoseSigma {
+    /// Of the rotation vector, rad.
+    pub rotation_rad: [f64; 3],
+    /// Of the camera centre, m.
+    pub centre_m: [f64; 3],
+}
+
+/// What `calibrate radar` reports.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RadarReport {
+    /// Radar position east, m.
+    pub px_m: f64,
+    /// Radar position north, m.
+    pub py_m: f64,
+    /// Boresight yaw, deg (counter-clockwise from east).
+    pub theta_deg: f64,
+    /// Sigma of px, m.
+    pub sigma_px_m: f64,
+    /// Sigma of py, m.
+    pub sigma_py_m: f64,
+    /// Sigma of theta, deg.
+    pub sigma_theta_deg: f64,
+    /// Radar-to-RTK time offset, s (with `--track`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_offset_s: Option<f64>,
+    /// Its sigma, s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sigma_time_offset_s: Option<f64>,
+    /// RMS of the residual length over the inliers, m.
+    pub residual_rmse_m: f64,
+    /// Inlier rows (0-based, file order).
+    pub inliers: Vec<usize>,
+    /// Outlier rows.
+    pub outliers: Vec<usize>,
+    /// LM iterations.
+    pub iterations: usize,
+}
+
+fn check_out(out: Option<&Path>, inputs: &[&Path]) -> Result<()> {
+    if let Some(out) = out {
+        refuse_output_over_input(out, inputs)?;
+    }
+    Ok(())
+}
+
+fn write_toml<T: serde::Serialize>(out: &Path, value: &T) -> Result<()> {
+    let text = toml::to_string(value).context("serialising the calibration file")?;
+    write_atomic(out, text.as_bytes())?;
+    Ok(())
+}
+
+/// `calibrate intrinsics`.
+#[allow(clippy::too_many_arguments)]
+pub fn intrinsics(
+    corners: &Path,
+    rows: usize,
+    cols: usize,
+    square_m: f64,
+    width: u32,
+    height: u32,
+    out: Option<&Path>,
+) -> Result<IntrinsicsReport> {
+    check_out(out, &[corners])?;
+    let (_, views) = infraloc_io::calib::read_corners(corners)?;
+    let board = Board { rows, cols, square_m };
+    let cal = calibrate_intrinsics(&board, &views, width, height, &ZhangConfig::default())
+        .with_context(|| format!("calibrating from {}", corners.display()))?;
+    let k = cal.camera.intrinsics;
+    let s = cal.sigmas();
+    if let Some(out) = out {
+        write_toml(out, &CameraIntrinsicsFile::from_model(&cal.camera))?;
+    }
+    Ok(IntrinsicsReport {
+        fx: k.fx,
+        fy: k.fy,
+        cx: k.cx,
+        cy: k.cy,
+        dist: cal.camera.distortion.to_array(),
+        sigma_fx: s[0],
+        sigma_fy: s[1],
+        sigma_cx: s[2],
+        sigma_cy: s[3],
+        sigma_dist: [s[4], s[5], s[6], s[7], s[8]],
+        reprojection_rmse_px: cal.reprojection_rmse_px,
+        views: views.len(),
+        view_rmse_px: cal.view_rmse_px,
+        iterations: cal.report.iterations,
+    })
+}
+
+/// `calibrate camera`.
+pub fn camera(
+    points: &Path,
+    intrinsics: &Path,
+    threshold_px: f64,
+    seed: u64,
+    out: Option<&Path>,
+) -> Result<CameraReport> {
+    check_out(out, &[points, intrinsics])?;
+    let text = std::fs::read_to_string(intrinsics)
+        .with_context(|| format!("reading {}", intrinsics.display()))?;
+    let cam: CameraIntrinsicsFile = infraloc_core::config::load(&text)
+        .with_context(|| format!("in {}", intrinsics.display()))?;
+    let cps = infraloc_io::calib::read_control_points(points)?;
+    let cfg = PnpConfig { inlier_threshold_px: threshold_px, seed, ..PnpConfig::default() };
+    let sol = solve_planar_pnp(&cps, &cam.model(), &cfg)
+        .with_context(|| format!("calibrating from the control points of {}", points.display()))?;
+    let covariance: Vec<f64> = (0..36).map(|k| sol.covariance[(k / 6, k % 6)]).collect();
+    if let Some(out) = out {
+        let mut file = CameraPoseFile::from_pose(&sol.enu_from_optical);
+        file.pose_covariance = Some(covariance.clone());
+        file.reprojection_rmse_px = Some(sol.reprojection_rmse_px);
+        write_toml(out, &file)?;
+    }
+    let s = sol.sigmas();
+    Ok(CameraReport {
+        camera_centre_m: sol.camera_centre.to_array(),
+        rotation: std::array::from_fn(|i| std::array::from_fn(|j| sol.rotation[(i, j)])),
+        translation_m: sol.translation.into(),
+        reprojection_rmse_px: sol.reprojection_rmse_px,
+        inliers: sol.inliers,
+        outliers: sol.outliers,
+        pose_sigma: PoseSigma { rotation_rad: [s[0], s[1], s[2]], centre_m: [s[3], s[4], s[5]] },
+        pose_covariance: covariance,
+        ransac_iterations: sol.ransac_iterations,
+        iterations: sol.report.iterations,
+    })
+}
+
+/// `calibrate radar`.
+pub fn radar(
+    points: &Path,
+    track: Option<&Path>,
+    f_scale_m: f64,
+    out: Option<&Path>,
+) -> Result<RadarReport> {
+    let mut inputs = vec![points];
+    inputs.extend(track);
+    check_out(out, &inputs)?;
+    let pairs = infraloc_io::calib::read_radar_pairs(points, track.is_some())?;
+    let track = match track {
+        Some(p) => Some(
+            RtkTrack::new(&infraloc_io::calib::read_rtk_track(p)?)
+                .with_context(|| format!("in {}", p.display()))?,
+        ),
+        None => None,
+    };
+    let cfg =
+        RadarCalibConfig { loss: RobustLoss::SoftL1 { f_scale: f_scale_m }, ..Default::default() };
+    let cal = calibrate_radar(&pairs, track.as_ref(), &cfg)
+        .with_context(|| format!("calibrating from the pairs of {}", points.display()))?;
+    let report = RadarReport {
+        px_m: cal.px_m,
+        py_m: cal.py_m,
+        theta_deg: cal.theta_rad.to_degrees(),
+        sigma_px_m: cal.sigma(0),
+        sigma_py_m: cal.sigma(1),
+        sigma_theta_deg: cal.sigma(2).to_degrees(),
+        time_offset_s: cal.time_offset_s,
+        sigma_time_offset_s: cal.time_offset_s.map(|_| cal.sigma(3)),
+        residual_rmse_m: cal.residual_rmse_m,
+        inliers: cal.inliers,
+        outliers: cal.outliers,
+        iterations: cal.report.iterations,
+    };
+    if let Some(out) = out {
+        write_toml(
+            out,
+            &RadarExtrinsicsFile {
+                px_m: report.px_m,
+                py_m: report.py_m,
+                theta_deg: report.theta_deg,
+                sigma_px_m: Some(report.sigma_px_m),
+                sigma_py_m: Some(report.sigma_py_m),
+                sigma_theta_deg: Some(report.sigma_theta_deg),
+                time_offset_s: report.time_offset_s,
+                residual_rmse_m: Some(report.residual_rmse_m),
+            },
+        )?;
+    }
+    Ok(report)
+}
+
+fn print_report<T: serde::Serialize>(json: bool, report: &T, table: impl FnOnce(&T)) -> Result<()> {
+    if json {
+        println!("{}", serde_json::to_string(report)?);
+    } else {
+        table(report);
+    }
+    Ok(())
+}
+
+fn wrote(out: Option<&Path>) {
+    if let Some(p) = out {
+        eprintln!("wrote {}", p.display());
+    }
+}
+
+fn lm_line(iterations: usize) -> String {
+    format!("{iterations} Levenberg-Marquardt iterations")
+}
+
+/// Runs one `calibrate` subcommand and prints its result.
+pub fn run(command: CalibrateCommand) -> Result<()> {
+    match command {
+        CalibrateCommand::Intrinsics {
+            corners,
+            rows,
+            cols,
+            square_m,
+            width,
+            height,
+            out,
+            json,
+        } => {
+            let r = intrinsics(&corners, rows, cols, square_m, width, height, out.as_deref())?;
+            print_report(json, &r, |r| {
+                println!(
+                    "fx {:.3} ± {:.3} px  fy {:.3} ± {:.3} px",
+                    r.fx, r.sigma_fx, r.fy, r.sigma_fy
+                );
+                println!(
+                    "cx {:.3} ± {:.3} px  cy {:.3} ± {:.3} px",
+                    r.cx, r.sigma_cx, r.cy, r.sigma_cy
+                );
+                println!("dist [k1 k2 p1 p2 k3] = {:?}", r.dist);
+                println!(
+                    "reprojection RMSE {:.4} px over {} views; {}",
+                    r.reprojection_rmse_px,
+                    r.views,
+                    lm_line(r.iterations)
+                );
+            })?;
+            wrote(out.as_deref());
+        }
+        CalibrateCommand::Camera { points, intrinsics, threshold_px, seed, out, json } => {
+            let r = camera(&points, &intrinsics, threshold_px, seed, out.as_deref())?;
+            print_report(json, &r, |r| {
+                let c = r.camera_centre_m;
+                let s = r.pose_sigma.centre_m;
+                println!(
+                    "camera centre [{:.3}, {:.3}, {:.3}] m (sigma {:.3} {:.3} {:.3} m)",
+                    c[0], c[1], c[2], s[0], s[1], s[2]
+                );
+                println!("rotation (world -> camera) {:?}", r.rotation);
+                println!(
+                    "reprojection RMSE {:.3} px; {} inliers, outliers {:?}; {} RANSAC draws, {}",
+                    r.reprojection_rmse_px,
+                    r.inliers.len(),
+                    r.outliers,
+                    r.ransac_iterations,
+                    lm_line(r.iterations)
+                );
+            })?;
+            wrote(out.as_deref());
+        }
+        CalibrateCommand::Radar { points, track, f_scale_m, out, json } => {
+            let r = radar(&points, track.as_deref(), f_scale_m, out.as_deref())?;
+            print_report(json, &r, |r| {
+                println!(
+                    "P = [{:.4}, {:.4}] m (sigma {:.4} {:.4} m), theta {:.4} deg (sigma {:.4} deg)",
+                    r.px_m, r.py_m, r.sigma_px_m, r.sigma_py_m, r.theta_deg, r.sigma_theta_deg
+                );
+                if let (Some(dt), Some(s)) = (r.time_offset_s, r.sigma_time_offset_s) {
+                    println!("time offset {dt:.4} s (sigma {s:.4} s)");
+                }
+                println!(
+                    "residual RMSE {:.4} m; {} inliers, outliers {:?}; {}",
+                    r.residual_rmse_m,
+                    r.inliers.len(),
+                    r.outliers,
+                    lm_line(r.iterations)
+                );
+            })?;
+            wrote(out.as_deref());
+        }
+    }
+    Ok(())
+}
