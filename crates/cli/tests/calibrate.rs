@@ -22,6 +22,13 @@ fn infraloc(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_infraloc")).args(args).output().unwrap()
 }
 
+/// `infraloc calibrate camera --points CP --intrinsics CAM EXTRA...`.
+fn calibrate_camera(cp: &Path, cam: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["calibrate", "camera", "--points", s(cp), "--intrinsics", s(cam)];
+    args.extend(extra);
+    infraloc(&args)
+}
+
 fn json_of(out: &Output) -> Value {
     assert!(out.status.success(), "failed: {}", String::from_utf8_lossy(&out.stderr));
     serde_json::from_slice(&out.stdout).unwrap()
@@ -114,17 +121,7 @@ fn camera_on_the_opencv_fixture() {
     let dir = tmp("cam");
     let (cp, cam, fx) = pnp_inputs(&dir);
     let pose_path = dir.join("POSE.toml");
-    let j = json_of(&infraloc(&[
-        "calibrate",
-        "camera",
-        "--points",
-        s(&cp),
-        "--intrinsics",
-        s(&cam),
-        "--out",
-        s(&pose_path),
-        "--json",
-    ]));
+    let j = json_of(&calibrate_camera(&cp, &cam, &["--out", s(&pose_path), "--json"]));
     let c = &j["camera_centre_m"];
     let t = &fx["true_pose"]["camera_centre"];
     let err = ((f(&c[0]) - f(&t[0])).powi(2)
@@ -234,9 +231,7 @@ fn bad_input_is_named() {
         std::fs::write(&p, body).unwrap();
         p
     };
-    let camera = |points: &Path| {
-        failure(&infraloc(&["calibrate", "camera", "--points", s(points), "--intrinsics", s(&cam)]))
-    };
+    let camera = |points: &Path| failure(&calibrate_camera(points, &cam, &[]));
     // Missing column.
     let p = write("nocol.csv", &text.replace("u,v,x,y,z", "u,v,x,y,height"));
     let e = camera(&p);
@@ -311,16 +306,7 @@ fn bad_input_is_named() {
     let e = failure(&infraloc(&["calibrate", "radar", "--points", s(&p)]));
     assert!(e.contains("pairs.csv") && e.contains("did not converge"), "{e}");
     // An output over an input is refused before anything is written.
-    let e = failure(&infraloc(&[
-        "calibrate",
-        "camera",
-        "--points",
-        s(&cp),
-        "--intrinsics",
-        s(&cam),
-        "--out",
-        s(&cam),
-    ]));
+    let e = failure(&calibrate_camera(&cp, &cam, &["--out", s(&cam)]));
     assert!(e.contains("cam.toml"), "{e}");
     assert!(std::fs::read_to_string(&cam).unwrap().starts_with("fx ="));
 }
