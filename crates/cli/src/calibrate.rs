@@ -7,10 +7,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use infraloc_core::calib::RobustLoss;
+use infraloc_core::calib::collect::{CollectConfig, CollectStats, collect as collect_pairs};
 use infraloc_core::calib::files::{CameraIntrinsicsFile, CameraPoseFile, RadarExtrinsicsFile};
 use infraloc_core::calib::pnp::{PnpConfig, solve_planar_pnp};
 use infraloc_core::calib::radar::{RadarCalibConfig, RtkTrack, calibrate_radar};
 use infraloc_core::calib::zhang::{Board, ZhangConfig, calibrate_intrinsics};
+use infraloc_core::geo::LocalTangentPlane;
+use infraloc_core::stream::SensorId;
 use infraloc_io::atomic::{refuse_output_over_input, write_atomic};
 
 /// The `calibrate` subcommands.
@@ -67,6 +70,30 @@ pub enum CalibrateCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Control points and radar pairs from a drive-through log: each camera image / radar frame
+    /// with exactly one detection paired with the rover's RTK track interpolated at its time.
+    /// Writes `DIR/<rover>.track.csv` (`t_s,x_m,y_m`), `DIR/<camera>.cp.csv`
+    /// (`u,v,x,y,z,t_s`, box bottom-centre pixel) and `DIR/<radar>.pairs.csv`
+    /// (`radar_x_m,radar_y_m,x_m,y_m,t_s`).
+    Collect {
+        /// Sensor log (MCAP) of the drive-through.
+        log: PathBuf,
+        /// Sensor id of the rover's RTK receiver (its GNSS frames).
+        #[arg(long)]
+        rover: String,
+        /// Height of the rover's antenna above the road, m.
+        #[arg(long = "antenna-height-m", default_value_t = 0.0)]
+        antenna_height_m: f64,
+        /// Longest gap between rover fixes to interpolate across, s.
+        #[arg(long = "max-gap-s", default_value_t = 0.5)]
+        max_gap_s: f64,
+        /// Output directory (created if missing).
+        #[arg(long = "out-dir")]
+        out_dir: PathBuf,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
     /// Radar extrinsics world = P + R(theta) r from rover pairs (robust LM from a Kabsch
     /// start); with `--track`, the radar-to-RTK time offset too. CSV header
     /// `radar_x_m,radar_y_m,x_m,y_m` and optional `t_s`.
@@ -88,6 +115,15 @@ pub enum CalibrateCommand {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// What `calibrate collect` reports.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CollectReport {
+    /// Frames paired and skipped.
+    pub stats: CollectStats,
+    /// The files written: the rover track, then one per camera and radar.
+    pub files: Vec<PathBuf>,
 }
 
 /// What `calibrate intrinsics` reports.
@@ -333,6 +369,61 @@ pub fn radar(
     Ok(report)
 }
 
+/// A sensor id as a file-name part (anything but letters, digits, `-` and `_` becomes `_`).
+fn file_part(id: &SensorId) -> String {
+    id.as_str()
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' })
+        .collect()
+}
+
+/// `calibrate collect`.
+pub fn collect(
+    log: &Path,
+    rover: &str,
+    antenna_height_m: f64,
+    max_gap_s: f64,
+    out_dir: &Path,
+) -> Result<CollectReport> {
+    let (meta, frames) = infraloc_io::log::read_all(log)?;
+    let ltp = LocalTangentPlane::new(meta.origin);
+    let cfg =
+        CollectConfig { antenna_height_m, max_gap_s, ..CollectConfig::new(SensorId::new(rover)) };
+    let c = collect_pairs(&frames, &ltp, &cfg).with_context(|| format!("in {}", log.display()))?;
+    std::fs::create_dir_all(out_dir).with_context(|| format!("creating {}", out_dir.display()))?;
+    let mut files = vec![];
+    let mut write = |name: String, text: String| -> Result<()> {
+        let path = out_dir.join(name);
+        refuse_output_over_input(&path, &[log])?;
+        write_atomic(&path, text.as_bytes())?;
+        files.push(path);
+        Ok(())
+    };
+    let mut track = String::from("t_s,x_m,y_m\n");
+    for (t, p) in &c.track {
+        track += &format!("{t},{},{}\n", p.x(), p.y());
+    }
+    write(format!("{}.track.csv", file_part(&cfg.rover)), track)?;
+    for (id, points) in &c.cameras {
+        let mut text = String::from("u,v,x,y,z,t_s\n");
+        for (t, p) in points {
+            let w = p.world;
+            text += &format!("{},{},{},{},{},{t}\n", p.pixel.x, p.pixel.y, w.x(), w.y(), w.z());
+        }
+        write(format!("{}.cp.csv", file_part(id)), text)?;
+    }
+    for (id, pairs) in &c.radars {
+        let mut text = String::from("radar_x_m,radar_y_m,x_m,y_m,t_s\n");
+        for p in pairs {
+            // collect() fills both; a pair without them would not have been paired.
+            let (Some(w), Some(t)) = (p.world, p.t_s) else { continue };
+            text += &format!("{},{},{},{},{t}\n", p.radar.x(), p.radar.y(), w.x(), w.y());
+        }
+        write(format!("{}.pairs.csv", file_part(id)), text)?;
+    }
+    Ok(CollectReport { stats: c.stats, files })
+}
+
 fn print_report<T: serde::Serialize>(json: bool, report: &T, table: impl FnOnce(&T)) -> Result<()> {
     if json {
         println!("{}", serde_json::to_string(report)?);
@@ -405,6 +496,19 @@ pub fn run(command: CalibrateCommand) -> Result<()> {
                 );
             })?;
             wrote(out.as_deref());
+        }
+        CalibrateCommand::Collect { log, rover, antenna_height_m, max_gap_s, out_dir, json } => {
+            let r = collect(&log, &rover, antenna_height_m, max_gap_s, &out_dir)?;
+            print_report(json, &r, |r| {
+                let s = r.stats;
+                println!(
+                    "{} rover fixes; {} frames paired, {} empty, {} ambiguous (several detections), {} off the track",
+                    s.rover_fixes, s.paired, s.empty, s.ambiguous, s.off_track
+                );
+                for f in &r.files {
+                    println!("wrote {}", f.display());
+                }
+            })?;
         }
         CalibrateCommand::Radar { points, track, f_scale_m, out, json } => {
             let r = radar(&points, track.as_deref(), f_scale_m, out.as_deref())?;

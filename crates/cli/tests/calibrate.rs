@@ -310,3 +310,131 @@ fn bad_input_is_named() {
     assert!(e.contains("cam.toml"), "{e}");
     assert!(std::fs::read_to_string(&cam).unwrap().starts_with("fx ="));
 }
+
+#[test]
+fn collect_pairs_a_drive_through_log_and_the_pairs_calibrate() {
+    use infraloc_core::frames::{Enu, Optical, Point3, Pose3};
+    use infraloc_core::geo::{Geodetic, LocalTangentPlane};
+    use infraloc_core::models::camera::{CameraModel, Intrinsics};
+    use infraloc_core::stream::{
+        BoxDetection, FrameData, GnssFix, PixelBox, RadarObject, RadarPoint, SensorFrame, SensorId,
+    };
+    use infraloc_core::time::Timestamp;
+    use infraloc_io::log::{LogMetadata, LogWriter};
+    use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+
+    let dir = tmp("collect");
+    let origin = Geodetic::from_degrees(37.4, -122.1, 20.0).unwrap();
+    let ltp = LocalTangentPlane::new(origin);
+    let cam = CameraModel::pinhole(Intrinsics {
+        fx: 1400.0,
+        fy: 1400.0,
+        cx: 960.0,
+        cy: 540.0,
+        width: 1920,
+        height: 1080,
+    });
+    let look = Vector3::new(35.0, 7.0, 0.0) - Vector3::new(0.0, -4.5, 5.5);
+    let rot = Rotation3::face_towards(&look, &Vector3::new(0.0, 0.0, -1.0));
+    let enu_from_optical = Pose3::<Enu, Optical>::new(
+        Vector3::new(0.0, -4.5, 5.5),
+        UnitQuaternion::from_rotation_matrix(&rot),
+    );
+    let (antenna_m, radar_p, radar_theta) = (1.2f64, (0.0f64, -4.5f64), 0.2f64);
+    // The rover weaves across two lanes at 4.5 m/s; a second car passes at t in [3, 4) s.
+    let rover = |t: f64| (8.0 + 4.5 * t, 1.5 + 2.0 * (0.5 * t).sin());
+    let mut frames = vec![];
+    let stamp = Timestamp::from_secs_f64;
+    for k in 0..150 {
+        let t = k as f64 * 0.1;
+        let (x, y) = rover(t);
+        let position = ltp.ecef_from_enu(&Point3::new(x, y, antenna_m)).to_geodetic();
+        frames.push(SensorFrame {
+            stamp: stamp(t),
+            sensor: SensorId::new("rover_rtk"),
+            data: FrameData::Gnss(GnssFix { position, horizontal_sigma_m: 0.01 }),
+        });
+    }
+    for k in 0..70 {
+        let t = 0.05 + k as f64 * 0.2;
+        let (x, y) = rover(t);
+        let uv = cam.project(enu_from_optical.inverse() * Point3::new(x, y, 0.0)).unwrap();
+        let bbox =
+            PixelBox { u_min: uv.x - 30.0, v_min: uv.y - 50.0, u_max: uv.x + 30.0, v_max: uv.y };
+        let mut dets = vec![BoxDetection { class: "car".into(), score: 0.9, bbox }];
+        if (3.0..4.0).contains(&t) {
+            dets.push(BoxDetection { class: "car".into(), score: 0.8, bbox });
+        }
+        frames.push(SensorFrame {
+            stamp: stamp(t),
+            sensor: SensorId::new("cam1"),
+            data: FrameData::CameraDetections(dets),
+        });
+        let (dx, dy) = (x - radar_p.0, y - radar_p.1);
+        let (s, c) = radar_theta.sin_cos();
+        let (rx, ry) = (c * dx + s * dy, -s * dx + c * dy);
+        let point = RadarPoint {
+            range_m: rx.hypot(ry),
+            azimuth_rad: ry.atan2(rx),
+            range_rate_mps: 0.0,
+            snr_db: 20.0,
+        };
+        frames.push(SensorFrame {
+            stamp: stamp(t + 0.01),
+            sensor: SensorId::new("radar1"), // stamped 10 ms after the rover was there
+            data: FrameData::RadarObjects(vec![RadarObject { id: 3, point }]),
+        });
+    }
+    frames.sort_by_key(|f| f.stamp);
+    let log = dir.join("drive.mcap");
+    let mut w = LogWriter::create(&log, &LogMetadata::new(origin)).unwrap();
+    for f in &frames {
+        w.write(f).unwrap();
+    }
+    w.finish().unwrap();
+    let out_dir = dir.join("pairs");
+    let j = json_of(&infraloc(&[
+        "calibrate",
+        "collect",
+        s(&log),
+        "--rover",
+        "rover_rtk",
+        "--antenna-height-m",
+        "1.2",
+        "--out-dir",
+        s(&out_dir),
+        "--json",
+    ]));
+    assert_eq!(j["stats"]["ambiguous"], 5, "{j}");
+    assert_eq!(j["stats"]["paired"], 135, "{j}");
+    // The control points calibrate the camera, the pairs the radar.
+    let cam_toml = dir.join("cam.toml");
+    std::fs::write(
+        &cam_toml,
+        "fx = 1400.0\nfy = 1400.0\ncx = 960.0\ncy = 540.0\nwidth = 1920\nheight = 1080\n",
+    )
+    .unwrap();
+    let pose = json_of(&calibrate_camera(&out_dir.join("cam1.cp.csv"), &cam_toml, &["--json"]));
+    let c = &pose["camera_centre_m"];
+    assert!(
+        (f(&c[0])).abs() < 0.01 && (f(&c[1]) + 4.5).abs() < 0.01 && (f(&c[2]) - 5.5).abs() < 0.01,
+        "{pose}"
+    );
+    let radar = json_of(&infraloc(&[
+        "calibrate",
+        "radar",
+        "--points",
+        s(&out_dir.join("radar1.pairs.csv")),
+        "--track",
+        s(&out_dir.join("rover_rtk.track.csv")),
+        "--json",
+    ]));
+    assert!(
+        (f(&radar["px_m"]) - radar_p.0).abs() < 0.02
+            && (f(&radar["py_m"]) - radar_p.1).abs() < 0.02,
+        "{radar}"
+    );
+    assert!((f(&radar["theta_deg"]) - radar_theta.to_degrees()).abs() < 0.05, "{radar}");
+    // The radar stamped its frames 10 ms late: the rover was at track(t - 0.01).
+    assert!((f(&radar["time_offset_s"]) + 0.01).abs() < 0.002, "{radar}");
+}

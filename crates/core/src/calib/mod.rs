@@ -4,7 +4,9 @@
 //! [`crate::Error::NotConverged`], [`crate::Error::NonFinite`]) for input that cannot determine
 //! it:
 //!
-//! - [`files`]: the calibration files (`CAM.toml`, `POSE.toml`);
+//! - [`files`]: the calibration files (`CAM.toml`, `POSE.toml`, `RADAR.toml`);
+//! - [`collect`]: control points and radar pairs from a drive-through log (detections paired
+//!   with the rover's interpolated RTK track);
 //! - [`lm`]: the one Levenberg-Marquardt solver (robust losses as SciPy's `least_squares`
 //!   defines them) and the parameter covariance;
 //! - [`homography`]: the normalised DLT homography with its degeneracy checks;
@@ -15,6 +17,7 @@
 //! - [`zhang`]: camera intrinsics and Brown-Conrady distortion from chessboard views (Zhang's
 //!   method, refined by LM over all views).
 
+pub mod collect;
 pub mod files;
 pub(crate) mod geometry;
 pub mod homography;
@@ -23,6 +26,7 @@ pub mod pnp;
 pub mod radar;
 pub mod zhang;
 
+pub use collect::{CollectConfig, CollectStats, Collected, collect};
 pub use homography::{Homography, fit_homography};
 pub use lm::{LeastSquaresProblem, LmConfig, LmReport, LmSolution, RobustLoss, Termination};
 pub use pnp::{ControlPoint, PnpConfig, PnpSolution, solve_planar_pnp};
