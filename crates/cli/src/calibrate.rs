@@ -108,6 +108,9 @@ pub enum CalibrateCommand {
         /// Soft-L1 loss scale, m (SciPy's `f_scale`).
         #[arg(long = "f-scale-m", default_value_t = 0.3)]
         f_scale_m: f64,
+        /// With `--track`: the time offsets searched for the start, within +- this, s.
+        #[arg(long = "max-offset-s", default_value_t = RadarCalibConfig::default().max_time_offset_s)]
+        max_offset_s: f64,
         /// Write the result as RADAR.toml (`px_m, py_m, theta_deg` and sigmas).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -320,6 +323,7 @@ pub fn radar(
     points: &Path,
     track: Option<&Path>,
     f_scale_m: f64,
+    max_offset_s: f64,
     out: Option<&Path>,
 ) -> Result<RadarReport> {
     let mut inputs = vec![points];
@@ -333,8 +337,11 @@ pub fn radar(
         ),
         None => None,
     };
-    let cfg =
-        RadarCalibConfig { loss: RobustLoss::SoftL1 { f_scale: f_scale_m }, ..Default::default() };
+    let cfg = RadarCalibConfig {
+        loss: RobustLoss::SoftL1 { f_scale: f_scale_m },
+        max_time_offset_s: max_offset_s,
+        ..Default::default()
+    };
     let cal = calibrate_radar(&pairs, track.as_ref(), &cfg)
         .with_context(|| format!("calibrating from the pairs of {}", points.display()))?;
     let report = RadarReport {
@@ -510,8 +517,8 @@ pub fn run(command: CalibrateCommand) -> Result<()> {
                 }
             })?;
         }
-        CalibrateCommand::Radar { points, track, f_scale_m, out, json } => {
-            let r = radar(&points, track.as_deref(), f_scale_m, out.as_deref())?;
+        CalibrateCommand::Radar { points, track, f_scale_m, max_offset_s, out, json } => {
+            let r = radar(&points, track.as_deref(), f_scale_m, max_offset_s, out.as_deref())?;
             print_report(json, &r, |r| {
                 println!(
                     "P = [{:.4}, {:.4}] m (sigma {:.4} {:.4} m), theta {:.4} deg (sigma {:.4} deg)",
