@@ -5,7 +5,7 @@
 //! it:
 //!
 //! - [`files`]: the calibration files (`CAM.toml`, `POSE.toml`, `RADAR.toml`);
-//! - [`collect`]: control points and radar pairs from a drive-through log (detections paired
+//! - [`collect`](mod@collect): control points and radar pairs from a drive-through log (detections paired
 //!   with the rover's interpolated RTK track);
 //! - [`lm`]: the one Levenberg-Marquardt solver (robust losses as SciPy's `least_squares`
 //!   defines them) and the parameter covariance;
