@@ -12,6 +12,7 @@ use infraloc_core::calib::files::{CameraIntrinsicsFile, CameraPoseFile, RadarExt
 use infraloc_core::calib::pnp::{PnpConfig, solve_planar_pnp};
 use infraloc_core::calib::radar::{RadarCalibConfig, RtkTrack, calibrate_radar};
 use infraloc_core::calib::zhang::{Board, ZhangConfig, calibrate_intrinsics};
+use infraloc_core::config::Config;
 use infraloc_core::geo::LocalTangentPlane;
 use infraloc_core::stream::SensorId;
 use infraloc_io::atomic::{refuse_output_over_input, write_atomic};
@@ -259,7 +260,14 @@ pub fn intrinsics(
     let k = cal.camera.intrinsics;
     let s = cal.sigmas();
     if let Some(out) = out {
-        write_toml(out, &CameraIntrinsicsFile::from_model(&cal.camera))?;
+        let file = CameraIntrinsicsFile::from_model(&cal.camera);
+        file.validate().with_context(|| {
+            format!(
+                "the calibration does not fit a {width} x {height} image; {} not written",
+                out.display()
+            )
+        })?;
+        write_toml(out, &file)?;
     }
     Ok(IntrinsicsReport {
         fx: k.fx,

@@ -291,6 +291,28 @@ fn bad_input_is_named() {
         "480",
     ]));
     assert!(e.contains("view 1") && e.contains("one line"), "{e}");
+    // A principal point outside the image size given: no CAM.toml is written.
+    let cam_out = dir.join("small.toml");
+    let corners = data("opencv/intrinsics_seed42/corners.csv");
+    let e = failure(&infraloc(&[
+        "calibrate",
+        "intrinsics",
+        "--corners",
+        s(&corners),
+        "--rows",
+        "6",
+        "--cols",
+        "9",
+        "--square-m",
+        "0.05",
+        "--width",
+        "600",
+        "--height",
+        "400",
+        "--out",
+        s(&cam_out),
+    ]));
+    assert!(e.contains("does not fit a 600 x 400 image") && !cam_out.exists(), "{e}");
     // A radar calibration that does not converge: pairs with no common transform.
     let pairs = (0..40).fold(String::from("radar_x_m,radar_y_m,x_m,y_m\n"), |acc, i| {
         let a = i as f64;
