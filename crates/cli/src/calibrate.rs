@@ -109,6 +109,10 @@ pub enum CalibrateCommand {
         /// Soft-L1 loss scale, m (SciPy's `f_scale`).
         #[arg(long = "f-scale-m", default_value_t = 0.3)]
         f_scale_m: f64,
+        /// Keep the robust fit over every pair (SciPy's `least_squares` estimate) instead of
+        /// refitting on the inliers.
+        #[arg(long = "no-refit")]
+        no_refit: bool,
         /// With `--track`: the time offsets searched for the start, within +- this, s.
         #[arg(long = "max-offset-s", default_value_t = RadarCalibConfig::default().max_time_offset_s)]
         max_offset_s: f64,
@@ -332,6 +336,7 @@ pub fn radar(
     track: Option<&Path>,
     f_scale_m: f64,
     max_offset_s: f64,
+    refit_inliers: bool,
     out: Option<&Path>,
 ) -> Result<RadarReport> {
     let mut inputs = vec![points];
@@ -348,6 +353,7 @@ pub fn radar(
     let cfg = RadarCalibConfig {
         loss: RobustLoss::SoftL1 { f_scale: f_scale_m },
         max_time_offset_s: max_offset_s,
+        refit_inliers,
         ..Default::default()
     };
     let cal = calibrate_radar(&pairs, track.as_ref(), &cfg)
@@ -525,8 +531,15 @@ pub fn run(command: CalibrateCommand) -> Result<()> {
                 }
             })?;
         }
-        CalibrateCommand::Radar { points, track, f_scale_m, max_offset_s, out, json } => {
-            let r = radar(&points, track.as_deref(), f_scale_m, max_offset_s, out.as_deref())?;
+        CalibrateCommand::Radar { points, track, f_scale_m, no_refit, max_offset_s, out, json } => {
+            let r = radar(
+                &points,
+                track.as_deref(),
+                f_scale_m,
+                max_offset_s,
+                !no_refit,
+                out.as_deref(),
+            )?;
             print_report(json, &r, |r| {
                 println!(
                     "P = [{:.4}, {:.4}] m (sigma {:.4} {:.4} m), theta {:.4} deg (sigma {:.4} deg)",

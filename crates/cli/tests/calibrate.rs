@@ -167,9 +167,16 @@ fn radar_on_the_scipy_fixture() {
         &std::fs::read_to_string(data("scipy/radar_calib_seed42/problem.json")).unwrap(),
     )
     .unwrap();
-    let sp = &problem["scipy"];
+    let (sp, truth) = (&problem["scipy"], &problem["true"]);
+    let pos_err = (f(&j["px_m"]) - f(&truth["px_m"])).hypot(f(&j["py_m"]) - f(&truth["py_m"]));
+    assert!(pos_err <= f(&sp["position_error_m"]), "{pos_err}");
+    let theta_err = (f(&j["theta_deg"]) - f(&truth["theta_deg"])).abs();
+    assert!(theta_err <= f(&sp["theta_error_deg"]), "{theta_err}");
+    // --no-refit: SciPy's estimate itself.
+    let all =
+        json_of(&infraloc(&["calibrate", "radar", "--points", s(&points), "--no-refit", "--json"]));
     for k in ["px_m", "py_m", "theta_deg"] {
-        assert!((f(&j[k]) - f(&sp[k])).abs() < 1e-4, "{k}: {} vs SciPy {}", j[k], sp[k]);
+        assert!((f(&all[k]) - f(&sp[k])).abs() < 1e-4, "{k}: {} vs SciPy {}", all[k], sp[k]);
     }
     assert_eq!(j["outliers"], problem["outlier_rows"]);
     for k in ["sigma_px_m", "sigma_py_m", "sigma_theta_deg", "residual_rmse_m"] {

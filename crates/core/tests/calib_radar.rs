@@ -22,20 +22,27 @@ fn matches_scipy_soft_l1_on_the_fixture() {
             t_s: None,
         })
         .collect();
+    // Without the refit on the inliers: SciPy's minimum (the same loss over every pair).
+    let all = RadarCalibConfig { refit_inliers: false, ..RadarCalibConfig::default() };
+    let cal_all = calibrate_radar(&pairs, None, &all).unwrap();
     let cal = calibrate_radar(&pairs, None, &RadarCalibConfig::default()).unwrap();
     let truth = &problem["true"];
     let scipy = &problem["scipy"];
     let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
     let pos_err = (cal.px_m - f(truth, "px_m")).hypot(cal.py_m - f(truth, "py_m"));
     let theta_err = (cal.theta_rad.to_degrees() - f(truth, "theta_deg")).abs();
-    let gap = (cal.px_m - f(scipy, "px_m")).hypot(cal.py_m - f(scipy, "py_m"));
-    let theta_gap = (cal.theta_rad.to_degrees() - f(scipy, "theta_deg")).abs();
+    let gap = (cal_all.px_m - f(scipy, "px_m")).hypot(cal_all.py_m - f(scipy, "py_m"));
+    let theta_gap = (cal_all.theta_rad.to_degrees() - f(scipy, "theta_deg")).abs();
+    let refit_gap = (cal.px_m - f(scipy, "px_m")).hypot(cal.py_m - f(scipy, "py_m"));
+    let refit_theta_gap = (cal.theta_rad - f(scipy, "theta_deg").to_radians()).abs();
     eprintln!(
         "radar fixture: position error {pos_err:.6} m (SciPy {:.6}), theta error {theta_err:.6} deg \
-         (SciPy {:.6}); gap to SciPy {gap:.2e} m, {theta_gap:.2e} deg; sigmas {:.4} {:.4} m {:.4} deg; \
+         (SciPy {:.6}); without the refit: gap to SciPy {gap:.2e} m, {theta_gap:.2e} deg; \
+         with it {refit_gap:.4} m, {:.4} deg; sigmas {:.4} {:.4} m {:.4} deg; \
          rmse {:.4} m; outliers {:?}",
         f(scipy, "position_error_m"),
         f(scipy, "theta_error_deg"),
+        refit_theta_gap.to_degrees(),
         cal.sigma(0),
         cal.sigma(1),
         cal.sigma(2).to_degrees(),
@@ -45,6 +52,11 @@ fn matches_scipy_soft_l1_on_the_fixture() {
     assert!(pos_err <= f(scipy, "position_error_m") * 1.01 + 1e-6);
     assert!(theta_err <= f(scipy, "theta_error_deg") * 1.01 + 1e-6);
     assert!(gap < 1e-4 && theta_gap < 1e-4, "not SciPy's minimum: {gap} m {theta_gap} deg");
+    // The refit moves the estimate by a fraction of its sigma.
+    assert!(
+        refit_gap < 0.5 * cal.sigma(0).min(cal.sigma(1)) && refit_theta_gap < 0.5 * cal.sigma(2)
+    );
+    assert_eq!(cal_all.outliers, cal.outliers);
     let true_outliers: Vec<usize> = problem["outlier_rows"]
         .as_array()
         .unwrap()
@@ -145,7 +157,7 @@ fn unseen_geometries_and_outlier_rates_are_within_their_sigmas() {
     eprintln!(
         "radar Monte-Carlo: mean normalised error {nees:.2} (3 dof), missed {missed}/{total_outliers} big outliers, {false_alarms} false alarms"
     );
-    assert!((1.5..6.0).contains(&nees), "covariance inconsistent: mean NEES {nees}");
+    assert!((2.0..4.2).contains(&nees), "covariance inconsistent: mean NEES {nees}");
     assert!(missed * 20 <= total_outliers, "{missed} of {total_outliers}");
 }
 

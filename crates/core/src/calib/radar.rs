@@ -10,9 +10,10 @@
 //!    a track, the radar-to-RTK time offset `dt`: the rover's position is the track interpolated
 //!    at `t + dt`.
 //! 3. Pairs whose residual is improbable under the radar's noise (chi-square, 2 dof, with range
-//!    and azimuth sigmas, the range noise growing with range and the azimuth noise growing as `1 / cos(azimuth)` toward the edges of
-//!    the field of view) are outliers; the covariance is over the inliers, in the
-//!    heteroscedasticity-robust sandwich form ([`lm::sandwich_covariance`]: the fit is
+//!    and azimuth sigmas, the range noise growing with range and the azimuth noise growing as
+//!    `1 / cos(azimuth)` toward the edges of the field of view) are outliers; the fit is
+//!    repeated on the inliers (same loss, so that the outliers' bounded pull goes too) and the
+//!    covariance is over them, in the heteroscedasticity-robust sandwich form ([`lm::sandwich_covariance`]: the fit is
 //!    unweighted while the radar's lateral noise grows with range).
 //!
 //! ```
@@ -152,12 +153,16 @@ pub struct RadarCalibConfig {
     pub seed: u64,
     /// The Levenberg-Marquardt iteration limit.
     pub max_iterations: usize,
+    /// Refit on the inliers once the outliers are known (same loss). Without it the estimate
+    /// is the robust fit over every pair (SciPy's `least_squares` on the same data), which the
+    /// outliers still pull by their bounded influence.
+    pub refit_inliers: bool,
 }
 
 impl Default for RadarCalibConfig {
     /// Soft-L1 (0.3 m); 0.1 m + 0.2 % range and 1 deg azimuth sigmas (a 77 GHz road-side radar), 1 cm
     /// RTK; a 99.9 % gate and 0.5 m floor; offsets within +-1 s in 10 ms steps; 500 RANSAC draws,
-    /// seed 42; 200 LM iterations.
+    /// seed 42; 200 LM iterations; refit on the inliers.
     fn default() -> Self {
         RadarCalibConfig {
             loss: RobustLoss::SoftL1 { f_scale: 0.3 },
@@ -172,6 +177,7 @@ impl Default for RadarCalibConfig {
             ransac_max_iterations: 500,
             seed: 42,
             max_iterations: 200,
+            refit_inliers: true,
         }
     }
 }
@@ -494,12 +500,28 @@ pub fn calibrate_radar(
             ),
         });
     }
-    let rows: Vec<usize> = inliers.iter().flat_map(|&i| [2 * i, 2 * i + 1]).collect();
-    let j_in = sol.jacobian.select_rows(&rows);
-    let r_in = sol.residuals.select_rows(&rows);
-    // The least-squares sandwich over the inliers: the M-estimator form (with the loss' curvature)
-    // is noisier for a soft-L1 whose f_scale is below the noise (measured: mean normalised error
-    // 4.8 against 4.1 for this one over the Monte-Carlo test, 3 expected).
+    let (x, j_in, r_in, report) = if cfg.refit_inliers && !outliers.is_empty() {
+        let problem = RadarProblem { pairs: &data, rows: &inliers };
+        let refit = lm::minimise(&problem, x.clone(), &lm_cfg)?;
+        if !refit.report.converged() {
+            return Err(Error::NotConverged {
+                what: "radar calibration",
+                message: format!(
+                    "the refit on the inliers used {} iterations",
+                    refit.report.iterations
+                ),
+            });
+        }
+        (refit.x, refit.jacobian, refit.residuals, refit.report)
+    } else {
+        let rows: Vec<usize> = inliers.iter().flat_map(|&i| [2 * i, 2 * i + 1]).collect();
+        (x, sol.jacobian.select_rows(&rows), sol.residuals.select_rows(&rows), sol.report)
+    };
+    // The least-squares sandwich over the inliers. Measured over 200 seeded problems (the
+    // Monte-Carlo test's): mean normalised error 3.0 (3 expected) with the refit, with or
+    // without 20 % outliers; without the refit the outliers' bounded pull biases the estimate
+    // (4.7 at 20 %). The M-estimator form (with the loss' curvature) gave 3.7 even without
+    // outliers, and (J^T J)^-1 s^2 4.2 (the radar's lateral noise grows with range).
     let covariance = lm::sandwich_covariance(&j_in, &r_in, 2, &RobustLoss::Linear)?;
     let residual_rmse_m = (r_in.norm_squared() / inliers.len() as f64).sqrt();
     let theta = wrap_angle(x[THETA]);
@@ -513,7 +535,7 @@ pub fn calibrate_radar(
         residual_rmse_m,
         inliers,
         outliers,
-        report: sol.report,
+        report,
     })
 }
 
