@@ -12,8 +12,8 @@
 //! 3. Pairs whose residual is improbable under the radar's noise (chi-square, 2 dof, with range
 //!    and azimuth sigmas, the range noise growing with range and the azimuth noise growing as
 //!    `1 / cos(azimuth)` toward the edges of the field of view) are outliers; the fit is
-//!    repeated on the inliers (same loss, so that the outliers' bounded pull goes too) and the
-//!    covariance is over them, in the heteroscedasticity-robust sandwich form ([`lm::sandwich_covariance`]: the fit is
+//!    repeated on the inliers (same loss, so that the outliers' bounded pull goes too) and every
+//!    pair re-classified, until the inlier set settles; the covariance is over the inliers, in the heteroscedasticity-robust sandwich form ([`lm::sandwich_covariance`]: the fit is
 //!    unweighted while the radar's lateral noise grows with range).
 //!
 //! ```
@@ -48,6 +48,8 @@ pub const MIN_RADAR_PAIRS: usize = 3;
 /// Fewest inliers, as a fraction of the pairs, for a calibration to count as converged: below,
 /// the data do not agree on one transform (wrong pairing, a moved radar).
 const MIN_INLIER_FRACTION: f64 = 0.5;
+/// Most rounds of refit -> re-classify before the inlier set must have settled.
+const MAX_REFIT_ROUNDS: usize = 5;
 /// Radar points closer together than this (m, RMS about their centroid) cannot fix the rotation.
 const MIN_RADAR_SPREAD_M: f64 = 0.5;
 /// Parameter indices.
@@ -478,45 +480,60 @@ pub fn calibrate_radar(
             ),
         });
     }
-    let x = sol.x;
     let gate = chi2_quantile(cfg.inlier_probability, 2)?;
-    let (mut inliers, mut outliers) = (vec![], vec![]);
-    for i in 0..n {
-        let e = Vector2::new(sol.residuals[2 * i], sol.residuals[2 * i + 1]);
-        let cov = residual_covariance(cfg, &data.radar[i], x[THETA]);
-        let d2 = cov.try_inverse().map_or(f64::INFINITY, |inv| (e.transpose() * inv * e)[(0, 0)]);
-        if d2 <= gate || e.norm() < cfg.min_outlier_m {
-            inliers.push(i);
-        } else {
-            outliers.push(i);
-        }
-    }
-    if (inliers.len() as f64) < MIN_INLIER_FRACTION * n as f64 {
-        return Err(Error::NotConverged {
-            what: "radar calibration",
-            message: format!(
-                "only {} of {n} pairs agree with the estimate (wrong pairing or a moved radar?)",
-                inliers.len()
-            ),
-        });
-    }
-    let (x, j_in, r_in, report) = if cfg.refit_inliers && !outliers.is_empty() {
-        let problem = RadarProblem { pairs: &data, rows: &inliers };
-        let refit = lm::minimise(&problem, x.clone(), &lm_cfg)?;
-        if !refit.report.converged() {
-            return Err(Error::NotConverged {
-                what: "radar calibration",
-                message: format!(
-                    "the refit on the inliers used {} iterations",
-                    refit.report.iterations
-                ),
-            });
-        }
-        (refit.x, refit.jacobian, refit.residuals, refit.report)
-    } else {
-        let rows: Vec<usize> = inliers.iter().flat_map(|&i| [2 * i, 2 * i + 1]).collect();
-        (x, sol.jacobian.select_rows(&rows), sol.residuals.select_rows(&rows), sol.report)
+    let classify = |x: &DVector<f64>| -> Result<Vec<usize>, Error> {
+        let r = problem.residuals(x)?;
+        Ok((0..n)
+            .filter(|&i| {
+                let e = Vector2::new(r[2 * i], r[2 * i + 1]);
+                let cov = residual_covariance(cfg, &data.radar[i], x[THETA]);
+                let d2 = cov
+                    .try_inverse()
+                    .map_or(f64::INFINITY, |inv| (e.transpose() * inv * e)[(0, 0)]);
+                d2 <= gate || e.norm() < cfg.min_outlier_m
+            })
+            .collect())
     };
+    let not_converged =
+        |message: String| Error::NotConverged { what: "radar calibration", message };
+    // Classify, refit on the inliers, re-classify every pair, until the inlier set settles.
+    let mut inliers = classify(&sol.x)?;
+    let mut fit = sol;
+    let mut rows: Vec<usize> = all.clone();
+    for _ in 0..MAX_REFIT_ROUNDS {
+        if !cfg.refit_inliers || inliers == rows || inliers.len() < MIN_RADAR_PAIRS {
+            break;
+        }
+        rows = inliers;
+        let refit =
+            lm::minimise(&RadarProblem { pairs: &data, rows: &rows }, fit.x.clone(), &lm_cfg)?;
+        if !refit.report.converged() {
+            return Err(not_converged(format!(
+                "the refit on the inliers used {} iterations",
+                refit.report.iterations
+            )));
+        }
+        fit = refit;
+        inliers = classify(&fit.x)?;
+    }
+    // Unsettled after the last round (rare): the inliers are those the last fit used.
+    let inliers: Vec<usize> = inliers.into_iter().filter(|i| rows.contains(i)).collect();
+    if (inliers.len() as f64) < MIN_INLIER_FRACTION * n as f64 {
+        return Err(not_converged(format!(
+            "only {} of {n} pairs agree with the estimate (wrong pairing or a moved radar?)",
+            inliers.len()
+        )));
+    }
+    let outliers: Vec<usize> = (0..n).filter(|i| !inliers.contains(i)).collect();
+    // The residuals and Jacobian of the inliers at the final fit (rows of `fit`'s subset).
+    let keep: Vec<usize> = rows
+        .iter()
+        .enumerate()
+        .filter(|(_, i)| inliers.contains(i))
+        .flat_map(|(k, _)| [2 * k, 2 * k + 1])
+        .collect();
+    let (x, report) = (fit.x, fit.report);
+    let (j_in, r_in) = (fit.jacobian.select_rows(&keep), fit.residuals.select_rows(&keep));
     // The least-squares sandwich over the inliers. Measured over 200 seeded problems (the
     // Monte-Carlo test's): mean normalised error 3.0 (3 expected) with the refit, with or
     // without 20 % outliers; without the refit the outliers' bounded pull biases the estimate
