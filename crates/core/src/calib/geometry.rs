@@ -17,6 +17,10 @@ pub(crate) fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 /// The rotation nearest a 3x3 matrix in the Frobenius norm (`U V^T` of its SVD, the sign of the
 /// last singular direction flipped if needed so that the determinant is +1).
 pub(crate) fn nearest_rotation(m: &Matrix3<f64>) -> Result<Matrix3<f64>, Error> {
+    // nalgebra's sorted SVD panics on NaN.
+    if m.iter().any(|v| !v.is_finite()) {
+        return Err(Error::NonFinite { what: "matrix to orthonormalise" });
+    }
     let svd =
         m.try_svd(true, true, f64::EPSILON, SVD_MAX_ITERATIONS).ok_or(Error::NotConverged {
             what: "nearest rotation (SVD)",
@@ -45,6 +49,9 @@ pub(crate) fn rotation_matrix(w: &Vector3<f64>) -> Matrix3<f64> {
 /// null space of a minimal problem is in the decomposition.
 pub(crate) fn null_vector(a: &DMatrix<f64>) -> Result<(DVector<f64>, [f64; 2]), Error> {
     let n = a.ncols();
+    if a.iter().any(|v| !v.is_finite()) {
+        return Err(Error::NonFinite { what: "DLT design matrix" });
+    }
     let padded = if a.nrows() < n {
         let mut p = DMatrix::zeros(n, n);
         p.view_mut((0, 0), (a.nrows(), n)).copy_from(a);
@@ -169,6 +176,8 @@ mod tests {
         let back = nearest_rotation(&noisy).unwrap();
         assert!((back.transpose() * back - Matrix3::identity()).norm() < 1e-12);
         assert!((back.determinant() - 1.0).abs() < 1e-12 && (back - r).norm() < 1e-2);
+        let nan = Matrix3::from_element(f64::NAN);
+        assert!(matches!(nearest_rotation(&nan), Err(Error::NonFinite { .. })));
         let v = Vector3::new(1.0, 2.0, 3.0);
         assert!((skew(&w) * v - w.cross(&v)).norm() < 1e-15);
     }
