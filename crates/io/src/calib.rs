@@ -1,6 +1,6 @@
 //! The calibration tables `infraloc calibrate` reads: CSV with a header row, columns found by
 //! name (others ignored, a `#` line is a comment), every value a finite number. A missing
-//! column or a bad value is an [`IoError::Table`] naming the file, the line and the column.
+//! column or a bad value is an [`IoError::Import`] naming the file, the line and the column.
 //!
 //! | table | columns | reader |
 //! |---|---|---|
@@ -65,12 +65,8 @@ impl Table {
         Ok(Table { path: path.to_path_buf(), headers, records })
     }
 
-    fn error(&self, location: impl Into<String>, message: impl Into<String>) -> IoError {
-        IoError::Table {
-            path: self.path.clone(),
-            location: location.into(),
-            message: message.into(),
-        }
+    fn error(&self, line: Option<u64>, message: impl Into<String>) -> IoError {
+        IoError::Import { path: self.path.clone(), line, message: message.into() }
     }
 
     fn optional(&self, name: &str) -> Option<usize> {
@@ -80,8 +76,11 @@ impl Table {
     fn column(&self, name: &str) -> Result<usize, IoError> {
         self.optional(name).ok_or_else(|| {
             self.error(
-                "line 1 (header)",
-                format!("missing column `{name}` (the header has: {})", self.headers.join(",")),
+                Some(1),
+                format!(
+                    "header: missing column `{name}` (the header has: {})",
+                    self.headers.join(",")
+                ),
             )
         })
     }
@@ -89,13 +88,16 @@ impl Table {
     /// The finite number in column `index` (named `name`) of record `k`.
     fn number(&self, k: usize, index: usize, name: &str) -> Result<f64, IoError> {
         let (line, record) = &self.records[k];
-        let at = || format!("line {line}, column `{name}`");
         let raw = record.get(index).unwrap_or("");
         let text = raw.strip_prefix("np.float64(").and_then(|s| s.strip_suffix(')')).unwrap_or(raw);
-        let v: f64 =
-            text.parse().map_err(|_| self.error(at(), format!("not a number: {raw:?}")))?;
+        let v: f64 = text.parse().map_err(|_| {
+            self.error(Some(*line), format!("column `{name}`: not a number: {raw:?}"))
+        })?;
         if !v.is_finite() {
-            return Err(self.error(at(), format!("must be a finite number, got {raw}")));
+            return Err(self.error(
+                Some(*line),
+                format!("column `{name}`: must be a finite number, got {raw}"),
+            ));
         }
         Ok(v)
     }
@@ -104,10 +106,9 @@ impl Table {
     fn index(&self, k: usize, index: usize, name: &str) -> Result<usize, IoError> {
         let v = self.number(k, index, name)?;
         if v < 0.0 || v.fract() != 0.0 || v > u32::MAX as f64 {
-            let line = self.records[k].0;
             return Err(self.error(
-                format!("line {line}, column `{name}`"),
-                format!("must be a non-negative integer, got {v}"),
+                Some(self.records[k].0),
+                format!("column `{name}`: must be a non-negative integer, got {v}"),
             ));
         }
         Ok(v as usize)
@@ -115,7 +116,7 @@ impl Table {
 
     fn non_empty(&self) -> Result<(), IoError> {
         if self.records.is_empty() {
-            return Err(self.error("file", "no data rows"));
+            return Err(self.error(None, "no data rows"));
         }
         Ok(())
     }

@@ -34,18 +34,6 @@ pub enum IoError {
         message: String,
     },
 
-    /// The content of a data table (a calibration CSV, [`crate::calib`]) breaks its documented
-    /// format: a missing column, a value that is not a finite number, no data rows.
-    #[error("{}: {location}: {message}", path.display())]
-    Table {
-        /// The file.
-        path: PathBuf,
-        /// Where: the header (`line 1 (header)`), a value (line and column name), or `file`.
-        location: String,
-        /// What is wrong.
-        message: String,
-    },
-
     /// A sign database file was read successfully but holds no signs.
     ///
     /// The readers refuse empty files (an empty database is almost always a
@@ -144,6 +132,33 @@ pub enum IoError {
         message: String,
     },
 
+    /// A config or calibration file (`MSSP.toml`, `CAM.toml`, `POSE.toml`) that does not
+    /// parse or validate: the inner error names the key (and, for a parse error or an unknown
+    /// key, the line and column); `referenced_by` names the pack file's key that referred to
+    /// this file, if any.
+    #[error("{}: {source}{}", path.display(), fmt_referenced(referenced_by.as_deref()))]
+    Config {
+        /// The file.
+        path: PathBuf,
+        /// The key and file that referred to it (`` `unit[0].camera.pose_file` of MSSP.toml ``).
+        referenced_by: Option<String>,
+        /// What is wrong.
+        #[source]
+        source: infraloc_core::Error,
+    },
+
+    /// An imported file (detector output, timing table, calibration CSV) breaks its documented
+    /// layout.
+    #[error("{}{}: {message}", path.display(), line.map(|l| format!(": line {l}")).unwrap_or_default())]
+    Import {
+        /// The file.
+        path: PathBuf,
+        /// The 1-based line, when the problem is on one.
+        line: Option<u64>,
+        /// What is wrong, naming the field.
+        message: String,
+    },
+
     /// A log of the wrong kind was opened: a ground-truth file given to the sensor-log reader
     /// (estimators must never read ground truth), or a sensor log given to the truth reader.
     #[error("{}: is a {found} file, not a {expected} file{}", path.display(), kind_hint(expected))]
@@ -162,7 +177,6 @@ impl IoError {
     pub fn path(&self) -> Option<&std::path::Path> {
         match self {
             IoError::Signs { path, .. }
-            | IoError::Table { path, .. }
             | IoError::EmptySignDatabase { path }
             | IoError::UnsupportedFormat { path, .. }
             | IoError::Io { path, .. }
@@ -171,6 +185,8 @@ impl IoError {
             | IoError::Csv { path, .. }
             | IoError::Log { path, .. }
             | IoError::LogKind { path, .. }
+            | IoError::Config { path, .. }
+            | IoError::Import { path, .. }
             | IoError::Npy { path, .. } => Some(path),
             IoError::InvalidArgument { .. } => None,
         }
@@ -194,6 +210,10 @@ fn fmt_log(
     s.push_str(": ");
     s.push_str(message);
     s
+}
+
+fn fmt_referenced(by: Option<&str>) -> String {
+    by.map(|b| format!(" (referenced by {b})")).unwrap_or_default()
 }
 
 fn kind_hint(expected: &str) -> &'static str {

@@ -6,6 +6,9 @@
 //! * [`npy`]: NumPy `.npy` arrays; [`comma2k19`]: a comma2k19 drive segment as frames + reference.
 //! * [`calib`]: the calibration tables (chessboard corners, control points, radar pairs, RTK
 //!   track) that `infraloc calibrate` reads.
+//! * [`pack`]: the pack config (`MSSP.toml`) with its calibration files, resolved for
+//!   `infraloc_core::pack::Pack`.
+//! * [`import`]: other tools' files as sensor frames (YOLO detector output).
 //! * [`atomic`]: outputs written to a temporary file and renamed on success; an output that is
 //!   also an input refused.
 //! * [`error`]: the crate-wide error type [`IoError`].
@@ -15,8 +18,10 @@ pub mod atomic;
 pub mod calib;
 pub mod comma2k19;
 pub mod error;
+pub mod import;
 pub mod log;
 pub mod npy;
+pub mod pack;
 pub mod signs;
 
 pub use error::IoError;
