@@ -29,6 +29,15 @@ fn calibrate_camera(cp: &Path, cam: &Path, extra: &[&str]) -> Output {
     infraloc(&args)
 }
 
+/// `infraloc calibrate intrinsics` on the OpenCV fixture's corners for a `size` image.
+fn fixture_intrinsics(size: [&str; 2], extra: &[&str]) -> Output {
+    let corners = data("opencv/intrinsics_seed42/corners.csv");
+    let mut args = vec!["calibrate", "intrinsics", "--corners", s(&corners), "--rows", "6"];
+    args.extend(["--cols", "9", "--square-m", "0.05", "--width", size[0], "--height", size[1]]);
+    args.extend(extra);
+    infraloc(&args)
+}
+
 fn json_of(out: &Output) -> Value {
     assert!(out.status.success(), "failed: {}", String::from_utf8_lossy(&out.stderr));
     serde_json::from_slice(&out.stdout).unwrap()
@@ -76,26 +85,7 @@ fn pnp_inputs(dir: &Path) -> (PathBuf, PathBuf, Value) {
 fn intrinsics_on_the_opencv_fixture() {
     let dir = tmp("intr");
     let out_path = dir.join("CAM.toml");
-    let corners = data("opencv/intrinsics_seed42/corners.csv");
-    let out = infraloc(&[
-        "calibrate",
-        "intrinsics",
-        "--corners",
-        s(&corners),
-        "--rows",
-        "6",
-        "--cols",
-        "9",
-        "--square-m",
-        "0.05",
-        "--width",
-        "1280",
-        "--height",
-        "1024",
-        "--out",
-        s(&out_path),
-        "--json",
-    ]);
+    let out = fixture_intrinsics(["1280", "1024"], &["--out", s(&out_path), "--json"]);
     let j = json_of(&out);
     let problem: Value = serde_json::from_str(
         &std::fs::read_to_string(data("opencv/intrinsics_seed42/problem.json")).unwrap(),
@@ -300,25 +290,7 @@ fn bad_input_is_named() {
     assert!(e.contains("view 1") && e.contains("one line"), "{e}");
     // A principal point outside the image size given: no CAM.toml is written.
     let cam_out = dir.join("small.toml");
-    let corners = data("opencv/intrinsics_seed42/corners.csv");
-    let e = failure(&infraloc(&[
-        "calibrate",
-        "intrinsics",
-        "--corners",
-        s(&corners),
-        "--rows",
-        "6",
-        "--cols",
-        "9",
-        "--square-m",
-        "0.05",
-        "--width",
-        "600",
-        "--height",
-        "400",
-        "--out",
-        s(&cam_out),
-    ]));
+    let e = failure(&fixture_intrinsics(["600", "400"], &["--out", s(&cam_out)]));
     assert!(e.contains("does not fit a 600 x 400 image") && !cam_out.exists(), "{e}");
     // A radar calibration that does not converge: pairs with no common transform.
     let pairs = (0..40).fold(String::from("radar_x_m,radar_y_m,x_m,y_m\n"), |acc, i| {
