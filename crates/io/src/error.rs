@@ -147,7 +147,8 @@ pub enum IoError {
         source: infraloc_core::Error,
     },
 
-    /// An imported file (detector output, timing table) breaks its documented layout.
+    /// An imported file (detector output, timing table, calibration CSV) breaks its documented
+    /// layout.
     #[error("{}{}: {message}", path.display(), line.map(|l| format!(": line {l}")).unwrap_or_default())]
     Import {
         /// The file.

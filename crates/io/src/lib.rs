@@ -4,6 +4,8 @@
 //!   GeoPackage writer, id lookup and spatial queries).
 //! * [`log`]: MCAP sensor logs (ROS 2 messages, CDR) and separate ground-truth files.
 //! * [`npy`]: NumPy `.npy` arrays; [`comma2k19`]: a comma2k19 drive segment as frames + reference.
+//! * [`calib`]: the calibration tables (chessboard corners, control points, radar pairs, RTK
+//!   track) that `infraloc calibrate` reads.
 //! * [`pack`]: the pack config (`MSSP.toml`) with its calibration files, resolved for
 //!   `infraloc_core::pack::Pack`.
 //! * [`import`]: other tools' files as sensor frames (YOLO detector output).
@@ -14,6 +16,7 @@
 #![deny(missing_docs)]
 
 pub mod atomic;
+pub mod calib;
 pub mod comma2k19;
 pub mod error;
 pub mod import;
