@@ -10,3 +10,4 @@ pub mod demo;
 pub mod eval_tracks;
 pub mod plot;
 pub mod sim_outputs;
+pub mod track;

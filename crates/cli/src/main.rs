@@ -58,6 +58,25 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Track every road user a pack's cameras and radars see: the log's road-side detections
+    /// through the pack's front-ends (MSSP.toml, examples/config/mssp.toml) and the
+    /// multi-target tracker (examples/config/tracker.toml), to a tracks CSV.
+    Track {
+        /// Sensor log (MCAP) with road-side camera detections and radar objects.
+        log: PathBuf,
+        /// Pack configuration (units, cameras with their calibration files, radars).
+        #[arg(long)]
+        mssp: PathBuf,
+        /// Tracker configuration (TOML, see examples/config/tracker.toml); default: its defaults.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Method (overrides the configuration's `method`).
+        #[arg(long, value_enum)]
+        method: Option<MethodArg>,
+        /// Output tracks CSV (columns documented in README.md).
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Evaluate an estimate CSV against ground truth (`eval EST.csv --truth TRUTH`), or a
     /// multi-target tracker's output against the true objects (`eval tracks`).
     #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
@@ -131,6 +150,15 @@ enum MethodArg {
     Thesis,
 }
 
+impl MethodArg {
+    fn method(self) -> Method {
+        match self {
+            MethodArg::Infraloc => Method::Infraloc,
+            MethodArg::Thesis => Method::Thesis,
+        }
+    }
+}
+
 #[derive(Subcommand)]
 enum SignsCommand {
     /// Read a sign database (GeoJSON, CSV or GeoPackage) and write it as a GeoPackage that QGIS
@@ -178,10 +206,7 @@ fn main() -> Result<()> {
             Ok(())
         }
         Command::Locate { log, signs, config, method, out } => {
-            let method = match method {
-                MethodArg::Infraloc => Method::Infraloc,
-                MethodArg::Thesis => Method::Thesis,
-            };
+            let method = method.method();
             let stats = infraloc::commands::locate(&log, &signs, config.as_deref(), method, &out)?;
             eprintln!("wrote {}", out.display());
             eprintln!(
@@ -238,6 +263,22 @@ fn main() -> Result<()> {
                     s.nees_band.0,
                     s.nees_band.1
                 );
+            }
+            Ok(())
+        }
+        Command::Track { log, mssp, config, method, out } => {
+            let method = method.map(MethodArg::method);
+            let s = infraloc::track::track(&log, &mssp, config.as_deref(), method, &out)?;
+            eprintln!("wrote {}", out.display());
+            eprintln!(
+                "scans {}, rows {}, tracks confirmed {}, late frames {}, invalid frames {}",
+                s.scans, s.rows, s.confirmed_tracks, s.late_frames, s.invalid_frames
+            );
+            for (sensor, st) in &s.pack.sensors {
+                eprintln!("  {sensor}: {st:?}");
+            }
+            for (sensor, n) in &s.pack.unconfigured {
+                eprintln!("  {sensor}: {n} frames from a sensor the pack does not configure");
             }
             Ok(())
         }

@@ -11,6 +11,7 @@
 //! - [`models`]: motion models (CV, CA, CTRV, kinematic bicycle) and sensor models.
 //! - [`filter`]: KF, EKF and UKF as stateless functions over the model traits.
 //! - [`stream`]: the sensor-frame stream type shared by simulator, logs and live nodes.
+//! - [`method`]: the thesis' method or infraloc's, the one choice every estimator offers.
 //! - [`metrics`]: long/lat errors, RMSE, NEES, PCRB.
 //! - [`reorder`]: bounded reorder window for late measurements.
 //! - [`passive`]: the passive (sign-based) localizer.
@@ -48,6 +49,7 @@ pub mod frames;
 pub mod gaussian;
 pub mod geo;
 pub mod linalg;
+pub mod method;
 pub mod metrics;
 pub mod models;
 pub mod pack;

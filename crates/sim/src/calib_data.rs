@@ -13,8 +13,8 @@
 //!   not the antenna (the box's near bottom edge, lever arm, vehicle size and yaw), edge pixel
 //!   noise, RTK noise. A share `camera_outlier_fraction` of the points takes the box of another
 //!   detection (another road user in the image, or a false box) instead: a wrong pairing. With
-//!   `camera_cluster_window_s` all points come from one window of the drive (a badly
-//!   calibrated camera's few, clustered points).
+//!   `camera_cluster_window_s` all points come from one window of the drive, every lane's pass
+//!   through it (a badly calibrated camera's few, clustered points).
 //! - **Chessboard sessions**: `chessboard_views` views of a `board_rows` x `board_cols` board of
 //!   `board_square_m` squares, held 1.2-3 m in front of the camera, tilted up to 30 degrees,
 //!   projected through the true camera with N(0, corner_sigma_px) per coordinate; views with a
@@ -276,7 +276,6 @@ fn bottom_centre(b: &PixelBox) -> (f64, f64) {
 /// image had another detection), the RTK position.
 #[derive(Clone, Copy)]
 struct Candidate {
-    pass: usize,
     t: f64,
     rover_px: (f64, f64),
     other_px: Option<(f64, f64)>,
@@ -297,7 +296,7 @@ fn camera_session(
     let size = (f64::from(cam.image_width_px), f64::from(cam.image_height_px));
     let (model, pose) = true_camera(cam, &installed.enu_from_pole);
     let projector = BoxProjector::new(model, pose);
-    for (k, pass) in passes.iter().enumerate() {
+    for pass in passes {
         for t in sample_times(cam.start_offset_s, cam.rate_hz, pass.world.traj.end_time) {
             let users = pass.world.road_users(t);
             let boxes = projector.visible_boxes(&users);
@@ -318,7 +317,6 @@ fn camera_session(
                 .find(|(i, _, v)| users[*i].id != 0 && v.fraction >= cam.min_visible_fraction)
                 .map(|(_, _, v)| bottom_centre(&v.bbox));
             candidates.push(Candidate {
-                pass: k,
                 t,
                 rover_px: bottom_centre(&noisy),
                 other_px: other,
@@ -329,7 +327,11 @@ fn camera_session(
     if let (Some(w), false) = (pc.camera_cluster_window_s, candidates.is_empty()) {
         let start = candidates
             [((rng::uniform(rng) * candidates.len() as f64) as usize).min(candidates.len() - 1)];
-        candidates.retain(|c| c.pass == start.pass && c.t >= start.t && c.t <= start.t + w);
+        // The window is a stretch of the drive, and every pass (one per lane) goes through it:
+        // the points are few and clustered, but not all on one line, which would leave the
+        // camera's rotation about that line unobservable (a degenerate calibration, not a poor
+        // one).
+        candidates.retain(|c| c.t >= start.t && c.t <= start.t + w);
     }
     let chosen = pick(&candidates, pc.camera_points as usize, rng);
     let (w, h) = size;

@@ -13,28 +13,9 @@ use crate::passive::state::{LAYOUT, PSI, V};
 use crate::stream::SignDetection;
 use crate::time::Timestamp;
 
-/// Which localization method runs.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "lowercase")]
-pub enum Method {
-    /// The thesis' method as printed (baseline).
-    Thesis,
-    /// infraloc's own method (default).
-    #[default]
-    Infraloc,
-}
+pub use crate::method::Method;
 
 impl Method {
-    /// Lower-case name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Method::Thesis => "thesis",
-            Method::Infraloc => "infraloc",
-        }
-    }
-
     /// The strategy that runs this method.
     pub(crate) fn strategy(self) -> Box<dyn MethodStrategy> {
         match self {

@@ -18,19 +18,12 @@ use serde::{Deserialize, Serialize};
 use crate::config::{Check, Config};
 use crate::error::Error;
 
-/// Which tracker runs: the project's, or the thesis' as printed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum Method {
-    /// GNN (by default), each detection's own covariance, M-of-N confirmation.
-    #[default]
-    Infraloc,
-    /// The thesis (section 4): nearest neighbour, a constant position R
-    /// ([`ThesisConfig::position_sigma_m`]) instead of each detection's covariance (radar
-    /// detections become positions too, their range rate unused), naive one-point initiation (a
-    /// track is confirmed on its first detection).
-    Thesis,
-}
+/// Which tracker runs: infraloc's (GNN by default, each detection's own covariance, M-of-N
+/// confirmation) or the thesis' as printed (section 4: nearest neighbour, a constant position R
+/// ([`ThesisConfig::position_sigma_m`]) instead of each detection's covariance — radar
+/// detections become positions too, their range rate unused — and naive one-point initiation,
+/// a track confirmed on its first detection).
+pub use crate::method::Method;
 
 /// How detections are associated to tracks inside each cluster of the gating graph.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

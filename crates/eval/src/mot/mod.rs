@@ -36,6 +36,7 @@ pub mod gospa;
 pub mod hota;
 pub mod lifecycle;
 pub mod read;
+pub mod resample;
 
 use std::path::Path;
 
@@ -45,6 +46,7 @@ pub use data::{ObjectRow, ObjectState, RowProblem, Sequence, Side, Step};
 pub use gospa::{Gospa, GospaStep, gospa};
 pub use hota::{Hota, HotaAtAlpha, hota};
 pub use lifecycle::{TrackFigures, track_figures};
+pub use resample::resample_tracks;
 
 use crate::error::EvalError;
 

@@ -153,7 +153,8 @@ pub struct PoleCalibrationConfig {
     /// Camera control points to collect (rover detections paired with its RTK fix). Default 40.
     pub camera_points: u32,
     /// When set, the camera's control points all come from one window of this length of the
-    /// drive-through (clustered, as a badly calibrated camera's were), s. Default: none (spread
+    /// drive-through, every lane's pass through it (clustered, as a badly calibrated camera's
+    /// were), s. Default: none (spread
     /// over every frame the rover is seen in).
     pub camera_cluster_window_s: Option<f64>,
     /// Share of camera control points whose pixel is a wrong detection (another box). Default
