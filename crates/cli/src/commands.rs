@@ -9,13 +9,16 @@ use infraloc_core::geo::LocalTangentPlane;
 use infraloc_core::linalg::Matrix;
 use infraloc_core::metrics::ErrorStats;
 use infraloc_core::models::bicycle::{PSI, V, X, Y};
+use infraloc_core::passive::config::RoadTrackConfig;
 use infraloc_core::passive::{Localizer, LocalizerConfig, LocalizerStats, Method, SignMap};
 use infraloc_core::stream::TruthState;
+use infraloc_core::stream::{FrameData, SensorFrame, SensorId};
 use infraloc_core::time::Timestamp;
 use infraloc_eval::score::{PositionSample, score};
 use infraloc_io::atomic::{AtomicFile, refuse_output_over_input};
 use infraloc_io::log::{LogMetadata, LogReader, LogWriter, TruthReader, TruthWriter, truth_path};
 use infraloc_io::signs::{SignDatabase, landmark_from_record, record_from_landmark};
+use infraloc_io::tracks::{TrackRow, read_tracks};
 use infraloc_sim::{Scenario, simulate};
 
 /// Loads a scenario: an embedded name (`passive-10mph`, ...) or a TOML file.
@@ -138,11 +141,61 @@ pub fn locate(
     method: Method,
     out: &Path,
 ) -> Result<LocalizerStats> {
+    locate_with_road_tracks(log, signs, config, method, None, out)
+}
+
+/// The sensor id of the road-track frames `locate --road-tracks` adds to the stream.
+pub const ROAD_TRACKS_SENSOR: &str = "road_tracks";
+
+/// The rows of a tracks CSV as the stream's road-track frames: the rows of one instant (equal
+/// `t`, consecutive in the file, which is in time order) form one frame.
+pub fn road_track_frames(rows: &[TrackRow]) -> Vec<SensorFrame> {
+    let mut frames: Vec<SensorFrame> = Vec::new();
+    for r in rows {
+        let stamp = Timestamp::from_secs_f64(r.t);
+        match frames.last_mut() {
+            Some(SensorFrame { stamp: s, data: FrameData::RoadTracks(ts), .. }) if *s == stamp => {
+                ts.push(r.to_road_track())
+            }
+            _ => frames.push(SensorFrame {
+                stamp,
+                sensor: SensorId::new(ROAD_TRACKS_SENSOR),
+                data: FrameData::RoadTracks(vec![r.to_road_track()]),
+            }),
+        }
+    }
+    frames
+}
+
+/// [`locate`], also fusing the road's tracks of the vehicle (`--road-tracks TRACKS.csv`, the
+/// tracks CSV `infraloc track` writes): each instant's tracks become one road-track frame,
+/// merged into the log's stream by time; the configuration's `[road_tracks]` section sets the
+/// self-match and the fusion (its defaults when the section is absent).
+pub fn locate_with_road_tracks(
+    log: &Path,
+    signs: &Path,
+    config: Option<&Path>,
+    method: Method,
+    road_tracks: Option<&Path>,
+    out: &Path,
+) -> Result<LocalizerStats> {
     let truth = truth_path(log);
     let mut inputs = vec![log, signs, truth.as_path()];
     inputs.extend(config);
+    inputs.extend(road_tracks);
     refuse_output_over_input(out, &inputs)?;
-    let cfg = load_config(config)?;
+    let mut cfg = load_config(config)?;
+    let mut road = match road_tracks {
+        Some(p) => {
+            if cfg.road_tracks.is_none() {
+                cfg.road_tracks = Some(RoadTrackConfig::default());
+            }
+            road_track_frames(&read_tracks(p)?)
+        }
+        None => Vec::new(),
+    }
+    .into_iter()
+    .peekable();
     let mut reader = LogReader::open(log)?;
     let ltp = LocalTangentPlane::new(reader.metadata().origin);
     let db = SignDatabase::from_path(signs)?;
@@ -179,10 +232,20 @@ pub fn locate(
     };
     for frame in reader.frames() {
         let frame = frame?;
+        while let Some(r) = road.next_if(|r| r.stamp <= frame.stamp) {
+            for e in loc.push(r) {
+                write(&e)?;
+            }
+        }
         for e in loc.push(frame) {
             write(&e)?;
         }
         log_events(&mut loc);
+    }
+    for r in road {
+        for e in loc.push(r) {
+            write(&e)?;
+        }
     }
     for e in loc.finish() {
         write(&e)?;

@@ -54,6 +54,9 @@ enum Command {
         /// Method: `infraloc` (default) or `thesis` (the thesis as printed).
         #[arg(long, default_value = "infraloc")]
         method: MethodArg,
+        /// Also fuse the road's tracks of this vehicle (a tracks CSV from `infraloc track`).
+        #[arg(long, value_name = "TRACKS.csv")]
+        road_tracks: Option<PathBuf>,
         /// Output CSV (columns documented in README.md).
         #[arg(long)]
         out: PathBuf,
@@ -205,9 +208,17 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
-        Command::Locate { log, signs, config, method, out } => {
+        Command::Locate { log, signs, config, method, road_tracks, out } => {
             let method = method.method();
-            let stats = infraloc::commands::locate(&log, &signs, config.as_deref(), method, &out)?;
+            let road = road_tracks.as_deref();
+            let stats = infraloc::commands::locate_with_road_tracks(
+                &log,
+                &signs,
+                config.as_deref(),
+                method,
+                road,
+                &out,
+            )?;
             eprintln!("wrote {}", out.display());
             eprintln!(
                 "frames {} (late {}, invalid {}), camera fixes {} (gated {}), radar fixes {}, unknown sign ids {:?}, re-initialisations {}",
@@ -220,6 +231,16 @@ fn main() -> Result<()> {
                 stats.unknown_sign_ids,
                 stats.reinitialisations
             );
+            if road.is_some() {
+                eprintln!(
+                    "road-track frames {}: fused {}, no track in the gate {}, ambiguous {}, own position too uncertain to match {}",
+                    stats.road_frames,
+                    stats.road_fixes,
+                    stats.road_unmatched,
+                    stats.road_ambiguous,
+                    stats.road_too_uncertain
+                );
+            }
             for (sensor, from, to) in &stats.silences {
                 eprintln!(
                     "warning: sensor {sensor} was silent from {from:.1} s to {to:.1} s (dead reckoning)"

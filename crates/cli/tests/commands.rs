@@ -133,3 +133,53 @@ fn a_malformed_estimate_csv_names_the_line() {
     let msg = format!("{:#}", read_estimates(&p).unwrap_err());
     assert!(msg.contains("line 3") && msg.contains("backwards"), "{msg}");
 }
+
+#[test]
+fn road_tracks_far_from_the_vehicle_are_counted_and_change_nothing() {
+    use infraloc::commands::{ROAD_TRACKS_SENSOR, locate_with_road_tracks, road_track_frames};
+    use infraloc_core::linalg::Matrix;
+    use infraloc_core::stream::{FrameData, TrackStatus};
+    use infraloc_io::tracks::{TrackRow, read_tracks, write_tracks};
+
+    let dir = tmp("road");
+    let (log, truth, signs) = simulate_to("passive-40mph", Some(3), &dir.join("run.mcap")).unwrap();
+    // A pack's tracks of another car, 30 m to the side of the ego all along, at 10 Hz.
+    let mut tr = infraloc_io::log::TruthReader::open(&truth).unwrap();
+    let states: Vec<_> = tr.states().collect::<Result<_, _>>().unwrap();
+    let rows: Vec<TrackRow> = states
+        .iter()
+        .step_by(50)
+        .flat_map(|s| {
+            let row = |id: u64, dy: f64| TrackRow {
+                t: s.stamp.as_secs_f64(),
+                track_id: id,
+                class: "car".into(),
+                status: TrackStatus::Confirmed,
+                state: [s.x_m, s.y_m + dy, s.speed_mps, 0.0],
+                cov: Matrix::<4, 4>::identity() * 0.25,
+            };
+            [row(7, 30.0), row(8, -30.0)]
+        })
+        .collect();
+    let tracks = dir.join("tracks.csv");
+    write_tracks(&tracks, &rows).unwrap();
+    let frames = road_track_frames(&read_tracks(&tracks).unwrap());
+    assert_eq!(frames.len(), rows.len() / 2);
+    assert!(frames.iter().all(|f| f.sensor.as_str() == ROAD_TRACKS_SENSOR
+        && matches!(&f.data, FrameData::RoadTracks(t) if t.len() == 2)));
+
+    let plain = dir.join("plain.csv");
+    let fused = dir.join("fused.csv");
+    locate(&log, &signs, None, Method::Infraloc, &plain).unwrap();
+    let stats =
+        locate_with_road_tracks(&log, &signs, None, Method::Infraloc, Some(&tracks), &fused)
+            .unwrap();
+    assert_eq!(stats.road_frames, frames.len() as u64);
+    assert_eq!(stats.road_fixes, 0, "{stats:?}");
+    assert_eq!(stats.road_unmatched + stats.road_too_uncertain, stats.road_frames, "{stats:?}");
+    assert_eq!(std::fs::read(&plain).unwrap(), std::fs::read(&fused).unwrap());
+    // The tracks file is an input: writing over it is refused.
+    let err = locate_with_road_tracks(&log, &signs, None, Method::Infraloc, Some(&tracks), &tracks)
+        .unwrap_err();
+    assert!(format!("{err:#}").contains("also an input"), "{err:#}");
+}

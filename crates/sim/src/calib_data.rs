@@ -316,12 +316,7 @@ fn camera_session(
                 .iter()
                 .find(|(i, _, v)| users[*i].id != 0 && v.fraction >= cam.min_visible_fraction)
                 .map(|(_, _, v)| bottom_centre(&v.bbox));
-            candidates.push(Candidate {
-                t,
-                rover_px: bottom_centre(&noisy),
-                other_px: other,
-                rtk,
-            });
+            candidates.push(Candidate { t, rover_px: bottom_centre(&noisy), other_px: other, rtk });
         }
     }
     if let (Some(w), false) = (pc.camera_cluster_window_s, candidates.is_empty()) {
