@@ -122,6 +122,17 @@ impl Distortion {
         (Vector2::new(xd, yd), j)
     }
 
+    /// Whether undistorted normalised coordinates lie inside the region where the radial
+    /// distortion is monotonic: `r_d = r (1 + k1 r^2 + k2 r^4 + k3 r^6)` positive and increasing
+    /// in `r`. Beyond it (strong barrel distortion far off axis) the polynomial folds back and
+    /// maps points into the image that no lens images there.
+    pub fn is_before_fold(&self, xn: Vector2<f64>) -> bool {
+        let r2 = xn.norm_squared();
+        let radial = 1.0 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3));
+        let d_radial = self.k1 + r2 * (2.0 * self.k2 + 3.0 * self.k3 * r2);
+        radial > 0.0 && radial + 2.0 * r2 * d_radial > 0.0
+    }
+
     /// Undistorted normalised coordinates of distorted ones (Newton's method on
     /// [`Self::distort_with_jacobian`], started at the distorted point). An error when it does
     /// not converge or the Jacobian is singular (a point beyond the fold of a strongly
@@ -212,6 +223,11 @@ impl CameraModel {
         }
         let xn = Vector2::new(x / z, y / z);
         let (xd, jd) = self.distortion.distort_with_jacobian(xn);
+        // Beyond the fold of the distortion polynomial (strong barrel distortion far off axis)
+        // the model maps points back into the image; no real lens images them there.
+        if !self.distortion.is_before_fold(xn) {
+            return Err(Error::Projection { what: "point is beyond the lens model's field of view" });
+        }
         let dxn_dp = Matrix2x3::new(1.0 / z, 0.0, -x / (z * z), 0.0, 1.0 / z, -y / (z * z));
         let k = Matrix2::new(self.intrinsics.fx, 0.0, 0.0, self.intrinsics.fy);
         Ok((self.pixel_of_distorted(xd), k * jd * dxn_dp))
@@ -336,6 +352,15 @@ mod tests {
     }
 
     #[test]
+    fn a_point_beyond_the_distortion_fold_is_not_imaged() {
+        // k1 = -0.25: r_d = r (1 - 0.25 r^2) folds back at r = 1.15 (49 degrees off axis).
+        let cam = camera([-0.25, 0.0, 0.0, 0.0, 0.0]);
+        assert!(cam.project(Point3::new(0.5, 0.0, 1.0)).is_ok());
+        let far = cam.project(Point3::new(2.1, 0.0, 1.0));
+        assert!(matches!(far, Err(Error::Projection { .. })), "{far:?}");
+    }
+
+    #[test]
     fn ground_noise_grows_with_distance_along_the_line_of_sight() {
         let cam = camera([0.0; 5]);
         let pose = pole(0.0, 0.0, 5.5, 0.0, 12f64.to_radians());
@@ -406,7 +431,9 @@ mod tests {
             let cam = camera([k1, 0.01, 3e-4, -2e-4, 0.0]);
             let pose = pole(0.0, -4.5, 5.5, yaw_deg.to_radians(), pitch_deg.to_radians());
             let truth = Point3::<Enu>::new(gx, gy, 0.0);
-            let uv = cam.project(pose.inverse() * truth).unwrap();
+            let projected = cam.project(pose.inverse() * truth);
+            prop_assume!(projected.is_ok());
+            let uv = projected.unwrap();
             prop_assume!(cam.contains(uv));
             let g = cam.ground_intersection(&pose, uv, 0.0).unwrap();
             prop_assert!((g.point.coords - truth.coords).norm() < 1e-6 * (1.0 + g.range_m));
