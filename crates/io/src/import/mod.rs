@@ -6,4 +6,5 @@
 //! [`ImportReport`]: report::ImportReport
 
 pub mod report;
+pub mod sbp;
 pub mod ti_radar;
