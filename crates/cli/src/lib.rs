@@ -7,4 +7,5 @@ pub mod bench;
 pub mod commands;
 pub mod demo;
 pub mod eval_tracks;
+pub mod import;
 pub mod plot;

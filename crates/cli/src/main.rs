@@ -85,6 +85,12 @@ enum Command {
         #[command(subcommand)]
         command: SignsCommand,
     },
+    /// Import a foreign recording (TI mmWave radar UART, Swift SBP) as a sensor log; prints what was
+    /// mapped and what was not.
+    Import {
+        #[command(subcommand)]
+        command: infraloc::import::ImportCommand,
+    },
     /// Short benchmarks on this machine (medians measured now).
     Bench {
         /// Print one JSON object (the default output is a table).
@@ -228,6 +234,11 @@ fn main() -> Result<()> {
             let db = infraloc_io::signs::SignDatabase::from_path(&file)?;
             db.write_gpkg(&out)?;
             eprintln!("wrote {} signs from {} to {}", db.len(), file.display(), out.display());
+            Ok(())
+        }
+        Command::Import { command } => {
+            let report = infraloc::import::run(&command)?;
+            eprint!("{report}");
             Ok(())
         }
         Command::Bench { json, quick } => {

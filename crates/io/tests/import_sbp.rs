@@ -4,6 +4,9 @@
 
 use std::path::PathBuf;
 
+mod fuzz_util;
+
+use fuzz_util::SplitMix;
 use infraloc_core::stream::{FrameData, SensorId};
 use infraloc_io::import::report::ImportReport;
 use infraloc_io::import::sbp::{self, SbpPosition};
@@ -107,22 +110,6 @@ fn damaged_logs_resynchronise() {
     // At most the two damaged frames (and whatever frame the cut joined) are lost.
     assert!(log.positions.len() as u64 >= POS_LLH - 3, "{report}");
     assert!(report.skipped["frames with a bad CRC"] >= 1, "{report}");
-}
-
-/// A small seeded generator (SplitMix64) for the fuzz loop.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
 }
 
 /// Number of fuzz cases.

@@ -1,6 +1,9 @@
 //! The TI mmWave UART importer on packets built from TI's documented layout (a builder local to
 //! this test), damaged streams, and a seeded fuzz loop.
 
+mod fuzz_util;
+
+use fuzz_util::SplitMix;
 use infraloc_core::stream::FrameData;
 use infraloc_core::time::{Duration, Timestamp};
 use infraloc_io::import::report::ImportReport;
@@ -202,22 +205,6 @@ fn start_stamp_and_sensor_are_configurable() {
     let frames = ti_radar::frames(ti_radar::parse(&stream, 0.0, &mut report), &o, &mut report);
     assert_eq!(frames[1].stamp.as_nanos(), 5_200_000_000);
     assert_eq!(frames[1].sensor.as_str(), "radar_mast");
-}
-
-/// A small seeded generator (SplitMix64) for the fuzz loop.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
 }
 
 /// Number of fuzz cases (random and mutated inputs).

@@ -1,0 +1,132 @@
+//! `infraloc import` end to end: the binary writes a log that `LogReader` reads back, and prints
+//! what it mapped and what it did not.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use infraloc_core::stream::FrameData;
+use infraloc_io::log::LogReader;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("infraloc-import-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// One SDK 3.5 out-of-box packet of frame `frame`: a point 20 m ahead and 20 m left of the
+/// radar (TI x = -20, y = 20), SNR 25.0 dB, and a statistics TLV (type 6, not mapped).
+fn ti_packet(frame: u32) -> Vec<u8> {
+    let point: Vec<u8> = [-20.0f32, 20.0, 0.0, -3.0].iter().flat_map(|v| v.to_le_bytes()).collect();
+    let side: Vec<u8> = [250i16, 30].iter().flat_map(|v| v.to_le_bytes()).collect();
+    let stats = vec![0u8; 24];
+    let tlvs = [(1u32, point), (7, side), (6, stats)];
+    let len = 40 + tlvs.iter().map(|(_, p)| 8 + p.len()).sum::<usize>();
+    let total = len.div_ceil(32) * 32;
+    let mut out = vec![2, 1, 4, 3, 6, 5, 8, 7];
+    for v in [0x0305_0004u32, total as u32, 0xA6843, frame, 0, 1, 3, 0] {
+        out.extend(v.to_le_bytes());
+    }
+    for (kind, payload) in &tlvs {
+        out.extend(kind.to_le_bytes());
+        out.extend((payload.len() as u32).to_le_bytes());
+        out.extend(payload);
+    }
+    out.resize(total, 0);
+    out
+}
+
+#[test]
+fn ti_radar_capture_becomes_a_log() {
+    let dir = tmp("ti");
+    let input = dir.join("capture.bin");
+    let mut bytes = vec![0x55; 5]; // noise before the first packet
+    for k in 0..10 {
+        bytes.extend(ti_packet(100 + k));
+    }
+    std::fs::write(&input, &bytes).unwrap();
+    let out = dir.join("radar.mcap");
+    let run = Command::new(env!("CARGO_BIN_EXE_infraloc"))
+        .args(["import", "ti-radar"])
+        .arg(&input)
+        .arg("--out")
+        .arg(&out)
+        .args(["--frame-period-ms", "50", "--start-s", "2", "--sensor", "radar_mast"])
+        .args(["--origin-lat-deg", "30.6", "--origin-lon-deg", "-96.3", "--origin-height-m", "0"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    assert!(stderr.contains("frames written: 10"), "{stderr}");
+    assert!(stderr.contains("TLV 6 (statistics)"), "{stderr}");
+    assert!(stderr.contains("5  bytes outside packets"), "{stderr}");
+
+    let mut reader = LogReader::open(&out).unwrap();
+    assert!((reader.metadata().origin.lat_rad.to_degrees() - 30.6).abs() < 1e-12);
+    let frames: Vec<_> = reader.frames().collect::<Result<_, _>>().unwrap();
+    assert_eq!(frames.len(), 10);
+    assert_eq!(frames[3].stamp.as_nanos(), 2_150_000_000);
+    assert_eq!(frames[3].sensor.as_str(), "radar_mast");
+    let FrameData::RadarPoints(points) = &frames[3].data else { panic!("{:?}", frames[3]) };
+    // float32 in RadarScan: compare to float32 precision.
+    assert!((points[0].range_m - 20.0 * 2f64.sqrt()).abs() < 1e-5);
+    assert!((points[0].azimuth_rad - std::f64::consts::FRAC_PI_4).abs() < 1e-6);
+    assert!((points[0].range_rate_mps + 3.0).abs() < 1e-6);
+    assert!((points[0].snr_db - 25.0).abs() < 1e-5);
+}
+
+#[test]
+fn ti_radar_refuses_a_missing_period_and_writes_nothing_on_error() {
+    let dir = tmp("ti-err");
+    let input = dir.join("capture.bin");
+    std::fs::write(&input, ti_packet(1)).unwrap();
+    let out = dir.join("radar.mcap");
+    let run = Command::new(env!("CARGO_BIN_EXE_infraloc"))
+        .args(["import", "ti-radar"])
+        .arg(&input)
+        .arg("--out")
+        .arg(&out)
+        .args(["--frame-period-ms", "0"])
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    assert!(String::from_utf8_lossy(&run.stderr).contains("--frame-period-ms"));
+    assert!(!out.exists());
+    // An output that is the input is refused.
+    let run = Command::new(env!("CARGO_BIN_EXE_infraloc"))
+        .args(["import", "ti-radar"])
+        .arg(&input)
+        .arg("--out")
+        .arg(&input)
+        .args(["--frame-period-ms", "100"])
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    assert_eq!(std::fs::read(&input).unwrap(), ti_packet(1));
+}
+
+#[test]
+fn sbp_log_becomes_a_log_of_fixes() {
+    let dir = tmp("sbp");
+    let input =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/libsbp/roundtrip.sbp");
+    let out = dir.join("gnss.mcap");
+    let run = Command::new(env!("CARGO_BIN_EXE_infraloc"))
+        .args(["import", "sbp"])
+        .arg(&input)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    assert!(stderr.contains("frames written: 466"), "{stderr}");
+    assert!(stderr.contains("466  MSG_VEL_NED (526)"), "{stderr}");
+    let mut reader = LogReader::open(&out).unwrap();
+    // The origin defaults to the first fix (37.83124 N, -122.28651 E).
+    assert!((reader.metadata().origin.lat_rad.to_degrees() - 37.831235254413826).abs() < 1e-12);
+    let frames: Vec<_> = reader.frames().collect::<Result<_, _>>().unwrap();
+    assert_eq!(frames.len(), 466);
+    let FrameData::Gnss(fix) = &frames[0].data else { panic!("{:?}", frames[0]) };
+    assert!((fix.position.lon_rad.to_degrees() + 122.28650677009367).abs() < 1e-12);
+    assert!((fix.horizontal_sigma_m - 0.513).abs() < 1e-12);
+}
