@@ -1,11 +1,23 @@
 //! `infraloc import` end to end: the binary writes a log that `LogReader` reads back, and prints
 //! what it mapped and what it did not.
 
-use std::path::PathBuf;
-use std::process::Command;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 use infraloc_core::stream::FrameData;
 use infraloc_io::log::LogReader;
+
+/// Runs `infraloc import KIND INPUT --out OUT EXTRA...`.
+fn import(kind: &str, input: &Path, out: &Path, extra: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_infraloc"))
+        .args(["import", kind])
+        .arg(input)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("infraloc-import-{}-{name}", std::process::id()));
@@ -45,15 +57,25 @@ fn ti_radar_capture_becomes_a_log() {
     }
     std::fs::write(&input, &bytes).unwrap();
     let out = dir.join("radar.mcap");
-    let run = Command::new(env!("CARGO_BIN_EXE_infraloc"))
-        .args(["import", "ti-radar"])
-        .arg(&input)
-        .arg("--out")
-        .arg(&out)
-        .args(["--frame-period-ms", "50", "--start-s", "2", "--sensor", "radar_mast"])
-        .args(["--origin-lat-deg", "30.6", "--origin-lon-deg", "-96.3", "--origin-height-m", "0"])
-        .output()
-        .unwrap();
+    let run = import(
+        "ti-radar",
+        &input,
+        &out,
+        &[
+            "--frame-period-ms",
+            "50",
+            "--start-s",
+            "2",
+            "--sensor",
+            "radar_mast",
+            "--origin-lat-deg",
+            "30.6",
+            "--origin-lon-deg",
+            "-96.3",
+            "--origin-height-m",
+            "0",
+        ],
+    );
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "{stderr}");
     assert!(stderr.contains("frames written: 10"), "{stderr}");
@@ -80,26 +102,12 @@ fn ti_radar_refuses_a_missing_period_and_writes_nothing_on_error() {
     let input = dir.join("capture.bin");
     std::fs::write(&input, ti_packet(1)).unwrap();
     let out = dir.join("radar.mcap");
-    let run = Command::new(env!("CARGO_BIN_EXE_infraloc"))
-        .args(["import", "ti-radar"])
-        .arg(&input)
-        .arg("--out")
-        .arg(&out)
-        .args(["--frame-period-ms", "0"])
-        .output()
-        .unwrap();
+    let run = import("ti-radar", &input, &out, &["--frame-period-ms", "0"]);
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains("--frame-period-ms"));
     assert!(!out.exists());
     // An output that is the input is refused.
-    let run = Command::new(env!("CARGO_BIN_EXE_infraloc"))
-        .args(["import", "ti-radar"])
-        .arg(&input)
-        .arg("--out")
-        .arg(&input)
-        .args(["--frame-period-ms", "100"])
-        .output()
-        .unwrap();
+    let run = import("ti-radar", &input, &input, &["--frame-period-ms", "100"]);
     assert!(!run.status.success());
     assert_eq!(std::fs::read(&input).unwrap(), ti_packet(1));
 }
@@ -110,13 +118,7 @@ fn sbp_log_becomes_a_log_of_fixes() {
     let input =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/libsbp/roundtrip.sbp");
     let out = dir.join("gnss.mcap");
-    let run = Command::new(env!("CARGO_BIN_EXE_infraloc"))
-        .args(["import", "sbp"])
-        .arg(&input)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let run = import("sbp", &input, &out, &[]);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "{stderr}");
     assert!(stderr.contains("frames written: 466"), "{stderr}");

@@ -172,26 +172,12 @@ pub fn decode(bytes: &[u8], sensor: &SensorId, report: &mut ImportReport) -> Sbp
                 continue;
             }
             Sbp::MsgPosLlh(p) => SbpPosition {
-                offset: raw.offset,
-                msg_type: raw.msg_type,
-                tow_ms: p.tow,
-                lat_deg: p.lat,
-                lon_deg: p.lon,
-                height_m: p.height,
                 horizontal_sigma_m: f64::from(p.h_accuracy) / MM_PER_M,
-                n_sats: p.n_sats,
-                flags: p.flags,
+                ..base(&raw, p.tow, [p.lat, p.lon, p.height], p.n_sats, p.flags)
             },
             Sbp::MsgPosLlhCov(p) => SbpPosition {
-                offset: raw.offset,
-                msg_type: raw.msg_type,
-                tow_ms: p.tow,
-                lat_deg: p.lat,
-                lon_deg: p.lon,
-                height_m: p.height,
                 horizontal_sigma_m: ((f64::from(p.cov_n_n) + f64::from(p.cov_e_e)) / 2.0).sqrt(),
-                n_sats: p.n_sats,
-                flags: p.flags,
+                ..base(&raw, p.tow, [p.lat, p.lon, p.height], p.n_sats, p.flags)
             },
             other => {
                 let name = match other {
@@ -209,6 +195,22 @@ pub fn decode(bytes: &[u8], sensor: &SensorId, report: &mut ImportReport) -> Sbp
         }
     }
     log
+}
+
+/// A position of `raw` with these fields and no accuracy yet (the caller sets it).
+fn base(raw: &RawFrame<'_>, tow_ms: u32, llh: [f64; 3], n_sats: u8, flags: u8) -> SbpPosition {
+    let [lat_deg, lon_deg, height_m] = llh;
+    SbpPosition {
+        offset: raw.offset,
+        msg_type: raw.msg_type,
+        tow_ms,
+        lat_deg,
+        lon_deg,
+        height_m,
+        horizontal_sigma_m: f64::NAN,
+        n_sats,
+        flags,
+    }
 }
 
 /// The frame of a position, or `None` (counted) if it cannot be one.
