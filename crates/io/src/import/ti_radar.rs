@@ -46,8 +46,9 @@
 //! `numDetectedObj` points is *corrupt*; a packet that runs past the end of the input or into
 //! the next magic word is *truncated*. Both are dropped (counted) and the search for the next
 //! magic word resumes one byte after the bad packet's magic word. Packets of an SDK older than
-//! 3.0 (a different point layout) are counted as not mapped. Nothing allocates more than the
-//! input's length.
+//! 3.0 (a different point layout) are counted as not mapped. A packet's points are allocated only
+//! once its TLV is known to lie inside the input, so memory stays a small multiple of the input's
+//! length (the capture is read whole: about 3 MB a minute at 10 Hz with 300 points a frame).
 
 use std::path::Path;
 
