@@ -8,6 +8,7 @@ pub mod calibrate;
 pub mod commands;
 pub mod demo;
 pub mod eval_tracks;
+pub mod import;
 pub mod plot;
 pub mod sim_outputs;
 pub mod track;

@@ -8,7 +8,8 @@
 //!   track) that `infraloc calibrate` reads.
 //! * [`pack`]: the pack config (`MSSP.toml`) with its calibration files, resolved for
 //!   `infraloc_core::pack::Pack`.
-//! * [`import`]: other tools' files as sensor frames (YOLO detector output).
+//! * [`import`]: other tools' files as sensor frames and logs (TI mmWave radar UART, Swift SBP,
+//!   YOLO detector output).
 //! * [`tracks`]: the tracks CSV the tracker writes (atomic writer, validating reader).
 //! * [`atomic`]: outputs written to a temporary file and renamed on success; an output that is
 //!   also an input refused.

@@ -226,7 +226,9 @@ impl CameraModel {
         // Beyond the fold of the distortion polynomial (strong barrel distortion far off axis)
         // the model maps points back into the image; no real lens images them there.
         if !self.distortion.is_before_fold(xn) {
-            return Err(Error::Projection { what: "point is beyond the lens model's field of view" });
+            return Err(Error::Projection {
+                what: "point is beyond the lens model's field of view",
+            });
         }
         let dxn_dp = Matrix2x3::new(1.0 / z, 0.0, -x / (z * z), 0.0, 1.0 / z, -y / (z * z));
         let k = Matrix2::new(self.intrinsics.fx, 0.0, 0.0, self.intrinsics.fy);
