@@ -9,10 +9,11 @@ use infraloc_core::geo::LocalTangentPlane;
 use infraloc_core::linalg::Matrix;
 use infraloc_core::metrics::ErrorStats;
 use infraloc_core::models::bicycle::{PSI, V, X, Y};
+use infraloc_core::passive::integrity::{Integrity, Status};
 use infraloc_core::passive::{Localizer, LocalizerConfig, LocalizerStats, Method, SignMap};
 use infraloc_core::stream::TruthState;
 use infraloc_core::time::Timestamp;
-use infraloc_eval::score::{PositionSample, score};
+use infraloc_eval::score::{IntegrityStats, PositionSample, score};
 use infraloc_io::log::{LogMetadata, LogReader, LogWriter, TruthReader, TruthWriter, truth_path};
 use infraloc_io::signs::{SignDatabase, landmark_from_record, record_from_landmark};
 use infraloc_sim::{Scenario, simulate};
@@ -102,6 +103,12 @@ pub struct EstimateRow {
     pub var_yaw_rad2: f64,
     /// Estimated wheel-speed scale (CAN / true speed).
     pub wheel_speed_scale: f64,
+    /// `acquiring`, `tracking`, `degraded` or `lost` (absent in files written before it).
+    #[serde(default)]
+    pub status: Option<Status>,
+    /// Horizontal protection level at the configured integrity risk, m.
+    #[serde(default)]
+    pub hpl_m: Option<f64>,
 }
 
 impl EstimateRow {
@@ -109,10 +116,15 @@ impl EstimateRow {
     /// ([`infraloc_eval::score::score`]).
     pub fn position_sample(&self) -> PositionSample {
         let cov = Matrix::<2, 2>::new(self.var_x_m2, self.cov_xy_m2, self.cov_xy_m2, self.var_y_m2);
+        let integrity = match (self.status, self.hpl_m) {
+            (Some(status), Some(hpl_m)) => Some(Integrity { status, hpl_m }),
+            _ => None,
+        };
         PositionSample {
             stamp: Timestamp::from_nanos(self.t_ns),
             position: Point2::new(self.x_m, self.y_m),
             cov: Some(cov),
+            integrity,
         }
     }
 }
@@ -158,6 +170,8 @@ pub fn locate(
             var_speed: c[(V, V)],
             var_yaw_rad2: c[(PSI, PSI)],
             wheel_speed_scale: e.wheel_speed_scale,
+            status: Some(e.status),
+            hpl_m: Some(e.hpl_m),
         })?;
         Ok(())
     };
@@ -221,32 +235,59 @@ fn read_truth(path: &Path) -> Result<Vec<TruthState>> {
     Ok(states)
 }
 
-/// `infraloc eval`: errors of an estimate CSV against a truth file, from `from_s` on.
-pub fn eval(est: &Path, truth: &Path, from_s: Option<f64>) -> Result<ErrorStats> {
-    eval_with_plot(est, truth, from_s, None)
+/// What `infraloc eval` reports (`--json`: one object with these fields, flattened).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EvalReport {
+    /// RMSE, maxima, NEES.
+    #[serde(flatten)]
+    pub errors: ErrorStats,
+    /// Availability and misleading-information rate (over the rows that carry `status` and
+    /// `hpl_m`).
+    #[serde(flatten)]
+    pub integrity: IntegrityStats,
 }
 
-/// [`eval`], and with `plot` (`infraloc eval --plot FILE`) also the error plot
-/// ([`crate::plot::error_plot`], `.png` or `.svg`) of the same estimates from `from_s` on; both
-/// files are read once.
+/// `infraloc eval`: errors of an estimate CSV against a truth file, from `from_s` on.
+pub fn eval(est: &Path, truth: &Path, from_s: Option<f64>) -> Result<EvalReport> {
+    eval_with_plot(est, truth, from_s, &EvalPlots::default())
+}
+
+/// The plots `infraloc eval` may draw besides its report.
+#[derive(Debug, Clone, Default)]
+pub struct EvalPlots {
+    /// `--plot FILE`: the errors over time ([`crate::plot::error_plot`]).
+    pub errors: Option<PathBuf>,
+    /// `--stanford FILE`: the Stanford diagram ([`crate::plot::stanford_plot`]).
+    pub stanford: Option<PathBuf>,
+    /// The Stanford diagram's alarm limit, m.
+    pub alarm_limit_m: f64,
+}
+
+/// [`eval`], also drawing `plots` (`.png` or `.svg`) of the same estimates from `from_s` on;
+/// both files are read once.
 pub fn eval_with_plot(
     est: &Path,
     truth: &Path,
     from_s: Option<f64>,
-    plot: Option<&Path>,
-) -> Result<ErrorStats> {
+    plots: &EvalPlots,
+) -> Result<EvalReport> {
     let rows = read_estimates(est)?;
     let truth = read_truth(truth)?;
     let start = from_s.map(Timestamp::from_secs_f64);
     let scored = score(rows.iter().map(EstimateRow::position_sample), &truth, start);
-    if let Some(out) = plot {
-        let label = est.file_name().map_or("estimate".into(), |n| n.to_string_lossy().into_owned());
-        let trace = crate::plot::ErrorTrace::from_score(label, &scored);
+    let label = est.file_name().map_or("estimate".into(), |n| n.to_string_lossy().into_owned());
+    if let Some(out) = &plots.errors {
+        let trace = crate::plot::ErrorTrace::from_score(label.clone(), &scored);
         let title = format!("{}: error along / across the true heading", est.display());
         crate::plot::error_plot(out, &title, &[trace], None)?;
+    }
+    if let Some(out) = &plots.stanford {
+        let points = crate::plot::stanford_points(&scored);
+        let title = format!("{label}: Stanford diagram");
+        crate::plot::stanford_plot(out, &title, &points, plots.alarm_limit_m)?;
     }
     if scored.stats.samples == 0 {
         bail!("no estimate of {} falls inside the truth's time span", est.display());
     }
-    Ok(scored.stats)
+    Ok(EvalReport { errors: scored.stats, integrity: scored.integrity })
 }

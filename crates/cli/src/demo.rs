@@ -69,6 +69,12 @@ pub struct PassiveRow {
     pub thesis_rmse_long_m: f64,
     /// The thesis' published lateral RMSE, m.
     pub thesis_rmse_lat_m: f64,
+    /// Availability of each seed's run (fraction of the evaluation epochs `tracking`), in seed
+    /// order (empty where the runs report no integrity).
+    pub availability: Vec<f64>,
+    /// Misleading-information rate of each seed's run (fraction of the evaluation epochs
+    /// `tracking` with the true horizontal error above the protection level), in seed order.
+    pub misleading_information_rate: Vec<f64>,
     /// Seeds.
     pub seeds: u64,
 }
@@ -138,6 +144,11 @@ pub fn passive_rows(seeds: u64, progress: bool, plots: Option<&Path>) -> Result<
                 crlb_ratio: Some(median(&mut ratio)),
                 thesis_rmse_long_m: th_long,
                 thesis_rmse_lat_m: th_lat,
+                availability: rs.iter().filter_map(|r| r.integrity.availability).collect(),
+                misleading_information_rate: rs
+                    .iter()
+                    .filter_map(|r| r.integrity.misleading_information_rate)
+                    .collect(),
                 seeds,
             });
         }
@@ -260,6 +271,8 @@ pub fn comma_rows(seeds: u64, plots: Option<&Path>) -> Result<Option<(Vec<Passiv
             crlb_ratio: None,
             thesis_rmse_long_m: f64::NAN,
             thesis_rmse_lat_m: f64::NAN,
+            availability: Vec::new(),
+            misleading_information_rate: Vec::new(),
             seeds,
         });
     }

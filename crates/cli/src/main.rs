@@ -74,6 +74,13 @@ enum Command {
         /// Also plot the errors over time with the filter's ±2 sigma (.png or .svg).
         #[arg(long, value_name = "FILE")]
         plot: Option<PathBuf>,
+        /// Also draw the Stanford diagram: true horizontal error vs protection level per epoch,
+        /// log-log (.png or .svg).
+        #[arg(long, value_name = "FILE")]
+        stanford: Option<PathBuf>,
+        /// The Stanford diagram's alarm limit, m (protection levels above it: unavailable).
+        #[arg(long, default_value_t = 1.0)]
+        alarm_limit_m: f64,
     },
     /// Sign database tools.
     Signs {
@@ -157,14 +164,15 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
-        Command::Eval { estimates, truth, from_s, json, plot } => {
-            let s =
-                infraloc::commands::eval_with_plot(&estimates, &truth, from_s, plot.as_deref())?;
-            if let Some(p) = &plot {
+        Command::Eval { estimates, truth, from_s, json, plot, stanford, alarm_limit_m } => {
+            let plots = infraloc::commands::EvalPlots { errors: plot, stanford, alarm_limit_m };
+            let report = infraloc::commands::eval_with_plot(&estimates, &truth, from_s, &plots)?;
+            for p in plots.errors.iter().chain(&plots.stanford) {
                 eprintln!("wrote {}", p.display());
             }
+            let s = &report.errors;
             if json {
-                println!("{}", serde_json::to_string(&s)?);
+                println!("{}", serde_json::to_string(&report)?);
             } else {
                 println!(
                     "samples {}  RMSE long {:.3} m  lat {:.3} m  max long {:.3} m  lat {:.3} m  mean NEES {:.2} (95 % band {:.2}-{:.2} if the samples were independent)",
@@ -177,6 +185,13 @@ fn main() -> Result<()> {
                     s.nees_band.0,
                     s.nees_band.1
                 );
+                let i = &report.integrity;
+                if let (Some(a), Some(mi)) = (i.availability, i.misleading_information_rate) {
+                    println!(
+                        "availability {a:.3} ({} of {} epochs tracking)  misleading-information rate {mi:.2e} ({} epochs with the error above the protection level while tracking)",
+                        i.tracking_epochs, i.integrity_epochs, i.misleading_epochs
+                    );
+                }
             }
             Ok(())
         }

@@ -3,6 +3,11 @@
 //! Cramer-Rao bound. The classic consistency picture: a consistent filter's error stays inside
 //! its envelope about 95 % of the time, and an efficient one's envelope hugs the bound's.
 //!
+//! The Stanford diagram ([`stanford_plot`], docs/design.md 6) puts each epoch's true horizontal
+//! error against its protection level, log-log, with the diagonal and the regions of integrity
+//! monitoring: below the diagonal the protection level failed to bound the error (misleading
+//! information), above the alarm limit the system is unavailable.
+//!
 //! PNG or SVG by the file extension. Text is drawn with a bundled subset of DejaVu Sans
 //! (`assets/fonts/`, Bitstream Vera licence), so no system font is needed.
 
@@ -11,6 +16,7 @@ use std::sync::Once;
 
 use anyhow::{Context, Result, anyhow, bail};
 use infraloc_core::metrics::interpolate_truth;
+use infraloc_core::passive::Status;
 use infraloc_core::stream::TruthState;
 use infraloc_core::time::Timestamp;
 use infraloc_eval::crlb::PositionBound;
@@ -67,7 +73,7 @@ impl ErrorTrace {
     /// // 0.2 m ahead of the truth and 0.1 m to its left, sigma 0.3 m along x (= along the road).
     /// let cov = Matrix::<2, 2>::new(0.09, 0.0, 0.0, 0.01);
     /// let samples = (0..10).map(|k| PositionSample {
-    ///     stamp: at(k), position: Point2::new(k as f64 + 0.2, 0.1), cov: Some(cov) });
+    ///     stamp: at(k), position: Point2::new(k as f64 + 0.2, 0.1), cov: Some(cov), integrity: None });
     /// let tr = ErrorTrace::from_score("infraloc", &score(samples, &truth, Some(at(5))));
     /// assert_eq!(tr.t_s.len(), 5);
     /// assert!((tr.long_m[0] - 0.2).abs() < 1e-9 && (tr.lat_m[0] - 0.1).abs() < 1e-9);
@@ -301,6 +307,117 @@ fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
         .draw()
 }
 
+/// One epoch of a Stanford diagram.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StanfordPoint {
+    /// True horizontal error, m.
+    pub error_m: f64,
+    /// Protection level, m.
+    pub hpl_m: f64,
+    /// Whether the localizer called the estimate usable (`tracking`).
+    pub tracking: bool,
+}
+
+/// The Stanford points of the scored samples that carry a protection level.
+pub fn stanford_points(score: &Score) -> Vec<StanfordPoint> {
+    score
+        .samples
+        .iter()
+        .filter_map(|s| {
+            let i = s.integrity?;
+            let tracking = i.status == Status::Tracking;
+            Some(StanfordPoint { error_m: s.error.horizontal_m, hpl_m: i.hpl_m, tracking })
+        })
+        .collect()
+}
+
+/// Writes the Stanford diagram of `points` to `path` (`.png` or `.svg`): true horizontal error
+/// (x) against protection level (y), log-log, the diagonal (below it: misleading information,
+/// shaded red), and the alarm limit `alarm_limit_m` (above it: unavailable, shaded grey). Epochs
+/// not `tracking` are drawn grey; the legend counts each kind.
+///
+/// ```no_run
+/// use infraloc::plot::{StanfordPoint, stanford_plot};
+/// let p = vec![StanfordPoint { error_m: 0.02, hpl_m: 0.2, tracking: true }];
+/// stanford_plot(std::path::Path::new("stanford.png"), "run", &p, 1.0)?;
+/// # Ok::<(), anyhow::Error>(())
+/// ```
+pub fn stanford_plot(
+    path: &Path,
+    title: &str,
+    points: &[StanfordPoint],
+    alarm_limit_m: f64,
+) -> Result<()> {
+    let finite = |p: &&StanfordPoint| {
+        p.error_m.is_finite() && p.hpl_m.is_finite() && p.error_m > 0.0 && p.hpl_m > 0.0
+    };
+    let pts: Vec<StanfordPoint> = points.iter().filter(finite).copied().collect();
+    if pts.is_empty() {
+        bail!("nothing to plot in {}: no epoch with a protection level", path.display());
+    }
+    if !(alarm_limit_m.is_finite() && alarm_limit_m > 0.0) {
+        bail!("the alarm limit must be a positive number of metres, got {alarm_limit_m}");
+    }
+    register_font()?;
+    on_backend!(path, (760, 720), |root| draw_stanford(root, title, &pts, alarm_limit_m))
+}
+
+fn draw_stanford<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    pts: &[StanfordPoint],
+    al: f64,
+) -> Result<()> {
+    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{err}");
+    root.fill(&WHITE).map_err(e)?;
+    let values = pts.iter().flat_map(|p| [p.error_m, p.hpl_m]).chain([al]);
+    let (lo, hi) = values.fold((f64::INFINITY, 0.0f64), |(l, h), v| (l.min(v), h.max(v)));
+    let (lo, hi) = (lo / 2.0, (hi * 2.0).max(lo * 100.0));
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d((lo..hi).log_scale(), (lo..hi).log_scale())
+        .map_err(e)?;
+    draw_mesh(&mut chart, ("true horizontal error (m)", "horizontal protection level (m)"), 13)
+        .map_err(e)?;
+    let red = RGBColor(214, 39, 40);
+    let mi = pts.iter().filter(|p| p.tracking && p.error_m > p.hpl_m).count();
+    let tracking = pts.iter().filter(|p| p.tracking).count();
+    chart
+        .draw_series([Polygon::new(vec![(lo, lo), (hi, lo), (hi, hi)], red.mix(0.12))])
+        .map_err(e)?
+        .label(format!("misleading: error > protection level ({mi} while tracking)"))
+        .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 18, y + 5)], red.mix(0.3).filled()));
+    chart
+        .draw_series([Rectangle::new([(lo, al), (hi, hi)], RGBColor(120, 120, 120).mix(0.1))])
+        .map_err(e)?
+        .label(format!("unavailable: protection level > alarm limit {al} m"))
+        .legend(|(x, y)| {
+            Rectangle::new([(x, y - 5), (x + 18, y + 5)], RGBColor(120, 120, 120).mix(0.3).filled())
+        });
+    chart.draw_series(LineSeries::new([(lo, lo), (hi, hi)], BLACK.stroke_width(1))).map_err(e)?;
+    chart
+        .draw_series(DashedLineSeries::new([(al, lo), (al, hi)], 6, 4, BLACK.stroke_width(1)))
+        .map_err(e)?;
+    let grey = RGBColor(150, 150, 150);
+    let dot = |p: &StanfordPoint, c: RGBColor| Circle::new((p.error_m, p.hpl_m), 2, c.filled());
+    chart
+        .draw_series(pts.iter().filter(|p| !p.tracking).map(|p| dot(p, grey)))
+        .map_err(e)?
+        .label(format!("not tracking ({} epochs)", pts.len() - tracking))
+        .legend(move |(x, y)| Circle::new((x + 9, y), 3, grey.filled()));
+    chart
+        .draw_series(pts.iter().filter(|p| p.tracking).map(|p| dot(p, COLORS[0])))
+        .map_err(e)?
+        .label(format!("tracking ({tracking} epochs)"))
+        .legend(|(x, y)| Circle::new((x + 9, y), 3, COLORS[0].filled()));
+    draw_legend(&mut chart, 12, SeriesLabelPosition::UpperLeft).map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}
+
 /// One named curve of a [`series_plot`].
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Series {
@@ -448,6 +565,30 @@ mod tests {
         assert!(err.to_string().contains(".png or .svg"), "{err}");
         let err = error_plot(&png, "t", &[ErrorTrace::default()], None).unwrap_err();
         assert!(err.to_string().contains("nothing to plot"), "{err}");
+    }
+
+    #[test]
+    fn a_stanford_diagram_is_drawn_and_an_empty_one_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let pts: Vec<StanfordPoint> = (1..200)
+            .map(|k| StanfordPoint {
+                error_m: 0.001 * k as f64,
+                hpl_m: 0.05 + 0.002 * k as f64,
+                tracking: k % 7 != 0,
+            })
+            .chain([StanfordPoint { error_m: 0.5, hpl_m: 0.1, tracking: true }])
+            .collect();
+        let svg = dir.path().join("s.svg");
+        stanford_plot(&svg, "t", &pts, 0.3).unwrap();
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert!(text.contains("misleading") && text.contains("(1 while tracking)"), "legend");
+        assert!(text.contains("tracking (172 epochs)"), "count");
+        let png = dir.path().join("s.png");
+        stanford_plot(&png, "t", &pts, 0.3).unwrap();
+        assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+        let none = [StanfordPoint { error_m: 0.0, hpl_m: f64::NAN, tracking: true }];
+        assert!(stanford_plot(&png, "t", &none, 0.3).is_err());
+        assert!(stanford_plot(&png, "t", &pts, -1.0).is_err());
     }
 
     #[test]

@@ -2,7 +2,9 @@
 
 use std::path::PathBuf;
 
-use infraloc::commands::{eval, eval_with_plot, load_config, locate, read_estimates, simulate_to};
+use infraloc::commands::{
+    EvalPlots, eval, eval_with_plot, load_config, locate, read_estimates, simulate_to,
+};
 use infraloc_core::passive::Method;
 
 fn tmp(name: &str) -> PathBuf {
@@ -22,16 +24,26 @@ fn simulate_locate_eval_round_trip() {
     let rows = read_estimates(&est).unwrap();
     assert!(rows.len() > 300);
     // Score the sign section only (the config's prior starts 3 m sigma around the origin).
-    let s = eval(&est, &truth, Some(18.0)).unwrap();
+    let report = eval(&est, &truth, Some(18.0)).unwrap();
+    let s = report.errors;
     assert!(s.rmse_long_m < 0.15 && s.rmse_lat_m < 0.1, "{s:?}");
-    // ... and its plot.
-    let png = dir.join("errors.png");
-    eval_with_plot(&est, &truth, Some(18.0), Some(&png)).unwrap();
+    // Every row carries its status and protection level; the sign section is tracked and
+    // bounded.
+    assert!(rows.iter().all(|r| r.status.is_some() && r.hpl_m.is_some_and(|h| h > 0.0)));
+    let i = report.integrity;
+    assert!(i.availability.is_some_and(|a| a > 0.9), "{i:?}");
+    assert_eq!(i.misleading_epochs, 0, "{i:?}");
+    // ... and its plots.
+    let (png, svg) = (dir.join("errors.png"), dir.join("stanford.svg"));
+    let plots =
+        EvalPlots { errors: Some(png.clone()), stanford: Some(svg.clone()), alarm_limit_m: 1.0 };
+    eval_with_plot(&est, &truth, Some(18.0), &plots).unwrap();
     assert_eq!(&std::fs::read(&png).unwrap()[1..4], b"PNG");
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("protection level"));
     // The same log through the thesis method is worse longitudinally.
     let est_t = dir.join("est_thesis.csv");
     locate(&log, &signs, None, Method::Thesis, &est_t).unwrap();
-    let t = eval(&est_t, &truth, Some(18.0)).unwrap();
+    let t = eval(&est_t, &truth, Some(18.0)).unwrap().errors;
     assert!(t.rmse_long_m > 2.0 * s.rmse_long_m, "thesis {t:?} vs infraloc {s:?}");
 }
 

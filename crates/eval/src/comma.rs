@@ -219,7 +219,7 @@ fn ublox_samples(seg: &Comma2k19Segment) -> impl Iterator<Item = PositionSample>
     seg.gnss.iter().filter_map(move |f| {
         let FrameData::Gnss(fix) = &f.data else { return None };
         let p = ltp.enu_from_geodetic(&fix.position);
-        Some(PositionSample { stamp: f.stamp, position: p.xy(), cov: None })
+        Some(PositionSample { stamp: f.stamp, position: p.xy(), cov: None, integrity: None })
     })
 }
 

@@ -17,7 +17,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-use crate::score::score_estimates;
+use crate::score::{IntegrityStats, score_estimates};
 use crate::{EvalError, Result};
 
 /// The estimator configuration the demo uses for the embedded passive scenarios
@@ -46,6 +46,8 @@ pub struct RunResult {
     pub errors: ErrorStats,
     /// Start of the evaluation window, s.
     pub eval_start_s: Option<f64>,
+    /// Availability and misleading information over the evaluation window.
+    pub integrity: IntegrityStats,
     /// What the localizer counted.
     pub stats: LocalizerStats,
     /// Position NEES (2 dof) of each estimate in the evaluation window, in time order (the
@@ -131,6 +133,8 @@ pub fn evaluate(
 ///         state: Gaussian { mean: Vector::<4>::new(k as f64, 0.1, 10.0, 0.0),
 ///                           cov: Matrix::<4, 4>::identity() * 0.01 },
 ///         wheel_speed_scale: 1.0,
+///         status: infraloc_core::passive::Status::Tracking,
+///         hpl_m: 0.5,
 ///     })
 ///     .collect();
 /// let n = nees_series(&est, &truth, Some(at(1)));
@@ -170,6 +174,7 @@ pub fn run_on_with_estimates(
         seed,
         errors: scored.stats,
         eval_start_s: eval_start.map(|t| t.as_secs_f64()),
+        integrity: scored.integrity,
         stats: loc.stats().clone(),
         nees_series: scored.nees_series(),
     };

@@ -7,6 +7,9 @@
 //! the window ([`ErrorStats`]: RMSE, maxima, mean NEES; [`HorizontalStats`]). `infraloc eval`,
 //! the passive experiments, the real drive and its u-blox comparison all score through it.
 //!
+//! With the estimates' integrity (status, protection level), it also reports the availability
+//! and the misleading-information rate ([`IntegrityStats`]).
+//!
 //! Errors are `estimate - reference`: longitudinal along the reference heading, lateral to its
 //! left ([`infraloc_core::metrics::long_lat_error`]).
 
@@ -17,6 +20,7 @@ use infraloc_core::metrics::{
 };
 use infraloc_core::models::bicycle::{X, Y};
 use infraloc_core::passive::PoseEstimate;
+use infraloc_core::passive::integrity::{Integrity, Status};
 use infraloc_core::stream::TruthState;
 use infraloc_core::time::Timestamp;
 
@@ -29,6 +33,8 @@ pub struct PositionSample {
     pub position: Point2<Enu>,
     /// Its 2x2 covariance, m^2 (`None`: a fix without one; it is scored without NEES).
     pub cov: Option<Matrix<2, 2>>,
+    /// Its status and protection level (`None`: a source that reports none).
+    pub integrity: Option<Integrity>,
 }
 
 impl From<&PoseEstimate> for PositionSample {
@@ -37,6 +43,7 @@ impl From<&PoseEstimate> for PositionSample {
             stamp: e.stamp,
             position: Point2::new(e.state.mean[X], e.state.mean[Y]),
             cov: Some(e.state.cov.fixed_view::<2, 2>(X, X).into_owned()),
+            integrity: Some(Integrity { status: e.status, hpl_m: e.hpl_m }),
         }
     }
 }
@@ -50,6 +57,51 @@ pub struct ScoredSample {
     pub error: SampleError,
     /// The estimate's own sigma along and across the reference heading, m (with a covariance).
     pub sigma_long_lat_m: Option<(f64, f64)>,
+    /// The estimate's status and protection level, if it has them.
+    pub integrity: Option<Integrity>,
+}
+
+/// Availability and misleading information over the scored samples that carry a status.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct IntegrityStats {
+    /// Scored samples with a status and protection level.
+    pub integrity_epochs: usize,
+    /// Of those, the samples whose status is `tracking`.
+    pub tracking_epochs: usize,
+    /// `tracking_epochs / integrity_epochs` (`None` without any).
+    pub availability: Option<f64>,
+    /// Samples `tracking` whose true horizontal error exceeds their protection level.
+    pub misleading_epochs: usize,
+    /// `misleading_epochs / integrity_epochs` (`None` without any).
+    pub misleading_information_rate: Option<f64>,
+    /// The largest horizontal error / protection level while `tracking`.
+    pub max_error_over_hpl: Option<f64>,
+}
+
+impl IntegrityStats {
+    fn add(&mut self, horizontal_m: f64, i: &Integrity) {
+        self.integrity_epochs += 1;
+        if i.status != Status::Tracking {
+            return;
+        }
+        self.tracking_epochs += 1;
+        if horizontal_m > i.hpl_m {
+            self.misleading_epochs += 1;
+        }
+        let ratio = horizontal_m / i.hpl_m;
+        if ratio.is_finite() {
+            self.max_error_over_hpl = Some(self.max_error_over_hpl.map_or(ratio, |m| m.max(ratio)));
+        }
+    }
+
+    fn finish(mut self) -> Self {
+        let n = self.integrity_epochs as f64;
+        if self.integrity_epochs > 0 {
+            self.availability = Some(self.tracking_epochs as f64 / n);
+            self.misleading_information_rate = Some(self.misleading_epochs as f64 / n);
+        }
+        self
+    }
 }
 
 /// Everything [`score`] measured.
@@ -61,6 +113,8 @@ pub struct Score {
     pub stats: ErrorStats,
     /// RMS, largest and last horizontal error.
     pub horizontal: HorizontalStats,
+    /// Availability and misleading-information rate.
+    pub integrity: IntegrityStats,
 }
 
 impl Score {
@@ -100,14 +154,22 @@ pub fn sigma_along_across(cov: &Matrix<2, 2>, yaw_rad: f64) -> (f64, f64) {
 ///     .map(|k| TruthState { stamp: at(k), x_m: k as f64, y_m: 0.0, yaw_rad: 0.0,
 ///                           speed_mps: 10.0, yaw_rate_radps: 0.0 })
 ///     .collect();
-/// // 0.3 m ahead of the truth and 0.4 m to its left, sigma 0.3 / 0.4 m: NEES 2.
+/// use infraloc_core::passive::integrity::{Integrity, Status};
+/// // 0.3 m ahead of the truth and 0.4 m to its left, sigma 0.3 / 0.4 m: NEES 2. Tracking from
+/// // k = 7 on, with a protection level of 0.45 m (below the 0.5 m error) at k = 9.
 /// let cov = Matrix::<2, 2>::new(0.09, 0.0, 0.0, 0.16);
 /// let est = (0..12).map(|k| PositionSample {
-///     stamp: at(k), position: Point2::new(k as f64 + 0.3, 0.4), cov: Some(cov) });
+///     stamp: at(k), position: Point2::new(k as f64 + 0.3, 0.4), cov: Some(cov),
+///     integrity: Some(Integrity {
+///         status: if k >= 7 { Status::Tracking } else { Status::Acquiring },
+///         hpl_m: if k == 9 { 0.45 } else { 2.0 },
+///     }) });
 /// let s = score(est, &truth, Some(at(5)));
 /// assert_eq!(s.samples.len(), 5); // 5..=9: the last two are past the truth
 /// assert!((s.stats.rmse_long_m - 0.3).abs() < 1e-9 && (s.stats.rmse_lat_m - 0.4).abs() < 1e-9);
 /// assert!((s.horizontal.rms_m - 0.5).abs() < 1e-9 && (s.stats.nees_mean - 2.0).abs() < 1e-9);
+/// assert_eq!(s.integrity.availability, Some(3.0 / 5.0));
+/// assert_eq!(s.integrity.misleading_information_rate, Some(1.0 / 5.0));
 /// ```
 pub fn score(
     estimates: impl IntoIterator<Item = PositionSample>,
@@ -115,6 +177,7 @@ pub fn score(
     start: Option<Timestamp>,
 ) -> Score {
     let mut acc = ErrorAccumulator::default();
+    let mut integrity = IntegrityStats::default();
     let mut samples = Vec::new();
     for e in estimates {
         if start.is_some_and(|s| e.stamp < s) {
@@ -124,9 +187,14 @@ pub fn score(
         let (x, y) = (e.position.x(), e.position.y());
         let error = acc.add_sample(x, y, e.cov.as_ref(), &t);
         let sigma_long_lat_m = e.cov.map(|c| sigma_along_across(&c, t.yaw_rad));
-        samples.push(ScoredSample { stamp: e.stamp, error, sigma_long_lat_m });
+        if let Some(i) = &e.integrity {
+            integrity.add(error.horizontal_m, i);
+        }
+        let integrity = e.integrity;
+        samples.push(ScoredSample { stamp: e.stamp, error, sigma_long_lat_m, integrity });
     }
-    Score { samples, stats: acc.stats(), horizontal: acc.horizontal() }
+    let integrity = integrity.finish();
+    Score { samples, stats: acc.stats(), horizontal: acc.horizontal(), integrity }
 }
 
 /// [`score`] of the localizer's estimates.

@@ -7,6 +7,8 @@ use serde::{Deserialize, Serialize};
 use crate::config::{Check, Config};
 use crate::error::Error;
 use crate::frames::{Body, Frame, Pose3};
+pub use crate::passive::integrity::IntegrityConfig;
+pub use crate::passive::plausibility::PlausibilityConfig;
 
 /// Which estimator runs the bicycle model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -81,7 +83,7 @@ pub struct FilterConfig {
     pub max_step_s: f64,
     /// Reorder window for late measurements, s.
     pub reorder_window_s: f64,
-    /// Estimate output rate, Hz.
+    /// Estimate output rate, Hz (at most [`MAX_OUTPUT_RATE_HZ`]).
     pub output_rate_hz: f64,
     /// Gate probability for sign measurements (chi-square).
     pub gate_probability: f64,
@@ -282,6 +284,16 @@ pub struct RadarConfig {
     /// Thesis method only: constant position sigma of a radar fix, m.
     #[serde(default = "default_thesis_radar_sigma")]
     pub thesis_sigma_m: f64,
+    /// A radar return is associated with a sign the camera has not confirmed (within
+    /// `camera_confirm_window_s`) only while the horizontal position sigma is below this, m:
+    /// with a vaguer position a clutter return (a light pole metres from a sign) can pass the
+    /// gate as the sign.
+    #[serde(default = "default_max_unconfirmed_sigma")]
+    pub max_unconfirmed_sigma_m: f64,
+}
+
+fn default_max_unconfirmed_sigma() -> f64 {
+    1.0
 }
 
 fn default_eps() -> f64 {
@@ -322,6 +334,11 @@ pub struct CanConfig {
 /// The smallest speed floor `filter.q_floor[2]`, (m/s)^2 per s, accepted without an acceleration
 /// input (see [`LocalizerConfig::validate`]).
 pub const MIN_SPEED_FLOOR_WITHOUT_ACCEL: f64 = 0.1;
+
+/// The largest `filter.output_rate_hz`, Hz: faster than any input the localizer has (CAN
+/// 50-100 Hz, IMU 100-400 Hz), so rows beyond it would repeat the same prediction, and the
+/// output of a 1 h drive stays within a few GB.
+pub const MAX_OUTPUT_RATE_HZ: f64 = 1000.0;
 
 fn default_scale_walk() -> f64 {
     1e-4
@@ -418,6 +435,12 @@ pub struct LocalizerConfig {
     /// The road's tracks of the vehicle (omit to ignore them).
     #[serde(default)]
     pub road_tracks: Option<RoadTrackConfig>,
+    /// Status, protection level and consistency monitor.
+    #[serde(default)]
+    pub integrity: IntegrityConfig,
+    /// Plausibility limits of the vehicle's own sensor values.
+    #[serde(default)]
+    pub plausibility: PlausibilityConfig,
 }
 
 impl MountConfig {
@@ -492,7 +515,7 @@ impl LocalizerConfig {
         }
         fc.positive("max_step_s", f.max_step_s)?;
         fc.non_negative("reorder_window_s", f.reorder_window_s)?;
-        fc.positive("output_rate_hz", f.output_rate_hz)?;
+        fc.in_left_open_range("output_rate_hz", f.output_rate_hz, 0.0, MAX_OUTPUT_RATE_HZ)?;
         fc.in_open_range("gate_probability", f.gate_probability, 0.0, 1.0)?;
         fc.positive("silence_warning_s", f.silence_warning_s)?;
         fc.non_negative("survey_sigma_m", f.survey_sigma_m)?;
@@ -560,6 +583,7 @@ impl LocalizerConfig {
             rc.non_negative("camera_confirm_window_s", r.camera_confirm_window_s)?;
             rc.positive("thesis_velocity_threshold_mps", r.thesis_velocity_threshold_mps)?;
             rc.positive("thesis_sigma_m", r.thesis_sigma_m)?;
+            rc.positive("max_unconfirmed_sigma_m", r.max_unconfirmed_sigma_m)?;
         }
         let can = Check::at("can");
         can.positive("speed_sigma_mps", self.can.speed_sigma_mps)?;
@@ -568,7 +592,8 @@ impl LocalizerConfig {
         if let Some(i) = &self.imu {
             Check::at("imu").positive("gyro_sigma_radps", i.gyro_sigma_radps)?;
         }
-        Ok(())
+        self.integrity.validate()?;
+        self.plausibility.validate()
     }
 
     /// A complete example configuration: a Lincoln MKZ-like car with the sensors on the front
@@ -619,6 +644,7 @@ impl LocalizerConfig {
                 camera_confirm_window_s: 0.5,
                 thesis_velocity_threshold_mps: 0.5,
                 thesis_sigma_m: 0.2,
+                max_unconfirmed_sigma_m: default_max_unconfirmed_sigma(),
             }),
             can: CanConfig {
                 speed_sigma_mps: 0.05,
@@ -627,6 +653,8 @@ impl LocalizerConfig {
             },
             imu: Some(ImuConfig { use_accel: false, gyro_sigma_radps: 0.01 }),
             road_tracks: None,
+            integrity: IntegrityConfig::default(),
+            plausibility: PlausibilityConfig::default(),
         }
     }
 }

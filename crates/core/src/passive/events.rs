@@ -2,6 +2,8 @@
 //! node) decides how to log them.
 
 use crate::frames::{Enu, Point2};
+use crate::passive::integrity::Reacquire;
+use crate::passive::plausibility::Implausible;
 use crate::stream::SensorId;
 use crate::time::Timestamp;
 
@@ -41,6 +43,38 @@ pub enum LocalizerEvent {
         /// The new position of the centre of mass, ENU m.
         position: Point2<Enu>,
     },
+    /// The consistency monitor found the filter disagreeing with its signs and asked for a
+    /// re-acquisition ([`crate::passive::LocalizerStats::reacquisitions`]).
+    SignsDisagree {
+        /// When.
+        stamp: Timestamp,
+        /// Why.
+        reason: Reacquire,
+    },
+    /// A vehicle-sensor reading was rejected as implausible
+    /// ([`crate::passive::LocalizerStats::implausible_wheel_speed`] and its siblings).
+    ImplausibleValue {
+        /// The frame's sensor.
+        sensor: SensorId,
+        /// The frame's stamp.
+        stamp: Timestamp,
+        /// Which signal (`wheel speed`, `steering`, `imu`).
+        signal: &'static str,
+        /// The rejected value (the largest magnitude for the IMU).
+        value: f64,
+        /// Why.
+        why: Implausible,
+    },
+    /// A frame stamped far ahead of the newest frame was rejected
+    /// ([`crate::passive::LocalizerStats::time_jumps`]).
+    TimeJump {
+        /// The frame's sensor.
+        sensor: SensorId,
+        /// The frame's stamp.
+        stamp: Timestamp,
+        /// The newest stamp accepted before it.
+        newest: Timestamp,
+    },
     /// This many events were not stored because [`MAX_PENDING_EVENTS`] were already pending.
     Dropped {
         /// How many.
@@ -74,6 +108,24 @@ impl core::fmt::Display for LocalizerEvent {
                 "sign fixes disagree with the estimate: re-initialised at ({:.1}, {:.1}) m",
                 position.x(),
                 position.y()
+            ),
+            LocalizerEvent::SignsDisagree { reason, .. } => match reason {
+                Reacquire::Inconsistent { window_nis, band } => write!(
+                    f,
+                    "sign fixes disagree with the estimate (window NIS {window_nis:.0} > \
+                     {band:.0}): re-acquiring"
+                ),
+                Reacquire::Rejections(n) => {
+                    write!(f, "{n} consecutive sign fixes rejected: re-acquiring")
+                }
+            },
+            LocalizerEvent::ImplausibleValue { sensor, stamp, signal, value, why } => {
+                write!(f, "{signal} {value:e} from {sensor} at {stamp} rejected: {why}")
+            }
+            LocalizerEvent::TimeJump { sensor, stamp, newest } => write!(
+                f,
+                "frame from {sensor} stamped {stamp}, {:.0} s after the newest frame, rejected",
+                stamp.secs_since(*newest)
             ),
             LocalizerEvent::Dropped { count } => {
                 write!(f, "{count} further localizer events were not kept (too many pending)")

@@ -103,6 +103,23 @@ pub struct Fusion {
     pub gate3: f64,
     /// [`survey_variance`] of the configuration, m^2.
     pub survey_var: f64,
+    /// Factor on the configured camera and radar noise variances (at least 1), set by the
+    /// integrity monitor's noise adaptation ([`crate::passive::integrity`]).
+    pub noise_scale: f64,
+}
+
+/// What a gated update did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum UpdateOutcome<const M: usize> {
+    /// Fused, with this innovation.
+    Fused(Innovation<M>),
+    /// Gated out: its normalised innovation squared exceeded the gate.
+    Gated {
+        /// The normalised innovation squared.
+        nis: f64,
+    },
+    /// The filter failed (counted in [`LocalizerStats::filter_errors`]).
+    Failed,
 }
 
 impl Fusion {
@@ -121,6 +138,7 @@ impl Fusion {
             gate2: q(2),
             gate3: q(3),
             survey_var: survey_variance(&cfg),
+            noise_scale: 1.0,
             cfg,
             map,
             est,
@@ -136,16 +154,29 @@ impl Fusion {
         z: &Vector<M>,
         gate: f64,
     ) -> Option<Innovation<M>> {
+        match self.gated_update(s, z, gate) {
+            UpdateOutcome::Fused(i) => Some(i),
+            _ => None,
+        }
+    }
+
+    /// [`Self::update`], telling a gated-out measurement (with its NIS) from a filter failure.
+    pub fn gated_update<const M: usize, S: SensorModel<STATE_DIM, M>>(
+        &mut self,
+        s: &S,
+        z: &Vector<M>,
+        gate: f64,
+    ) -> UpdateOutcome<M> {
         match self.filter.update(s, &self.est, z) {
             Ok(up) if up.innovation.nis <= gate => {
                 self.est = up.posterior;
                 self.est.wrap_angles(&[PSI]);
-                Some(up.innovation)
+                UpdateOutcome::Fused(up.innovation)
             }
-            Ok(_) => None,
+            Ok(up) => UpdateOutcome::Gated { nis: up.innovation.nis },
             Err(_) => {
                 self.stats.filter_errors += 1;
-                None
+                UpdateOutcome::Failed
             }
         }
     }

@@ -25,8 +25,10 @@ use crate::passive::frontend::{
     BoxReject, RadarCluster, check_box, cluster_points, radar_point_is_valid,
 };
 use crate::passive::fusion::{Fusion, survey_variance};
+use crate::passive::integrity::IntegrityMonitor;
 use crate::passive::map::SignMap;
 use crate::passive::method::{CameraOutcome, MethodStrategy, RadarFrame, Sighting};
+use crate::passive::plausibility::ClockGate;
 use crate::passive::road::{SelfMatch, SelfMatcher, fuse_road_track};
 use crate::passive::state::{
     ACCEL_BIAS_WALK, PSI, V, X, Y, body_position_from_sighting, enu_from_sensor, pose_block,
@@ -52,11 +54,9 @@ pub const INERT_BIAS_PRIOR_VAR: f64 = 1e-6;
 /// The wheel-speed scale's prior sigma (`can.speed_scale_sigma`) is raised to at least this,
 /// so the scale state never starts singular.
 pub const MIN_SCALE_PRIOR_SIGMA: f64 = 1e-4;
-/// A re-initialised position's sigma grows with the sighting range by this fraction (the
-/// thesis' camera ranges are good to a few percent), 1 ...
-pub const REINIT_RANGE_SIGMA_FRACTION: f64 = 0.05;
-/// ... plus this variance floor, m^2 (1 m of sigma for a close sign), on top of the yaw
-/// uncertainty swept over the range.
+/// A re-initialised position's variance is the sighting's own range variance plus its bearing
+/// and the yaw variances swept over the range, plus this floor, m^2 (1 m of sigma: the
+/// linearisation, the sign's survey error and the lever arm of a close sign).
 pub const REINIT_POSITION_VAR_FLOOR_M2: f64 = 1.0;
 
 /// The passive localizer. Push frames in arrival order; estimates come out at the configured
@@ -99,6 +99,12 @@ pub struct Localizer {
     rejections: u32,
     /// Finds the vehicle among the road's tracks.
     self_match: SelfMatcher,
+    /// Status, protection level, consistency.
+    monitor: IntegrityMonitor,
+    /// Rejects frames stamped far ahead of the log.
+    clock: ClockGate,
+    /// Whether the method lets the monitor adapt its noise and re-acquire.
+    adapts: bool,
     events: EventQueue,
 }
 
@@ -145,12 +151,19 @@ impl Localizer {
         let cov = Matrix::<STATE_DIM, STATE_DIM>::from_diagonal(&var);
         let est = Gaussian::new(mean, cov).map_err(|e| Error::Prior(Box::new(e)))?;
         let scale_walk = cfg.can.speed_scale_walk_per_sqrt_s;
+        let reorder = ReorderBuffer::new(Duration::from_secs_f64(f.reorder_window_s));
+        let output_period = Duration::from_secs_f64(1.0 / f.output_rate_hz);
+        let fusion = Fusion::new(cfg, map, est);
+        let monitor = IntegrityMonitor::new(fusion.cfg.integrity, fusion.gate2)?;
+        let method = method.strategy();
         Ok(Self {
-            reorder: ReorderBuffer::new(Duration::from_secs_f64(f.reorder_window_s)),
-            output_period: Duration::from_secs_f64(1.0 / f.output_rate_hz),
+            reorder,
+            output_period,
             model: ScaledBicycle { bike, scale_walk, bias_walk: ACCEL_BIAS_WALK, accel_input },
-            fusion: Fusion::new(cfg, map, est),
-            method: method.strategy(),
+            adapts: method.adapts(),
+            method,
+            monitor,
+            clock: ClockGate::default(),
             ltp: *ltp,
             t: None,
             vehicle: VehicleInputs::default(),
@@ -159,6 +172,7 @@ impl Localizer {
             rejections: 0,
             self_match: SelfMatcher::default(),
             events: EventQueue::default(),
+            fusion,
         })
     }
 
@@ -173,11 +187,16 @@ impl Localizer {
         &self.fusion.est
     }
 
-    fn pose_estimate(&self, stamp: Timestamp) -> PoseEstimate {
+    fn pose_estimate(&mut self, stamp: Timestamp) -> PoseEstimate {
+        let state = pose_block(&self.fusion.est);
+        let cov_xy = state.cov.fixed_view::<2, 2>(X, X).into_owned();
+        let integrity = self.monitor.assess(stamp, (state.mean[X], state.mean[Y]), &cov_xy);
         PoseEstimate {
             stamp,
-            state: pose_block(&self.fusion.est),
+            state,
             wheel_speed_scale: self.fusion.est.mean[SCALE],
+            status: integrity.status,
+            hpl_m: integrity.hpl_m,
         }
     }
 
@@ -198,6 +217,13 @@ impl Localizer {
     pub fn push(&mut self, frame: SensorFrame) -> Vec<PoseEstimate> {
         self.fusion.stats.frames_in += 1;
         let mut out = Vec::new();
+        let max_jump_s = self.fusion.cfg.plausibility.max_time_jump_s;
+        if let Err(newest) = self.clock.admit(frame.stamp, max_jump_s) {
+            self.fusion.stats.time_jumps += 1;
+            let (sensor, stamp) = (frame.sensor, frame.stamp);
+            self.events.record(LocalizerEvent::TimeJump { sensor, stamp, newest });
+            return out;
+        }
         if let Err((stamp, f)) = self.reorder.push(frame.stamp, frame) {
             self.fusion.stats.late_frames += 1;
             self.events.record(LocalizerEvent::LateFrame { sensor: f.sensor, stamp });
@@ -262,6 +288,7 @@ impl Localizer {
             self.next_output = Some(ts);
         }
         self.note_silence(&f.sensor, ts, true);
+        self.bridge_clock_jump(ts);
         // Emit the estimates due up to this frame, then predict to its stamp.
         while let Some(next) = self.next_output.filter(|n| *n <= ts) {
             self.predict_to(next);
@@ -270,12 +297,36 @@ impl Localizer {
         }
         self.predict_to(ts);
         let radar_input = self.fusion.cfg.radar.map(|r| r.input);
-        match &f.data {
-            FrameData::WheelSpeed(w) => self.vehicle.wheel_speed(&mut self.fusion, w.speed_mps),
+        let fixes_before = (self.fusion.stats.radar_fixes, self.fusion.stats.road_fixes);
+        let implausible = match &f.data {
+            FrameData::WheelSpeed(w) => self
+                .vehicle
+                .wheel_speed(&mut self.fusion, ts, w.speed_mps)
+                .err()
+                .map(|why| ("wheel speed", w.speed_mps, why)),
             FrameData::Steering(s) => {
-                self.vehicle.steering(&mut self.fusion, s.steering_wheel_angle_rad)
+                let a = s.steering_wheel_angle_rad;
+                self.vehicle.steering(&mut self.fusion, ts, a).err().map(|why| ("steering", a, why))
             }
-            FrameData::Imu(imu) => self.vehicle.imu(&mut self.fusion, &self.model, imu),
+            FrameData::Imu(imu) => self
+                .vehicle
+                .imu(&mut self.fusion, &self.model, ts, imu)
+                .err()
+                .map(|(why, v)| ("imu", v, why)),
+            _ => None,
+        };
+        if let Some((signal, value, why)) = implausible {
+            let sensor = f.sensor.clone();
+            self.events.record(LocalizerEvent::ImplausibleValue {
+                sensor,
+                stamp: ts,
+                signal,
+                value,
+                why,
+            });
+        }
+        match &f.data {
+            FrameData::WheelSpeed(_) | FrameData::Steering(_) | FrameData::Imu(_) => {}
             FrameData::SignDetections(dets) => self.on_sign_detections(ts, dets),
             FrameData::RadarPoints(points) => {
                 if radar_input == Some(RadarInput::Points) {
@@ -300,6 +351,27 @@ impl Localizer {
             FrameData::RoadTracks(tracks) => self.on_road_tracks(tracks),
             _ => {}
         }
+        if (self.fusion.stats.radar_fixes, self.fusion.stats.road_fixes) != fixes_before {
+            self.monitor.accepted(ts);
+        }
+    }
+
+    /// After a clock jump the monitor let through ([`ClockGate`]: several frames agreed on it),
+    /// the gap is not dead-reckoned step by step nor filled with estimates: the filter jumps to
+    /// `ts` with its position variance grown by the distance it could have covered, and the
+    /// estimates resume at `ts` (the output stays bounded by the frames' own span).
+    fn bridge_clock_jump(&mut self, ts: Timestamp) {
+        let Some(t0) = self.t else { return };
+        let gap = ts.secs_since(t0);
+        if gap <= self.fusion.cfg.plausibility.max_time_jump_s {
+            return;
+        }
+        let est = &mut self.fusion.est;
+        let reach = gap * (est.mean[V].abs() + 3.0 * est.cov[(V, V)].max(0.0).sqrt());
+        est.cov[(X, X)] += reach * reach;
+        est.cov[(Y, Y)] += reach * reach;
+        self.t = Some(ts);
+        self.next_output = Some(ts);
     }
 
     fn predict_to(&mut self, t: Timestamp) {
@@ -365,10 +437,24 @@ impl Localizer {
                 enu_from_sensor(&self.fusion.est.mean, &self.fusion.body_from_camera);
             let sighting = Sighting { ts, idx, detection: d, cam: &cam, enu_from_camera };
             let outcome = self.method.camera(&mut self.fusion, &sighting);
-            let CameraOutcome::Fix { range_m, bearing_rad, fused } = outcome else {
+            let CameraOutcome::Fix { range_m, bearing_rad, var, nis, fused } = outcome else {
                 self.fusion.stats.camera_gated += 1;
                 continue;
             };
+            let world_bearing = bearing_rad + enu_from_camera.yaw;
+            let verdict = nis.and_then(|nis| self.monitor.camera_fix(ts, nis, fused));
+            if self.adapts {
+                self.fusion.noise_scale = self.monitor.noise_scale();
+            }
+            if let Some(reason) = verdict.filter(|_| self.adapts) {
+                // The filter disagrees with its signs whatever its covariance claims:
+                // re-acquire from this sighting.
+                self.fusion.stats.camera_gated += u64::from(!fused);
+                self.fusion.stats.reacquisitions += 1;
+                self.events.record(LocalizerEvent::SignsDisagree { stamp: ts, reason });
+                self.reinitialise(ts, &landmark, range_m, world_bearing, var);
+                continue;
+            }
             if fused {
                 self.fusion.stats.camera_fixes += 1;
                 self.rejections = 0;
@@ -384,21 +470,23 @@ impl Localizer {
                     || position_sd(&self.fusion.est) > self.fusion.cfg.prior.position_sigma_m;
                 if unconverged && self.rejections >= self.fusion.cfg.filter.reinit_after_rejections
                 {
-                    self.reinitialise(ts, &landmark, range_m, bearing_rad + enu_from_camera.yaw);
+                    self.reinitialise(ts, &landmark, range_m, world_bearing, var);
                 }
             }
         }
     }
 
     /// Restarts the position from a camera sighting of `landmark` at `range_m` along the ENU
-    /// direction `world_bearing`: the yaw, speed, scale and bias keep their variances (their
-    /// correlations with the old position are dropped), the sign offsets start afresh.
+    /// direction `world_bearing`, whose own variances are `var` (range m^2, bearing rad^2):
+    /// the yaw, speed, scale and bias keep their variances (their correlations with the old
+    /// position are dropped), the sign offsets start afresh, the integrity monitor re-acquires.
     fn reinitialise(
         &mut self,
         ts: Timestamp,
         landmark: &Point2<Enu>,
         range_m: f64,
         world_bearing: f64,
+        var: (f64, f64),
     ) {
         let fu = &mut self.fusion;
         let z = body_position_from_sighting(
@@ -409,9 +497,9 @@ impl Localizer {
             &fu.body_from_camera,
         );
         let var_yaw = fu.est.cov[(PSI, PSI)];
-        let var_pos = (REINIT_RANGE_SIGMA_FRACTION * range_m).powi(2)
-            + range_m * range_m * var_yaw
-            + REINIT_POSITION_VAR_FLOOR_M2;
+        let (var_range, var_bearing) = var;
+        let var_pos =
+            var_range + range_m * range_m * (var_yaw + var_bearing) + REINIT_POSITION_VAR_FLOOR_M2;
         fu.est.mean[X] = z.x();
         fu.est.mean[Y] = z.y();
         let mut cov = Matrix::<STATE_DIM, STATE_DIM>::zeros();
@@ -429,6 +517,8 @@ impl Localizer {
         fu.slots.clear();
         fu.est.cov = cov;
         self.rejections = 0;
+        self.monitor.reacquired();
+        fu.noise_scale = 1.0;
         fu.stats.reinitialisations += 1;
         self.events.record(LocalizerEvent::Reinitialised { stamp: ts, position: z });
     }

@@ -7,9 +7,9 @@ use crate::linalg::Vector;
 use crate::models::{LandmarkOffset, RangeBearing};
 use crate::passive::config::{RadarConfig, SignCameraConfig};
 use crate::passive::frontend::{RadarCluster, camera_fix};
-use crate::passive::fusion::Fusion;
+use crate::passive::fusion::{Fusion, UpdateOutcome};
 use crate::passive::radar::{RadarAssociator, RadarHypothesiser, measurement, stationary_clusters};
-use crate::passive::state::{LAYOUT, PSI, V};
+use crate::passive::state::{LAYOUT, PSI, V, position_sd};
 use crate::stream::SignDetection;
 use crate::time::Timestamp;
 
@@ -55,6 +55,10 @@ pub(crate) enum CameraOutcome {
         range_m: f64,
         /// Bearing in the camera frame, rad.
         bearing_rad: f64,
+        /// The measurement's own variances `(range m^2, bearing rad^2)`, as fused.
+        var: (f64, f64),
+        /// Its normalised innovation squared (`None`: the filter failed).
+        nis: Option<f64>,
         /// Whether the filter accepted it.
         fused: bool,
     },
@@ -91,6 +95,13 @@ pub(crate) trait MethodStrategy: Send + Sync {
 
     /// Fuses one radar frame.
     fn radar(&mut self, fusion: &mut Fusion, f: &RadarFrame);
+
+    /// Whether the integrity monitor may adapt this method's noise and re-acquire on its
+    /// disagreement (the thesis' method runs as printed: its status and protection level are
+    /// reported, nothing else changes).
+    fn adapts(&self) -> bool {
+        true
+    }
 }
 
 /// infraloc's method: camera boxes as bearing + width-range measurements of the known sign,
@@ -113,12 +124,17 @@ impl MethodStrategy for InfralocMethod {
         else {
             return CameraOutcome::NoFix;
         };
-        let inner =
-            RangeBearing { layout: LAYOUT, mount: fusion.body_from_camera, landmark, cov: fix.cov };
+        let cov = fix.cov * fusion.noise_scale;
+        let inner = RangeBearing { layout: LAYOUT, mount: fusion.body_from_camera, landmark, cov };
         let model = LandmarkOffset { inner, layout: LAYOUT, offset };
         let z = Vector::<2>::new(fix.range_m, fix.bearing_rad);
-        let fused = fusion.update(&model, &z, fusion.gate2).is_some();
-        CameraOutcome::Fix { range_m: fix.range_m, bearing_rad: fix.bearing_rad, fused }
+        let (nis, fused) = match fusion.gated_update(&model, &z, fusion.gate2) {
+            UpdateOutcome::Fused(i) => (Some(i.nis), true),
+            UpdateOutcome::Gated { nis } => (Some(nis), false),
+            UpdateOutcome::Failed => (None, false),
+        };
+        let var = (cov[(0, 0)], cov[(1, 1)]);
+        CameraOutcome::Fix { range_m: fix.range_m, bearing_rad: fix.bearing_rad, var, nis, fused }
     }
 
     fn radar(&mut self, fusion: &mut Fusion, f: &RadarFrame) {
@@ -140,8 +156,13 @@ impl MethodStrategy for InfralocMethod {
             radar,
             survey_var: fusion.survey_var,
             gate: fusion.gate3,
+            noise_scale: fusion.noise_scale,
+            // A clutter return metres from a sign passes the gate as the sign while the
+            // position is that vague: only camera-confirmed signs are candidates then.
+            unconfirmed_allowed: position_sd(&fusion.est) < radar.max_unconfirmed_sigma_m,
         };
-        let candidates = hypothesiser.candidates();
+        let (candidates, withheld) = hypothesiser.candidates_at(ts);
+        fusion.stats.radar_unconfirmed_withheld += withheld;
         if candidates.is_empty() {
             fusion.stats.radar_unassociated += stationary.len() as u64;
             return;

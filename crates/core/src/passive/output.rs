@@ -4,10 +4,13 @@
 use std::collections::BTreeMap;
 
 use crate::gaussian::Gaussian;
+use crate::passive::integrity::Status;
 use crate::time::Timestamp;
 
 /// One output estimate: the bicycle state `[x, y, v, psi]` (ENU m, m/s, rad CCW from East) and
-/// its covariance at `stamp`, plus the estimated wheel-speed scale factor.
+/// its covariance at `stamp`, the estimated wheel-speed scale factor, and its integrity: the
+/// localizer's [`Status`] and the horizontal protection level
+/// ([`crate::passive::integrity`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PoseEstimate {
     /// Time, ns.
@@ -16,6 +19,10 @@ pub struct PoseEstimate {
     pub state: Gaussian<4>,
     /// Estimated wheel-speed scale (measured / true speed).
     pub wheel_speed_scale: f64,
+    /// Whether the estimate is usable (`tracking`) and, if not, why.
+    pub status: Status,
+    /// Horizontal protection level at `integrity.integrity_risk`, m.
+    pub hpl_m: f64,
 }
 
 /// Counters of everything the localizer saw, used, rejected or recovered from.
@@ -53,6 +60,21 @@ pub struct LocalizerStats {
     pub radar_unassociated: u64,
     /// Re-initialisations from sign observations.
     pub reinitialisations: u64,
+    /// Re-acquisitions the consistency monitor asked for (the signs disagreed with the filter;
+    /// each is also a re-initialisation).
+    pub reacquisitions: u64,
+    /// Radar associations with signs the camera had not confirmed, withheld while the position
+    /// was vaguer than `radar.max_unconfirmed_sigma_m`.
+    pub radar_unconfirmed_withheld: u64,
+    /// Wheel-speed readings rejected as implausible (`[plausibility]`).
+    pub implausible_wheel_speed: u64,
+    /// Steering readings rejected as implausible.
+    pub implausible_steering: u64,
+    /// IMU readings rejected as implausible.
+    pub implausible_imu: u64,
+    /// Frames rejected because they were stamped more than `plausibility.max_time_jump_s`
+    /// ahead of the newest frame.
+    pub time_jumps: u64,
     /// Measurements skipped because the filter reported a numerical error.
     pub filter_errors: u64,
     /// GNSS frames ignored (the localizer runs GPS-denied).

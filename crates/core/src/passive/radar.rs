@@ -107,6 +107,11 @@ pub struct RadarHypothesiser<'a> {
     pub survey_var: f64,
     /// Gate on the squared Mahalanobis distance (chi-square, 3 dof).
     pub gate: f64,
+    /// Factor on the configured noise variances (the integrity monitor's noise adaptation).
+    pub noise_scale: f64,
+    /// Whether signs the camera has not confirmed may be candidates (the position is precise
+    /// enough to tell a sign from the clutter beside it, `radar.max_unconfirmed_sigma_m`).
+    pub unconfirmed_allowed: bool,
 }
 
 impl RadarHypothesiser<'_> {
@@ -133,6 +138,26 @@ impl RadarHypothesiser<'_> {
             .collect()
     }
 
+    /// The candidates at `ts` ([`Self::candidates`]) that may be associated: all of them when
+    /// unconfirmed signs are allowed, else only those the camera confirmed within
+    /// `radar.camera_confirm_window_s`; and how many were withheld.
+    pub fn candidates_at(&self, ts: Timestamp) -> (Vec<usize>, u64) {
+        let all = self.candidates();
+        if self.unconfirmed_allowed {
+            return (all, 0);
+        }
+        let n = all.len();
+        let kept: Vec<usize> = all.into_iter().filter(|&i| self.confirmed(i, ts)).collect();
+        let withheld = (n - kept.len()) as u64;
+        (kept, withheld)
+    }
+
+    /// Whether the camera saw sign `i` within `radar.camera_confirm_window_s` of `ts`.
+    fn confirmed(&self, i: usize, ts: Timestamp) -> bool {
+        let window = self.radar.camera_confirm_window_s;
+        self.camera_seen[i].is_some_and(|t| ts.secs_since(t) <= window)
+    }
+
     /// The measurement model of sign `i` at its surveyed position.
     pub fn model(&self, i: usize) -> RangeBearingRate<Radar> {
         let (sig_range, sig_range_rate) = self.radar.sigmas_at(self.est.mean[V]);
@@ -141,7 +166,7 @@ impl RadarHypothesiser<'_> {
             sig_range.powi(2),
             sig_az.powi(2),
             sig_range_rate.powi(2),
-        ));
+        )) * self.noise_scale;
         let p = self.map.signs()[i].position.xy();
         RangeBearingRate { layout: LAYOUT, mount: self.body_from_radar, landmark: p, cov }
     }
@@ -182,12 +207,10 @@ impl RadarHypothesiser<'_> {
         candidates: &[usize],
         clusters: &[RadarCluster],
     ) -> Result<CostMatrix, Error> {
-        let window = self.radar.camera_confirm_window_s;
         CostMatrix::from_fn(candidates.len(), clusters.len(), |i, j| {
             match self.innovation(candidates[i], &measurement(&clusters[j])) {
                 Ok(inn) if inn.nis <= self.gate => {
-                    let confirmed =
-                        self.camera_seen[candidates[i]].is_some_and(|t| ts.secs_since(t) <= window);
+                    let confirmed = self.confirmed(candidates[i], ts);
                     inn.nis + if confirmed { 0.0 } else { UNCONFIRMED_PENALTY }
                 }
                 _ => f64::INFINITY,

@@ -8,7 +8,7 @@ use crate::angle::wrap_angle;
 use crate::linalg::Matrix;
 use crate::models::PositionSensor;
 use crate::passive::frontend::{RadarCluster, thesis_camera_range_bearing};
-use crate::passive::fusion::Fusion;
+use crate::passive::fusion::{Fusion, UpdateOutcome};
 use crate::passive::method::{CameraOutcome, MethodStrategy, RadarFrame, Sighting};
 use crate::passive::state::{V, X, Y, body_position_from_sighting, enu_from_sensor};
 use crate::time::Timestamp;
@@ -62,8 +62,18 @@ impl MethodStrategy for ThesisMethod {
         );
         let sensor =
             PositionSensor::new(X, Y, Matrix::<2, 2>::identity() * cam.thesis_sigma_m.powi(2));
-        let fused = fusion.update(&sensor, &z.coords, fusion.gate2).is_some();
-        CameraOutcome::Fix { range_m, bearing_rad, fused }
+        let (nis, fused) = match fusion.gated_update(&sensor, &z.coords, fusion.gate2) {
+            UpdateOutcome::Fused(i) => (Some(i.nis), true),
+            UpdateOutcome::Gated { nis } => (Some(nis), false),
+            UpdateOutcome::Failed => (None, false),
+        };
+        let var_pos = cam.thesis_sigma_m.powi(2);
+        let var = (var_pos, var_pos / range_m.max(1.0).powi(2));
+        CameraOutcome::Fix { range_m, bearing_rad, var, nis, fused }
+    }
+
+    fn adapts(&self) -> bool {
+        false
     }
 
     fn radar(&mut self, fusion: &mut Fusion, f: &RadarFrame) {
