@@ -18,11 +18,14 @@
 //!   fixes (each capped at the gate, so one wild box counts as one rejection) is summed and
 //!   compared with the chi-square quantile of `2 N` degrees of freedom at
 //!   `consistency_probability`. A window above it, or `reacquire_after_rejections` consecutive
-//!   rejected fixes whatever the covariance claims, means the filter disagrees with its signs:
+//!   rejected fixes of at least two signs whatever the covariance claims (one sign's fixes may
+//!   all be off where its model is, close and oblique; a wrong position disagrees with every
+//!   sign), means the filter disagrees with its signs:
 //!   the localizer re-acquires (position re-initialised from the sign, status `acquiring`).
 //! - **Noise adaptation** (consistency-driven inflation). The camera and radar noise is scaled
 //!   by a variance factor `lambda` (`Fusion::noise_scale`) that follows the NIS:
-//!   `ln lambda += noise_adaptation_rate (NIS / 2 - 1)` per camera fix, held in
+//!   `ln lambda += noise_adaptation_rate (NIS / 2 - 1)` per fused camera fix (a rejected one
+//!   may be an outlier, a misread code, that no noise level explains), held in
 //!   `[1, max_noise_inflation]`. A sensor noisier than configured (2x the sigma: 4x the variance)
 //!   is absorbed within a few fixes instead of rejecting every other fix and locking on; a
 //!   noise configured too large leaves `lambda = 1` (conservative, never deflated below the
@@ -217,6 +220,9 @@ pub struct IntegrityMonitor {
     window: VecDeque<f64>,
     fixes_since_acquire: u32,
     rejections: u32,
+    /// The first sign of the current run of rejections, and whether another sign was rejected
+    /// in it too.
+    run_signs: (Option<usize>, bool),
     /// When the last sign / road fix was accepted.
     last_fix: Option<Timestamp>,
     /// Path length since then, m.
@@ -240,6 +246,7 @@ impl IntegrityMonitor {
             window: VecDeque::with_capacity(n),
             fixes_since_acquire: 0,
             rejections: 0,
+            run_signs: (None, false),
             last_fix: None,
             path_m: 0.0,
             last_position: None,
@@ -256,23 +263,38 @@ impl IntegrityMonitor {
 
     /// An id-confirmed camera fix at `ts` with normalised innovation squared `nis`, `fused` or
     /// gated out. Returns why the localizer must re-acquire, if it must.
-    pub fn camera_fix(&mut self, ts: Timestamp, nis: f64, fused: bool) -> Option<Reacquire> {
+    pub fn camera_fix(
+        &mut self,
+        ts: Timestamp,
+        sign: usize,
+        nis: f64,
+        fused: bool,
+    ) -> Option<Reacquire> {
         let capped = if nis.is_finite() { nis.clamp(0.0, self.nis_cap) } else { self.nis_cap };
         if fused {
             self.rejections = 0;
+            self.run_signs = (None, false);
             self.fixes_since_acquire = self.fixes_since_acquire.saturating_add(1);
             self.accepted(ts);
         } else {
             self.rejections = self.rejections.saturating_add(1);
+            self.run_signs = match self.run_signs {
+                (None, _) => (Some(sign), false),
+                (Some(first), distinct) => (Some(first), distinct || first != sign),
+            };
         }
-        let step = self.cfg.noise_adaptation_rate * (capped / CAMERA_FIX_DOF as f64 - 1.0);
-        self.noise_scale =
-            (self.noise_scale.ln() + step).exp().clamp(1.0, self.cfg.max_noise_inflation);
+        // Only fused fixes adapt the noise: a rejected one may be an outlier (a misread code
+        // names the wrong sign) that no noise level explains.
+        if fused {
+            let step = self.cfg.noise_adaptation_rate * (capped / CAMERA_FIX_DOF as f64 - 1.0);
+            self.noise_scale =
+                (self.noise_scale.ln() + step).exp().clamp(1.0, self.cfg.max_noise_inflation);
+        }
         if self.window.len() == self.cfg.consistency_window_fixes as usize {
             self.window.pop_front();
         }
         self.window.push_back(capped);
-        if self.rejections >= self.cfg.reacquire_after_rejections {
+        if self.rejections >= self.cfg.reacquire_after_rejections && self.run_signs.1 {
             return Some(Reacquire::Rejections(self.rejections));
         }
         let full = self.window.len() == self.cfg.consistency_window_fixes as usize;
@@ -294,6 +316,7 @@ impl IntegrityMonitor {
         self.window.clear();
         self.fixes_since_acquire = 0;
         self.rejections = 0;
+        self.run_signs = (None, false);
         self.noise_scale = 1.0;
     }
 
@@ -354,7 +377,7 @@ mod tests {
         let cov = Matrix::<2, 2>::identity() * 0.01;
         assert_eq!(m.assess(at(0.0), (0.0, 0.0), &cov).status, Status::Acquiring);
         for k in 0..5 {
-            assert!(m.camera_fix(at(k as f64 * 0.1), 2.0, true).is_none());
+            assert!(m.camera_fix(at(k as f64 * 0.1), 0, 2.0, true).is_none());
         }
         assert_eq!(m.assess(at(0.5), (0.0, 0.0), &cov).status, Status::Tracking);
         assert_eq!(m.assess(at(11.0), (1.0, 0.0), &cov).status, Status::Degraded);
@@ -373,7 +396,7 @@ mod tests {
         assert!((i.hpl_m - protection_level_factor(1e-5) * 0.08f64.sqrt()).abs() < 1e-12);
         // Fixes twice as far out as the covariance says inflate it.
         for k in 0..10 {
-            let _ = m.camera_fix(at(k as f64), 8.0, true);
+            let _ = m.camera_fix(at(k as f64), 0, 8.0, true);
         }
         assert!(m.inflation() > 3.9, "{}", m.inflation());
         assert!(m.assess(at(10.0), (0.0, 0.0), &cov).hpl_m > 1.9 * i.hpl_m);
@@ -382,9 +405,14 @@ mod tests {
     #[test]
     fn repeated_rejections_reacquire_whatever_the_covariance() {
         let mut m = monitor();
+        // One sign's fixes all rejected: its model may be off there, not the position.
+        for k in 0..30 {
+            assert!(m.camera_fix(at(k as f64), 3, 1e6, false).is_none(), "fix {k}");
+        }
+        let mut m = monitor();
         let mut verdict = None;
         for k in 0..15 {
-            verdict = m.camera_fix(at(k as f64), 1e6, false);
+            verdict = m.camera_fix(at(k as f64), k / 10, 1e6, false);
             if k < 14 {
                 assert!(verdict.is_none(), "fix {k}: {verdict:?}");
             }
@@ -402,7 +430,7 @@ mod tests {
         let mut lambda = 1.0;
         for k in 0..200 {
             let nis = 8.0 / lambda; // the NIS the inflated noise would see, to first order
-            assert!(m.camera_fix(at(k as f64), nis, true).is_none(), "fix {k}");
+            assert!(m.camera_fix(at(k as f64), 0, nis, true).is_none(), "fix {k}");
             lambda = m.noise_scale();
         }
         assert!((lambda - 4.0).abs() < 0.5, "{lambda}");
@@ -410,7 +438,7 @@ mod tests {
         // trips.
         let mut m = monitor();
         let tripped =
-            (0..100).find_map(|k| m.camera_fix(at(k as f64), 13.0, k % 3 != 0).map(|r| (k, r)));
+            (0..100).find_map(|k| m.camera_fix(at(k as f64), 0, 13.0, k % 3 != 0).map(|r| (k, r)));
         assert!(matches!(tripped, Some((_, Reacquire::Inconsistent { .. }))), "{tripped:?}");
     }
 

@@ -105,6 +105,9 @@ pub struct Localizer {
     clock: ClockGate,
     /// Whether the method lets the monitor adapt its noise and re-acquire.
     adapts: bool,
+    /// A re-initialisation waiting for a second sighting to agree: the position the first
+    /// implied and its variance per axis, m^2.
+    pending_reinit: Option<(Point2<Enu>, f64)>,
     events: EventQueue,
 }
 
@@ -164,6 +167,7 @@ impl Localizer {
             method,
             monitor,
             clock: ClockGate::default(),
+            pending_reinit: None,
             ltp: *ltp,
             t: None,
             vehicle: VehicleInputs::default(),
@@ -442,16 +446,24 @@ impl Localizer {
                 continue;
             };
             let world_bearing = bearing_rad + enu_from_camera.yaw;
-            let verdict = nis.and_then(|nis| self.monitor.camera_fix(ts, nis, fused));
+            let verdict = nis.and_then(|nis| self.monitor.camera_fix(ts, idx, nis, fused));
             if self.adapts {
                 self.fusion.noise_scale = self.monitor.noise_scale();
             }
+            let pending = self.pending_reinit.is_some();
             if let Some(reason) = verdict.filter(|_| self.adapts) {
                 // The filter disagrees with its signs whatever its covariance claims:
-                // re-acquire from this sighting.
+                // re-acquire from the sightings.
+                if !pending {
+                    self.fusion.stats.reacquisitions += 1;
+                    self.events.record(LocalizerEvent::SignsDisagree { stamp: ts, reason });
+                }
                 self.fusion.stats.camera_gated += u64::from(!fused);
-                self.fusion.stats.reacquisitions += 1;
-                self.events.record(LocalizerEvent::SignsDisagree { stamp: ts, reason });
+                self.reinitialise(ts, &landmark, range_m, world_bearing, var);
+                continue;
+            }
+            if pending && !fused {
+                self.fusion.stats.camera_gated += 1;
                 self.reinitialise(ts, &landmark, range_m, world_bearing, var);
                 continue;
             }
@@ -480,6 +492,11 @@ impl Localizer {
     /// direction `world_bearing`, whose own variances are `var` (range m^2, bearing rad^2):
     /// the yaw, speed, scale and bias keep their variances (their correlations with the old
     /// position are dropped), the sign offsets start afresh, the integrity monitor re-acquires.
+    ///
+    /// One sighting is not enough: a misread code names the wrong sign, and a position taken
+    /// from it would be off by the signs' spacing. The first sighting is held; the position is
+    /// re-initialised (from the later one) when a second sighting implies the same position
+    /// within their variances (chi-square gate, 2 dof), else the later one is held instead.
     fn reinitialise(
         &mut self,
         ts: Timestamp,
@@ -500,6 +517,14 @@ impl Localizer {
         let (var_range, var_bearing) = var;
         let var_pos =
             var_range + range_m * range_m * (var_yaw + var_bearing) + REINIT_POSITION_VAR_FLOOR_M2;
+        let agrees = self.pending_reinit.is_some_and(|(z0, v0)| {
+            (z.x() - z0.x()).powi(2) + (z.y() - z0.y()).powi(2) <= fu.gate2 * (var_pos + v0)
+        });
+        if !agrees {
+            self.pending_reinit = Some((z, var_pos));
+            return;
+        }
+        self.pending_reinit = None;
         fu.est.mean[X] = z.x();
         fu.est.mean[Y] = z.y();
         let mut cov = Matrix::<STATE_DIM, STATE_DIM>::zeros();
