@@ -292,8 +292,12 @@ pub struct RadarConfig {
     pub max_unconfirmed_sigma_m: f64,
 }
 
+/// Default of `radar.max_unconfirmed_sigma_m`, m: above the dead-reckoned sigma with which the
+/// car reaches the thesis road's first sign at 10 mph (5-8 m from a 3 m prior after 200 m: the
+/// radar's unconfirmed returns of the signs are what brings it in), below the 9 m at which a
+/// light pole's return was taken for a sign (issue 8).
 fn default_max_unconfirmed_sigma() -> f64 {
-    1.0
+    8.0
 }
 
 fn default_eps() -> f64 {

@@ -20,8 +20,10 @@
 //!   `consistency_probability`. A window above it, or `reacquire_after_rejections` consecutive
 //!   rejected fixes of at least two signs whatever the covariance claims (one sign's fixes may
 //!   all be off where its model is, close and oblique; a wrong position disagrees with every
-//!   sign), means the filter disagrees with its signs:
-//!   the localizer re-acquires (position re-initialised from the sign, status `acquiring`).
+//!   sign), means the filter disagrees with its signs and the localizer re-acquires: status
+//!   `acquiring` until `acquire_fixes` fixes are accepted again; after a run of rejections the
+//!   position is also re-initialised from the sightings (two that agree: a misread code names
+//!   the wrong sign).
 //! - **Noise adaptation** (consistency-driven inflation). The camera and radar noise is scaled
 //!   by a variance factor `lambda` (`Fusion::noise_scale`) that follows the NIS:
 //!   `ln lambda += noise_adaptation_rate (NIS / 2 - 1)` per fused camera fix (a rejected one

@@ -25,7 +25,7 @@ use crate::passive::frontend::{
     BoxReject, RadarCluster, check_box, cluster_points, radar_point_is_valid,
 };
 use crate::passive::fusion::{Fusion, survey_variance};
-use crate::passive::integrity::IntegrityMonitor;
+use crate::passive::integrity::{IntegrityMonitor, Reacquire};
 use crate::passive::map::SignMap;
 use crate::passive::method::{CameraOutcome, MethodStrategy, RadarFrame, Sighting};
 use crate::passive::plausibility::ClockGate;
@@ -451,16 +451,30 @@ impl Localizer {
                 self.fusion.noise_scale = self.monitor.noise_scale();
             }
             let pending = self.pending_reinit.is_some();
-            if let Some(reason) = verdict.filter(|_| self.adapts) {
-                // The filter disagrees with its signs whatever its covariance claims:
-                // re-acquire from the sightings.
-                if !pending {
+            match verdict.filter(|_| self.adapts) {
+                // The fixes are accepted but disagree with the covariance beyond what the
+                // noise adaptation explains: the estimate is not usable until the signs agree
+                // again (acquiring), the protection level inflated meanwhile. The position
+                // stays: the fixes still pull it, and moving it on one far sighting would be
+                // worse.
+                Some(reason @ Reacquire::Inconsistent { .. }) => {
                     self.fusion.stats.reacquisitions += 1;
                     self.events.record(LocalizerEvent::SignsDisagree { stamp: ts, reason });
+                    self.monitor.reacquired();
+                    self.fusion.noise_scale = self.monitor.noise_scale();
                 }
-                self.fusion.stats.camera_gated += u64::from(!fused);
-                self.reinitialise(ts, &landmark, range_m, world_bearing, var);
-                continue;
+                // The fixes of several signs keep being rejected, whatever the covariance
+                // claims: re-initialise the position from the sightings.
+                Some(reason @ Reacquire::Rejections(_)) => {
+                    if !pending {
+                        self.fusion.stats.reacquisitions += 1;
+                        self.events.record(LocalizerEvent::SignsDisagree { stamp: ts, reason });
+                    }
+                    self.fusion.stats.camera_gated += u64::from(!fused);
+                    self.reinitialise(ts, &landmark, range_m, world_bearing, var);
+                    continue;
+                }
+                None => {}
             }
             if pending && !fused {
                 self.fusion.stats.camera_gated += 1;
