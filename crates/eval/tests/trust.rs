@@ -176,3 +176,34 @@ fn the_protection_level_bounds_the_error_on_the_embedded_scenarios() {
         }
     }
 }
+
+/// Sensor noise misconfigured by 2x either way (camera edge noise, radar range / azimuth /
+/// Doppler, survey) does not diverge: the noise adaptation absorbs a noise twice the
+/// configured sigma, and a configured noise twice too large is only conservative.
+#[test]
+fn noise_misconfigured_by_two_either_way_does_not_diverge() {
+    for factor in [0.5, 2.0] {
+        let mut cfg = default_config().unwrap();
+        let cam = cfg.sign_camera.as_mut().unwrap();
+        cam.edge_sigma_px *= factor;
+        let radar = cfg.radar.as_mut().unwrap();
+        radar.range_sigma_m *= factor;
+        radar.azimuth_sigma_deg *= factor;
+        radar.range_rate_sigma_mps *= factor;
+        cfg.filter.survey_sigma_m *= factor;
+        for seed in 1..=2 {
+            let r = &run_scenario("passive-20mph", seed, &[Method::Infraloc], &cfg).unwrap()[0];
+            let e = &r.errors;
+            assert!(e.rmse_long_m < 0.1 && e.rmse_lat_m < 0.1, "x{factor} seed {seed}: {e:?}");
+            assert!(e.max_long_m < 0.5 && e.max_lat_m < 0.5, "x{factor} seed {seed}: {e:?}");
+            eprintln!(
+                "noise x{factor} seed {seed}: long {:.4} lat {:.4} nees {:.2} MI {:?} avail {:?}",
+                e.rmse_long_m,
+                e.rmse_lat_m,
+                e.nees_mean,
+                r.integrity.misleading_information_rate,
+                r.integrity.availability
+            );
+        }
+    }
+}
