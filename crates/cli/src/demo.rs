@@ -70,6 +70,12 @@ pub struct PassiveRow {
     pub thesis_rmse_long_m: f64,
     /// The thesis' published lateral RMSE, m.
     pub thesis_rmse_lat_m: f64,
+    /// Availability of each seed's run (fraction of the evaluation epochs `tracking`), in seed
+    /// order (empty where the runs report no integrity).
+    pub availability: Vec<f64>,
+    /// Misleading-information rate of each seed's run (fraction of the evaluation epochs
+    /// `tracking` with the true horizontal error above the protection level), in seed order.
+    pub misleading_information_rate: Vec<f64>,
     /// Seeds.
     pub seeds: u64,
 }
@@ -139,6 +145,11 @@ pub fn passive_rows(seeds: u64, progress: bool, plots: Option<&Path>) -> Result<
                 crlb_ratio: Some(median(&mut ratio)),
                 thesis_rmse_long_m: th_long,
                 thesis_rmse_lat_m: th_lat,
+                availability: rs.iter().filter_map(|r| r.integrity.availability).collect(),
+                misleading_information_rate: rs
+                    .iter()
+                    .filter_map(|r| r.integrity.misleading_information_rate)
+                    .collect(),
                 seeds,
             });
         }
@@ -266,6 +277,8 @@ pub fn comma_rows(
             crlb_ratio: None,
             thesis_rmse_long_m: f64::NAN,
             thesis_rmse_lat_m: f64::NAN,
+            availability: Vec::new(),
+            misleading_information_rate: Vec::new(),
             seeds,
         });
     }

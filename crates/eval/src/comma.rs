@@ -252,7 +252,7 @@ fn ublox_samples(
         let FrameData::Gnss(fix) = &f.data else { return None };
         let p = ltp.enu_from_geodetic(&fix.position);
         let stamp = if latency_s >= 0.0 { f.stamp - shift } else { f.stamp + shift };
-        Some(PositionSample { stamp, position: p.xy(), cov: None })
+        Some(PositionSample { stamp, position: p.xy(), cov: None, integrity: None })
     })
 }
 
