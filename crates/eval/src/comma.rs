@@ -218,7 +218,11 @@ impl UbloxErrors {
     /// The segment's u-blox fixes scored against its reference: at their log time, and at the
     /// latency that fits best ([`UBLOX_LATENCY_SEARCH_S`]).
     pub fn measure(seg: &Comma2k19Segment) -> Self {
-        let raw = score(ublox_samples(seg, 0.0), &seg.reference, None);
+        Self::with_raw(seg, &score(ublox_samples(seg, 0.0), &seg.reference, None))
+    }
+
+    /// [`Self::measure`] with the fixes' score at their log time already computed (`raw`).
+    fn with_raw(seg: &Comma2k19Segment, raw: &Score) -> Self {
         let (from, to, step) = UBLOX_LATENCY_SEARCH_S;
         let steps = ((to - from) / step).round() as usize;
         let (latency_s, latency_corrected_rmse_m) = (0..=steps)
@@ -385,7 +389,7 @@ pub fn run_comma2k19_with(
         with_signs_after_first_sign: RunErrors::from_score(&after_first_sign),
         first_sign_passed_s: window.map_or(f64::NAN, |t| t.secs_since(first)),
         dead_reckoning: RunErrors::from_score(&dr_scored),
-        ublox: UbloxErrors::measure(&seg),
+        ublox: UbloxErrors::with_raw(&seg, &ublox),
         stats,
         error_series,
     })
