@@ -250,3 +250,39 @@ pub fn run(quick: bool) -> serde_json::Value {
         "calls_per_batch": per,
     })
 }
+
+/// The report of [`run`] as a two-column table (`infraloc bench` without `--json`): one line per
+/// figure, nested groups as `group[key]`, in the report's key order.
+///
+/// ```
+/// let v = serde_json::json!({"kf_cv_step_ns": 41.5, "gnn_assign_us": {"10": 1.25}});
+/// let t = infraloc::bench::table(&v);
+/// assert!(t.contains("kf_cv_step_ns") && t.contains("41.5"));
+/// assert!(t.contains("gnn_assign_us[10]") && t.contains("1.25"));
+/// ```
+pub fn table(report: &serde_json::Value) -> String {
+    fn rows(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, String)>) {
+        match v {
+            serde_json::Value::Object(m) => {
+                for (k, x) in m {
+                    let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}[{k}]") };
+                    rows(&key, x, out);
+                }
+            }
+            serde_json::Value::Number(n) => {
+                let s = n.as_f64().map_or_else(|| n.to_string(), |f| format!("{f:.3}"));
+                out.push((prefix.to_string(), s.trim_end_matches('0').trim_end_matches('.').to_string()));
+            }
+            other => out.push((prefix.to_string(), other.to_string())),
+        }
+    }
+    let mut r = Vec::new();
+    rows("", report, &mut r);
+    let header = "figure (median of batches)";
+    let width = r.iter().map(|(k, _)| k.len()).max().unwrap_or(0).max(header.len());
+    let mut s = format!("{header:<width$}  {:>14}\n", "value");
+    for (k, v) in r {
+        s.push_str(&format!("{k:<width$}  {v:>14}\n"));
+    }
+    s
+}

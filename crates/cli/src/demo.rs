@@ -294,16 +294,19 @@ pub fn comma_rows(
 /// Runs the demo and prints the table (or one JSON object with `json`); with `plots`, also
 /// writes one error plot per passive scenario into that directory (created if missing). The
 /// active experiments and the combined fusion run over `active_seeds` seeds
-/// ([`crate::demo_active`]).
-pub fn run(json: bool, plots: Option<&Path>, active_seeds: u64) -> Result<()> {
+/// ([`crate::demo_active`]). With `out`, the run directory of [`crate::report`] is written
+/// there too: the plots, `demo.json`, the report's figures and `report.html`.
+pub fn run(json: bool, plots: Option<&Path>, active_seeds: u64, out: Option<&Path>) -> Result<()> {
+    let plots = out.or(plots);
     if let Some(dir) = plots {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let mut rows = passive_rows(SEEDS, !json, plots)?;
+    let rows = passive_rows(SEEDS, !json, plots)?;
     let comma = comma_rows(SEEDS, plots)?;
     let doppler = thesis_doppler_sensitivity(&default_config()?, SEEDS)?;
     let active = crate::demo_active::active_demo(active_seeds, !json)?;
-    if json {
+    if json || out.is_some() {
+        let mut rows = rows.clone();
         let mut extra = serde_json::Map::new();
         extra.insert("thesis_doppler_sensitivity".into(), serde_json::to_value(&doppler)?);
         if let Some((c, dr, ublox)) = &comma {
@@ -321,8 +324,19 @@ pub fn run(json: bool, plots: Option<&Path>, active_seeds: u64) -> Result<()> {
         obj.insert("active".into(), serde_json::to_value(&active.active)?);
         obj.insert("combined".into(), serde_json::to_value(&active.combined)?);
         obj.extend(extra);
-        println!("{}", serde_json::Value::Object(obj));
-    } else {
+        let obj = serde_json::Value::Object(obj);
+        if let Some(dir) = out {
+            let path = dir.join(crate::report::DEMO_JSON);
+            infraloc_io::atomic::write_atomic(&path, serde_json::to_string_pretty(&obj)?.as_bytes())?;
+            crate::report::figures(dir, &obj, SEEDS)?;
+            crate::report::write_report(dir)?;
+        }
+        if json {
+            println!("{obj}");
+            return Ok(());
+        }
+    }
+    if !json {
         print_table(&rows);
         println!();
         println!(

@@ -13,9 +13,27 @@ use infraloc_core::passive::Method;
     about = "Infrastructure-enabled vehicle localization (passive signs + active road-side tracking)"
 )]
 struct Cli {
+    /// More log output on stderr: -v info, -vv debug, -vvv trace (RUST_LOG, when set, wins).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    verbose: u8,
     #[command(subcommand)]
     command: Command,
 }
+
+/// A spinner with the elapsed time on stderr while `what` runs (hidden when stderr is not a
+/// terminal, as indicatif does for every bar).
+fn spinner(what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new_spinner();
+    if let Ok(style) = indicatif::ProgressStyle::with_template("{spinner} {msg} ({elapsed})") {
+        bar.set_style(style);
+    }
+    bar.set_message(what.to_string());
+    bar.enable_steady_tick(std::time::Duration::from_millis(SPINNER_TICK_MS));
+    bar
+}
+
+/// Spinner redraw interval, ms.
+const SPINNER_TICK_MS: u64 = 120;
 
 #[derive(Subcommand)]
 enum Command {
@@ -30,6 +48,16 @@ enum Command {
         /// Seeds per active scenario and for the combined fusion (20 for the medians).
         #[arg(long = "active-seeds", default_value_t = infraloc::demo_active::ACTIVE_DEMO_SEEDS)]
         active_seeds: u64,
+        /// Also write a run directory: the plots, the figures, demo.json and report.html
+        /// (the files are listed in README.md, "The report").
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
+    /// Write RUN_DIR/report.html from a run directory `demo --out` wrote: one self-contained
+    /// page with the tables and figures.
+    Report {
+        /// The run directory.
+        run_dir: PathBuf,
     },
     /// Simulate a scenario: writes the sensor log LOG, its ground truth LOG.truth.mcap and the
     /// sign database LOG.signs.gpkg.
@@ -68,6 +96,10 @@ enum Command {
         /// Output CSV (columns documented in README.md).
         #[arg(long)]
         out: PathBuf,
+        /// Also write the estimates as a Foxglove MCAP file (map trace, vehicle frame,
+        /// covariance ellipses; topics in `crates/cli/src/foxglove.rs`).
+        #[arg(long, value_name = "OUT.mcap")]
+        foxglove: Option<PathBuf>,
     },
     /// Track every road user a pack's cameras and radars see: the log's road-side detections
     /// through the pack's front-ends (MSSP.toml, examples/config/mssp.toml) and the
@@ -87,6 +119,10 @@ enum Command {
         /// Output tracks CSV (columns documented in README.md).
         #[arg(long)]
         out: PathBuf,
+        /// Also write the tracks as a Foxglove MCAP file (boxes, covariance ellipses, frames;
+        /// topics in `crates/cli/src/foxglove.rs`).
+        #[arg(long, value_name = "OUT.mcap")]
+        foxglove: Option<PathBuf>,
     },
     /// Evaluate an estimate CSV against ground truth (`eval EST.csv --truth TRUTH`), or a
     /// multi-target tracker's output against the true objects (`eval tracks`).
@@ -202,24 +238,42 @@ enum SignsCommand {
 }
 
 fn main() -> Result<()> {
+    let cli = Cli::parse();
+    let level = match cli.verbose {
+        0 => "error",
+        1 => "info",
+        2 => "debug",
+        _ => "trace",
+    };
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("error")),
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level)),
         )
         .with_writer(std::io::stderr)
         .init();
-    let cli = Cli::parse();
     match cli.command {
-        Command::Demo { json, plots, active_seeds } => {
-            infraloc::demo::run(json, plots.as_deref(), active_seeds)?;
+        Command::Demo { json, plots, active_seeds, out } => {
+            infraloc::demo::run(json, plots.as_deref(), active_seeds, out.as_deref())?;
             if let Some(dir) = plots {
                 eprintln!("wrote the error plots into {}", dir.display());
             }
+            if let Some(dir) = out {
+                let page = dir.join(infraloc::report::REPORT_HTML);
+                eprintln!("wrote the run into {} (open {})", dir.display(), page.display());
+            }
+            Ok(())
+        }
+        Command::Report { run_dir } => {
+            let page = infraloc::report::write_report(&run_dir)?;
+            eprintln!("wrote {}", page.display());
             Ok(())
         }
         Command::Simulate { scenario, out, seed } => {
-            let (log, truth, signs) = infraloc::commands::simulate_to(&scenario, seed, &out)?;
+            let bar = spinner(&format!("simulating {scenario}"));
+            let result = infraloc::commands::simulate_to(&scenario, seed, &out);
+            bar.finish_and_clear();
+            let (log, truth, signs) = result?;
             let targets = infraloc::sim_outputs::targets_path(&log);
             eprintln!(
                 "wrote {}, {}, {} and {}",
@@ -234,9 +288,10 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
-        Command::Locate { log, signs, config, method, road_tracks, prior, out } => {
+        Command::Locate { log, signs, config, method, road_tracks, prior, out, foxglove } => {
             let method = method.method();
             let road = road_tracks.as_deref();
+            let bar = spinner(&format!("locating from {}", log.display()));
             let stats = infraloc::commands::locate_with_road_tracks(
                 &log,
                 &signs,
@@ -245,8 +300,15 @@ fn main() -> Result<()> {
                 road,
                 prior,
                 &out,
-            )?;
+            );
+            bar.finish_and_clear();
+            let stats = stats?;
             eprintln!("wrote {}", out.display());
+            if let Some(fox) = &foxglove {
+                let rows = infraloc::commands::read_estimates(&out)?;
+                let n = infraloc::foxglove::write_estimates(&rows, fox, &[&log, &signs, &out])?;
+                eprintln!("wrote {} ({n} Foxglove messages)", fox.display());
+            }
             eprintln!(
                 "frames {} (late {}, invalid {}), camera fixes {} (gated {}), radar fixes {}, unknown sign ids {:?}, re-initialisations {}",
                 stats.frames_processed,
@@ -331,10 +393,19 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
-        Command::Track { log, mssp, config, method, out } => {
+        Command::Track { log, mssp, config, method, out, foxglove } => {
             let method = method.map(MethodArg::method);
-            let s = infraloc::track::track(&log, &mssp, config.as_deref(), method, &out)?;
+            let bar = spinner(&format!("tracking from {}", log.display()));
+            let s = infraloc::track::track(&log, &mssp, config.as_deref(), method, &out);
+            bar.finish_and_clear();
+            let s = s?;
             eprintln!("wrote {}", out.display());
+            if let Some(fox) = &foxglove {
+                let rows = infraloc_io::tracks::read_tracks(&out)?;
+                let sizes = infraloc::foxglove::class_sizes(&infraloc_io::pack::load(&mssp)?);
+                let n = infraloc::foxglove::write_tracks(&rows, &sizes, fox, &[&log, &mssp, &out])?;
+                eprintln!("wrote {} ({n} Foxglove messages)", fox.display());
+            }
             eprintln!(
                 "scans {}, rows {}, tracks confirmed {}, late frames {}, invalid frames {}",
                 s.scans, s.rows, s.confirmed_tracks, s.late_frames, s.invalid_frames
@@ -355,7 +426,10 @@ fn main() -> Result<()> {
             Ok(())
         }
         Command::Import { command } => {
-            let report = infraloc::import::run(&command)?;
+            let bar = spinner("importing");
+            let report = infraloc::import::run(&command);
+            bar.finish_and_clear();
+            let report = report?;
             eprint!("{report}");
             Ok(())
         }
@@ -365,11 +439,13 @@ fn main() -> Result<()> {
             Ok(())
         }
         Command::Bench { json, quick } => {
+            let bar = spinner("benchmarking");
             let report = infraloc::bench::run(quick);
+            bar.finish_and_clear();
             if json {
                 println!("{report}");
             } else {
-                println!("{}", serde_json::to_string_pretty(&report)?);
+                print!("{}", infraloc::bench::table(&report));
             }
             Ok(())
         }

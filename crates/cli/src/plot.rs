@@ -517,6 +517,239 @@ fn draw_series<DB: DrawingBackend>(
     Ok(())
 }
 
+/// How a [`Layer`] is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mark {
+    /// A solid line through the points in order.
+    Line,
+    /// A dashed line (a band edge, a reference).
+    Dashed,
+    /// A small filled circle per point (measurements, events).
+    Dots,
+}
+
+/// One labelled set of points of a [`layer_plot`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layer {
+    /// Legend label (empty: no legend entry).
+    pub label: String,
+    /// `(x, y)` points in drawing order (non-finite ones are skipped).
+    pub points: Vec<(f64, f64)>,
+    /// How they are drawn.
+    pub mark: Mark,
+    /// Its colour, an index into the palette.
+    pub color: usize,
+}
+
+impl Layer {
+    /// A layer of `points` drawn as `mark` in palette colour `color`.
+    pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>, mark: Mark, color: usize) -> Self {
+        Layer { label: label.into(), points, mark, color }
+    }
+}
+
+/// The palette of [`layer_plot`] and [`bar_plot`]: the four series colours, then grey.
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(140, 86, 75),
+    RGBColor(23, 190, 207),
+    RGBColor(150, 150, 150),
+];
+
+/// Palette index of grey (the truth, references).
+pub const GREY: usize = 7;
+
+/// Writes the `layers` (lines, dashed lines, dots) on one pair of linear axes to `path`
+/// (`.png` or `.svg`); with `equal_axes` one metre is as long on both axes (a map).
+///
+/// ```no_run
+/// use infraloc::plot::{Layer, Mark, layer_plot};
+/// let l = Layer::new("truth", vec![(0.0, 0.0), (10.0, 1.0)], Mark::Line, 0);
+/// layer_plot(std::path::Path::new("map.png"), "map", ("east (m)", "north (m)"), &[l], true)?;
+/// # Ok::<(), anyhow::Error>(())
+/// ```
+pub fn layer_plot(
+    path: &Path,
+    title: &str,
+    axes: (&str, &str),
+    layers: &[Layer],
+    equal_axes: bool,
+) -> Result<()> {
+    let pts: Vec<(f64, f64)> = layers
+        .iter()
+        .flat_map(|l| l.points.iter().filter(|p| p.0.is_finite() && p.1.is_finite()))
+        .copied()
+        .collect();
+    if pts.is_empty() {
+        bail!("nothing to plot in {}: no finite points", path.display());
+    }
+    let span = |by: fn(&(f64, f64)) -> f64| {
+        let (lo, hi) = pts.iter().map(by).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+            (l.min(v), h.max(v))
+        });
+        let pad = 0.05 * (hi - lo).max(1e-6);
+        (lo - pad, hi + pad)
+    };
+    let (mut x, mut y) = (span(|p| p.0), span(|p| p.1));
+    let size = (1000u32, 560u32);
+    if equal_axes {
+        // Widen the narrower range so a metre has the same length on screen (plot area about
+        // the image less its label margins).
+        let (w, h) = (f64::from(size.0 - 90), f64::from(size.1 - 90));
+        let per_px = ((x.1 - x.0) / w).max((y.1 - y.0) / h);
+        let (cx, cy) = (0.5 * (x.0 + x.1), 0.5 * (y.0 + y.1));
+        x = (cx - 0.5 * per_px * w, cx + 0.5 * per_px * w);
+        y = (cy - 0.5 * per_px * h, cy + 0.5 * per_px * h);
+    }
+    register_font()?;
+    on_backend!(path, size, |root| draw_layers(root, title, axes, layers, x, y))
+}
+
+fn draw_layers<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    axes: (&str, &str),
+    layers: &[Layer],
+    x: (f64, f64),
+    y: (f64, f64),
+) -> Result<()> {
+    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{err}");
+    root.fill(&WHITE).map_err(e)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)
+        .map_err(e)?;
+    draw_mesh(&mut chart, axes, 13).map_err(e)?;
+    let finite = |p: &&(f64, f64)| p.0.is_finite() && p.1.is_finite();
+    for l in layers {
+        let color = PALETTE[l.color % PALETTE.len()];
+        let pts = l.points.iter().filter(finite).copied();
+        let drawn = match l.mark {
+            Mark::Line => chart.draw_series(LineSeries::new(pts, color.stroke_width(2))),
+            Mark::Dashed => chart.draw_series(DashedLineSeries::new(pts, 6, 4, color.into())),
+            Mark::Dots => chart.draw_series(pts.map(|p| Circle::new(p, 2, color.filled()))),
+        }
+        .map_err(e)?;
+        if !l.label.is_empty() {
+            match l.mark {
+                Mark::Dots => {
+                    drawn.label(l.label.as_str()).legend(move |(x, y)| {
+                        Circle::new((x + 9, y), 3, color.filled())
+                    });
+                }
+                _ => {
+                    drawn.label(l.label.as_str()).legend(legend_line(color.stroke_width(2)));
+                }
+            }
+        }
+    }
+    draw_legend(&mut chart, 12, SeriesLabelPosition::UpperRight).map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// Writes a grouped bar chart to `path` (`.png` or `.svg`): one group per entry of `groups`,
+/// one bar per `(label, values)` of `bars` in each (`values[i]` for `groups[i]`; a non-finite
+/// value leaves its bar out), with a dashed horizontal reference line when given.
+///
+/// ```no_run
+/// use infraloc::plot::bar_plot;
+/// let groups = vec!["10 mph".to_string(), "20 mph".to_string()];
+/// let bars = vec![("infraloc".to_string(), vec![1.2, 1.4])];
+/// bar_plot(std::path::Path::new("ratio.png"), "RMSE / bound", "ratio", &groups, &bars, Some(1.0))?;
+/// # Ok::<(), anyhow::Error>(())
+/// ```
+pub fn bar_plot(
+    path: &Path,
+    title: &str,
+    y_desc: &str,
+    groups: &[String],
+    bars: &[(String, Vec<f64>)],
+    reference: Option<f64>,
+) -> Result<()> {
+    let top = bars
+        .iter()
+        .flat_map(|(_, v)| v.iter().copied())
+        .chain(reference)
+        .filter(|v| v.is_finite())
+        .fold(f64::NEG_INFINITY, f64::max);
+    if groups.is_empty() || !top.is_finite() {
+        bail!("nothing to plot in {}: no finite bar", path.display());
+    }
+    register_font()?;
+    on_backend!(path, (1000, 560), |root| {
+        draw_bars(root, title, y_desc, groups, bars, reference, top.max(0.0) * 1.15 + 1e-9)
+    })
+}
+
+fn draw_bars<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    y_desc: &str,
+    groups: &[String],
+    bars: &[(String, Vec<f64>)],
+    reference: Option<f64>,
+    top: f64,
+) -> Result<()> {
+    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{err}");
+    root.fill(&WHITE).map_err(e)?;
+    let n = groups.len() as f64;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d(-0.5..n - 0.5, 0.0..top)
+        .map_err(e)?;
+    let label = |x: &f64| {
+        let i = x.round();
+        if (x - i).abs() < 1e-6 && i >= 0.0 {
+            groups.get(i as usize).cloned().unwrap_or_default()
+        } else {
+            String::new()
+        }
+    };
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(groups.len() * 2 + 1)
+        .x_label_formatter(&label)
+        .y_desc(y_desc)
+        .label_style(("sans-serif", 13))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(e)?;
+    let width = 0.8 / bars.len().max(1) as f64;
+    for (b, (name, values)) in bars.iter().enumerate() {
+        let color = PALETTE[b % PALETTE.len()];
+        let x0 = |g: usize| g as f64 - 0.4 + b as f64 * width;
+        chart
+            .draw_series(values.iter().enumerate().filter(|(_, v)| v.is_finite()).map(|(g, v)| {
+                Rectangle::new([(x0(g), 0.0), (x0(g) + 0.9 * width, v.max(0.0))], color.filled())
+            }))
+            .map_err(e)?
+            .label(name.as_str())
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 18, y + 5)], color.filled()));
+    }
+    if let Some(r) = reference {
+        chart
+            .draw_series(DashedLineSeries::new([(-0.5, r), (n - 0.5, r)], 6, 4, BLACK.into()))
+            .map_err(e)?
+            .label(format!("reference {r}"))
+            .legend(legend_line(BLACK.stroke_width(1)));
+    }
+    draw_legend(&mut chart, 12, SeriesLabelPosition::UpperRight).map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -538,6 +771,31 @@ mod tests {
         }
         let none = [Series { label: "z".into(), points: vec![(0.0, 0.0)] }];
         assert!(series_plot(&dir.path().join("z.png"), "t", ("x", "y"), true, &none).is_err());
+    }
+
+    #[test]
+    fn layer_and_bar_plots_draw_and_refuse_empty_input() {
+        let dir = tempfile::tempdir().unwrap();
+        let line: Vec<(f64, f64)> = (0..50).map(|k| (k as f64, (k as f64 * 0.1).sin())).collect();
+        let layers = [
+            Layer::new("truth", line.clone(), Mark::Line, GREY),
+            Layer::new("band", vec![(0.0, 0.5), (49.0, 0.5)], Mark::Dashed, 1),
+            Layer::new("detections", line.iter().step_by(5).copied().collect(), Mark::Dots, 2),
+        ];
+        for (name, equal) in [("l.png", true), ("l.svg", false)] {
+            let p = dir.path().join(name);
+            layer_plot(&p, "t", ("x", "y"), &layers, equal).unwrap();
+            assert!(std::fs::metadata(&p).unwrap().len() > 1000);
+        }
+        let empty = [Layer::new("z", vec![(f64::NAN, 0.0)], Mark::Dots, 0)];
+        assert!(layer_plot(&dir.path().join("z.png"), "t", ("x", "y"), &empty, false).is_err());
+        let groups = vec!["a".to_string(), "b".to_string()];
+        let bars = vec![("m1".to_string(), vec![1.0, f64::NAN]), ("m2".to_string(), vec![2.0, 0.5])];
+        let svg = dir.path().join("b.svg");
+        bar_plot(&svg, "t", "y", &groups, &bars, Some(1.0)).unwrap();
+        assert!(std::fs::read_to_string(&svg).unwrap().contains("m2"));
+        let none = vec![("m".to_string(), vec![f64::NAN])];
+        assert!(bar_plot(&svg, "t", "y", &groups, &none, None).is_err());
     }
 
     fn trace(label: &str, n: usize) -> ErrorTrace {

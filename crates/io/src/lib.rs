@@ -11,6 +11,8 @@
 //! * [`import`]: other tools' files as sensor frames and logs (TI mmWave radar UART, Swift SBP,
 //!   YOLO detector output).
 //! * [`tracks`]: the tracks CSV the tracker writes (atomic writer, validating reader).
+//! * [`foxglove`]: estimates and tracks as Foxglove messages (`LocationFix`, `FrameTransform`,
+//!   `SceneUpdate`, JSON-encoded) in an MCAP file Foxglove opens.
 //! * [`atomic`]: outputs written to a temporary file and renamed on success; an output that is
 //!   also an input refused.
 //! * [`error`]: the crate-wide error type [`IoError`].
@@ -20,6 +22,7 @@ pub mod atomic;
 pub mod calib;
 pub mod comma2k19;
 pub mod error;
+pub mod foxglove;
 pub mod import;
 pub mod log;
 pub mod npy;
