@@ -271,7 +271,10 @@ pub fn table(report: &serde_json::Value) -> String {
             }
             serde_json::Value::Number(n) => {
                 let s = n.as_f64().map_or_else(|| n.to_string(), |f| format!("{f:.3}"));
-                out.push((prefix.to_string(), s.trim_end_matches('0').trim_end_matches('.').to_string()));
+                out.push((
+                    prefix.to_string(),
+                    s.trim_end_matches('0').trim_end_matches('.').to_string(),
+                ));
             }
             other => out.push((prefix.to_string(), other.to_string())),
         }

@@ -327,7 +327,10 @@ pub fn run(json: bool, plots: Option<&Path>, active_seeds: u64, out: Option<&Pat
         let obj = serde_json::Value::Object(obj);
         if let Some(dir) = out {
             let path = dir.join(crate::report::DEMO_JSON);
-            infraloc_io::atomic::write_atomic(&path, serde_json::to_string_pretty(&obj)?.as_bytes())?;
+            infraloc_io::atomic::write_atomic(
+                &path,
+                serde_json::to_string_pretty(&obj)?.as_bytes(),
+            )?;
             crate::report::figures(dir, &obj, SEEDS)?;
             crate::report::write_report(dir)?;
         }

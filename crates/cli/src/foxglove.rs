@@ -114,7 +114,11 @@ pub fn write_estimates(rows: &[EstimateRow], out: &Path, inputs: &[&Path]) -> Re
         let hpl = r.hpl_m.map_or_else(String::new, |h| format!(", HPL {h:.2} m"));
         e.texts.push(label(r.x_m, r.y_m, LABEL_LIFT_M, format!("{status}{hpl}")));
         e.metadata.push(KeyValuePair { key: "status".into(), value: status });
-        w.scene_update(ESTIMATE_TOPIC, t, &SceneUpdate { deletions: Vec::new(), entities: vec![e] })?;
+        w.scene_update(
+            ESTIMATE_TOPIC,
+            t,
+            &SceneUpdate { deletions: Vec::new(), entities: vec![e] },
+        )?;
     }
     Ok(w.finish()?)
 }
@@ -161,7 +165,8 @@ pub fn write_tracks(
             });
             e.spheres.extend(ellipse((x, y), [r.cov[(0, 0)], r.cov[(0, 1)], r.cov[(1, 1)]]));
             let marker = if sized.is_some() { "" } else { " (size unknown)" };
-            let text = format!("{} {} {}{marker}, {speed:.1} m/s", r.track_id, r.class, r.status.as_str());
+            let text =
+                format!("{} {} {}{marker}, {speed:.1} m/s", r.track_id, r.class, r.status.as_str());
             e.texts.push(label(x, y, h + LABEL_LIFT_M, text));
             e.metadata.push(KeyValuePair { key: "class".into(), value: r.class.clone() });
             e.metadata.push(KeyValuePair { key: "status".into(), value: r.status.as_str().into() });

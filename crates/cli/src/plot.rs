@@ -543,7 +543,12 @@ pub struct Layer {
 
 impl Layer {
     /// A layer of `points` drawn as `mark` in palette colour `color`.
-    pub fn new(label: impl Into<String>, points: Vec<(f64, f64)>, mark: Mark, color: usize) -> Self {
+    pub fn new(
+        label: impl Into<String>,
+        points: Vec<(f64, f64)>,
+        mark: Mark,
+        color: usize,
+    ) -> Self {
         Layer { label: label.into(), points, mark, color }
     }
 }
@@ -588,9 +593,10 @@ pub fn layer_plot(
         bail!("nothing to plot in {}: no finite points", path.display());
     }
     let span = |by: fn(&(f64, f64)) -> f64| {
-        let (lo, hi) = pts.iter().map(by).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
-            (l.min(v), h.max(v))
-        });
+        let (lo, hi) = pts
+            .iter()
+            .map(by)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
         let pad = 0.05 * (hi - lo).max(1e-6);
         (lo - pad, hi + pad)
     };
@@ -640,9 +646,9 @@ fn draw_layers<DB: DrawingBackend>(
         if !l.label.is_empty() {
             match l.mark {
                 Mark::Dots => {
-                    drawn.label(l.label.as_str()).legend(move |(x, y)| {
-                        Circle::new((x + 9, y), 3, color.filled())
-                    });
+                    drawn
+                        .label(l.label.as_str())
+                        .legend(move |(x, y)| Circle::new((x + 9, y), 3, color.filled()));
                 }
                 _ => {
                     drawn.label(l.label.as_str()).legend(legend_line(color.stroke_width(2)));
@@ -790,7 +796,8 @@ mod tests {
         let empty = [Layer::new("z", vec![(f64::NAN, 0.0)], Mark::Dots, 0)];
         assert!(layer_plot(&dir.path().join("z.png"), "t", ("x", "y"), &empty, false).is_err());
         let groups = vec!["a".to_string(), "b".to_string()];
-        let bars = vec![("m1".to_string(), vec![1.0, f64::NAN]), ("m2".to_string(), vec![2.0, 0.5])];
+        let bars =
+            vec![("m1".to_string(), vec![1.0, f64::NAN]), ("m2".to_string(), vec![2.0, 0.5])];
         let svg = dir.path().join("b.svg");
         bar_plot(&svg, "t", "y", &groups, &bars, Some(1.0)).unwrap();
         assert!(std::fs::read_to_string(&svg).unwrap().contains("m2"));

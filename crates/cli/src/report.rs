@@ -86,18 +86,42 @@ pub fn figure_sections() -> Vec<(&'static str, Vec<Figure>)> {
         ));
     }
     let consistency = vec![
-        fig("nees.png", "Position NEES averaged over the seeds, over time, with its 95 % band (Bar-Shalom's Monte-Carlo test)"),
-        fig("crlb-ratio.png", "RMSE over the posterior Cramér-Rao bound (horizontal), median over seeds; 1 is efficient"),
-        fig("stanford-thesis.png", "Stanford diagram, thesis method, fastest speed, seed 1: true error against protection level"),
+        fig(
+            "nees.png",
+            "Position NEES averaged over the seeds, over time, with its 95 % band (Bar-Shalom's Monte-Carlo test)",
+        ),
+        fig(
+            "crlb-ratio.png",
+            "RMSE over the posterior Cramér-Rao bound (horizontal), median over seeds; 1 is efficient",
+        ),
+        fig(
+            "stanford-thesis.png",
+            "Stanford diagram, thesis method, fastest speed, seed 1: true error against protection level",
+        ),
         fig("stanford-infraloc.png", "Stanford diagram, infraloc, fastest speed, seed 1"),
-        fig("passive-comma2k19.png", "The real drive (comma2k19, GPS-denied): horizontal error over time against dead reckoning and the car's GPS"),
+        fig(
+            "passive-comma2k19.png",
+            "The real drive (comma2k19, GPS-denied): horizontal error over time against dead reckoning and the car's GPS",
+        ),
     ];
     let active = vec![
-        fig("active-map.png", "Active run (first scenario, seed 1, infraloc): true paths, the ego vehicle's track, tracks far from every true object (thesis Fig. 4.5)"),
-        fig("active-error.png", "The ego track's error along and across its true heading over time (thesis Fig. 4.6)"),
-        fig("active-measurements.png", "Each road-side sensor's measurements in the road plane over the true paths (thesis Fig. 4.7)"),
+        fig(
+            "active-map.png",
+            "Active run (first scenario, seed 1, infraloc): true paths, the ego vehicle's track, tracks far from every true object (thesis Fig. 4.5)",
+        ),
+        fig(
+            "active-error.png",
+            "The ego track's error along and across its true heading over time (thesis Fig. 4.6)",
+        ),
+        fig(
+            "active-measurements.png",
+            "Each road-side sensor's measurements in the road plane over the true paths (thesis Fig. 4.7)",
+        ),
     ];
-    let combined = vec![fig("combined.png", "The vehicle fusing the road's track of itself: horizontal RMSE, median over seeds")];
+    let combined = vec![fig(
+        "combined.png",
+        "The vehicle fusing the road's track of itself: horizontal RMSE, median over seeds",
+    )];
     vec![
         ("Passive: errors (thesis section 3.2)", passive),
         ("Passive: consistency, efficiency and integrity", consistency),
@@ -311,16 +335,18 @@ color:#444}.missing{color:#a00;font-style:italic}";
 /// When `demo.json` is missing or not JSON (naming the file).
 pub fn render(dir: &Path) -> Result<String> {
     let json_path = dir.join(DEMO_JSON);
-    let raw = std::fs::read_to_string(&json_path)
-        .with_context(|| format!("reading {} (write a run with `infraloc demo --out DIR`)", json_path.display()))?;
-    let demo: serde_json::Value =
-        serde_json::from_str(&raw).with_context(|| format!("{} is not JSON", json_path.display()))?;
+    let raw = std::fs::read_to_string(&json_path).with_context(|| {
+        format!("reading {} (write a run with `infraloc demo --out DIR`)", json_path.display())
+    })?;
+    let demo: serde_json::Value = serde_json::from_str(&raw)
+        .with_context(|| format!("{} is not JSON", json_path.display()))?;
     if !demo.is_object() {
         bail!("{}: expected the JSON object `demo --json` prints", json_path.display());
     }
     let missing: BTreeMap<String, String> = match std::fs::read_to_string(dir.join(FIGURES_JSON)) {
-        Ok(t) => serde_json::from_str(&t)
-            .with_context(|| format!("{} is not a JSON object of strings", dir.join(FIGURES_JSON).display()))?,
+        Ok(t) => serde_json::from_str(&t).with_context(|| {
+            format!("{} is not a JSON object of strings", dir.join(FIGURES_JSON).display())
+        })?,
         Err(_) => BTreeMap::new(),
     };
     let mut out = String::new();
@@ -423,9 +449,10 @@ fn passive_figures(dir: &Path, seeds: u64, failures: &mut BTreeMap<String, Strin
                 }
             }
         }
-        for (axis, pick) in
-            [("long", (|e: &infraloc_core::metrics::SampleError| e.long_m) as fn(&_) -> f64), ("lat", |e| e.lat_m)]
-        {
+        for (axis, pick) in [
+            ("long", (|e: &infraloc_core::metrics::SampleError| e.long_m) as fn(&_) -> f64),
+            ("lat", |e| e.lat_m),
+        ] {
             let mut layers = Vec::new();
             for (i, (m, s)) in methods.iter().zip(&scores).enumerate() {
                 let pts = s
@@ -452,7 +479,10 @@ fn passive_figures(dir: &Path, seeds: u64, failures: &mut BTreeMap<String, Strin
             }
             let file = format!("{name}-{axis}-distance.png");
             let title = format!("{name}, seed {FIGURE_SEED}: {axis} error against distance");
-            let axes = ("distance travelled (m)", if axis == "long" { "longitudinal error (m)" } else { "lateral error (m)" });
+            let axes = (
+                "distance travelled (m)",
+                if axis == "long" { "longitudinal error (m)" } else { "lateral error (m)" },
+            );
             if let Err(e) = layer_plot(&dir.join(&file), &title, axes, &layers, false) {
                 failures.insert(file, format!("{e:#}"));
             }
@@ -460,8 +490,11 @@ fn passive_figures(dir: &Path, seeds: u64, failures: &mut BTreeMap<String, Strin
         if k + 1 == PASSIVE_SCENARIOS.len() {
             for (m, s) in methods.iter().zip(&scores) {
                 let file = format!("stanford-{}.png", m.name());
-                let title = format!("{name}, seed {FIGURE_SEED}, {} method: Stanford diagram", m.name());
-                if let Err(e) = stanford_plot(&dir.join(&file), &title, &stanford_points(s), ALARM_LIMIT_M) {
+                let title =
+                    format!("{name}, seed {FIGURE_SEED}, {} method: Stanford diagram", m.name());
+                if let Err(e) =
+                    stanford_plot(&dir.join(&file), &title, &stanford_points(s), ALARM_LIMIT_M)
+                {
                     failures.insert(file, format!("{e:#}"));
                 }
             }
@@ -484,16 +517,33 @@ fn passive_figures(dir: &Path, seeds: u64, failures: &mut BTreeMap<String, Strin
             let mean: Vec<(f64, f64)> = (0..n)
                 .map(|i| (times[i], series.iter().map(|s| s[i]).sum::<f64>() / series.len() as f64))
                 .collect();
-            nees_layers.push(Layer::new(format!("{mph:.0} mph (in band {:.2})", mc.in_band), mean, Mark::Line, k));
+            nees_layers.push(Layer::new(
+                format!("{mph:.0} mph (in band {:.2})", mc.in_band),
+                mean,
+                Mark::Line,
+                k,
+            ));
             if k == 0 && n > 0 {
                 let (t0, t1) = (times[0], times[n - 1]);
-                nees_layers.push(Layer::new(format!("95 % band over {seeds} seeds"), vec![(t0, mc.band.0), (t1, mc.band.0)], Mark::Dashed, GREY));
-                nees_layers.push(Layer::new("", vec![(t0, mc.band.1), (t1, mc.band.1)], Mark::Dashed, GREY));
+                nees_layers.push(Layer::new(
+                    format!("95 % band over {seeds} seeds"),
+                    vec![(t0, mc.band.0), (t1, mc.band.0)],
+                    Mark::Dashed,
+                    GREY,
+                ));
+                nees_layers.push(Layer::new(
+                    "",
+                    vec![(t0, mc.band.1), (t1, mc.band.1)],
+                    Mark::Dashed,
+                    GREY,
+                ));
             }
         }
     }
     let title = format!("infraloc: position NEES averaged over {seeds} seeds");
-    if let Err(e) = layer_plot(&dir.join("nees.png"), &title, ("time (s)", "NEES (2 dof)"), &nees_layers, false) {
+    if let Err(e) =
+        layer_plot(&dir.join("nees.png"), &title, ("time (s)", "NEES (2 dof)"), &nees_layers, false)
+    {
         failures.insert("nees.png".into(), format!("{e:#}"));
     }
     Ok(())
@@ -515,7 +565,9 @@ pub fn table_figures(
                 .iter()
                 .map(|g| {
                     rows.iter()
-                        .find(|r| r["scenario"].as_str() == Some(g) && r["method"].as_str() == Some(m))
+                        .find(|r| {
+                            r["scenario"].as_str() == Some(g) && r["method"].as_str() == Some(m)
+                        })
                         .and_then(|r| r["crlb_ratio"].as_f64())
                         .unwrap_or(f64::NAN)
                 })
@@ -524,7 +576,9 @@ pub fn table_figures(
         })
         .collect();
     let title = "Horizontal RMSE / posterior Cramér-Rao bound (median over seeds)";
-    if let Err(e) = bar_plot(&dir.join("crlb-ratio.png"), title, "RMSE / bound", &groups, &bars, Some(1.0)) {
+    if let Err(e) =
+        bar_plot(&dir.join("crlb-ratio.png"), title, "RMSE / bound", &groups, &bars, Some(1.0))
+    {
         failures.insert("crlb-ratio.png".into(), format!("{e:#}"));
     }
     let rows = rows_of(demo, "combined");
@@ -572,19 +626,44 @@ fn active_figures(dir: &Path) -> Result<()> {
     let median = |mut v: Vec<f64>| infraloc_eval::passive::median(&mut v);
     let mut layers = Vec::new();
     for (id, path) in &truth {
-        let label = if *id == 0 { "true path, ego vehicle".to_string() } else if *id == 1 { "true paths, other road users".to_string() } else { String::new() };
+        let label = if *id == 0 {
+            "true path, ego vehicle".to_string()
+        } else if *id == 1 {
+            "true paths, other road users".to_string()
+        } else {
+            String::new()
+        };
         let color = if *id == 0 { 0 } else { GREY };
-        layers.push(Layer::new(label, path.iter().map(|p| (p.1, p.2)).collect(), Mark::Dashed, color));
+        layers.push(Layer::new(
+            label,
+            path.iter().map(|p| (p.1, p.2)).collect(),
+            Mark::Dashed,
+            color,
+        ));
     }
     let mut ego_error = (Vec::new(), Vec::new());
     let (mut first_ego, mut first_spurious) = (true, true);
     let ego = truth.get(&0).map_or(&[][..], Vec::as_slice);
     for rows in by_track.values() {
         let stamp = |r: &infraloc_io::tracks::TrackRow| Timestamp::from_secs_f64(r.t);
-        let to_ego = median(rows.iter().filter_map(|r| at(ego, stamp(r)).map(|p| (r.state[0] - p.1).hypot(r.state[1] - p.2))).collect());
-        let to_any = median(rows.iter().map(|r| {
-            truth.values().filter_map(|p| at(p, stamp(r))).map(|p| (r.state[0] - p.1).hypot(r.state[1] - p.2)).fold(f64::INFINITY, f64::min)
-        }).collect());
+        let to_ego = median(
+            rows.iter()
+                .filter_map(|r| {
+                    at(ego, stamp(r)).map(|p| (r.state[0] - p.1).hypot(r.state[1] - p.2))
+                })
+                .collect(),
+        );
+        let to_any = median(
+            rows.iter()
+                .map(|r| {
+                    truth
+                        .values()
+                        .filter_map(|p| at(p, stamp(r)))
+                        .map(|p| (r.state[0] - p.1).hypot(r.state[1] - p.2))
+                        .fold(f64::INFINITY, f64::min)
+                })
+                .collect(),
+        );
         let pts = rows.iter().map(|r| (r.state[0], r.state[1])).collect();
         if to_ego <= DEFAULT_MOT_GATE_M {
             let label = if first_ego { "ego vehicle's track" } else { "" };
@@ -599,7 +678,11 @@ fn active_figures(dir: &Path) -> Result<()> {
                 }
             }
         } else if !(to_any <= DEFAULT_MOT_GATE_M) {
-            let label = if first_spurious { format!("tracks > {DEFAULT_MOT_GATE_M} m from every true object") } else { String::new() };
+            let label = if first_spurious {
+                format!("tracks > {DEFAULT_MOT_GATE_M} m from every true object")
+            } else {
+                String::new()
+            };
             first_spurious = false;
             layers.push(Layer::new(label, pts, Mark::Dots, 1));
         }
@@ -613,7 +696,13 @@ fn active_figures(dir: &Path) -> Result<()> {
         Layer::new("lateral", ego_error.1, Mark::Dots, 1),
     ];
     let title = format!("{name}, seed {FIGURE_SEED}, infraloc: the ego track's error");
-    layer_plot(&dir.join("active-error.png"), &title, ("time (s)", "error (m)"), &err_layers, false)?;
+    layer_plot(
+        &dir.join("active-error.png"),
+        &title,
+        ("time (s)", "error (m)"),
+        &err_layers,
+        false,
+    )?;
     // Each sensor's measurements through the calibrated pack's front-ends.
     let pack = calibrated_pack(&scenario, &run.calibrations, Method::Infraloc)?;
     let mut per_sensor: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
@@ -622,8 +711,13 @@ fn active_figures(dir: &Path) -> Result<()> {
             for d in &o.scan.detections {
                 let p = match &d.measurement {
                     DetectionMeasurement::Position { position, .. } => (position.x(), position.y()),
-                    DetectionMeasurement::Radar { enu_from_radar, range_m, azimuth_rad, .. } => {
-                        let local = infraloc_core::frames::Point2::new(range_m * azimuth_rad.cos(), range_m * azimuth_rad.sin());
+                    DetectionMeasurement::Radar {
+                        enu_from_radar, range_m, azimuth_rad, ..
+                    } => {
+                        let local = infraloc_core::frames::Point2::new(
+                            range_m * azimuth_rad.cos(),
+                            range_m * azimuth_rad.sin(),
+                        );
                         let w = *enu_from_radar * local;
                         (w.x(), w.y())
                     }
@@ -635,13 +729,26 @@ fn active_figures(dir: &Path) -> Result<()> {
     let mut layers: Vec<Layer> = truth
         .values()
         .enumerate()
-        .map(|(i, p)| Layer::new(if i == 0 { "true paths" } else { "" }, p.iter().map(|p| (p.1, p.2)).collect(), Mark::Line, GREY))
+        .map(|(i, p)| {
+            Layer::new(
+                if i == 0 { "true paths" } else { "" },
+                p.iter().map(|p| (p.1, p.2)).collect(),
+                Mark::Line,
+                GREY,
+            )
+        })
         .collect();
     for (i, (sensor, pts)) in per_sensor.into_iter().enumerate() {
         layers.push(Layer::new(sensor, pts, Mark::Dots, i % GREY));
     }
     let title = format!("{name}, seed {FIGURE_SEED}: each road-side sensor's measurements");
-    layer_plot(&dir.join("active-measurements.png"), &title, ("east (m)", "north (m)"), &layers, true)?;
+    layer_plot(
+        &dir.join("active-measurements.png"),
+        &title,
+        ("east (m)", "north (m)"),
+        &layers,
+        true,
+    )?;
     Ok(())
 }
 
@@ -664,6 +771,9 @@ pub fn figures(dir: &Path, demo: &serde_json::Value, seeds: u64) -> Result<()> {
     for (file, why) in &failures {
         tracing::warn!("figure {file} not drawn: {why}");
     }
-    infraloc_io::atomic::write_atomic(dir.join(FIGURES_JSON), serde_json::to_string_pretty(&failures)?.as_bytes())?;
+    infraloc_io::atomic::write_atomic(
+        dir.join(FIGURES_JSON),
+        serde_json::to_string_pretty(&failures)?.as_bytes(),
+    )?;
     Ok(())
 }

@@ -44,7 +44,8 @@ fn run_dir(name: &str) -> PathBuf {
     let mut failures = BTreeMap::new();
     table_figures(&dir, &demo, &mut failures);
     assert!(failures.is_empty(), "{failures:?}");
-    let line: Vec<(f64, f64)> = (0..200).map(|k| (k as f64, 0.05 * (k as f64 / 9.0).sin())).collect();
+    let line: Vec<(f64, f64)> =
+        (0..200).map(|k| (k as f64, 0.05 * (k as f64 / 9.0).sin())).collect();
     let layers = [
         Layer::new("infraloc method", line.clone(), Mark::Line, 1),
         Layer::new("sign a1 detected", line.iter().step_by(20).copied().collect(), Mark::Dots, 2),
@@ -66,7 +67,11 @@ fn the_page_embeds_every_figure_and_names_the_missing_ones() {
     assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 3);
     assert!(!html.contains("http://") && !html.contains("https://") && !html.contains("src=\"/"));
     // The tables beside the thesis' numbers.
-    assert!(html.contains("Table 3.1") && html.contains("<td>0.39</td>") && html.contains("<td>1.30</td>"));
+    assert!(
+        html.contains("Table 3.1")
+            && html.contains("<td>0.39</td>")
+            && html.contains("<td>1.30</td>")
+    );
     assert!(html.contains("Table 4.1") && html.contains("<td>0.78</td>"));
     assert!(html.contains("<td>0.600</td>") || html.contains("<td>0.60</td>"));
     // A figure that failed says why; one never drawn says it is not in this run.
@@ -152,6 +157,7 @@ fn chromium_loads_every_image_and_draws_a_page_that_is_not_blank() {
     let blank = dir.join("blank.html");
     std::fs::write(&blank, "<!DOCTYPE html><html><body></body></html>").unwrap();
     let (report, empty) = (shot(&page, "report.png"), shot(&blank, "blank.png"));
+    eprintln!("screenshot: the report {report} bytes, a blank page {empty} bytes");
     assert!(report > 10 * empty, "screenshot {report} bytes vs a blank page's {empty}");
     std::fs::remove_dir_all(&dir).ok();
 }
