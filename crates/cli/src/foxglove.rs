@@ -14,7 +14,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use infraloc_core::pack::ResolvedPack;
 use infraloc_core::stream::TrackStatus;
 use infraloc_io::atomic::refuse_output_over_input;
@@ -94,7 +94,16 @@ fn label(x: f64, y: f64, z: f64, text: String) -> TextPrimitive {
 pub fn write_estimates(rows: &[EstimateRow], out: &Path, inputs: &[&Path]) -> Result<u64> {
     refuse_output_over_input(out, inputs)?;
     let mut w = FoxgloveWriter::create(out)?;
-    for r in rows {
+    for (i, r) in rows.iter().enumerate() {
+        let values = [r.x_m, r.y_m, r.lat_deg, r.lon_deg, r.yaw_deg];
+        if values.iter().any(|v| !v.is_finite()) {
+            bail!(
+                "estimate row {} (t_ns {}): a position or yaw is not finite; not written to {}",
+                i + 1,
+                r.t_ns,
+                out.display()
+            );
+        }
         let t = Time::from_nanos(r.t_ns);
         let cov = [r.var_x_m2, r.cov_xy_m2, r.var_y_m2];
         w.location_fix(FIX_TOPIC, &LocationFix::new(t, VEHICLE_FRAME, r.lat_deg, r.lon_deg, cov))?;

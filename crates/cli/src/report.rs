@@ -677,7 +677,7 @@ fn active_figures(dir: &Path) -> Result<()> {
                     ego_error.1.push((r.t, -dx * s + dy * c));
                 }
             }
-        } else if !(to_any <= DEFAULT_MOT_GATE_M) {
+        } else if to_any.is_nan() || to_any > DEFAULT_MOT_GATE_M {
             let label = if first_spurious {
                 format!("tracks > {DEFAULT_MOT_GATE_M} m from every true object")
             } else {
@@ -759,7 +759,15 @@ pub fn figures(dir: &Path, demo: &serde_json::Value, seeds: u64) -> Result<()> {
     let mut failures = BTreeMap::new();
     table_figures(dir, demo, &mut failures);
     if let Err(e) = passive_figures(dir, seeds, &mut failures) {
-        failures.insert("passive figures".into(), format!("{e:#}"));
+        // Every passive figure this step draws and did not: the same reason.
+        for (_, figures) in figure_sections().into_iter().take(2) {
+            for f in figures {
+                let ours = f.file.contains("-distance") || f.file.starts_with("stanford-");
+                if (ours || f.file == "nees.png") && !dir.join(&f.file).exists() {
+                    failures.insert(f.file, format!("{e:#}"));
+                }
+            }
+        }
     }
     if let Err(e) = active_figures(dir) {
         for f in ["active-map.png", "active-error.png", "active-measurements.png"] {

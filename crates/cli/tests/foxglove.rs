@@ -82,6 +82,13 @@ fn locate_estimates_decode_on_every_channel() {
         assert_eq!(channels[TF_TOPIC], ("foxglove.FrameTransform".into(), rows));
         assert_eq!(channels[ESTIMATE_TOPIC], ("foxglove.SceneUpdate".into(), rows));
     }
+    // A non-finite estimate is refused, naming its row, and nothing is written.
+    let mut bad = rows.clone();
+    bad[4].lat_deg = f64::NAN;
+    let gone = dir.join("bad.mcap");
+    let e = write_estimates(&bad, &gone, &[]).unwrap_err();
+    assert!(e.to_string().contains("estimate row 5"), "{e}");
+    assert!(!gone.exists());
     std::fs::remove_dir_all(&dir).ok();
 }
 
