@@ -252,7 +252,7 @@ pub fn run(quick: bool) -> serde_json::Value {
 }
 
 /// The report of [`run`] as a two-column table (`infraloc bench` without `--json`): one line per
-/// figure, nested groups as `group[key]`, in the report's key order.
+/// key of the JSON object (README.md lists them), nested groups as `group[key]`, sorted by key.
 ///
 /// ```
 /// let v = serde_json::json!({"kf_cv_step_ns": 41.5, "gnn_assign_us": {"10": 1.25}});
@@ -281,7 +281,7 @@ pub fn table(report: &serde_json::Value) -> String {
     }
     let mut r = Vec::new();
     rows("", report, &mut r);
-    let header = "figure (median of batches)";
+    let header = "figure (medians; README.md, bench keys)";
     let width = r.iter().map(|(k, _)| k.len()).max().unwrap_or(0).max(header.len());
     let mut s = format!("{header:<width$}  {:>14}\n", "value");
     for (k, v) in r {

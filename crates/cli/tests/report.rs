@@ -161,3 +161,31 @@ fn chromium_loads_every_image_and_draws_a_page_that_is_not_blank() {
     assert!(report > 10 * empty, "screenshot {report} bytes vs a blank page's {empty}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The figures `demo --out` draws from fresh runs (2 seeds for the NEES; minutes in the dev
+/// profile, so ignored by default: `cargo test -p infraloc --test report -- --ignored`).
+#[test]
+#[ignore = "minutes in the dev profile: simulates every passive speed and one active run"]
+fn demo_figures_are_drawn_from_fresh_runs() {
+    let dir = run_dir("figures");
+    let demo: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join(DEMO_JSON)).unwrap()).unwrap();
+    infraloc::report::figures(&dir, &demo, 2).unwrap();
+    let failed: BTreeMap<String, String> =
+        serde_json::from_str(&std::fs::read_to_string(dir.join(FIGURES_JSON)).unwrap()).unwrap();
+    assert!(failed.is_empty(), "{failed:?}");
+    for (_, figures) in infraloc::report::figure_sections() {
+        for f in figures {
+            // The demo's own plots (SCENARIO.png, the comma2k19 drive) come from `demo`.
+            let from_demo = !f.file.contains('-')
+                || f.file == "passive-comma2k19.png"
+                || infraloc::demo::PASSIVE_SCENARIOS
+                    .iter()
+                    .any(|(n, ..)| f.file == format!("{n}.png"));
+            if !from_demo {
+                assert!(dir.join(&f.file).exists(), "{} not drawn", f.file);
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
