@@ -177,8 +177,7 @@ fn demo_figures_are_drawn_from_fresh_runs() {
     for (_, figures) in infraloc::report::figure_sections() {
         for f in figures {
             // The demo's own plots (SCENARIO.png, the comma2k19 drive) come from `demo`.
-            let from_demo = !f.file.contains('-')
-                || f.file == "passive-comma2k19.png"
+            let from_demo = f.file == "passive-comma2k19.png"
                 || infraloc::demo::PASSIVE_SCENARIOS
                     .iter()
                     .any(|(n, ..)| f.file == format!("{n}.png"));
