@@ -186,5 +186,10 @@ fn demo_figures_are_drawn_from_fresh_runs() {
             }
         }
     }
-    std::fs::remove_dir_all(&dir).ok();
+    // INFRALOC_KEEP_FIGURES=1 keeps the directory to look at.
+    if std::env::var_os("INFRALOC_KEEP_FIGURES").is_none() {
+        std::fs::remove_dir_all(&dir).ok();
+    } else {
+        eprintln!("figures kept in {}", dir.display());
+    }
 }
