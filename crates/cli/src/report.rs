@@ -633,7 +633,7 @@ fn active_figures(dir: &Path) -> Result<()> {
         } else {
             String::new()
         };
-        let color = if *id == 0 { 0 } else { GREY };
+        let color = if *id == 0 { 2 } else { GREY };
         layers.push(Layer::new(
             label,
             path.iter().map(|p| (p.1, p.2)).collect(),
