@@ -5,19 +5,16 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use infraloc_core::geo::LocalTangentPlane;
-use infraloc_core::pack::{FrameOutcome, Pack, PackStats};
-use infraloc_core::reorder::ReorderBuffer;
-use infraloc_core::stream::SensorFrame;
-use infraloc_core::time::Duration;
+use infraloc_core::pack::{Pack, PackStats};
 use infraloc_core::track::{Method, Tracker, TrackerConfig};
+use infraloc_eval::active::TrackChain;
 use infraloc_io::atomic::refuse_output_over_input;
 use infraloc_io::log::LogReader;
 use infraloc_io::tracks::{TrackRow, TracksWriter};
 
 /// Detections later than this behind the newest are reordered into time order before the
-/// tracker, s: road-side sensors stamp at sample time and arrive after their latency (tens of
-/// ms) and clock offsets (docs/design.md 6), in file order.
-pub const REORDER_WINDOW_S: f64 = 0.5;
+/// tracker, s (the chain's window, one fact in one place).
+pub use infraloc_eval::active::chain::REORDER_WINDOW_S;
 /// The pack's ENU origin may differ from the log's by at most this, m: tracks are written in the
 /// log's ENU frame, and a different origin would need a frame change the command does not do.
 pub const MAX_ORIGIN_OFFSET_M: f64 = 0.01;
@@ -77,7 +74,7 @@ pub fn track(
     refuse_output_over_input(out, &inputs)?;
     let cfg = load_tracker_config(config, method)?;
     let pack = Pack::with_method(infraloc_io::pack::load(mssp)?, cfg.method);
-    let mut tracker = Tracker::new(cfg).with_context(|| "tracker configuration")?;
+    let tracker = Tracker::new(cfg).with_context(|| "tracker configuration")?;
     let mut reader = LogReader::open(log)?;
     let log_origin = reader.metadata().origin;
     let offset = LocalTangentPlane::new(log_origin).enu_from_geodetic(&pack.origin()).coords.norm();
@@ -90,41 +87,28 @@ pub fn track(
         );
     }
     let mut w = TracksWriter::create(out)?;
-    let mut summary = TrackSummary::default();
-    let mut confirmed = std::collections::BTreeSet::new();
-    let mut reorder: ReorderBuffer<SensorFrame> =
-        ReorderBuffer::new(Duration::from_secs_f64(REORDER_WINDOW_S));
-    let mut step = |f: SensorFrame, s: &mut TrackSummary| -> Result<()> {
-        let outcome = pack.scan(&f);
-        s.pack.record(&outcome);
-        if let FrameOutcome::Scan(o) = outcome {
-            let report = tracker.step(&o.scan)?;
-            s.scans += 1;
-            let t_s = report.stamp.as_secs_f64();
-            for t in report.tracks {
-                if t.status.is_confirmed() {
-                    confirmed.insert(t.id);
-                }
-                w.write(&TrackRow::from_track(t_s, t))?;
-                s.rows += 1;
-            }
-        }
-        Ok(())
-    };
+    // The chain (reorder window, front-ends, tracker) as the experiments run it; each frame's
+    // rows are written before the next frame is read (a write error stops the run).
+    let mut chain = TrackChain::new(pack, tracker);
+    let mut rows: Vec<TrackRow> = Vec::new();
     for frame in reader.frames() {
-        let frame = frame?;
-        if reorder.push(frame.stamp, frame).is_err() {
-            summary.late_frames += 1;
-        }
-        while let Some((_, f)) = reorder.pop_ready() {
-            step(f, &mut summary)?;
+        chain.push(frame?, &mut |r| rows.push(r))?;
+        for r in rows.drain(..) {
+            w.write(&r)?;
         }
     }
-    while let Some((_, f)) = reorder.pop() {
-        step(f, &mut summary)?;
+    let stats = chain.finish(&mut |r| rows.push(r))?;
+    for r in rows.drain(..) {
+        w.write(&r)?;
     }
     w.finish()?;
-    summary.confirmed_tracks = confirmed.len();
-    summary.invalid_frames = reader.skipped().count;
+    let summary = TrackSummary {
+        scans: stats.scans,
+        rows: stats.rows,
+        confirmed_tracks: stats.confirmed_tracks,
+        late_frames: stats.late_frames,
+        invalid_frames: reader.skipped().count,
+        pack: stats.pack,
+    };
     Ok(summary)
 }

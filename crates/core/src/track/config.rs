@@ -143,6 +143,29 @@ impl Default for DeleterConfig {
     }
 }
 
+/// Track-to-track duplicate merging (`track::merger`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MergerConfig {
+    /// Merge duplicate confirmed tracks (`infraloc` only; the thesis method never merges).
+    pub enabled: bool,
+    /// Chi-square probability of the test on the difference of two tracks' `[x, y, vx, vy]`
+    /// (4 degrees of freedom), (0, 1).
+    pub gate_probability: f64,
+    /// How long a pair must pass the test on every step to be merged, s (>= 0).
+    pub agreement_s: f64,
+}
+
+impl Default for MergerConfig {
+    fn default() -> Self {
+        // 0.99: one object's two tracks pass each step with probability 0.99. Half a second of
+        // agreement (several scans of every camera and of the radar) before merging, so two
+        // road users side by side for an instant are not; with the 0.2-0.3 s a duplicate needs
+        // to be confirmed, it is gone within the 1 s a spurious track may last (issue 9).
+        Self { enabled: true, gate_probability: 0.99, agreement_s: 0.5 }
+    }
+}
+
 /// JPDA's physical parameters (used with `association = "jpda"`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -193,6 +216,8 @@ pub struct TrackerConfig {
     pub initiator: InitiatorConfig,
     /// Deletion.
     pub deleter: DeleterConfig,
+    /// Duplicate merging.
+    pub merger: MergerConfig,
     /// JPDA parameters.
     pub jpda: JpdaConfig,
     /// The thesis method's constant R.
@@ -229,6 +254,10 @@ impl Default for StampSigma {
 /// Largest `stamp_sigma_s`, s: a sensor whose stamps are a second off is not synchronised but
 /// broken (the pack's `time_offset_s` is where a known offset goes).
 pub const MAX_STAMP_SIGMA_S: f64 = 1.0;
+
+/// Largest `merger.agreement_s`, s: tracks agreeing for a minute are one object; a longer wait
+/// is a typo.
+pub const MAX_AGREEMENT_S: f64 = 60.0;
 
 /// The most looks an M-of-N window may span (the hit history is a 32-bit mask).
 pub const MAX_CONFIRM_WINDOW: usize = 32;
@@ -275,6 +304,9 @@ impl Config for TrackerConfig {
         d.at_least("tentative_misses", self.deleter.tentative_misses, 1)?;
         d.at_least("coast_misses", self.deleter.coast_misses, 1)?;
         d.positive("max_position_sigma_m", self.deleter.max_position_sigma_m)?;
+        let g = Check::at("merger");
+        g.in_open_range("gate_probability", self.merger.gate_probability, 0.0, 1.0)?;
+        g.in_range("agreement_s", self.merger.agreement_s, 0.0, MAX_AGREEMENT_S)?;
         let j = Check::at("jpda");
         j.in_left_open_range("detection_probability", self.jpda.detection_probability, 0.0, 1.0)?;
         j.positive("clutter_density_per_m2", self.jpda.clutter_density_per_m2)?;
@@ -306,6 +338,8 @@ mod tests {
             ("[initiator]\nconfirm_hits = 3\nconfirm_window = 40", "initiator.confirm_window"),
             ("[deleter]\nmax_position_sigma_m = -1", "deleter.max_position_sigma_m"),
             ("[jpda]\ndetection_probability = 0", "jpda.detection_probability"),
+            ("[merger]\nagreement_s = -1", "merger.agreement_s"),
+            ("[merger]\ngate_probability = 0", "merger.gate_probability"),
             ("[motion]\naccel_sigma_x_mps2 = nan", "motion.accel_sigma_x_mps2"),
         ];
         for (text, key) in cases {

@@ -17,6 +17,8 @@ pub enum DeleteReason {
     Misses,
     /// Its position covariance grew beyond the limit.
     Covariance,
+    /// A duplicate of an older track of the same object, merged into it (`track::merger`).
+    Duplicate,
     /// Its filter failed numerically (a non-finite or non-positive-definite estimate).
     Numerical,
 }

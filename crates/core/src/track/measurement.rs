@@ -9,7 +9,7 @@
 //! The thesis method turns a radar return into a position (polar to ENU) with the constant R.
 
 use crate::error::Error;
-use crate::filter::{ekf, kf};
+use crate::filter::{ekf, kf, kf_cv};
 use crate::frames::{Enu, Point2, Pose2, Radar};
 use crate::gaussian::{Gaussian, check_spd};
 use crate::linalg::{Matrix, Vector};
@@ -176,11 +176,24 @@ impl Measurement {
     /// The posterior of `prior` updated with this measurement.
     pub(crate) fn update(&self, prior: &TrackState) -> Result<TrackState, Error> {
         Ok(match prior {
-            TrackState::Cv(g) => TrackState::Cv(self.update_n(g, CartesianLayout::CV)?),
+            TrackState::Cv(g) => TrackState::Cv(self.update_cv(g)?),
             TrackState::Ca(g) => TrackState::Ca(self.update_n(g, CartesianLayout::CA)?),
             TrackState::Ctrv(g) => TrackState::Ctrv(self.update_n(g, ctrv_cartesian::LAYOUT)?),
             TrackState::Imm(s) => TrackState::Imm(imm::update(s, self)?),
         })
+    }
+
+    /// [`Measurement::update_n`] of a constant-velocity state: a camera position through the
+    /// written-out CV Kalman update ([`kf_cv::update`], the tracker's inner loop), a radar
+    /// return through the generic EKF.
+    fn update_cv(&self, prior: &Gaussian<4>) -> Result<Gaussian<4>, Error> {
+        let l = CartesianLayout::CV;
+        match self.timed(prior, l) {
+            Model::Position { z, cov } => {
+                Ok(kf_cv::update(&PositionSensor::new(l.x, l.y, cov), prior, &z)?.posterior)
+            }
+            _ => self.update_n(prior, l),
+        }
     }
 
     fn fit_n<const N: usize>(&self, prior: &Gaussian<N>, l: CartesianLayout) -> Result<Fit, Error> {

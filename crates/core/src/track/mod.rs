@@ -1,7 +1,8 @@
 //! The active system's multi-target tracker (road-side packs), in Stone Soup's vocabulary: the
 //! detections it takes ([`detection`]), its named parts — [`predictor`], [`hypothesiser`]
 //! (gated costs with spatial gating, clusters), [`associator`] (GNN / NN / JPDA),
-//! [`initiator`] (new tracks, M-of-N confirmation), [`deleter`] (coasting, deletion) — and the
+//! [`initiator`] (new tracks, M-of-N confirmation), [`merger`] (track-to-track duplicates),
+//! [`deleter`] (coasting, deletion) — and the
 //! [`tracker`], a short loop over them that returns tracks and events (no logging).
 //!
 //! Each track is a constant-velocity (`[x, vx, y, vy]`, `models::cv`, the default) or
@@ -19,6 +20,7 @@ pub mod hypothesiser;
 pub mod imm;
 pub mod initiator;
 pub mod measurement;
+pub mod merger;
 pub mod predictor;
 pub mod state;
 #[allow(clippy::module_inception)] // Stone Soup's name for the thing the tracker follows.

@@ -135,6 +135,14 @@ impl Track {
         }
     }
 
+    /// Adds the sensors that have seen `other` (a duplicate merged into this track) to this
+    /// track's: their scans are looks at it from now on.
+    pub(crate) fn absorb_sensors(&mut self, other: &Track) {
+        for &s in &other.seen_by {
+            self.mark_seen(s);
+        }
+    }
+
     /// ENU position (x, y), m.
     pub fn position(&self) -> Vector<2> {
         self.state.position()

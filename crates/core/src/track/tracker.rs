@@ -3,8 +3,9 @@
 //! `step(scan)`: refuse a late scan (an outcome) -> validate the detections (bad ones are
 //! counted outcomes) -> [`Predictor`] (every track to the scan's stamp) -> [`Hypothesiser`]
 //! (gated pairs, clusters) -> [`Associator`] (GNN / NN / JPDA per cluster) -> update (KF for a
-//! camera position, EKF for a radar return) -> [`Initiator`] (new tracks from unused
-//! detections; M-of-N confirmation) -> [`Deleter`] (coast, delete).
+//! camera position, EKF for a radar return) -> [`Initiator`] (M-of-N confirmation) ->
+//! [`Merger`] (duplicate confirmed tracks of one object merged into the older) -> [`Deleter`]
+//! (coast, delete) -> [`Initiator`] (new tracks from unused detections).
 //!
 //! **Looks.** A scan is a *look* at a track only for a sensor that has seen the track before:
 //! a camera whose field of view never held an object does not count misses against it, so
@@ -19,13 +20,14 @@ use crate::models::station_radar::CartesianLayout;
 use crate::stream::SensorId;
 use crate::time::Timestamp;
 use crate::track::associator::{Associator, Outcome};
-use crate::track::config::{Method, TrackerConfig};
+use crate::track::config::{MergerConfig, Method, TrackerConfig};
 use crate::track::deleter::{DeleteReason, Deleter};
 use crate::track::detection::Scan;
 use crate::track::hypothesiser::Hypothesiser;
 use crate::track::imm;
 use crate::track::initiator::Initiator;
 use crate::track::measurement::{Measurement, Rejection};
+use crate::track::merger::Merger;
 use crate::track::predictor::Predictor;
 use crate::track::state::{Motion, TrackState};
 use crate::track::track::Track;
@@ -61,6 +63,14 @@ pub enum TrackEvent {
         /// The last stamp processed.
         last: Timestamp,
     },
+    /// A confirmed track was found to duplicate an older one and merged into it (the dropped
+    /// track is reported in a [`TrackEvent::Deleted`] with [`DeleteReason::Duplicate`]).
+    Merged {
+        /// The id kept.
+        kept: u64,
+        /// The id dropped.
+        dropped: u64,
+    },
     /// A detection was refused (NaN, covariance not positive definite, ...) and not used.
     DetectionRejected {
         /// Its index in the scan.
@@ -85,8 +95,10 @@ pub struct StepStats {
     pub updated: usize,
     /// Tracks started.
     pub born: usize,
-    /// Tracks deleted.
+    /// Tracks deleted (merged duplicates included).
     pub deleted: usize,
+    /// Duplicate tracks merged into older ones.
+    pub merged: usize,
     /// `true` when the scan was late and not applied.
     pub late: bool,
 }
@@ -135,6 +147,7 @@ pub struct Tracker {
     hypothesiser: Hypothesiser,
     associator: Associator,
     initiator: Initiator,
+    merger: Merger,
     deleter: Deleter,
     tracks: Vec<Track>,
     spare: Vec<Track>,
@@ -167,6 +180,10 @@ impl Tracker {
             hypothesiser: Hypothesiser::new(config.gate_probability.0)?,
             associator: Associator::new(config.association(), jpda)?,
             initiator: Initiator::new(config.initiator, Motion::new(&config.motion), thesis),
+            merger: Merger::new(MergerConfig {
+                enabled: config.merger.enabled && !thesis,
+                ..config.merger
+            })?,
             deleter: Deleter::new(config.deleter),
             thesis_r: thesis
                 .then(|| Matrix::<2, 2>::identity() * config.thesis.position_sigma_m.powi(2)),
@@ -315,6 +332,15 @@ impl Tracker {
             if failed[i] { Some(DeleteReason::Numerical) } else { deleter.review(t) }
         };
         remove(&mut self.tracks, &mut self.spare, verdict, &mut events, &mut stats);
+        for m in self.merger.merge(&mut self.tracks, stamp) {
+            stats.merged += 1;
+            stats.deleted += 1;
+            events.push(TrackEvent::Merged { kept: m.kept, dropped: m.dropped.id });
+            events.push(TrackEvent::Deleted {
+                track: Box::new(m.dropped),
+                reason: DeleteReason::Duplicate,
+            });
+        }
 
         // Initiate from the detections no track took.
         for (k, m) in self.measurements.iter().enumerate() {
