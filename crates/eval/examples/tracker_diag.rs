@@ -100,6 +100,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             s.ego.rmse_lat_m.unwrap_or(f64::NAN),
             s.base_station_coverage,
         );
+        if let Ok(id) = std::env::var("TRACE") {
+            let mut last = -1.0;
+            for r in run.tracks.iter().filter(|r| r.track_id.to_string() == id) {
+                if r.t - last >= 0.5 {
+                    println!(
+                        "  trace {id} t {:.2} {:?} x {:.1} y {:.1} vx {:.2} sx {:.2}",
+                        r.t,
+                        r.status,
+                        r.state[0],
+                        r.state[1],
+                        r.state[2],
+                        r.cov[(0, 0)].sqrt()
+                    );
+                    last = r.t;
+                }
+            }
+        }
         if !detail {
             continue;
         }

@@ -154,6 +154,10 @@ pub struct MergerConfig {
     pub gate_probability: f64,
     /// How long a pair must pass the test on every step to be merged, s (>= 0).
     pub agreement_s: f64,
+    /// Registration error of one road-side sensor's calibration, added to the test on each
+    /// position axis of each track when the two tracks were fed by different sensors, m
+    /// (1 sigma, >= 0).
+    pub registration_sigma_m: f64,
 }
 
 impl Default for MergerConfig {
@@ -162,7 +166,16 @@ impl Default for MergerConfig {
         // agreement (several scans of every camera and of the radar) before merging, so two
         // road users side by side for an instant are not; with the 0.2-0.3 s a duplicate needs
         // to be confirmed, it is gone within the 1 s a spurious track may last (issue 9).
-        Self { enabled: true, gate_probability: 0.99, agreement_s: 0.5 }
+        // Registration: road-side calibrations from a drive-through are off by decimetres to
+        // metres (thesis 4.5, cameras 1 and 4); the test can absorb at most what keeps two road
+        // users in adjacent lanes of the narrowest width in use (3.0 m, 10 ft urban lanes) two
+        // on position alone: 3.0^2 / (2 sigma^2) > chi2_4(0.99) = 13.28, sigma < 0.58 m.
+        Self {
+            enabled: true,
+            gate_probability: 0.99,
+            agreement_s: 0.5,
+            registration_sigma_m: REGISTRATION_SIGMA_M,
+        }
     }
 }
 
@@ -255,6 +268,9 @@ impl Default for StampSigma {
 /// broken (the pack's `time_offset_s` is where a known offset goes).
 pub const MAX_STAMP_SIGMA_S: f64 = 1.0;
 
+/// Default `merger.registration_sigma_m`, m (see [`MergerConfig::default`]).
+pub const REGISTRATION_SIGMA_M: f64 = 0.5;
+
 /// Largest `merger.agreement_s`, s: tracks agreeing for a minute are one object; a longer wait
 /// is a typo.
 pub const MAX_AGREEMENT_S: f64 = 60.0;
@@ -307,6 +323,7 @@ impl Config for TrackerConfig {
         let g = Check::at("merger");
         g.in_open_range("gate_probability", self.merger.gate_probability, 0.0, 1.0)?;
         g.in_range("agreement_s", self.merger.agreement_s, 0.0, MAX_AGREEMENT_S)?;
+        g.non_negative("registration_sigma_m", self.merger.registration_sigma_m)?;
         let j = Check::at("jpda");
         j.in_left_open_range("detection_probability", self.jpda.detection_probability, 0.0, 1.0)?;
         j.positive("clutter_density_per_m2", self.jpda.clutter_density_per_m2)?;

@@ -6,8 +6,12 @@
 //! **Test.** For two tracks with states `x_a`, `x_b` (position and velocity, `[x, y, vx, vy]`)
 //! and covariances `P_a`, `P_b`, the difference `d = x_a - x_b` of two estimates of one object
 //! has covariance `P_a + P_b` (the cross-covariance from their shared process noise is left
-//! out, which can only make the test accept more readily), so `d^T (P_a + P_b)^-1 d` is
-//! chi-square with 4 degrees of freedom. A pair is a duplicate when it passes the test at
+//! out, which can only make the test accept more readily), plus, when the tracks were fed by
+//! different sensors, each sensor's registration error (`registration_sigma_m` on each
+//! position axis per track: a calibration's bias is the same on every detection, so a filter
+//! that treats detections as independent shrinks its covariance far below it, and one
+//! object's two tracks from two sensors stay apart by the two calibrations' disagreement).
+//! `d^T S^-1 d` is then chi-square with 4 degrees of freedom. A pair is a duplicate when it passes the test at
 //! `gate_probability` on every step for `agreement_s`: two distinct objects side by side pass
 //! it now and then, rarely for long, and never while they move apart. A scan that updates both
 //! tracks (two detections of one sensor in one scan: it resolved two objects) ends their
@@ -28,6 +32,10 @@ use crate::track::track::Track;
 
 /// Degrees of freedom of the test: position and velocity in the plane.
 const TEST_DOF: usize = 4;
+/// Index of east in the `[x, y, vx, vy]` order of [`Track::xy_vxvy`].
+const XY_X: usize = 0;
+/// Index of north in that order.
+const XY_Y: usize = 1;
 
 /// Finds and merges duplicate confirmed tracks; holds the pairs that passed on the last steps.
 #[derive(Debug, Clone)]
@@ -64,13 +72,19 @@ impl Merger {
         })
     }
 
-    /// The squared Mahalanobis distance of the difference of two tracks' `[x, y, vx, vy]`
-    /// (`None` when the summed covariance is not positive definite).
-    pub fn distance2(a: &Track, b: &Track) -> Option<f64> {
+    /// The squared Mahalanobis distance of the difference of two tracks' `[x, y, vx, vy]`,
+    /// with `registration_var` (m^2, per position axis and track) added when their sensors
+    /// differ (`None` when the summed covariance is not positive definite).
+    pub fn distance2(a: &Track, b: &Track, registration_var: f64) -> Option<f64> {
         let (ma, ca) = a.xy_vxvy();
         let (mb, cb) = b.xy_vxvy();
         let d: Vector<4> = ma - mb;
-        let s: Matrix<4, 4> = ca + cb;
+        let mut s: Matrix<4, 4> = ca + cb;
+        if !a.same_sensors(b) {
+            for k in [XY_X, XY_Y] {
+                s[(k, k)] += 2.0 * registration_var;
+            }
+        }
         Chol::new(&s).map(|c| c.mahalanobis2(&d))
     }
 
@@ -82,11 +96,12 @@ impl Merger {
             return Vec::new();
         }
         let threshold = self.gate.threshold();
+        let reg_var = self.cfg.registration_sigma_m.powi(2);
         self.order.clear();
         for (i, t) in tracks.iter().enumerate() {
             if t.status.is_confirmed() {
                 let (m, c) = t.xy_vxvy();
-                let r = (threshold * c.trace()).sqrt();
+                let r = (threshold * (c.trace() + 2.0 * reg_var)).sqrt();
                 if r.is_finite() && m[0].is_finite() {
                     self.order.push((m[0], r, i));
                 }
@@ -106,7 +121,7 @@ impl Merger {
                 let (a, b) = (&tracks[i], &tracks[j]);
                 // Both hit by this scan's sensor: it resolved them as two objects.
                 let resolved = a.last_update == stamp && b.last_update == stamp;
-                if resolved || !Self::distance2(a, b).is_some_and(|d2| d2 <= threshold) {
+                if resolved || !Self::distance2(a, b, reg_var).is_some_and(|d2| d2 <= threshold) {
                     continue;
                 }
                 let key = (a.id.min(b.id), a.id.max(b.id));
@@ -202,6 +217,22 @@ mod tests {
             assert!(m.merge(&mut t, at(k as i64)).is_empty());
         }
         assert_eq!(m.merge(&mut near(), at(5)).len(), 1);
+    }
+
+    #[test]
+    fn registration_error_is_allowed_between_tracks_of_different_sensors_only() {
+        // One object 1.2 m apart in two sensors' tracks, each well estimated (0.1 m).
+        let (a, b) = (track(1, 0.0, 0.0, 0.0, 0.1), track(2, 1.2, 0.0, 0.0, 0.1));
+        let d2 = Merger::distance2(&a, &b, 0.25).unwrap();
+        assert!(d2 < 13.0, "different sensors: {d2}");
+        let mut same = b.clone();
+        same.absorb_sensors(&a);
+        let mut a2 = a.clone();
+        a2.absorb_sensors(&b);
+        assert!(Merger::distance2(&a2, &same, 0.25).unwrap() > 50.0, "one sensor set: no bias");
+        // Two cars in adjacent 3 m lanes seen by different sensors stay two.
+        let c = track(3, 0.0, 3.0, 0.0, 0.1);
+        assert!(Merger::distance2(&a, &c, 0.25).unwrap() > Gate::new(4, 0.99).unwrap().threshold());
     }
 
     #[test]

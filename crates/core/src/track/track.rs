@@ -143,6 +143,12 @@ impl Track {
         }
     }
 
+    /// `true` when `other` has been seen by exactly the same sensors as this track.
+    pub(crate) fn same_sensors(&self, other: &Track) -> bool {
+        self.seen_by.len() == other.seen_by.len()
+            && self.seen_by.iter().all(|s| other.seen_by.contains(s))
+    }
+
     /// ENU position (x, y), m.
     pub fn position(&self) -> Vector<2> {
         self.state.position()
