@@ -10,12 +10,12 @@
 
 use std::collections::BTreeMap;
 
+use infraloc_core::calib::files::{CameraIntrinsicsFile, CameraPoseFile, RadarExtrinsicsFile};
 use infraloc_core::method::Method;
 use infraloc_core::track::TrackerConfig;
 use infraloc_eval::active::score::{RESAMPLE_MAX_GAP_S, track_rows, truth_rows};
-use infraloc_core::calib::files::{CameraIntrinsicsFile, CameraPoseFile, RadarExtrinsicsFile};
 use infraloc_eval::active::{
-    ActiveSpec, CameraCalibration, Calibrations, RadarCalibration, calibrate_scenario,
+    ActiveSpec, Calibrations, CameraCalibration, RadarCalibration, calibrate_scenario,
     run_calibrated,
 };
 use infraloc_sim::RoadsideTruth;
@@ -36,21 +36,23 @@ fn true_calibrations(scenario: &infraloc_sim::Scenario) -> Calibrations {
                     outliers: 0,
                 })
             }
-            RoadsideTruth::Radar { name, px_m, py_m, theta_rad } => c.radars.push(RadarCalibration {
-                radar: name,
-                extrinsics: RadarExtrinsicsFile {
-                    px_m,
-                    py_m,
-                    theta_deg: theta_rad.to_degrees(),
-                    sigma_px_m: None,
-                    sigma_py_m: None,
-                    sigma_theta_deg: None,
-                    time_offset_s: None,
-                    residual_rmse_m: None,
-                },
-                inliers: 0,
-                outliers: 0,
-            }),
+            RoadsideTruth::Radar { name, px_m, py_m, theta_rad } => {
+                c.radars.push(RadarCalibration {
+                    radar: name,
+                    extrinsics: RadarExtrinsicsFile {
+                        px_m,
+                        py_m,
+                        theta_deg: theta_rad.to_degrees(),
+                        sigma_px_m: None,
+                        sigma_py_m: None,
+                        sigma_theta_deg: None,
+                        time_offset_s: None,
+                        residual_rmse_m: None,
+                    },
+                    inliers: 0,
+                    outliers: 0,
+                })
+            }
             _ => {}
         }
     }
@@ -74,7 +76,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(t) => infraloc_core::config::load(&t?)?,
         None => TrackerConfig::default(),
     };
-    println!("seed spur longest_s dur_s mota hota gospa nees nees_in_band ego_nees long_m lat_m base");
+    println!(
+        "seed spur longest_s dur_s mota hota gospa nees nees_in_band ego_nees long_m lat_m base"
+    );
     for seed in first..=last {
         let mut spec = ActiveSpec::embedded(scenario, seed, method)?;
         spec.tracker = TrackerConfig { method, ..base };
@@ -100,6 +104,52 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             s.ego.rmse_lat_m.unwrap_or(f64::NAN),
             s.base_station_coverage,
         );
+        if a.iter().any(|s| s == "bias") {
+            // Each sensor's detections of the stationary base station (within 5 m of it):
+            // mean offset and spread, m (the front-ends' bias with this calibration).
+            let base = sim.targets.iter().find(|t| t.class == "base_station");
+            let pack = infraloc_eval::active::calibrated_pack(&scenario, &cal, method)?;
+            let mut per: BTreeMap<String, Vec<(f64, f64)>> = BTreeMap::new();
+            for f in &sim.frames {
+                let infraloc_core::pack::FrameOutcome::Scan(o) = pack.scan(f) else { continue };
+                let Some(b) = base else { break };
+                for d in &o.scan.detections {
+                    let p = match d.measurement {
+                        infraloc_core::track::DetectionMeasurement::Position {
+                            position, ..
+                        } => (position.x(), position.y()),
+                        infraloc_core::track::DetectionMeasurement::Radar {
+                            enu_from_radar,
+                            range_m,
+                            azimuth_rad,
+                            ..
+                        } => {
+                            let q = enu_from_radar
+                                * infraloc_core::frames::Point2::<infraloc_core::frames::Radar>::new(
+                                    range_m * azimuth_rad.cos(),
+                                    range_m * azimuth_rad.sin(),
+                                );
+                            (q.x(), q.y())
+                        }
+                    };
+                    let e = (p.0 - b.x_m, p.1 - b.y_m);
+                    if e.0.hypot(e.1) < 5.0 {
+                        per.entry(d.sensor.to_string()).or_default().push(e);
+                    }
+                }
+            }
+            for (sensor, v) in per {
+                let n = v.len() as f64;
+                let (mx, my) = v.iter().fold((0.0, 0.0), |a, e| (a.0 + e.0 / n, a.1 + e.1 / n));
+                let sd = (v.iter().map(|e| (e.0 - mx).powi(2) + (e.1 - my).powi(2)).sum::<f64>()
+                    / n)
+                    .sqrt();
+                println!(
+                    "  base station seen by {sensor}: {} dets, mean offset ({mx:.2}, {my:.2}) m, spread {sd:.2} m",
+                    v.len()
+                );
+            }
+        }
         if let Ok(id) = std::env::var("TRACE") {
             let mut last = -1.0;
             for r in run.tracks.iter().filter(|r| r.track_id.to_string() == id) {

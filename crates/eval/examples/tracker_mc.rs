@@ -2,14 +2,63 @@
 //! calibrated once, then the thesis method, infraloc with the merger off (the tracker before
 //! it) and infraloc as configured, each on the same log; medians over the seeds.
 //!
-//! `cargo run -p infraloc-eval --example tracker_mc -- SEEDS THREADS [TRACKER.toml] [SCENARIO ...]`
+//! `cargo run -p infraloc-eval --example tracker_mc -- SEEDS THREADS [TRACKER.toml] [truecal]
+//! [SCENARIO ...]`
+//!
+//! `truecal`: the packs get the simulator's true calibration (evaluation only), the tracker's
+//! own behaviour without calibration error.
 
+use infraloc_core::calib::files::{CameraIntrinsicsFile, CameraPoseFile, RadarExtrinsicsFile};
 use infraloc_core::method::Method;
 use infraloc_core::track::TrackerConfig;
 use infraloc_eval::active::experiment::{ACTIVE_SCENARIOS, parallel_map};
-use infraloc_eval::active::{ActiveRun, calibrate_scenario, run_calibrated};
+use infraloc_eval::active::{
+    ActiveRun, Calibrations, CameraCalibration, RadarCalibration, calibrate_scenario,
+    run_calibrated,
+};
 use infraloc_eval::mot::TrackEvalOptions;
+use infraloc_sim::RoadsideTruth;
 use infraloc_sim::{Scenario, simulate};
+
+/// The simulator's true calibration as the calibration files (no covariance).
+fn true_calibrations(scenario: &infraloc_sim::Scenario) -> Calibrations {
+    let mut c = Calibrations::default();
+    for t in infraloc_sim::roadside_truth(scenario) {
+        match t {
+            RoadsideTruth::Camera { name, model, enu_from_optical } => {
+                c.cameras.push(CameraCalibration {
+                    camera: name,
+                    intrinsics: CameraIntrinsicsFile::from_model(&model),
+                    pose: CameraPoseFile::from_pose(&enu_from_optical),
+                    intrinsics_rmse_px: 0.0,
+                    threshold_px: 0.0,
+                    inliers: 0,
+                    outliers: 0,
+                })
+            }
+            RoadsideTruth::Radar { name, px_m, py_m, theta_rad } => {
+                c.radars.push(RadarCalibration {
+                    radar: name,
+                    extrinsics: RadarExtrinsicsFile {
+                        px_m,
+                        py_m,
+                        theta_deg: theta_rad.to_degrees(),
+                        sigma_px_m: None,
+                        sigma_py_m: None,
+                        sigma_theta_deg: None,
+                        time_offset_s: None,
+                        residual_rmse_m: None,
+                    },
+                    inliers: 0,
+                    outliers: 0,
+                })
+            }
+            _ => {}
+        }
+    }
+    c
+}
+use infraloc_eval::mot::{Sequence, clear_mot, resample_tracks};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.retain(|x| x.is_finite());
@@ -29,7 +78,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(p) => infraloc_core::config::load(&std::fs::read_to_string(p)?)?,
         None => TrackerConfig::default(),
     };
-    let rest: Vec<String> = a.iter().skip(3).filter(|s| !s.ends_with(".toml")).cloned().collect();
+    let truecal = a.iter().any(|s| s == "truecal");
+    let rest: Vec<String> =
+        a.iter().skip(3).filter(|s| !s.ends_with(".toml") && *s != "truecal").cloned().collect();
     let names: Vec<String> = if !rest.is_empty() {
         rest
     } else {
@@ -48,7 +99,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let runs = parallel_map(&jobs, threads, &|_, _| {}, |&seed| {
             let sc = scenario.clone().with_seed(seed);
             let sim = simulate(&sc);
-            let cal = calibrate_scenario(&sc).map_err(|e| e.to_string())?;
+            let cal = if truecal {
+                true_calibrations(&sc)
+            } else {
+                calibrate_scenario(&sc).map_err(|e| e.to_string())?
+            };
             variants
                 .iter()
                 .map(|(_, cfg)| {

@@ -152,9 +152,8 @@ impl Merger {
             merges.push(Merge { kept, dropped: gone });
         }
         if !merges.is_empty() {
-            self.passes.retain(|p| {
-                !merges.iter().any(|m| m.dropped.id == p.0 || m.dropped.id == p.1)
-            });
+            self.passes
+                .retain(|p| !merges.iter().any(|m| m.dropped.id == p.0 || m.dropped.id == p.1));
         }
         merges
     }
@@ -253,9 +252,12 @@ mod tests {
         let mut t = vec![track(1, 0.0, 0.0, 0.0, 0.5), track(2, 0.1, 0.0, 0.0, 0.5)];
         t[1].status = TrackStatus::Tentative;
         assert!(m.merge(&mut t, at(0)).is_empty());
-        let mut off =
-            Merger::new(MergerConfig { enabled: false, agreement_s: 0.0, ..MergerConfig::default() })
-                .unwrap();
+        let mut off = Merger::new(MergerConfig {
+            enabled: false,
+            agreement_s: 0.0,
+            ..MergerConfig::default()
+        })
+        .unwrap();
         let mut t = vec![track(1, 0.0, 0.0, 0.0, 0.5), track(2, 0.1, 0.0, 0.0, 0.5)];
         assert!(off.merge(&mut t, at(0)).is_empty());
         assert_eq!(t.len(), 2);
