@@ -625,3 +625,65 @@ fn constant_acceleration_recovers_the_lanes() {
     // A worse model of this truth (white acceleration) than CV, so less accurate, but bounded.
     assert!(rmse < 2.0 * expected, "CA lanes RMSE {rmse} vs {expected}");
 }
+
+/// One car (5 m/s east) seen by two cameras whose calibrations disagree by 1 m along the road
+/// (each 0.2 m noise, 10 Hz, interleaved): the longest time, s, any confirmed track other than
+/// the oldest lived beside it (a duplicate), with the merger on or off.
+fn longest_duplicate_s(merger: bool, seed: u64) -> f64 {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let noise = Normal::new(0.0, 0.2).unwrap();
+    let mut cfg = TrackerConfig::default();
+    cfg.merger.enabled = merger;
+    let mut tracker = Tracker::new(cfg).unwrap();
+    let mut confirmed_since: std::collections::BTreeMap<u64, f64> = Default::default();
+    let mut longest: f64 = 0.0;
+    for k in 0..300u64 {
+        let (sensor, bias) = if k % 2 == 0 { ("cam_a", 0.0) } else { ("cam_b", 1.0) };
+        let t = k as f64 * 0.05;
+        let stamp = Timestamp::from_nanos(k as i64 * 50_000_000);
+        let x = 5.0 * t + bias + noise.sample(&mut rng);
+        let det = position(stamp, sensor, x, noise.sample(&mut rng), 0.2, "car");
+        let scan = Scan { stamp, sensor: SensorId::new(sensor), detections: vec![det] };
+        let report = tracker.step(&scan).unwrap();
+        let live: Vec<u64> =
+            report.tracks.iter().filter(|t| t.status.is_confirmed()).map(|t| t.id).collect();
+        confirmed_since.retain(|id, _| live.contains(id));
+        for id in &live {
+            confirmed_since.entry(*id).or_insert(t);
+        }
+        let oldest = live.iter().min().copied();
+        if k % 40 == 0 && std::env::var("DBG").is_ok() {
+            let c: Vec<&Track> = report.tracks.iter().filter(|t| t.status.is_confirmed()).collect();
+            if c.len() >= 2 {
+                eprintln!(
+                    "k {k} ids {:?} d2 {:?} v {:?} {:?} p {:?} {:?}",
+                    live,
+                    infraloc_core::track::merger::Merger::distance2(c[0], c[1], 0.25),
+                    c[0].velocity(),
+                    c[1].velocity(),
+                    c[0].position(),
+                    c[1].position()
+                );
+            }
+        }
+        for (id, since) in &confirmed_since {
+            if Some(*id) != oldest {
+                longest = longest.max(t - since);
+            }
+        }
+    }
+    longest
+}
+
+#[test]
+fn two_cameras_disagreeing_give_one_track_with_the_merger() {
+    for seed in 0..4 {
+        let (on, off) = (longest_duplicate_s(true, seed), longest_duplicate_s(false, seed));
+        eprintln!("seed {seed}: longest duplicate {on:.2} s merged, {off:.2} s without merging");
+        assert!(on < 1.0, "seed {seed}: a duplicate lived {on:.2} s beside the track");
+        assert!(
+            off > 5.0,
+            "seed {seed}: without merging the duplicate should persist ({off:.2} s)"
+        );
+    }
+}

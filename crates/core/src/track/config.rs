@@ -155,17 +155,19 @@ pub struct MergerConfig {
     /// How long a pair must pass the test on every step to be merged, s (>= 0).
     pub agreement_s: f64,
     /// Registration error of one road-side sensor's calibration, added to the test on each
-    /// position axis of each track when the two tracks were fed by different sensors, m
+    /// position axis of each track when the two tracks' last detections came from different
+    /// sensors, m
     /// (1 sigma, >= 0).
     pub registration_sigma_m: f64,
 }
 
 impl Default for MergerConfig {
     fn default() -> Self {
-        // 0.99: one object's two tracks pass each step with probability 0.99. Half a second of
-        // agreement (several scans of every camera and of the radar) before merging, so two
-        // road users side by side for an instant are not; with the 0.2-0.3 s a duplicate needs
-        // to be confirmed, it is gone within the 1 s a spurious track may last (issue 9).
+        // 0.99: one object's two tracks pass each step with probability 0.99. 0.3 s of
+        // agreement (4-5 frames of a 15 fps camera, 6 scans of a 20 Hz radar) before merging, so
+        // two road users side by side for an instant are not; with the 0.2-0.3 s a duplicate
+        // needs to be confirmed and a restart of the agreement when one step fails the test, it
+        // is gone within the 1 s a spurious track may last (issue 9).
         // Registration: road-side calibrations from a drive-through are off by decimetres to
         // metres (thesis 4.5, cameras 1 and 4); the test can absorb at most what keeps two road
         // users in adjacent lanes of the narrowest width in use (3.0 m, 10 ft urban lanes) two
@@ -173,7 +175,7 @@ impl Default for MergerConfig {
         Self {
             enabled: true,
             gate_probability: 0.99,
-            agreement_s: 0.5,
+            agreement_s: 0.3,
             registration_sigma_m: REGISTRATION_SIGMA_M,
         }
     }

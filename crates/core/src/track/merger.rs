@@ -6,8 +6,8 @@
 //! **Test.** For two tracks with states `x_a`, `x_b` (position and velocity, `[x, y, vx, vy]`)
 //! and covariances `P_a`, `P_b`, the difference `d = x_a - x_b` of two estimates of one object
 //! has covariance `P_a + P_b` (the cross-covariance from their shared process noise is left
-//! out, which can only make the test accept more readily), plus, when the tracks were fed by
-//! different sensors, each sensor's registration error (`registration_sigma_m` on each
+//! out, which can only make the test accept more readily), plus, when the two tracks' last
+//! detections came from different sensors, each sensor's registration error (`registration_sigma_m` on each
 //! position axis per track: a calibration's bias is the same on every detection, so a filter
 //! that treats detections as independent shrinks its covariance far below it, and one
 //! object's two tracks from two sensors stay apart by the two calibrations' disagreement).
@@ -73,14 +73,14 @@ impl Merger {
     }
 
     /// The squared Mahalanobis distance of the difference of two tracks' `[x, y, vx, vy]`,
-    /// with `registration_var` (m^2, per position axis and track) added when their sensors
-    /// differ (`None` when the summed covariance is not positive definite).
+    /// with `registration_var` (m^2, per position axis and track) added when their last
+    /// detections came from different sensors (`None` when the summed covariance is not positive definite).
     pub fn distance2(a: &Track, b: &Track, registration_var: f64) -> Option<f64> {
         let (ma, ca) = a.xy_vxvy();
         let (mb, cb) = b.xy_vxvy();
         let d: Vector<4> = ma - mb;
         let mut s: Matrix<4, 4> = ca + cb;
-        if !a.same_sensors(b) {
+        if !a.same_last_sensor(b) {
             for k in [XY_X, XY_Y] {
                 s[(k, k)] += 2.0 * registration_var;
             }
@@ -219,16 +219,14 @@ mod tests {
     }
 
     #[test]
-    fn registration_error_is_allowed_between_tracks_of_different_sensors_only() {
+    fn registration_error_is_allowed_between_tracks_last_fed_by_different_sensors_only() {
         // One object 1.2 m apart in two sensors' tracks, each well estimated (0.1 m).
         let (a, b) = (track(1, 0.0, 0.0, 0.0, 0.1), track(2, 1.2, 0.0, 0.0, 0.1));
         let d2 = Merger::distance2(&a, &b, 0.25).unwrap();
         assert!(d2 < 13.0, "different sensors: {d2}");
         let mut same = b.clone();
-        same.absorb_sensors(&a);
-        let mut a2 = a.clone();
-        a2.absorb_sensors(&b);
-        assert!(Merger::distance2(&a2, &same, 0.25).unwrap() > 50.0, "one sensor set: no bias");
+        same.mark_seen(1);
+        assert!(Merger::distance2(&a, &same, 0.25).unwrap() > 50.0, "one sensor: no bias");
         // Two cars in adjacent 3 m lanes seen by different sensors stay two.
         let c = track(3, 0.0, 3.0, 0.0, 0.1);
         assert!(Merger::distance2(&a, &c, 0.25).unwrap() > Gate::new(4, 0.99).unwrap().threshold());

@@ -78,6 +78,8 @@ pub struct Track {
     votes: Vec<(String, f64)>,
     /// Indices (in the tracker's sensor registry) of the sensors that have seen it.
     seen_by: Vec<u16>,
+    /// Registry index of the sensor of its last detection.
+    last_sensor: u16,
 }
 
 impl Track {
@@ -95,6 +97,7 @@ impl Track {
             history,
             votes: Vec::new(),
             seen_by: vec![sensor],
+            last_sensor: sensor,
         }
     }
 
@@ -128,8 +131,9 @@ impl Track {
         self.seen_by.contains(&sensor)
     }
 
-    /// Marks sensor `sensor` as having seen this track.
+    /// Marks sensor `sensor` as having seen this track (its last detection's sensor).
     pub(crate) fn mark_seen(&mut self, sensor: u16) {
+        self.last_sensor = sensor;
         if !self.seen_by(sensor) {
             self.seen_by.push(sensor);
         }
@@ -143,10 +147,9 @@ impl Track {
         }
     }
 
-    /// `true` when `other` has been seen by exactly the same sensors as this track.
-    pub(crate) fn same_sensors(&self, other: &Track) -> bool {
-        self.seen_by.len() == other.seen_by.len()
-            && self.seen_by.iter().all(|s| other.seen_by.contains(s))
+    /// `true` when `other`'s last detection came from the same sensor as this track's.
+    pub(crate) fn same_last_sensor(&self, other: &Track) -> bool {
+        self.last_sensor == other.last_sensor
     }
 
     /// ENU position (x, y), m.
