@@ -652,20 +652,6 @@ fn longest_duplicate_s(merger: bool, seed: u64) -> f64 {
             confirmed_since.entry(*id).or_insert(t);
         }
         let oldest = live.iter().min().copied();
-        if k % 40 == 0 && std::env::var("DBG").is_ok() {
-            let c: Vec<&Track> = report.tracks.iter().filter(|t| t.status.is_confirmed()).collect();
-            if c.len() >= 2 {
-                eprintln!(
-                    "k {k} ids {:?} d2 {:?} v {:?} {:?} p {:?} {:?}",
-                    live,
-                    infraloc_core::track::merger::Merger::distance2(c[0], c[1], 0.25),
-                    c[0].velocity(),
-                    c[1].velocity(),
-                    c[0].position(),
-                    c[1].position()
-                );
-            }
-        }
         for (id, since) in &confirmed_since {
             if Some(*id) != oldest {
                 longest = longest.max(t - since);
