@@ -39,7 +39,9 @@ fn main() {
     off.merger.enabled = false;
     for n in [100, 1000, 10000] {
         let before = scan_us(n, scans, off);
-        let after = scan_us(n, scans, TrackerConfig::default());
+        let mut on = TrackerConfig::default();
+        on.merger.enabled = true;
+        let after = scan_us(n, scans, on);
         println!("targets {n}: merger off {before:.1} us, on {after:.1} us");
     }
 }

@@ -1,6 +1,6 @@
 //! The active tracker's Monte-Carlo before / after: every (scenario, seed) simulated and
 //! calibrated once, then the thesis method, infraloc with the merger off (the tracker before
-//! it) and infraloc as configured, each on the same log; medians over the seeds.
+//! it) and infraloc with the merger on, each on the same log; medians over the seeds.
 //!
 //! `cargo run -p infraloc-eval --example tracker_mc -- SEEDS THREADS [TRACKER.toml] [truecal]
 //! [SCENARIO ...]`
@@ -90,7 +90,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let thesis = TrackerConfig { method: Method::Thesis, ..base };
         let mut before = base;
         before.merger.enabled = false;
-        [("thesis", thesis), ("infraloc-before", before), ("infraloc", base)]
+        let mut after = base;
+        after.merger.enabled = true;
+        [("thesis", thesis), ("infraloc-before", before), ("infraloc-merger", after)]
     };
     let options = TrackEvalOptions::default();
     for name in &names {

@@ -147,7 +147,8 @@ impl Default for DeleterConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MergerConfig {
-    /// Merge duplicate confirmed tracks (`infraloc` only; the thesis method never merges).
+    /// Merge duplicate confirmed tracks (`infraloc` only; the thesis method never merges). Off by
+    /// default (see [`MergerConfig::default`]).
     pub enabled: bool,
     /// Chi-square probability of the test on the difference of two tracks' `[x, y, vx, vy]`
     /// (4 degrees of freedom), (0, 1).
@@ -172,8 +173,12 @@ impl Default for MergerConfig {
         // metres (thesis 4.5, cameras 1 and 4); the test can absorb at most what keeps two road
         // users in adjacent lanes of the narrowest width in use (3.0 m, 10 ft urban lanes) two
         // on position alone: 3.0^2 / (2 sigma^2) > chi2_4(0.99) = 13.28, sigma < 0.58 m.
+        // Off by default: on the drive-through calibration it removes the long duplicates, but
+        // with a well calibrated pack the camera front-end's own bias (about 2.4 m on the base
+        // station) makes merged duplicates reappear and pull the kept track (measured, session 6:
+        // HOTA 0.48 -> 0.30, track NEES 82 -> 1000 over 10 single-lane seeds).
         Self {
-            enabled: true,
+            enabled: false,
             gate_probability: 0.99,
             agreement_s: 0.3,
             registration_sigma_m: REGISTRATION_SIGMA_M,

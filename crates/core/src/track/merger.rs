@@ -178,7 +178,7 @@ mod tests {
     }
 
     fn merger(agreement_s: f64) -> Merger {
-        Merger::new(MergerConfig { agreement_s, ..MergerConfig::default() }).unwrap()
+        Merger::new(MergerConfig { enabled: true, agreement_s, ..MergerConfig::default() }).unwrap()
     }
 
     /// Step `k` of 0.1 s, after the tracks' birth (their last update) at 0.
