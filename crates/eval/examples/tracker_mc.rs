@@ -58,7 +58,6 @@ fn true_calibrations(scenario: &infraloc_sim::Scenario) -> Calibrations {
     }
     c
 }
-use infraloc_eval::mot::{Sequence, clear_mot, resample_tracks};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.retain(|x| x.is_finite());
