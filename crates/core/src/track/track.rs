@@ -78,6 +78,8 @@ pub struct Track {
     votes: Vec<(String, f64)>,
     /// Indices (in the tracker's sensor registry) of the sensors that have seen it.
     seen_by: Vec<u16>,
+    /// Registry index of the sensor of its last detection.
+    last_sensor: u16,
 }
 
 impl Track {
@@ -95,6 +97,7 @@ impl Track {
             history,
             votes: Vec::new(),
             seen_by: vec![sensor],
+            last_sensor: sensor,
         }
     }
 
@@ -128,11 +131,25 @@ impl Track {
         self.seen_by.contains(&sensor)
     }
 
-    /// Marks sensor `sensor` as having seen this track.
+    /// Marks sensor `sensor` as having seen this track (its last detection's sensor).
     pub(crate) fn mark_seen(&mut self, sensor: u16) {
+        self.last_sensor = sensor;
         if !self.seen_by(sensor) {
             self.seen_by.push(sensor);
         }
+    }
+
+    /// Adds the sensors that have seen `other` (a duplicate merged into this track) to this
+    /// track's: their scans are looks at it from now on.
+    pub(crate) fn absorb_sensors(&mut self, other: &Track) {
+        for &s in &other.seen_by {
+            self.mark_seen(s);
+        }
+    }
+
+    /// `true` when `other`'s last detection came from the same sensor as this track's.
+    pub(crate) fn same_last_sensor(&self, other: &Track) -> bool {
+        self.last_sensor == other.last_sensor
     }
 
     /// ENU position (x, y), m.
