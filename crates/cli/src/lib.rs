@@ -11,6 +11,7 @@ pub mod demo;
 pub mod demo_active;
 pub mod eval_tracks;
 pub mod import;
+pub mod keys;
 pub mod plot;
 pub mod sim_outputs;
 pub mod track;

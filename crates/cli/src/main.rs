@@ -123,6 +123,11 @@ enum Command {
         #[command(subcommand)]
         command: infraloc::calibrate::CalibrateCommand,
     },
+    /// Signing keys for the live messages: `keys new --pack-id ID --out PACK.key`.
+    Keys {
+        #[command(subcommand)]
+        command: infraloc::keys::KeysCommand,
+    },
     /// Sign database tools.
     Signs {
         #[command(subcommand)]
@@ -348,6 +353,7 @@ fn main() -> Result<()> {
             Ok(())
         }
         Command::Calibrate { command } => infraloc::calibrate::run(command),
+        Command::Keys { command } => infraloc::keys::run(command),
         Command::Signs { command: SignsCommand::Import { file, out } } => {
             let db = infraloc_io::signs::SignDatabase::from_path(&file)?;
             db.write_gpkg(&out)?;

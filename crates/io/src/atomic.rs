@@ -86,6 +86,19 @@ impl AtomicFile {
     /// Flushes, syncs and renames the temporary file over the destination (permissions as an
     /// ordinary file: `0644` on Unix, where the temporary file was `0600`).
     pub fn commit(self) -> Result<(), IoError> {
+        self.commit_with_mode(0o644)
+    }
+
+    /// As [`Self::commit`], but the file keeps the temporary file's mode `0600` (owner only)
+    /// on Unix: for secrets such as private keys, never readable by others, not even briefly.
+    pub fn commit_private(self) -> Result<(), IoError> {
+        self.commit_with_mode(0o600)
+    }
+
+    fn commit_with_mode(
+        self,
+        #[cfg_attr(not(unix), allow(unused))] mode: u32,
+    ) -> Result<(), IoError> {
         let AtomicFile { path, tmp, writer } = self;
         let io_err = |source| IoError::Io { path: path.clone(), source };
         let file = writer.into_inner().map_err(|e| io_err(e.into_error()))?;
@@ -94,7 +107,7 @@ impl AtomicFile {
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
-            std::fs::set_permissions(&tmp, std::fs::Permissions::from_mode(0o644))
+            std::fs::set_permissions(&tmp, std::fs::Permissions::from_mode(mode))
                 .map_err(io_err)?;
         }
         tmp.persist(&path).map_err(|e| io_err(e.error))?;
