@@ -25,7 +25,7 @@
 
 use infraloc_core::stream::TrackStatus;
 use infraloc_core::time::Timestamp;
-use infraloc_io::log::cdr::{CdrError, CdrReader, CdrWriter};
+use infraloc_io::log::cdr::{CDR_LE_HEADER, CdrError, CdrReader, CdrWriter};
 
 use crate::error::WireError;
 use crate::schema::{
@@ -107,6 +107,13 @@ fn cdr(field: &'static str) -> impl Fn(CdrError) -> WireError {
 /// writer's 3 bytes of final padding may follow the last field), and the result must pass
 /// [`Payload::check`].
 pub fn decode_payload(kind: PayloadKind, bytes: &[u8]) -> Result<Payload, DecodeError> {
+    // The schema is little-endian CDR only (the reader would also take big-endian).
+    if bytes.get(..CDR_LE_HEADER.len()) != Some(&CDR_LE_HEADER[..]) {
+        return Err(DecodeError(format!(
+            "CDR payload byte 0: encapsulation header {:02x?}, expected {CDR_LE_HEADER:02x?} (little-endian CDR)",
+            &bytes[..bytes.len().min(CDR_LE_HEADER.len())]
+        )));
+    }
     let mut r = CdrReader::new(bytes)?;
     let payload = match kind {
         PayloadKind::Tracks => {
