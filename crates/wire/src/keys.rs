@@ -254,7 +254,7 @@ pub fn hex_encode(bytes: &[u8]) -> String {
 
 /// The bytes of a hex string (either case); an error names the first bad digit.
 pub fn hex_decode(s: &str) -> Result<Vec<u8>, String> {
-    if s.len() % 2 != 0 {
+    if !s.len().is_multiple_of(2) {
         return Err(format!("{} hex digits: an odd number", s.len()));
     }
     let digit = |i: usize, c: u8| {

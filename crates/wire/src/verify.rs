@@ -259,6 +259,11 @@ impl ReplayWindow {
     }
 }
 
+/// `value <= limit`, false when either is NaN: a NaN limit rejects everything (fails closed).
+fn at_most(value: f64, limit: f64) -> bool {
+    matches!(value.partial_cmp(&limit), Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal))
+}
+
 /// Checks received messages against a trust store, the freshness limits and each key's replay
 /// window; counts every outcome.
 ///
@@ -326,11 +331,10 @@ impl Verifier {
         // Seconds from the send stamp to `now`, exact in i128 (no overflow for any stamps).
         let age_ns = i128::from(now.as_nanos()) - i128::from(env.sent.as_nanos());
         let age_s = age_ns as f64 / 1e9;
-        // Written so that a NaN or negative limit rejects (fails closed).
-        if !(age_s <= self.config.max_age_s) {
+        if !at_most(age_s, self.config.max_age_s) {
             return Err(Rejection::Stale { age_s });
         }
-        if !(-age_s <= self.config.max_future_s) {
+        if !at_most(-age_s, self.config.max_future_s) {
             return Err(Rejection::FromFuture { ahead_s: -age_s });
         }
         if let Some(w) = self.windows.get(env.key_id)

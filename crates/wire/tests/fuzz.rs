@@ -178,7 +178,7 @@ fn garbage_never_moves_a_replay_window() {
     for _ in 0..2_000 {
         let bad = mutate(&mut rng, &genuine);
         if bad != genuine {
-            assert!(!matches!(v.open(&bad, now()), Ok(_)), "a mutated message was accepted");
+            assert!(v.open(&bad, now()).is_err(), "a mutated message was accepted");
         }
     }
     assert!(v.open(&genuine, now()).is_ok());

@@ -220,7 +220,8 @@ fn a_signed_body_that_breaks_the_schema_is_malformed() {
 #[test]
 fn the_sender_refuses_invalid_payloads_naming_the_field() {
     let key = pack_key();
-    let cases: Vec<(Box<dyn Fn(&mut TrackBatch)>, &str)> = vec![
+    type Edit = Box<dyn Fn(&mut TrackBatch)>;
+    let cases: Vec<(Edit, &str)> = vec![
         (Box::new(|b| b.region = "a/b".into()), "region"),
         (Box::new(|b| b.tracks[1].position_m[0] = f64::INFINITY), "tracks[1].position_m"),
         (Box::new(|b| b.tracks[0].cov[2][2] = -1.0), "tracks[0].cov"),

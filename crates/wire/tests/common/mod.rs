@@ -53,7 +53,7 @@ pub fn track(id: u64) -> WireTrack {
         position_m: [10.0 + id as f64, -2.5],
         velocity_mps: [13.4, 0.2],
         cov: cov4(0.3),
-        announced_id: (id % 2 == 0).then(|| format!("veh-{id}")),
+        announced_id: id.is_multiple_of(2).then(|| format!("veh-{id}")),
     }
 }
 
