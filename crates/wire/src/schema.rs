@@ -337,9 +337,11 @@ fn check_finite(field: &str, v: &[f64]) -> Result<(), WireError> {
 }
 
 /// Largest asymmetry a covariance may have, relative to its diagonal scale
-/// (`|c_ij - c_ji| <= tol * sqrt(c_ii c_jj)`): rounding in a Joseph-form update leaves about
-/// 1e-15; a thousand times that is still rounding, anything more is a bug in the sender.
-const SYMMETRY_TOLERANCE_REL: f64 = 1e-12;
+/// (`|c_ij - c_ji| <= tol * sqrt(c_ii c_jj)`). One filter step leaves rounding of about 1e-16
+/// relative; the core symmetrises its covariances, but a track's covariance assembled from
+/// mixed or re-ordered states may carry a few thousand steps' worth. A bug (a transposed or
+/// missing term) is off by order one. The wire carries the upper triangle.
+pub const SYMMETRY_TOLERANCE_REL: f64 = 1e-9;
 
 fn check_symmetric_pd<const N: usize>(field: &str, m: &Matrix<N, N>) -> Result<(), WireError> {
     for r in 0..N {
