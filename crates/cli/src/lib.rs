@@ -12,6 +12,7 @@ pub mod demo_active;
 pub mod eval_tracks;
 pub mod foxglove;
 pub mod import;
+pub mod keys;
 pub mod plot;
 pub mod report;
 pub mod sim_outputs;
