@@ -13,7 +13,7 @@ use infraloc_core::time::{Duration, Timestamp};
 use infraloc_io::atomic::{AtomicFile, refuse_output_over_input};
 use infraloc_io::import::report::{ImportReport, write_log};
 use infraloc_io::import::ros::TopicMap;
-use infraloc_io::import::ti_radar::{self, TiRadarOptions};
+use infraloc_io::import::ti_radar::{self, TiLayout, TiRadarOptions};
 use infraloc_io::import::{comma2k19, csv, mcap_ros2, rosbag, sbp};
 use infraloc_io::log::{self, LogMetadata, TruthWriter};
 
@@ -100,8 +100,9 @@ pub enum ImportCommand {
         #[arg(long)]
         out: PathBuf,
     },
-    /// TI mmWave SDK 3.x out-of-box demo UART capture (raw bytes of the data port): detected
-    /// points (TLV 1) with their SNR (TLV 7) as radar scans.
+    /// TI mmWave UART capture (raw bytes of the data port): the SDK 3.x out-of-box demo's
+    /// detected points (TLV 1) with their SNR (TLV 7) as radar scans, and the tracking labs'
+    /// target lists (TLV 1010, or 7 with `--layout traffic-monitoring`) as object lists.
     TiRadar {
         /// The capture (binary, as read from the data UART).
         input: PathBuf,
@@ -118,9 +119,14 @@ pub enum ImportCommand {
         /// Sensor id of the scans.
         #[arg(long, default_value = "radar")]
         sensor: String,
-        /// SNR written for points of a packet without side info, dB.
+        /// SNR written for points of a packet without side info and for tracker objects, dB.
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         snr_db_without_side_info: f64,
+        /// Packet layout: `out-of-box` (40-byte header: the SDK 3.x out-of-box demo and the
+        /// Industrial Toolbox 4.x tracking labs) or `traffic-monitoring` (52-byte header: the
+        /// Traffic Monitoring lab).
+        #[arg(long, value_enum, default_value_t = TiLayoutArg::OutOfBox)]
+        layout: TiLayoutArg,
         #[command(flatten)]
         origin: OriginArgs,
     },
@@ -138,6 +144,24 @@ pub enum ImportCommand {
         #[command(flatten)]
         origin: OriginArgs,
     },
+}
+
+/// `--layout` of `import ti-radar` (see [`TiLayout`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TiLayoutArg {
+    /// 40-byte header, TLV length of the payload.
+    OutOfBox,
+    /// 52-byte header, TLV length including its header.
+    TrafficMonitoring,
+}
+
+impl From<TiLayoutArg> for TiLayout {
+    fn from(arg: TiLayoutArg) -> Self {
+        match arg {
+            TiLayoutArg::OutOfBox => TiLayout::OutOfBox,
+            TiLayoutArg::TrafficMonitoring => TiLayout::TrafficMonitoring,
+        }
+    }
 }
 
 /// The exporters.
@@ -235,6 +259,7 @@ pub fn run(command: &ImportCommand) -> Result<ImportReport> {
             start_s,
             sensor,
             snr_db_without_side_info,
+            layout,
             origin,
         } => {
             anyhow::ensure!(
@@ -246,6 +271,7 @@ pub fn run(command: &ImportCommand) -> Result<ImportReport> {
             options.start = Timestamp::from_secs_f64(*start_s);
             options.sensor = SensorId::new(sensor.as_str());
             options.snr_db_without_side_info = *snr_db_without_side_info;
+            options.layout = (*layout).into();
             let (frames, mut report) = ti_radar::read_file(input, &options)?;
             let meta = origin.metadata("ti-radar", input, NULL_ISLAND)?;
             report.frames_written = write_log(out, input, &meta, frames)?;

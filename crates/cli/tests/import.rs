@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use infraloc_core::stream::FrameData;
+use infraloc_io::import::ti_radar::TiLayout;
+use infraloc_io::import::ti_radar::testing::PacketBuilder;
 use infraloc_io::log::LogReader;
 
 /// Runs `infraloc import KIND INPUT --out OUT EXTRA...`.
@@ -28,23 +30,11 @@ fn tmp(name: &str) -> PathBuf {
 /// One SDK 3.5 out-of-box packet of frame `frame`: a point 20 m ahead and 20 m left of the
 /// radar (TI x = -20, y = 20), SNR 25.0 dB, and a statistics TLV (type 6, not mapped).
 fn ti_packet(frame: u32) -> Vec<u8> {
-    let point: Vec<u8> = [-20.0f32, 20.0, 0.0, -3.0].iter().flat_map(|v| v.to_le_bytes()).collect();
-    let side: Vec<u8> = [250i16, 30].iter().flat_map(|v| v.to_le_bytes()).collect();
-    let stats = vec![0u8; 24];
-    let tlvs = [(1u32, point), (7, side), (6, stats)];
-    let len = 40 + tlvs.iter().map(|(_, p)| 8 + p.len()).sum::<usize>();
-    let total = len.div_ceil(32) * 32;
-    let mut out = vec![2, 1, 4, 3, 6, 5, 8, 7];
-    for v in [0x0305_0004u32, total as u32, 0xA6843, frame, 0, 1, 3, 0] {
-        out.extend(v.to_le_bytes());
-    }
-    for (kind, payload) in &tlvs {
-        out.extend(kind.to_le_bytes());
-        out.extend((payload.len() as u32).to_le_bytes());
-        out.extend(payload);
-    }
-    out.resize(total, 0);
-    out
+    PacketBuilder::new(TiLayout::OutOfBox, frame)
+        .points(&[[-20.0, 20.0, 0.0, -3.0]])
+        .side_info(&[[250, 30]])
+        .tlv(6, vec![0; 24])
+        .bytes()
 }
 
 #[test]
@@ -94,6 +84,44 @@ fn ti_radar_capture_becomes_a_log() {
     assert!((points[0].azimuth_rad - std::f64::consts::FRAC_PI_4).abs() < 1e-6);
     assert!((points[0].range_rate_mps + 3.0).abs() < 1e-6);
     assert!((points[0].snr_db - 25.0).abs() < 1e-5);
+}
+
+#[test]
+fn ti_radar_traffic_monitoring_targets_become_object_lists() {
+    let dir = tmp("ti-tm");
+    let input = dir.join("capture.bin");
+    let mut bytes = Vec::new();
+    for k in 0..5 {
+        // A car 40 m ahead, 3.5 m left, approaching at 15 m/s.
+        bytes.extend(
+            PacketBuilder::new(TiLayout::TrafficMonitoring, k)
+                .targets(&[(9, [-3.5, 40.0 - 1.5 * k as f32, 1.0], [0.0, -15.0, 0.0])])
+                .target_index(&[9, 9, 255])
+                .bytes(),
+        );
+    }
+    std::fs::write(&input, &bytes).unwrap();
+    let out = dir.join("objects.mcap");
+    let run = import(
+        "ti-radar",
+        &input,
+        &out,
+        &["--frame-period-ms", "100", "--layout", "traffic-monitoring"],
+    );
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stderr}");
+    assert!(stderr.contains("frames written: 5"), "{stderr}");
+    let mut reader = LogReader::open(&out).unwrap();
+    let frames: Vec<_> = reader.frames().collect::<Result<_, _>>().unwrap();
+    let FrameData::RadarObjects(objects) = &frames[2].data else { panic!("{:?}", frames[2]) };
+    assert_eq!(objects[0].id, 9);
+    assert!((objects[0].point.range_m - 37.0f64.hypot(3.5)).abs() < 1e-4);
+    assert!(objects[0].point.azimuth_rad > 0.0);
+    assert!((objects[0].point.range_rate_mps + 15.0 * 37.0 / 37.0f64.hypot(3.5)).abs() < 1e-4);
+    // The same capture read with the other layout yields nothing and says why.
+    let run = import("ti-radar", &input, &dir.join("wrong.mcap"), &["--frame-period-ms", "100"]);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(stderr.contains("frames written: 0"), "{stderr}");
 }
 
 #[test]

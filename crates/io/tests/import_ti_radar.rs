@@ -1,5 +1,5 @@
-//! The TI mmWave UART importer on packets built from TI's documented layout (a builder local to
-//! this test), damaged streams, and a seeded fuzz loop.
+//! The TI mmWave UART importer on packets built from TI's documented layouts (the builder in
+//! `ti_radar::testing`, shared with the binary's tests), damaged streams, and seeded fuzz loops.
 
 mod fuzz_util;
 
@@ -7,14 +7,8 @@ use fuzz_util::SplitMix;
 use infraloc_core::stream::FrameData;
 use infraloc_core::time::{Duration, Timestamp};
 use infraloc_io::import::report::ImportReport;
-use infraloc_io::import::ti_radar::{self, HEADER_BYTES, MAGIC, TiRadarOptions};
-
-/// SDK 3.5.0.4, as an IWR6843 running the SDK 3.5 out-of-box demo reports it.
-const VERSION_3_5: u32 = 0x0305_0004;
-/// Platform field of an IWR6843.
-const PLATFORM_6843: u32 = 0x000A_6843;
-/// Packets are padded to a multiple of this many bytes.
-const PACKET_ALIGN: usize = 32;
+use infraloc_io::import::ti_radar::testing::{PacketBuilder, VERSION_3_5};
+use infraloc_io::import::ti_radar::{self, MAGIC, TiLayout, TiRadarOptions};
 
 /// One out-of-box-demo packet: header, type-1 points, optional type-7 side info, extra TLVs.
 struct Packet<'a> {
@@ -27,35 +21,15 @@ struct Packet<'a> {
 
 impl Packet<'_> {
     fn bytes(&self) -> Vec<u8> {
-        let mut tlvs: Vec<(u32, Vec<u8>)> = Vec::new();
-        tlvs.push((1, self.points.iter().flatten().flat_map(|v| v.to_le_bytes()).collect()));
+        let mut b = PacketBuilder::new(TiLayout::OutOfBox, self.frame).points(self.points);
+        b.version = self.version;
         if let Some(side) = self.side {
-            tlvs.push((7, side.iter().flatten().flat_map(|v| v.to_le_bytes()).collect()));
+            b = b.side_info(side);
         }
-        tlvs.extend(self.extra.iter().cloned());
-        let body: usize = tlvs.iter().map(|(_, p)| 8 + p.len()).sum();
-        let total = (HEADER_BYTES + body).div_ceil(PACKET_ALIGN) * PACKET_ALIGN;
-        let mut out = MAGIC.to_vec();
-        let n = self.points.len() as u32;
-        for v in [
-            self.version,
-            total as u32,
-            PLATFORM_6843,
-            self.frame,
-            123_456,
-            n,
-            tlvs.len() as u32,
-            0,
-        ] {
-            out.extend(v.to_le_bytes());
+        for (kind, payload) in self.extra {
+            b = b.tlv(*kind, payload.clone());
         }
-        for (kind, payload) in &tlvs {
-            out.extend(kind.to_le_bytes());
-            out.extend((payload.len() as u32).to_le_bytes());
-            out.extend(payload);
-        }
-        out.resize(total, 0);
-        out
+        b.bytes()
     }
 }
 
@@ -79,7 +53,7 @@ fn options() -> TiRadarOptions {
 
 fn parse_all(bytes: &[u8]) -> (Vec<infraloc_core::stream::SensorFrame>, ImportReport) {
     let mut report = ImportReport::default();
-    let packets = ti_radar::parse(bytes, 0.0, &mut report);
+    let packets = ti_radar::parse(bytes, TiLayout::OutOfBox, 0.0, &mut report);
     let frames = ti_radar::frames(packets, &options(), &mut report);
     (frames, report)
 }
@@ -202,7 +176,11 @@ fn start_stamp_and_sensor_are_configurable() {
     let mut stream = packet(40, &POINTS, None);
     stream.extend(packet(42, &POINTS, None));
     let mut report = ImportReport::default();
-    let frames = ti_radar::frames(ti_radar::parse(&stream, 0.0, &mut report), &o, &mut report);
+    let frames = ti_radar::frames(
+        ti_radar::parse(&stream, TiLayout::OutOfBox, 0.0, &mut report),
+        &o,
+        &mut report,
+    );
     assert_eq!(frames[1].stamp.as_nanos(), 5_200_000_000);
     assert_eq!(frames[1].sensor.as_str(), "radar_mast");
 }
@@ -210,17 +188,10 @@ fn start_stamp_and_sensor_are_configurable() {
 /// Number of fuzz cases (random and mutated inputs).
 const FUZZ_CASES: usize = 100_000;
 
-#[test]
-fn fuzz_random_and_mutated_streams() {
-    let mut rng = SplitMix(0x7152_AD10);
-    let mut seed_stream = Vec::new();
-    for k in 0..4 {
-        seed_stream.extend(packet(
-            k,
-            &POINTS[..(k as usize % 3) + 1],
-            Some(&SIDE[..(k as usize % 3) + 1]),
-        ));
-    }
+/// Random and mutated variants of `seed_stream` parsed as `layout`: no panic, no more
+/// points or objects than the input could hold, everything finite; returns the frames seen.
+fn fuzz(layout: TiLayout, seed_stream: &[u8], seed: u64) -> usize {
+    let mut rng = SplitMix(seed);
     let mut frames_seen = 0usize;
     for case in 0..FUZZ_CASES {
         let input: Vec<u8> = if case % 4 == 0 {
@@ -234,7 +205,7 @@ fn fuzz_random_and_mutated_streams() {
             v
         } else {
             // Mutations of a valid stream: byte flips, overwritten u32 fields, cuts, inserts.
-            let mut v = seed_stream.clone();
+            let mut v = seed_stream.to_vec();
             for _ in 0..1 + rng.below(6) {
                 match rng.below(4) {
                     0 if !v.is_empty() => {
@@ -261,13 +232,22 @@ fn fuzz_random_and_mutated_streams() {
             v
         };
         let mut report = ImportReport::default();
-        let packets = ti_radar::parse(&input, 0.0, &mut report);
-        // Never more points than the input could hold; everything finite.
+        let packets = ti_radar::parse(&input, layout, 0.0, &mut report);
+        // Never more points or objects than the input could hold.
         let points: usize = packets.iter().filter_map(|p| p.points.as_ref()).map(Vec::len).sum();
         assert!(points * 16 <= input.len());
-        let frames = ti_radar::frames(packets, &options(), &mut report);
+        let objects: usize = packets.iter().filter_map(|p| p.objects.as_ref()).map(Vec::len).sum();
+        assert!(objects * ti_radar::TARGET_BYTES <= input.len());
+        let mut o = options();
+        o.layout = layout;
+        let frames = ti_radar::frames(packets, &o, &mut report);
         for f in &frames {
-            for p in points_of(f) {
+            let measured: Vec<_> = match &f.data {
+                FrameData::RadarPoints(p) => p.clone(),
+                FrameData::RadarObjects(o) => o.iter().map(|o| o.point).collect(),
+                other => panic!("unexpected {other:?}"),
+            };
+            for p in measured {
                 assert!(
                     p.range_m > 0.0 && p.range_rate_mps.is_finite() && p.azimuth_rad.is_finite()
                 );
@@ -275,6 +255,219 @@ fn fuzz_random_and_mutated_streams() {
         }
         frames_seen += frames.len();
     }
+    frames_seen
+}
+
+#[test]
+fn fuzz_random_and_mutated_streams() {
+    let mut seed_stream = Vec::new();
+    for k in 0..4 {
+        seed_stream.extend(packet(
+            k,
+            &POINTS[..(k as usize % 3) + 1],
+            Some(&SIDE[..(k as usize % 3) + 1]),
+        ));
+    }
+    let frames_seen = fuzz(TiLayout::OutOfBox, &seed_stream, 0x7152_AD10);
     // The mutated streams still yield most of their packets.
     assert!(frames_seen > FUZZ_CASES, "frames {frames_seen}");
+}
+
+#[test]
+fn fuzz_tracker_streams_of_both_layouts() {
+    for (layout, seed) in [(TiLayout::OutOfBox, 0x1010_1011), (TiLayout::TrafficMonitoring, 0x7e8)]
+    {
+        let mut seed_stream = Vec::new();
+        for k in 0..4 {
+            seed_stream.extend(tracker_packet(layout, k, &TARGETS[..(k as usize % 3) + 1]));
+        }
+        let frames_seen = fuzz(layout, &seed_stream, seed);
+        assert!(frames_seen > FUZZ_CASES / 2, "{layout:?}: frames {frames_seen}");
+    }
+}
+
+/// Three tracker targets `(id, position, velocity)` in TI's frame (x right, y forward, z up).
+const TARGETS: [(u32, [f32; 3], [f32; 3]); 3] = [
+    // 30 m ahead, 1.5 m up, approaching at 10 m/s.
+    (4, [0.0, 30.0, 1.5], [0.0, -10.0, 0.0]),
+    // 6 m right, 8 m ahead, moving right at 5 m/s.
+    (17, [6.0, 8.0, 0.0], [5.0, 0.0, 0.0]),
+    // 12 m left, 5 m ahead, still.
+    (250, [-12.0, 5.0, -1.0], [0.0, 0.0, 0.0]),
+];
+
+/// A tracker packet of `layout`: the target list, a target index for five points, and the
+/// layout's point-cloud TLV when it is one the importer does not map.
+fn tracker_packet(layout: TiLayout, frame: u32, targets: &[(u32, [f32; 3], [f32; 3])]) -> Vec<u8> {
+    let b = PacketBuilder::new(layout, frame);
+    let b = match layout {
+        TiLayout::OutOfBox => b.points(&POINTS[..1]),
+        TiLayout::TrafficMonitoring => b.tlv(6, vec![0; 32]),
+    };
+    b.targets(targets).target_index(&[4, 17, 255, 253, 4]).bytes()
+}
+
+fn objects_of(frame: &infraloc_core::stream::SensorFrame) -> &[infraloc_core::stream::RadarObject] {
+    match &frame.data {
+        FrameData::RadarObjects(o) => o,
+        other => panic!("not radar objects: {other:?}"),
+    }
+}
+
+fn parse_layout(
+    bytes: &[u8],
+    layout: TiLayout,
+) -> (Vec<infraloc_core::stream::SensorFrame>, ImportReport) {
+    let mut report = ImportReport::default();
+    let mut o = options();
+    o.layout = layout;
+    o.snr_db_without_side_info = 12.0;
+    let packets = ti_radar::parse(bytes, layout, o.snr_db_without_side_info, &mut report);
+    let frames = ti_radar::frames(packets, &o, &mut report);
+    (frames, report)
+}
+
+#[test]
+fn target_lists_of_both_layouts_become_object_lists() {
+    for layout in [TiLayout::OutOfBox, TiLayout::TrafficMonitoring] {
+        let mut stream = tracker_packet(layout, 20, &TARGETS);
+        stream.extend(tracker_packet(layout, 21, &[]));
+        let (frames, report) = parse_layout(&stream, layout);
+        let objects: Vec<_> =
+            frames.iter().filter(|f| matches!(f.data, FrameData::RadarObjects(_))).collect();
+        assert_eq!(objects.len(), 2, "{layout:?}: {report}");
+        assert_eq!(objects[1].stamp.as_nanos(), 100_000_000);
+        let o = objects_of(objects[0]);
+        assert_eq!(o.iter().map(|o| o.id).collect::<Vec<_>>(), [4, 17, 250]);
+        // Straight ahead, approaching: range rate is the forward velocity.
+        assert!((o[0].point.range_m - 30.0).abs() < 1e-12);
+        assert!(o[0].point.azimuth_rad.abs() < 1e-12);
+        assert!((o[0].point.range_rate_mps + 10.0).abs() < 1e-6);
+        assert_eq!(o[0].point.snr_db, 12.0);
+        // Right of boresight is a negative azimuth; moving right at 5 m/s opens the range at
+        // 5 * 6 / 10 = 3 m/s.
+        assert!((o[1].point.range_m - 10.0).abs() < 1e-12);
+        assert!((o[1].point.azimuth_rad - (-6f64).atan2(8.0)).abs() < 1e-12);
+        assert!((o[1].point.range_rate_mps - 3.0).abs() < 1e-6);
+        // Left of boresight is positive; the height is dropped.
+        assert!((o[2].point.range_m - 13.0).abs() < 1e-12);
+        assert!(o[2].point.azimuth_rad > 0.0);
+        assert!(objects_of(objects[1]).is_empty());
+        assert_eq!(report.mapped["target list TLVs (packets)"], 2);
+        assert_eq!(
+            report.mapped["target index TLVs (packets; checked, membership not carried)"],
+            2
+        );
+        // Three of five index entries name a track (255 and 253 are sentinels).
+        assert_eq!(report.mapped["target index entries naming a track"], 6);
+        assert!(report.skipped.is_empty(), "{layout:?}: {report}");
+        match layout {
+            // The out-of-box packet also carries points: a scan of the same stamp.
+            TiLayout::OutOfBox => {
+                assert_eq!(frames.len(), 4);
+                assert_eq!(frames[0].stamp, frames[1].stamp);
+                assert_eq!(points_of(&frames[0]).len(), 1);
+            }
+            TiLayout::TrafficMonitoring => {
+                assert_eq!(frames.len(), 2);
+                assert_eq!(report.unmapped["TLV 6 (point cloud)"], 2);
+            }
+        }
+    }
+}
+
+#[test]
+fn a_target_list_of_another_record_size_is_listed_and_the_packet_kept() {
+    // The 68-byte record of the 2-D tracker: one target.
+    let stream = PacketBuilder::new(TiLayout::TrafficMonitoring, 3)
+        .tlv(ti_radar::TM_TLV_TARGET_LIST, vec![0; 68])
+        .target_index(&[1])
+        .bytes();
+    let (frames, report) = parse_layout(&stream, TiLayout::TrafficMonitoring);
+    assert!(frames.is_empty(), "{frames:?}");
+    assert_eq!(
+        report.unmapped["target list TLVs not a multiple of 112 bytes (2-D tracker record?)"],
+        1
+    );
+    assert!(report.skipped.is_empty(), "{report}");
+    // A non-finite target is dropped and counted, its neighbours kept.
+    let bad = [(1, [f32::NAN, 3.0, 0.0], [0.0; 3]), (2, [0.0, 0.0, 4.0], [0.0; 3]), TARGETS[0]];
+    let (frames, report) = parse_layout(
+        &tracker_packet(TiLayout::TrafficMonitoring, 1, &bad),
+        TiLayout::TrafficMonitoring,
+    );
+    assert_eq!(objects_of(&frames[0]).len(), 1);
+    assert_eq!(report.skipped["targets non-finite or at zero horizontal range"], 2);
+}
+
+#[test]
+fn traffic_monitoring_streams_resynchronise_after_damage() {
+    let layout = TiLayout::TrafficMonitoring;
+    let good = tracker_packet(layout, 10, &TARGETS);
+    let mut stream = vec![0x5Au8; 7];
+    stream.extend(&good);
+    // Cut short by the next packet.
+    let cut = tracker_packet(layout, 11, &TARGETS);
+    stream.extend(&cut[..cut.len() - 60]);
+    stream.extend(tracker_packet(layout, 12, &TARGETS));
+    // A TLV length below its own header (impossible in this layout).
+    let mut bad = tracker_packet(layout, 13, &TARGETS);
+    bad[ti_radar::TM_HEADER_BYTES + 4..ti_radar::TM_HEADER_BYTES + 8]
+        .copy_from_slice(&3u32.to_le_bytes());
+    stream.extend(&bad);
+    // A TLV count the packet cannot hold.
+    let mut many = tracker_packet(layout, 14, &TARGETS);
+    many[48..50].copy_from_slice(&u16::MAX.to_le_bytes());
+    stream.extend(&many);
+    stream.extend(tracker_packet(layout, 15, &TARGETS));
+    let (frames, report) = parse_layout(&stream, layout);
+    let numbers: Vec<i64> = frames.iter().map(|f| f.stamp.as_nanos() / 100_000_000).collect();
+    assert_eq!(numbers, [0, 2, 5], "{report}");
+    assert_eq!(report.skipped["truncated packets"], 1, "{report}");
+    assert_eq!(report.skipped["corrupt packets"], 2, "{report}");
+    assert_eq!(
+        report.skipped["bytes outside packets (before a magic word)"],
+        stream.len() as u64 - 3 * good.len() as u64
+    );
+}
+
+/// The committed sample capture of the user guide (`tests/data/ti_radar/`).
+fn sample_path() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/ti_radar/oob_tracker.bin")
+}
+
+/// The sample: 5 bytes of line noise, then 20 SDK 3.5 out-of-box packets at 50 ms of a car
+/// driving toward the radar from 40 m at 10 m/s, 2 m left of the boresight: two points on it
+/// (TLV 1, SNR in TLV 7), its track (TLV 1010, id 3), the target index of the previous frame's
+/// points (TLV 1011) and a statistics TLV (6, not mapped).
+fn sample_bytes() -> Vec<u8> {
+    let mut out = vec![0x55; 5];
+    for k in 0..20u32 {
+        let y = 40.0 - 0.5 * k as f32;
+        let index: &[u8] = if k == 0 { &[] } else { &[3, 3] };
+        out.extend(
+            PacketBuilder::new(TiLayout::OutOfBox, 1000 + k)
+                .points(&[[-2.0, y, 0.5, -10.0], [-2.3, y + 1.0, 0.2, -10.0]])
+                .side_info(&[[180, 40], [120, 41]])
+                .targets(&[(3, [-2.1, y + 0.4, 0.4], [0.0, -10.0, 0.0])])
+                .target_index(index)
+                .tlv(6, vec![0; 24])
+                .bytes(),
+        );
+    }
+    out
+}
+
+#[test]
+fn the_committed_sample_capture_is_the_documented_layout() {
+    if std::env::var_os("INFRALOC_WRITE_TI_SAMPLE").is_some() {
+        std::fs::write(sample_path(), sample_bytes()).unwrap();
+    }
+    let bytes = std::fs::read(sample_path()).unwrap();
+    assert_eq!(bytes, sample_bytes(), "regenerate with INFRALOC_WRITE_TI_SAMPLE=1");
+    let (frames, report) = parse_all(&bytes);
+    assert_eq!(frames.len(), 40, "{report}");
+    let last = objects_of(&frames[39]);
+    assert_eq!(last[0].id, 3);
+    assert!((last[0].point.range_m - (40.0f64 - 9.5 + 0.4).hypot(2.1)).abs() < 1e-4);
 }

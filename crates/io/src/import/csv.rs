@@ -227,31 +227,56 @@ fn rows(data: &FrameData) -> Vec<Vec<String>> {
     }
 }
 
-/// Writes `frames` and `origin` into the folder `dir` (module docs; created if missing), each
-/// file atomically; `input` (the log read) is never overwritten. Returns the files written and
-/// the report (frame kinds without a CSV layout are listed as not mapped).
+/// Writes `frames` and `origin` into the folder `dir` (module docs; created if missing) as one
+/// set; `input` (the log read) is never overwritten. Returns the files written and the report
+/// (frame kinds without a CSV layout are listed as not mapped).
+///
+/// Every file is first written in full to a temporary file beside its destination; only when
+/// all of them succeeded are they renamed over the destinations, one by one. A failure while
+/// writing (a full disk, a bad path, a refused output) leaves the folder's earlier files as they
+/// were. After the renames, files of the kinds this log lacks that an earlier export left in
+/// the folder are removed, so the folder reads back ([`read_dir`]) as exactly this log; other
+/// files are not touched. A failure in the rename phase itself (the file system failing between
+/// two renames) is reported as an error naming the file it could not replace.
 pub fn write_dir(
     dir: &Path,
     input: &Path,
     origin: &Geodetic,
     frames: &[SensorFrame],
 ) -> Result<(Vec<PathBuf>, ImportReport), IoError> {
+    write_dir_checked(dir, input, origin, frames, &mut |_| Ok(()))
+}
+
+/// [`write_dir`] with `after_each` called on each destination once its temporary file is
+/// written (the tests inject a failure there).
+fn write_dir_checked(
+    dir: &Path,
+    input: &Path,
+    origin: &Geodetic,
+    frames: &[SensorFrame],
+    after_each: &mut dyn FnMut(&Path) -> Result<(), IoError>,
+) -> Result<(Vec<PathBuf>, ImportReport), IoError> {
     std::fs::create_dir_all(dir)
         .map_err(|source| IoError::Io { path: dir.to_path_buf(), source })?;
     let mut report = ImportReport::default();
-    let mut written = Vec::new();
+    let mut pending = Vec::new();
     let origin_row = vec![
         num(crate::log::msgs::degrees_round_trip(origin.lat_rad)),
         num(crate::log::msgs::degrees_round_trip(origin.lon_rad)),
         num(origin.height_m),
     ];
     let path = dir.join(ORIGIN_FILE);
-    write_file(&path, input, &ORIGIN_COLUMNS, std::iter::once(origin_row))?;
-    written.push(path);
+    pending.push(write_file(&path, input, &ORIGIN_COLUMNS, std::iter::once(origin_row))?);
+    after_each(&path)?;
+    let mut stale = Vec::new();
     for kind in CsvKind::ALL {
+        let path = dir.join(kind.file());
         let of_kind: Vec<&SensorFrame> =
             frames.iter().filter(|f| CsvKind::of(&f.data) == Some(kind)).collect();
         if of_kind.is_empty() {
+            if path.is_file() {
+                stale.push(path);
+            }
             continue;
         }
         let all = of_kind.iter().flat_map(|f| {
@@ -262,24 +287,33 @@ pub fn write_dir(
                     .collect::<Vec<_>>()
             })
         });
-        let path = dir.join(kind.file());
-        write_file(&path, input, kind.columns(), all)?;
+        pending.push(write_file(&path, input, kind.columns(), all)?);
+        after_each(&path)?;
         report.mapped(kind.file(), of_kind.len() as u64);
         report.frames_written += of_kind.len() as u64;
-        written.push(path);
     }
     for f in frames.iter().filter(|f| CsvKind::of(&f.data).is_none()) {
         report.unmapped(f.data.kind(), 1);
     }
+    // Every file is written: now (and only now) replace the destinations.
+    let mut written = Vec::with_capacity(pending.len());
+    for file in pending {
+        written.push(file.path().to_path_buf());
+        file.commit()?;
+    }
+    for path in stale {
+        std::fs::remove_file(&path).map_err(|source| IoError::Io { path, source })?;
+    }
     Ok((written, report))
 }
 
+/// Writes one CSV file to a temporary file beside `path`; the caller commits it.
 fn write_file(
     path: &Path,
     input: &Path,
     columns: &[&str],
     rows: impl Iterator<Item = Vec<String>>,
-) -> Result<(), IoError> {
+) -> Result<AtomicFile, IoError> {
     refuse_output_over_input(path, &[input])?;
     let file = AtomicFile::create(path)?;
     let csv_err = |source| IoError::Csv { path: path.to_path_buf(), source };
@@ -290,7 +324,7 @@ fn write_file(
     }
     w.flush().map_err(|source| IoError::Io { path: path.to_path_buf(), source })?;
     drop(w);
-    file.commit()
+    Ok(file)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -562,4 +596,78 @@ pub fn read_dir(dir: &Path) -> Result<(CsvLog, ImportReport), IoError> {
     }
     frames.sort_by_key(|f| f.stamp);
     Ok((CsvLog { origin, frames }, report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frames(speed_mps: f64, with_imu: bool) -> Vec<SensorFrame> {
+        let mut out = vec![SensorFrame {
+            stamp: Timestamp::from_nanos(1_000),
+            sensor: SensorId::new("can"),
+            data: FrameData::WheelSpeed(WheelSpeed { speed_mps }),
+        }];
+        if with_imu {
+            out.push(SensorFrame {
+                stamp: Timestamp::from_nanos(2_000),
+                sensor: SensorId::new("imu"),
+                data: FrameData::Imu(Imu { accel_mps2: [0.0, 0.0, 9.8], gyro_radps: [0.0; 3] }),
+            });
+        }
+        out
+    }
+
+    fn snapshot(dir: &Path) -> Vec<(String, String)> {
+        let mut files: Vec<_> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .map(|p| {
+                let name = p.file_name().unwrap().to_string_lossy().into_owned();
+                (name, std::fs::read_to_string(&p).unwrap())
+            })
+            .collect();
+        files.sort();
+        files
+    }
+
+    #[test]
+    fn a_failure_halfway_leaves_the_earlier_export_as_it_was() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("csv");
+        let input = dir.path().join("run.mcap");
+        let origin = Geodetic::from_degrees(48.0, 11.0, 500.0).unwrap();
+        write_dir(&out, &input, &origin, &frames(3.0, true)).unwrap();
+        let before = snapshot(&out);
+        assert_eq!(before.len(), 3);
+        // A new export fails after its second file (wheel speed) was written: nothing changes,
+        // no temporary file is left.
+        for fail_at in 1..=3 {
+            let mut n = 0;
+            let mut fault = |p: &Path| {
+                n += 1;
+                if n == fail_at {
+                    return Err(IoError::Io {
+                        path: p.to_path_buf(),
+                        source: std::io::Error::other("injected: disk full"),
+                    });
+                }
+                Ok(())
+            };
+            let err = write_dir_checked(&out, &input, &origin, &frames(7.0, true), &mut fault)
+                .unwrap_err();
+            assert!(err.to_string().contains("injected"), "{err}");
+            assert_eq!(snapshot(&out), before, "failure at file {fail_at}");
+        }
+        // A successful export replaces the set; the stale imu.csv of the earlier log goes.
+        let (files, _) = write_dir(&out, &input, &origin, &frames(7.0, false)).unwrap();
+        assert_eq!(files.len(), 2);
+        let after = snapshot(&out);
+        assert_eq!(after.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(), [
+            "origin.csv",
+            "wheel_speed.csv"
+        ]);
+        let (back, _) = read_dir(&out).unwrap();
+        assert_eq!(back.frames, frames(7.0, false));
+    }
 }
