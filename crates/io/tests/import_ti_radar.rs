@@ -433,7 +433,8 @@ fn traffic_monitoring_streams_resynchronise_after_damage() {
 
 /// The committed sample capture of the user guide (`tests/data/ti_radar/`).
 fn sample_path() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/ti_radar/oob_tracker.bin")
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/data/ti_radar/oob_tracker.bin")
 }
 
 /// The sample: 5 bytes of line noise, then 20 SDK 3.5 out-of-box packets at 50 ms of a car

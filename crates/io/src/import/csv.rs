@@ -663,10 +663,10 @@ mod tests {
         let (files, _) = write_dir(&out, &input, &origin, &frames(7.0, false)).unwrap();
         assert_eq!(files.len(), 2);
         let after = snapshot(&out);
-        assert_eq!(after.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(), [
-            "origin.csv",
-            "wheel_speed.csv"
-        ]);
+        assert_eq!(
+            after.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(),
+            ["origin.csv", "wheel_speed.csv"]
+        );
         let (back, _) = read_dir(&out).unwrap();
         assert_eq!(back.frames, frames(7.0, false));
     }

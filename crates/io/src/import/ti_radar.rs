@@ -37,10 +37,11 @@
 //! SDK 2.x people-counting labs (their MATLAB / Python visualizers read
 //! `valueLength = tlvLength - tlvHeaderLengthInBytes`).
 //!
-//! - **Frame header**, 52 bytes: the magic word, then `u32` version, total packet length,
-//!   platform, frame number, sub-frame number, chirp processing margin, frame processing margin,
-//!   tracker processing time, UART sending time, then `u16` number of TLVs and `u16` header
-//!   checksum (not verified: the magic word, the lengths and the TLV walk already catch damage).
+//! - **Frame header**, 52 bytes: the magic word, then ten `u32`: version, platform, time stamp
+//!   (600 MHz clocks), total packet length (bytes, header included), frame number, sub-frame
+//!   number, chirp processing margin, frame processing margin, UART sending time, tracker
+//!   processing time; then `u16` number of TLVs and `u16` header checksum (not verified: the
+//!   magic word, the lengths and the TLV walk already catch damage).
 //! - **TLVs**: type `u32`, length `u32` *including* the 8-byte TLV header, payload.
 //! - **Type 7, target list** (the 112-byte record below), **type 8, target index** (one `u8`
 //!   per point, as type 1011). Type 6 (the lab's spherical point cloud) and type 9 (its side
@@ -141,16 +142,18 @@ const FIRST_FLOAT_POINTS_SDK_MAJOR: u32 = 3;
 /// boundary box, 255 not associated).
 const FIRST_INDEX_SENTINEL: u8 = 253;
 
-// Offsets of the header fields after the magic word (both layouts).
+// Offsets of the header fields, magic word included.
 const OFF_VERSION: usize = 8;
+// Out-of-box layout.
 const OFF_TOTAL_LEN: usize = 12;
 const OFF_FRAME_NUMBER: usize = 20;
-// Out-of-box layout.
 const OFF_NUM_OBJECTS: usize = 28;
 const OFF_NUM_TLVS: usize = 32;
 const OFF_SUBFRAME: usize = 36;
 // Traffic-monitoring layout.
-const TM_OFF_SUBFRAME: usize = 24;
+const TM_OFF_TOTAL_LEN: usize = 20;
+const TM_OFF_FRAME_NUMBER: usize = 24;
+const TM_OFF_SUBFRAME: usize = 28;
 const TM_OFF_NUM_TLVS: usize = 48;
 
 // Offsets inside a target record.
@@ -327,7 +330,11 @@ fn parse_packet(
         return Err(SKIP_TRUNCATED);
     };
     let field = |off| u32_at(header, off).unwrap_or(0);
-    let total_len = field(OFF_TOTAL_LEN);
+    let (off_total_len, off_frame_number) = match layout {
+        TiLayout::OutOfBox => (OFF_TOTAL_LEN, OFF_FRAME_NUMBER),
+        TiLayout::TrafficMonitoring => (TM_OFF_TOTAL_LEN, TM_OFF_FRAME_NUMBER),
+    };
+    let total_len = field(off_total_len);
     if (total_len as usize) < header_bytes || total_len > MAX_PACKET_BYTES {
         return Err(SKIP_CORRUPT);
     }
@@ -381,7 +388,7 @@ fn parse_packet(
     let packet = TiPacket {
         offset: start,
         version,
-        frame_number: field(OFF_FRAME_NUMBER),
+        frame_number: field(off_frame_number),
         subframe,
         points,
         objects,
@@ -719,10 +726,20 @@ pub mod testing {
                     out.extend(fields.iter().flat_map(|v| v.to_le_bytes()));
                 }
                 TiLayout::TrafficMonitoring => {
-                    // version, length, platform, frame, sub-frame, chirp margin, frame margin,
-                    // tracker time, UART time; then numTLVs and checksum as u16.
-                    let fields =
-                        [self.version, total as u32, PLATFORM_6843, self.frame, 0, 10, 20, 30, 40];
+                    // version, platform, time stamp, length, frame, sub-frame, chirp margin,
+                    // frame margin, UART time, tracker time; then numTLVs and checksum as u16.
+                    let fields = [
+                        self.version,
+                        PLATFORM_6843,
+                        123_456,
+                        total as u32,
+                        self.frame,
+                        0,
+                        10,
+                        20,
+                        30,
+                        40,
+                    ];
                     out.extend(fields.iter().flat_map(|v| v.to_le_bytes()));
                     out.extend((n_tlvs as u16).to_le_bytes());
                     out.extend(0u16.to_le_bytes());
