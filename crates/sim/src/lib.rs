@@ -80,6 +80,7 @@ pub mod observe;
 pub mod placement;
 mod poles;
 mod realism;
+pub mod render;
 mod rng;
 mod road;
 mod scenario;
