@@ -38,6 +38,8 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
 
+use crate::SimError;
+
 /// Largest image side rendered, pixels (a guard against a mistyped size).
 pub const MAX_SIDE_PX: usize = 8192;
 /// Blur kernel half-width, in sigmas (the Gaussian beyond 3 sigma holds 0.3 % of its weight).
@@ -77,30 +79,24 @@ pub struct TagPattern {
     cell_m: f64,
 }
 
-/// What is wrong with a pattern or its rendering.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum RenderError {
-    /// The cell list is not `side * side` long, or `side` is 0.
-    #[error("a tag pattern of side {side} needs {} cells, got {got}", side * side)]
-    CellCount {
-        /// The side asked for.
-        side: usize,
-        /// The cells given.
-        got: usize,
-    },
-    /// The cell size is not a positive finite length.
-    #[error("cell size must be > 0 and finite, got {0} m")]
-    CellSize(f64),
-}
-
 impl TagPattern {
-    /// A pattern of `side x side` cells in row-major order (row 0 first), `cell_m` each.
-    pub fn new(side: usize, cells: Vec<bool>, cell_m: f64) -> Result<Self, RenderError> {
+    /// A pattern of `side x side` cells in row-major order (row 0 first), `cell_m` each; an
+    /// empty pattern, a cell count that is not `side * side` or a cell size that is not a
+    /// positive length is [`SimError::Invalid`] naming `tag.cells` / `tag.cell_m`.
+    pub fn new(side: usize, cells: Vec<bool>, cell_m: f64) -> Result<Self, SimError> {
         if side == 0 || cells.len() != side * side {
-            return Err(RenderError::CellCount { side, got: cells.len() });
+            let reason = format!(
+                "a pattern of side {side} needs {} cells, got {}",
+                side * side,
+                cells.len()
+            );
+            return Err(SimError::invalid("tag.cells", reason));
         }
         if !(cell_m.is_finite() && cell_m > 0.0) {
-            return Err(RenderError::CellSize(cell_m));
+            return Err(SimError::invalid(
+                "tag.cell_m",
+                format!("must be > 0 and finite, got {cell_m} m"),
+            ));
         }
         Ok(TagPattern { side, cells, cell_m })
     }
@@ -277,7 +273,7 @@ pub fn render_tag<R: Rng + ?Sized>(
 
 /// Separable Gaussian blur with edge clamping; `sigma <= 0` returns the input.
 fn gaussian_blur(src: &[f64], w: usize, h: usize, sigma: f64) -> Vec<f64> {
-    if !(sigma > 0.0) || w == 0 || h == 0 {
+    if sigma.is_nan() || sigma <= 0.0 || w == 0 || h == 0 {
         return src.to_vec();
     }
     let r = (BLUR_HALF_WIDTH_SIGMAS * sigma).ceil() as isize;
