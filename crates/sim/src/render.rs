@@ -367,12 +367,13 @@ mod tests {
 
     #[test]
     fn bad_patterns_are_refused() {
-        assert!(matches!(
-            TagPattern::new(3, vec![true; 8], 0.1),
-            Err(RenderError::CellCount { .. })
-        ));
-        assert!(matches!(TagPattern::new(0, vec![], 0.1), Err(RenderError::CellCount { .. })));
-        assert!(matches!(TagPattern::new(1, vec![true], f64::NAN), Err(RenderError::CellSize(_))));
+        let key = |r: Result<TagPattern, SimError>| match r {
+            Err(SimError::Invalid { key, .. }) => key,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(key(TagPattern::new(3, vec![true; 8], 0.1)), "tag.cells");
+        assert_eq!(key(TagPattern::new(0, vec![], 0.1)), "tag.cells");
+        assert_eq!(key(TagPattern::new(1, vec![true], f64::NAN)), "tag.cell_m");
         // A tag behind the camera has no projection.
         let behind = Isometry3::translation(0.0, 0.0, -1.0);
         assert!(ring().projected_corners(&camera(), &behind).is_none());
