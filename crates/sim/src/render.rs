@@ -21,7 +21,7 @@
 //! use nalgebra::Isometry3;
 //! use rand::SeedableRng;
 //!
-//! let camera = Camera { fx: 800.0, fy: 800.0, cx: 320.0, cy: 240.0, width: 640, height: 480 };
+//! let camera = Camera { fx: 800.0, fy: 800.0, cx: 160.0, cy: 120.0, width: 320, height: 240 };
 //! // A 3 x 3 pattern: a bright centre cell in a dark ring.
 //! let cells = vec![false, false, false, false, true, false, false, false, false];
 //! let tag = TagPattern::new(3, cells, 0.1).unwrap();
@@ -29,9 +29,9 @@
 //! let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
 //! let image = render_tag(&camera, &tag, &camera_from_tag, &RenderOptions::default(), &mut rng);
 //! // The tag's centre projects to the principal point, bright; the background is mid grey.
-//! assert!(image.get(320, 240) > 200);
+//! assert!(image.get(160, 120) > 200);
 //! let corners = tag.projected_corners(&camera, &camera_from_tag).unwrap();
-//! assert!((corners[0][0] - (320.0 - 800.0 * 0.15 / 4.0)).abs() < 1e-9);
+//! assert!((corners[0][0] - (160.0 - 800.0 * 0.15 / 4.0)).abs() < 1e-9);
 //! ```
 
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -311,7 +311,8 @@ mod tests {
     use rand::SeedableRng;
 
     fn camera() -> Camera {
-        Camera { fx: 900.0, fy: 900.0, cx: 319.5, cy: 239.5, width: 640, height: 480 }
+        // Small, so that the debug-build tests take a second.
+        Camera { fx: 450.0, fy: 450.0, cx: 159.5, cy: 119.5, width: 320, height: 240 }
     }
 
     /// A 4 x 4 pattern: a dark ring around a bright 2 x 2 centre.
