@@ -474,7 +474,7 @@ fn decode_points(
 
 /// The objects of a target-list payload; `None` (counted) if it is not whole records.
 fn decode_targets(raw: &[u8], snr_db: f64, report: &mut ImportReport) -> Option<Vec<RadarObject>> {
-    if raw.len() % TARGET_BYTES != 0 {
+    if !raw.len().is_multiple_of(TARGET_BYTES) {
         report.unmapped(UNMAPPED_TARGET_SIZE, 1);
         return None;
     }
