@@ -8,14 +8,14 @@
 //!
 //! Every draw comes from the scenario seed's `REALISM` stream in a fixed order (sign camera
 //! mount, radar mount, IMU mount, steering offset, then the stamp offsets of the sign camera,
-//! radar, CAN and IMU), whether or not the sensor is present: turning one sensor off does not
-//! change another's truth.
+//! radar, CAN and IMU, then the sign camera's lens coefficients `[k1, k2, p1, p2, k3]`), whether
+//! or not the sensor is present: turning one sensor off does not change another's truth.
 
 use crate::config::{MountConfig, ScenarioConfig, SensorsConfig};
 use crate::rng::{self, SimRng};
 
 /// The ego vehicle's sensors as built: the sensor sections of `cfg` with the true mounts,
-/// steering offset, stamp offsets and radar tracker of `cfg.realism` (its nominal sections
+/// steering offset, stamp offsets, radar tracker and lens of `cfg.realism` (its nominal sections
 /// unchanged when `realism.enabled` is false).
 ///
 /// ```
@@ -33,10 +33,7 @@ pub fn as_built(cfg: &ScenarioConfig) -> SensorsConfig {
     let r = &cfg.realism;
     let mut s = cfg.sensors.clone();
     if !r.enabled {
-        // The ideal world's sign camera is a pinhole, as the estimator's model is.
-        if let Some(c) = s.sign_camera.as_mut() {
-            c.dist = [0.0; 5];
-        }
+        // The ideal world: the lens is exactly its calibration, as the estimator states it.
         return s;
     }
     let mut rng = rng::rng_for(cfg.seed, rng::stream::REALISM);
@@ -64,6 +61,12 @@ pub fn as_built(cfg: &ScenarioConfig) -> SensorsConfig {
     }
     if let Some(c) = s.imu.as_mut() {
         c.clock_offset_s += offsets[3];
+    }
+    let lens_error = r.lens_dist_sigma.map(|sigma| rng::normal(&mut rng, sigma));
+    if let Some(c) = s.sign_camera.as_mut() {
+        for (d, e) in c.dist.iter_mut().zip(lens_error) {
+            *d += e;
+        }
     }
     s
 }
@@ -96,12 +99,38 @@ mod tests {
     }
 
     #[test]
-    fn the_ideal_world_is_the_nominal_car_with_a_pinhole_camera() {
-        let sc = scenario("enabled = false\nmount_yaw_sigma_deg = 1.0\nstamp_offset_sigma_s = 0.1");
-        let mut nominal = sc.config().sensors.clone();
+    fn the_ideal_world_is_the_nominal_car_with_its_calibrated_lens() {
+        let sc = scenario(
+            "enabled = false\nmount_yaw_sigma_deg = 1.0\nstamp_offset_sigma_s = 0.1\n\
+             lens_dist_sigma = [0.01, 0.01, 0.001, 0.001, 0.0]",
+        );
+        let nominal = sc.config().sensors.clone();
         assert_ne!(nominal.sign_camera.as_ref().unwrap().dist, [0.0; 5]);
-        nominal.sign_camera.as_mut().unwrap().dist = [0.0; 5];
         assert_eq!(as_built(sc.config()), nominal);
+    }
+
+    #[test]
+    fn the_true_lens_is_drawn_around_its_calibration() {
+        let sigma = [0.005, 0.01, 0.0005, 0.0005, 0.0];
+        let sc = scenario(&format!("lens_dist_sigma = {sigma:?}"));
+        let nominal = sc.config().sensors.sign_camera.as_ref().unwrap().dist;
+        let mut sq = [0.0; 5];
+        let n = 300;
+        for seed in 0..n {
+            let d = as_built(sc.clone().with_seed(seed).config()).sign_camera.unwrap().dist;
+            for i in 0..5 {
+                sq[i] += (d[i] - nominal[i]).powi(2);
+            }
+        }
+        for i in 0..5 {
+            let rms = (sq[i] / n as f64).sqrt();
+            if sigma[i] == 0.0 {
+                assert_eq!(rms, 0.0, "coefficient {i}");
+            } else {
+                // 300 draws: the sample sigma is within 12 % of the configured one (3 sigma).
+                assert!((rms / sigma[i] - 1.0).abs() < 0.12, "coefficient {i}: {rms}");
+            }
+        }
     }
 
     #[test]
@@ -182,6 +211,7 @@ mod tests {
             ("stamp_offset_sigma_s", "5.0"),
             ("radar_object_lag_s", "-1.0"),
             ("radar_false_objects_per_frame", "1e9"),
+            ("lens_dist_sigma", "[0.0, -0.1, 0.0, 0.0, 0.0]"),
         ] {
             let text = format!("extends = \"passive-10mph\"\n[realism]\n{key} = {bad}\n");
             let e = Scenario::from_toml_str(&text).unwrap_err();

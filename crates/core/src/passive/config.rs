@@ -181,6 +181,15 @@ pub struct SignCameraConfig {
     /// Principal point u, px; 0 = image centre.
     #[serde(default)]
     pub cx_px: f64,
+    /// Principal point v, px; 0 = image centre (square pixels: fy = fx).
+    #[serde(default)]
+    pub cy_px: f64,
+    /// The lens's calibrated Brown-Conrady distortion `[k1, k2, p1, p2, k3]` (OpenCV's order
+    /// and formula, [`crate::models::camera::Distortion`]); the box edges are undistorted
+    /// before they are used ([`crate::passive::frontend::undistort_box`]). Default zeros (a
+    /// pinhole).
+    #[serde(default)]
+    pub dist: [f64; 5],
     /// Box-edge noise, px (1 sigma).
     pub edge_sigma_px: f64,
     /// Boxes closer than this to the image border are dropped (cut boxes lie), px.
@@ -240,7 +249,15 @@ impl SignCameraConfig {
     pub fn cx(&self) -> f64 {
         if self.cx_px > 0.0 { self.cx_px } else { 0.5 * self.image_width_px }
     }
+    /// Principal point v, px.
+    pub fn cy(&self) -> f64 {
+        if self.cy_px > 0.0 { self.cy_px } else { 0.5 * self.image_height_px }
+    }
 }
+
+/// Largest magnitude of a distortion coefficient accepted in `sign_camera.dist` (as the
+/// simulator's limit: beyond it the polynomial model does not describe a lens).
+pub const MAX_DISTORTION_COEFFICIENT: f64 = 10.0;
 
 /// Which radar output the localizer consumes (a radar may publish both).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -599,6 +616,15 @@ impl LocalizerConfig {
             cc.in_open_range("hfov_deg", c.hfov_deg, 0.0, 180.0)?;
             cc.non_negative("fx_px", c.fx_px)?;
             cc.non_negative("cx_px", c.cx_px)?;
+            cc.non_negative("cy_px", c.cy_px)?;
+            for (i, d) in c.dist.iter().enumerate() {
+                cc.in_range(
+                    &format!("dist[{i}]"),
+                    *d,
+                    -MAX_DISTORTION_COEFFICIENT,
+                    MAX_DISTORTION_COEFFICIENT,
+                )?;
+            }
             cc.positive("edge_sigma_px", c.edge_sigma_px)?;
             cc.non_negative("border_margin_px", c.border_margin_px)?;
             cc.non_negative("sign_normal_sigma_deg", c.sign_normal_sigma_deg)?;
@@ -662,6 +688,8 @@ impl LocalizerConfig {
                 hfov_deg: 60.0,
                 fx_px: 0.0,
                 cx_px: 0.0,
+                cy_px: 0.0,
+                dist: [0.0; 5],
                 edge_sigma_px: 1.0,
                 border_margin_px: 2.0,
                 sign_normal_sigma_deg: 3.0,

@@ -3,6 +3,7 @@
 use crate::angle::wrap_angle;
 use crate::frames::{Body, Enu, Frame, Pose2, SignCamera};
 use crate::linalg::Matrix;
+use crate::models::camera::Distortion;
 use crate::models::noise::{box_center_bearing_sigma_rad, box_width_range_sigma_m};
 use crate::passive::config::{MountConfig, SignCameraConfig};
 use crate::passive::dbscan::dbscan;
@@ -37,7 +38,8 @@ const MIN_COS_FACING: f64 = 0.1;
 /// Why a sign-camera box was not turned into a measurement.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BoxReject {
-    /// NaN / infinite edges or non-positive width or height.
+    /// NaN / infinite edges or non-positive width or height, or edges the calibrated lens
+    /// model cannot undistort ([`undistort_box`]).
     Invalid,
     /// Closer than the configured margin to the image border: the code may be cut.
     AtBorder,
@@ -57,6 +59,64 @@ pub fn check_box(b: &PixelBox, cam: &SignCameraConfig) -> Result<(), BoxReject> 
         return Err(BoxReject::AtBorder);
     }
     Ok(())
+}
+
+/// The box `b` (as the camera imaged it, through its lens) with its edges undistorted by the
+/// calibrated lens `cam.dist`: the box of an ideal pinhole with the same intrinsics, which
+/// [`camera_fix`] models. Unchanged when `dist` is all zeros.
+///
+/// Each of the four corners is undistorted ([`Distortion::undistort`], square pixels
+/// `fy = fx`); the left edge is the mean of the two left corners' undistorted `u`, and so on.
+/// A code's left and right edges are vertical lines, which the lens bends slightly: the two
+/// corners of an edge differ by `k1 r^2` times the code's normalised height (a few hundredths:
+/// below a hundredth of a pixel for these codes). The edge noise is taken as in the raw image:
+/// the undistortion stretches it by `1 / (1 + 3 k1 r^2)` at most, 5 % at the border of a lens
+/// with `k1 = -0.05`. Call it after [`check_box`] (the border test is on the raw image).
+///
+/// ```
+/// use infraloc_core::models::camera::Distortion;
+/// use infraloc_core::passive::LocalizerConfig;
+/// use infraloc_core::passive::frontend::undistort_box;
+/// use infraloc_core::stream::PixelBox;
+/// let mut cam = LocalizerConfig::example().sign_camera.unwrap();
+/// cam.dist = [-0.05, 0.01, 0.0, 0.0, 0.0];
+/// let (fx, cx, cy) = (cam.fx(), cam.cx(), cam.cy());
+/// // A pinhole box 20 degrees right of the axis, and the same box through the lens.
+/// let pin = PixelBox { u_min: 1000.0, v_min: 500.0, u_max: 1020.0, v_max: 520.0 };
+/// let lens = Distortion::from_array(cam.dist);
+/// let through = |u: f64, v: f64| {
+///     let d = lens.distort(nalgebra::Vector2::new((u - cx) / fx, (v - cy) / fx));
+///     (cx + fx * d.x, cy + fx * d.y)
+/// };
+/// let (u0, v0) = through(pin.u_min, pin.v_min);
+/// let (u1, v1) = through(pin.u_max, pin.v_max);
+/// let imaged = PixelBox { u_min: u0, v_min: v0, u_max: u1, v_max: v1 };
+/// assert!(pin.u_min - imaged.u_min > 1.0); // barrel: pulled towards the centre
+/// let back = undistort_box(&imaged, &cam).unwrap();
+/// assert!((back.u_min - pin.u_min).abs() < 0.05 && (back.u_max - pin.u_max).abs() < 0.05);
+/// ```
+pub fn undistort_box(b: &PixelBox, cam: &SignCameraConfig) -> Result<PixelBox, BoxReject> {
+    if cam.dist == [0.0; 5] {
+        return Ok(*b);
+    }
+    let lens = Distortion::from_array(cam.dist);
+    let (fx, cx, cy) = (cam.fx(), cam.cx(), cam.cy());
+    let corner = |u: f64, v: f64| -> Result<(f64, f64), BoxReject> {
+        let xd = nalgebra::Vector2::new((u - cx) / fx, (v - cy) / fx);
+        let xn = lens.undistort(xd).map_err(|_| BoxReject::Invalid)?;
+        Ok((cx + fx * xn.x, cy + fx * xn.y))
+    };
+    let tl = corner(b.u_min, b.v_min)?;
+    let bl = corner(b.u_min, b.v_max)?;
+    let tr = corner(b.u_max, b.v_min)?;
+    let br = corner(b.u_max, b.v_max)?;
+    let out = PixelBox {
+        u_min: 0.5 * (tl.0 + bl.0),
+        v_min: 0.5 * (tl.1 + tr.1),
+        u_max: 0.5 * (tr.0 + br.0),
+        v_max: 0.5 * (bl.1 + br.1),
+    };
+    if out.is_valid() { Ok(out) } else { Err(BoxReject::Invalid) }
 }
 
 /// A sign-camera detection as a bearing + width-range measurement of a known sign

@@ -322,6 +322,12 @@ impl IntegrityMonitor {
         self.noise_scale = 1.0;
     }
 
+    /// Whether enough camera fixes were accepted since the start or the last re-acquisition
+    /// (`acquire_fixes`) for the estimate to leave `acquiring`.
+    pub fn acquired(&self) -> bool {
+        self.fixes_since_acquire >= self.cfg.acquire_fixes
+    }
+
     /// The mean NIS of the window over its expectation, at least 1 (the HPL's inflation).
     pub fn inflation(&self) -> f64 {
         if self.window.is_empty() {

@@ -24,6 +24,7 @@ use crate::passive::config::{LocalizerConfig, RadarInput};
 use crate::passive::events::{EventQueue, LocalizerEvent};
 use crate::passive::frontend::{
     BoxReject, RadarCluster, camera_fix, check_box, cluster_points, radar_point_is_valid,
+    undistort_box,
 };
 use crate::passive::fusion::{Fusion, survey_variance};
 use crate::passive::integrity::Status;
@@ -126,6 +127,9 @@ pub struct Localizer {
     /// The position sigma the filter started from (the prior's, or the resolved bank's), m: a
     /// filter as uncertain again has not converged.
     start_sigma_m: f64,
+    /// The self-calibration unknowns are held at their prior until the filter is tracking
+    /// (`self_calibration.hold_until_tracking`, [`selfcal::hold_calibration`]).
+    calibration_held: bool,
     events: EventQueue,
 }
 
@@ -189,7 +193,12 @@ impl Localizer {
         }
         let steering_offset_gain =
             if calibrated.steering_offset { 1.0 / cfg.vehicle.steering_ratio } else { 0.0 };
-        let cov = Matrix::<STATE_DIM, STATE_DIM>::from_diagonal(&var);
+        let mut cov = Matrix::<STATE_DIM, STATE_DIM>::from_diagonal(&var);
+        let calibration_held = cfg.self_calibration.hold_until_tracking
+            && CALIBRATION.into_iter().any(|i| calibrated.at(i));
+        if calibration_held {
+            selfcal::hold_calibration(&calibrated, &mut cov);
+        }
         let est = Gaussian::new(mean, cov).map_err(|e| Error::Prior(Box::new(e)))?;
         let scale_walk = cfg.can.speed_scale_walk_per_sqrt_s;
         let reorder = ReorderBuffer::new(Duration::from_secs_f64(f.reorder_window_s));
@@ -222,6 +231,7 @@ impl Localizer {
             positioned: prior_xy.is_some(),
             bank,
             start_sigma_m,
+            calibration_held,
             ltp: *ltp,
             t: None,
             vehicle: VehicleInputs::default(),
@@ -507,7 +517,14 @@ impl Localizer {
             return;
         };
         for d in dets {
-            match check_box(&d.bbox, &cam) {
+            let checked = check_box(&d.bbox, &cam).and_then(|()| undistort_box(&d.bbox, &cam));
+            let undistorted;
+            let d = match checked {
+                Ok(bbox) if bbox == d.bbox => d,
+                Ok(bbox) => {
+                    undistorted = SignDetection { bbox, ..d.clone() };
+                    &undistorted
+                }
                 Err(BoxReject::Invalid) => {
                     self.fusion.stats.invalid_boxes += 1;
                     continue;
@@ -516,8 +533,7 @@ impl Localizer {
                     self.fusion.stats.border_boxes += 1;
                     continue;
                 }
-                Ok(()) => {}
-            }
+            };
             let Some(idx) = self.fusion.map.index_of(&d.code_id) else {
                 *self
                     .fusion
@@ -580,6 +596,15 @@ impl Localizer {
             if fused {
                 self.fusion.stats.camera_fixes += 1;
                 self.rejections = 0;
+                if self.calibration_held && self.monitor.acquired() {
+                    let fu = &mut self.fusion;
+                    selfcal::release_calibration(
+                        &fu.calibrated,
+                        &fu.cfg.self_calibration,
+                        &mut fu.est.cov,
+                    );
+                    self.calibration_held = false;
+                }
             } else {
                 self.fusion.stats.camera_gated += 1;
                 self.rejections += 1;
@@ -780,6 +805,10 @@ impl Localizer {
         cov[(SCALE, SCALE)] = fu.est.cov[(SCALE, SCALE)];
         let sc = &fu.cfg.self_calibration;
         selfcal::restart_calibration(&fu.calibrated, sc, &mut fu.est.mean, &mut cov);
+        if sc.hold_until_tracking && CALIBRATION.into_iter().any(|i| fu.calibrated.at(i)) {
+            selfcal::hold_calibration(&fu.calibrated, &mut cov);
+            self.calibration_held = true;
+        }
         // Start the sign offsets afresh: the new position owes nothing to them.
         for i in FIRST_SIGN_OFFSET..STATE_DIM {
             fu.est.mean[i] = 0.0;

@@ -71,6 +71,13 @@ pub struct SelfCalibrationConfig {
     /// caller that reads files resolves it ([`VehicleCalibrationFile::apply`]) before the
     /// localizer is built, which refuses an unresolved one.
     pub file: Option<String>,
+    /// Hold the unknowns at their prior mean, with no uncertainty of their own, until the
+    /// filter is `tracking` after its start or a re-initialisation (the integrity monitor's
+    /// `acquire_fixes` accepted camera fixes), then release them with their prior sigmas
+    /// ([`hold_calibration`], [`release_calibration`]). While the position is still uncertain by
+    /// metres, a sign's bearing residuals are explained as well by a mount yaw as by the
+    /// position, and what the unknowns learn then is the position's error. Default true.
+    pub hold_until_tracking: bool,
 }
 
 impl Default for SelfCalibrationConfig {
@@ -82,6 +89,7 @@ impl Default for SelfCalibrationConfig {
             steering_offset_deg: 0.0,
             steering_offset_sigma_deg: DEFAULT_STEERING_OFFSET_SIGMA_DEG,
             file: None,
+            hold_until_tracking: true,
         }
     }
 }
@@ -177,6 +185,42 @@ pub fn restart_calibration(
     for (i, (m, v)) in CALIBRATION.into_iter().zip(calibrated.prior(cfg)) {
         mean[i] = m;
         cov[(i, i)] = v;
+    }
+}
+
+/// Holds the estimated unknowns (`calibrated`) at their current mean with the inert variance
+/// [`INERT_CALIBRATION_VAR`] and no correlation: the filter then takes them as known (module
+/// docs: `hold_until_tracking`).
+pub fn hold_calibration(calibrated: &Calibrated, cov: &mut Matrix<STATE_DIM, STATE_DIM>) {
+    set_calibration_variance(calibrated, cov, |_| INERT_CALIBRATION_VAR);
+}
+
+/// Releases the held unknowns: each estimated one gets its prior variance from `cfg`, no
+/// correlation with the rest of the state (the covariance stays positive definite: the rest is a
+/// principal block of a positive-definite matrix).
+pub fn release_calibration(
+    calibrated: &Calibrated,
+    cfg: &SelfCalibrationConfig,
+    cov: &mut Matrix<STATE_DIM, STATE_DIM>,
+) {
+    let prior = calibrated.prior(cfg);
+    set_calibration_variance(calibrated, cov, |k| prior[k].1);
+}
+
+fn set_calibration_variance(
+    calibrated: &Calibrated,
+    cov: &mut Matrix<STATE_DIM, STATE_DIM>,
+    var: impl Fn(usize) -> f64,
+) {
+    for (k, i) in CALIBRATION.into_iter().enumerate() {
+        if !calibrated.at(i) {
+            continue;
+        }
+        for j in 0..STATE_DIM {
+            cov[(i, j)] = 0.0;
+            cov[(j, i)] = 0.0;
+        }
+        cov[(i, i)] = var(k);
     }
 }
 

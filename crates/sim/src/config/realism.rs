@@ -4,7 +4,7 @@
 //! objects. The sensor sections of a scenario describe the car as the integrator knows it (the
 //! nominal mounts an estimator's configuration has); [`crate::as_built`] draws the true car from
 //! them and these figures, seeded. `enabled = false` is the ideal world: the true car is the
-//! nominal one, with a pinhole sign camera.
+//! nominal one, its sign camera's lens exactly the calibrated `dist`.
 
 use serde::{Deserialize, Serialize};
 
@@ -21,15 +21,19 @@ pub const MAX_STEERING_OFFSET_SIGMA_DEG: f64 = 20.0;
 /// Largest stamp-offset sigma accepted, s (a third of the largest clock offset).
 pub const MAX_STAMP_OFFSET_SIGMA_S: f64 = super::sensors::MAX_CLOCK_OFFSET_S / 3.0;
 
+/// Largest lens-calibration sigma accepted per distortion coefficient (a tenth of the largest
+/// coefficient accepted: beyond it the lens was not calibrated).
+pub const MAX_LENS_DIST_SIGMA: f64 = super::sensors::MAX_DISTORTION_COEFFICIENT / 10.0;
+
 /// `[realism]`: the hidden truth of the ego vehicle (module documentation). Every figure
 /// defaults to 0 (no effect), `enabled` to true.
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 #[non_exhaustive]
 pub struct RealismConfig {
-    /// false: the ideal world: every key below is ignored, the true car is the nominal one,
-    /// and the sign camera is a pinhole (its `dist` ignored), as the estimator models it.
-    /// Default true.
+    /// false: the ideal world: every key below is ignored, the true car is the nominal one
+    /// (the sign camera's lens exactly its calibrated `dist`, as the estimator's configuration
+    /// states it). Default true.
     pub enabled: bool,
     /// 1-sigma error of each ego sensor's mount yaw (sign camera, radar, IMU, GNSS antenna
     /// has none), degrees: the true yaw is the section's `mount.yaw_deg` plus a seeded
@@ -50,6 +54,11 @@ pub struct RealismConfig {
     /// Ghost objects per frame of the vehicle radar's tracker (Poisson mean), added to
     /// `sensors.radar.false_objects_per_frame`. Default 0.
     pub radar_false_objects_per_frame: f64,
+    /// 1-sigma error of the sign camera's lens calibration, per Brown-Conrady coefficient
+    /// `[k1, k2, p1, p2, k3]`: the true lens is `sensors.sign_camera.dist` (the calibrated
+    /// one, which the estimator's configuration states) plus a seeded N(0, sigma) draw per
+    /// coefficient. Default zeros.
+    pub lens_dist_sigma: [f64; 5],
     /// The truth's tyres (`[realism.tyres]`): with them the true motion is the dynamic bicycle
     /// with linear tyres (slip, understeer) instead of the kinematic one the estimator uses.
     /// Default none (kinematic).
@@ -90,6 +99,7 @@ impl Default for RealismConfig {
             stamp_offset_sigma_s: 0.0,
             radar_object_lag_s: 0.0,
             radar_false_objects_per_frame: 0.0,
+            lens_dist_sigma: [0.0; 5],
             tyres: None,
         }
     }
@@ -125,6 +135,14 @@ impl RealismConfig {
             0.0,
             super::radar::MAX_FALSE_PER_FRAME,
         )?;
+        for (i, d) in self.lens_dist_sigma.iter().enumerate() {
+            v.in_range(
+                &format!("lens_dist_sigma[{i}]"),
+                *d,
+                0.0,
+                MAX_LENS_DIST_SIGMA,
+            )?;
+        }
         if let Some(t) = &self.tyres {
             let tv = v.child("tyres");
             tv.positive("mass_kg", t.mass_kg)?;
