@@ -2,11 +2,12 @@
 //! the medians over seeds (a development aid for the realistic-world work of issue 8).
 //!
 //! `cargo run -p infraloc-eval --example passive_sweep -- [--seeds N] [--selfcal | --no-selfcal]
-//!  [--pinhole] SCENARIO...`
+//!  [--no-hold] [--pinhole] [--no-stamps] SCENARIO...`
 //!
 //! `--selfcal` / `--no-selfcal` switch `[self_calibration] enabled` of the embedded
-//! configuration; `--pinhole` drops its `sign_camera.dist` (the estimator before it undistorted
-//! the boxes). Columns: median longitudinal / lateral RMSE (m), the worst seed's horizontal
+//! configuration, `--no-hold` its `hold_until_tracking`; `--pinhole` drops its `sign_camera.dist` (the estimator before it undistorted
+//! the boxes); `--no-stamps` zeroes the scenario's `[realism] stamp_offset_sigma_s` (a
+//! diagnostic: what is left without the stamp offsets). Columns: median longitudinal / lateral RMSE (m), the worst seed's horizontal
 //! RMSE (m) and its seed, the median availability, the median and worst misleading-information
 //! rate, the mean NEES.
 
@@ -18,11 +19,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut seeds = 20u64;
     let mut names = Vec::new();
     let mut cfg = default_config()?;
+    let mut no_stamps = false;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--seeds" => seeds = args.next().ok_or("--seeds N")?.parse()?,
             "--selfcal" => cfg.self_calibration.enabled = true,
             "--no-selfcal" => cfg.self_calibration.enabled = false,
+            "--no-stamps" => no_stamps = true,
+            "--no-hold" => cfg.self_calibration.hold_until_tracking = false,
             "--pinhole" => {
                 if let Some(c) = cfg.sign_camera.as_mut() {
                     c.dist = [0.0; 5];
@@ -43,8 +47,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         chunk
                             .iter()
                             .map(|&seed| {
-                                let sc = infraloc_sim::Scenario::embedded(name)
-                                    .map(|sc| sc.with_seed(seed));
+                                let sc = infraloc_sim::Scenario::embedded(name).and_then(|sc| {
+                                    let mut c = sc.with_seed(seed).config().clone();
+                                    if no_stamps {
+                                        c.realism.stamp_offset_sigma_s = 0.0;
+                                    }
+                                    infraloc_sim::Scenario::from_config(c)
+                                });
                                 sc.map_err(|e| e.to_string()).and_then(|sc| {
                                     let out = infraloc_sim::simulate(&sc);
                                     run_on(&out, name, seed, Method::Infraloc, cfg)
@@ -60,9 +69,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let ok: Vec<_> = results.into_iter().collect::<Result<_, _>>()?;
         let mut long: Vec<f64> = ok.iter().map(|r| r.errors.rmse_long_m).collect();
         let mut lat: Vec<f64> = ok.iter().map(|r| r.errors.rmse_lat_m).collect();
-        let horiz = |r: &infraloc_eval::passive::RunResult| {
-            r.errors.rmse_long_m.hypot(r.errors.rmse_lat_m)
-        };
+        let horiz =
+            |r: &infraloc_eval::passive::RunResult| r.errors.rmse_long_m.hypot(r.errors.rmse_lat_m);
         let worst = ok.iter().max_by(|a, b| horiz(a).total_cmp(&horiz(b))).ok_or("no seeds")?;
         let mut avail: Vec<f64> =
             ok.iter().map(|r| r.integrity.availability.unwrap_or(0.0)).collect();

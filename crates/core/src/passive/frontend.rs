@@ -290,3 +290,74 @@ pub fn cluster_points(points: &[RadarPoint], eps_m: f64, min_points: usize) -> V
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frames::Point3;
+    use crate::passive::LocalizerConfig;
+
+    /// The box a camera with lens `dist` images of the pinhole box `b` (its four corners
+    /// distorted, then their bounding box), as the simulator forms it.
+    fn through_lens(b: &PixelBox, cam: &SignCameraConfig) -> PixelBox {
+        let lens = Distortion::from_array(cam.dist);
+        let (fx, cx, cy) = (cam.fx(), cam.cx(), cam.cy());
+        let mut out = PixelBox {
+            u_min: f64::INFINITY,
+            v_min: f64::INFINITY,
+            u_max: f64::NEG_INFINITY,
+            v_max: f64::NEG_INFINITY,
+        };
+        for (u, v) in
+            [(b.u_min, b.v_min), (b.u_min, b.v_max), (b.u_max, b.v_min), (b.u_max, b.v_max)]
+        {
+            let d = lens.distort(nalgebra::Vector2::new((u - cx) / fx, (v - cy) / fx));
+            let (ud, vd) = (cx + fx * d.x, cy + fx * d.y);
+            out.u_min = out.u_min.min(ud);
+            out.u_max = out.u_max.max(ud);
+            out.v_min = out.v_min.min(vd);
+            out.v_max = out.v_max.max(vd);
+        }
+        out
+    }
+
+    #[test]
+    fn an_undistorted_box_gives_the_pinhole_fix_and_a_raw_one_does_not() {
+        let mut cam = LocalizerConfig::example().sign_camera.unwrap();
+        cam.dist = [-0.05, 0.01, 0.0, 0.0, 0.0];
+        let pinhole_cam = SignCameraConfig { dist: [0.0; 5], ..cam };
+        let pose = Pose2::<Enu, SignCamera>::new(0.0, 0.0, 0.0);
+        let sign = SignLandmark::square("5c0001", Point3::new(10.0, -5.0, 1.4), 0.3734);
+        // The noise-free pinhole box of the sign at its true pose, 27 degrees right of the axis.
+        let (fx, cx, cy) = (cam.fx(), cam.cx(), cam.cy());
+        let u = |y: f64, x: f64| cx - fx * y / x;
+        let half = 0.5 * sign.code_width_m;
+        let (sx, sy) = (sign.position.x(), sign.position.y());
+        let pin = PixelBox {
+            u_min: u(sy + half, sx),
+            v_min: cy - 0.5 * fx * sign.code_height_m / sx,
+            u_max: u(sy - half, sx),
+            v_max: cy + 0.5 * fx * sign.code_height_m / sx,
+        };
+        let truth = camera_fix(&pin, &sign, &pinhole_cam, &pose, 0.0).unwrap();
+        let imaged = through_lens(&pin, &cam);
+        let undistorted = undistort_box(&imaged, &cam).unwrap();
+        let fixed = camera_fix(&undistorted, &sign, &cam, &pose, 0.0).unwrap();
+        let raw = camera_fix(&imaged, &sign, &cam, &pose, 0.0).unwrap();
+        let sigma_bearing = truth.cov[(1, 1)].sqrt();
+        assert!((fixed.bearing_rad - truth.bearing_rad).abs() < 0.01 * sigma_bearing, "{fixed:?}");
+        assert!((fixed.range_m / truth.range_m - 1.0).abs() < 1e-4, "{fixed:?}");
+        // The lens moves the raw box's bearing by several of its sigmas.
+        assert!((raw.bearing_rad - truth.bearing_rad).abs() > 3.0 * sigma_bearing, "{raw:?}");
+        // A pinhole configuration leaves the box as it is.
+        assert_eq!(undistort_box(&imaged, &pinhole_cam), Ok(imaged));
+    }
+
+    #[test]
+    fn a_box_the_lens_cannot_undistort_is_invalid() {
+        let mut cam = LocalizerConfig::example().sign_camera.unwrap();
+        cam.dist = [-0.05, 0.01, 0.0, 0.0, 0.0];
+        let b = PixelBox { u_min: f64::NAN, v_min: 500.0, u_max: 1020.0, v_max: 520.0 };
+        assert_eq!(undistort_box(&b, &cam), Err(BoxReject::Invalid));
+    }
+}

@@ -419,6 +419,28 @@ mod tests {
     use crate::models::{LandmarkOffset, PoseLayout, RangeBearingRate};
     use crate::passive::state::{FIRST_SIGN_OFFSET, LAYOUT, PSI, V, X, Y};
 
+    #[test]
+    fn held_unknowns_are_inert_and_released_ones_get_their_prior() {
+        let calibrated = Calibrated { camera_yaw: true, radar_yaw: false, steering_offset: true };
+        let cfg = SelfCalibrationConfig::default();
+        // A correlated, positive-definite covariance.
+        let a = Matrix::<STATE_DIM, STATE_DIM>::from_fn(|i, j| ((i * 7 + j * 3) % 5) as f64 * 0.1);
+        let mut cov = a * a.transpose() + Matrix::<STATE_DIM, STATE_DIM>::identity();
+        let before = cov;
+        hold_calibration(&calibrated, &mut cov);
+        for i in [CAMERA_YAW, STEERING_OFFSET] {
+            assert_eq!(cov[(i, i)], INERT_CALIBRATION_VAR);
+            assert!((0..STATE_DIM).filter(|&j| j != i).all(|j| cov[(i, j)] == 0.0));
+        }
+        // What is not estimated is left alone.
+        assert_eq!(cov[(RADAR_YAW, X)], before[(RADAR_YAW, X)]);
+        release_calibration(&calibrated, &cfg, &mut cov);
+        let prior = calibrated.prior(&cfg);
+        assert_eq!(cov[(CAMERA_YAW, CAMERA_YAW)], prior[0].1);
+        assert_eq!(cov[(STEERING_OFFSET, STEERING_OFFSET)], prior[2].1);
+        assert!(cov.cholesky().is_some(), "still positive definite");
+    }
+
     fn radar_model(yaw_at: f64) -> MountYawState<LandmarkOffset<RangeBearingRate<Radar>>> {
         let inner = RangeBearingRate {
             layout: LAYOUT,

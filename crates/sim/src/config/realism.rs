@@ -136,12 +136,7 @@ impl RealismConfig {
             super::radar::MAX_FALSE_PER_FRAME,
         )?;
         for (i, d) in self.lens_dist_sigma.iter().enumerate() {
-            v.in_range(
-                &format!("lens_dist_sigma[{i}]"),
-                *d,
-                0.0,
-                MAX_LENS_DIST_SIGMA,
-            )?;
+            v.in_range(&format!("lens_dist_sigma[{i}]"), *d, 0.0, MAX_LENS_DIST_SIGMA)?;
         }
         if let Some(t) = &self.tyres {
             let tv = v.child("tyres");
