@@ -31,6 +31,14 @@
 //!   over distance at speed, not at a standstill. With `filter.yaw_source = "gyro"` the steering
 //!   is not the yaw input and the offset is not estimated.
 //!
+//! **Not estimated: the sensors' stamp offsets.** A sign fix stamped `delta` late places the car
+//! where it was `delta` earlier, `v delta` behind; at a constant speed that is the same as a
+//! position error, which the sign fixes themselves define, so an offset common to the sensors
+//! that see signs is unobservable from the log alone (it needs an outside time reference, such as
+//! a GNSS receiver's pulse per second). Only the offsets between sensors are observable: camera
+//! against radar by the signs both see, either against the CAN / IMU clock while the speed
+//! changes. None of them is a state yet (issue 8 item 2).
+//!
 //! The priors come from `[self_calibration]` (every key documented in
 //! `examples/config/passive.toml`); [`VehicleCalibrationFile`] (VEHICLE.toml, written by
 //! `infraloc calibrate vehicle`) replaces the nominal mounts and the priors by a batch estimate.
