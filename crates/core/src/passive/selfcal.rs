@@ -31,6 +31,14 @@
 //!   over distance at speed, not at a standstill. With `filter.yaw_source = "gyro"` the steering
 //!   is not the yaw input and the offset is not estimated.
 //!
+//! **Not estimated: the sensors' stamp offsets.** A sign fix stamped `delta` late places the car
+//! where it was `delta` earlier, `v delta` behind; at a constant speed that is the same as a
+//! position error, which the sign fixes themselves define, so an offset common to the sensors
+//! that see signs is unobservable from the log alone (it needs an outside time reference, such as
+//! a GNSS receiver's pulse per second). Only the offsets between sensors are observable: camera
+//! against radar by the signs both see, either against the CAN / IMU clock while the speed
+//! changes. None of them is a state yet (issue 8 item 2).
+//!
 //! The priors come from `[self_calibration]` (every key documented in
 //! `examples/config/passive.toml`); [`VehicleCalibrationFile`] (VEHICLE.toml, written by
 //! `infraloc calibrate vehicle`) replaces the nominal mounts and the priors by a batch estimate.
@@ -71,6 +79,13 @@ pub struct SelfCalibrationConfig {
     /// caller that reads files resolves it ([`VehicleCalibrationFile::apply`]) before the
     /// localizer is built, which refuses an unresolved one.
     pub file: Option<String>,
+    /// Hold the unknowns at their prior mean, with no uncertainty of their own, until the
+    /// filter is `tracking` after its start or a re-initialisation (the integrity monitor's
+    /// `acquire_fixes` accepted camera fixes), then release them with their prior sigmas
+    /// ([`hold_calibration`], [`release_calibration`]). While the position is still uncertain by
+    /// metres, a sign's bearing residuals are explained as well by a mount yaw as by the
+    /// position, and what the unknowns learn then is the position's error. Default true.
+    pub hold_until_tracking: bool,
 }
 
 impl Default for SelfCalibrationConfig {
@@ -82,6 +97,7 @@ impl Default for SelfCalibrationConfig {
             steering_offset_deg: 0.0,
             steering_offset_sigma_deg: DEFAULT_STEERING_OFFSET_SIGMA_DEG,
             file: None,
+            hold_until_tracking: true,
         }
     }
 }
@@ -177,6 +193,42 @@ pub fn restart_calibration(
     for (i, (m, v)) in CALIBRATION.into_iter().zip(calibrated.prior(cfg)) {
         mean[i] = m;
         cov[(i, i)] = v;
+    }
+}
+
+/// Holds the estimated unknowns (`calibrated`) at their current mean with the inert variance
+/// [`INERT_CALIBRATION_VAR`] and no correlation: the filter then takes them as known (module
+/// docs: `hold_until_tracking`).
+pub fn hold_calibration(calibrated: &Calibrated, cov: &mut Matrix<STATE_DIM, STATE_DIM>) {
+    set_calibration_variance(calibrated, cov, |_| INERT_CALIBRATION_VAR);
+}
+
+/// Releases the held unknowns: each estimated one gets its prior variance from `cfg`, no
+/// correlation with the rest of the state (the covariance stays positive definite: the rest is a
+/// principal block of a positive-definite matrix).
+pub fn release_calibration(
+    calibrated: &Calibrated,
+    cfg: &SelfCalibrationConfig,
+    cov: &mut Matrix<STATE_DIM, STATE_DIM>,
+) {
+    let prior = calibrated.prior(cfg);
+    set_calibration_variance(calibrated, cov, |k| prior[k].1);
+}
+
+fn set_calibration_variance(
+    calibrated: &Calibrated,
+    cov: &mut Matrix<STATE_DIM, STATE_DIM>,
+    var: impl Fn(usize) -> f64,
+) {
+    for (k, i) in CALIBRATION.into_iter().enumerate() {
+        if !calibrated.at(i) {
+            continue;
+        }
+        for j in 0..STATE_DIM {
+            cov[(i, j)] = 0.0;
+            cov[(j, i)] = 0.0;
+        }
+        cov[(i, i)] = var(k);
     }
 }
 
@@ -374,6 +426,28 @@ mod tests {
     use crate::frames::{Body, Point2, Pose2, Radar};
     use crate::models::{LandmarkOffset, PoseLayout, RangeBearingRate};
     use crate::passive::state::{FIRST_SIGN_OFFSET, LAYOUT, PSI, V, X, Y};
+
+    #[test]
+    fn held_unknowns_are_inert_and_released_ones_get_their_prior() {
+        let calibrated = Calibrated { camera_yaw: true, radar_yaw: false, steering_offset: true };
+        let cfg = SelfCalibrationConfig::default();
+        // A correlated, positive-definite covariance.
+        let a = Matrix::<STATE_DIM, STATE_DIM>::from_fn(|i, j| ((i * 7 + j * 3) % 5) as f64 * 0.1);
+        let mut cov = a * a.transpose() + Matrix::<STATE_DIM, STATE_DIM>::identity();
+        let before = cov;
+        hold_calibration(&calibrated, &mut cov);
+        for i in [CAMERA_YAW, STEERING_OFFSET] {
+            assert_eq!(cov[(i, i)], INERT_CALIBRATION_VAR);
+            assert!((0..STATE_DIM).filter(|&j| j != i).all(|j| cov[(i, j)] == 0.0));
+        }
+        // What is not estimated is left alone.
+        assert_eq!(cov[(RADAR_YAW, X)], before[(RADAR_YAW, X)]);
+        release_calibration(&calibrated, &cfg, &mut cov);
+        let prior = calibrated.prior(&cfg);
+        assert_eq!(cov[(CAMERA_YAW, CAMERA_YAW)], prior[0].1);
+        assert_eq!(cov[(STEERING_OFFSET, STEERING_OFFSET)], prior[2].1);
+        assert!(cov.cholesky().is_some(), "still positive definite");
+    }
 
     fn radar_model(yaw_at: f64) -> MountYawState<LandmarkOffset<RangeBearingRate<Radar>>> {
         let inner = RangeBearingRate {
