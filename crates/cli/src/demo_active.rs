@@ -48,7 +48,8 @@ pub fn active_demo(seeds: u64, progress: bool) -> Result<ActiveDemo> {
     let b = bar(progress, mc.jobs(), "active")?;
     let active = mc.summarise(&|done, _| b.set_position(done as u64));
     b.finish_and_clear();
-    let b = bar(progress, seeds as usize, "combined")?;
+    let jobs = seeds as usize * infraloc_eval::active::combined::COMBINED_SCENARIOS.len();
+    let b = bar(progress, jobs, "combined")?;
     let combined = combined_monte_carlo(seeds, threads(), &|done, _| b.set_position(done as u64))?;
     b.finish_and_clear();
     Ok(ActiveDemo { active, combined })
@@ -130,8 +131,8 @@ pub fn print(demo: &ActiveDemo) {
             ("fused", c.fused),
         ] {
             println!(
-                "  {label:<24} {:.3}  (long {:.3}, lat {:.3}; {:.0} of {:.0} road-track frames fused)",
-                w.rmse_m, w.rmse_long_m, w.rmse_lat_m, w.road_fixes, c.road_frames
+                "  {label:<24} {:.3}  (long {:.3}, lat {:.3}; {:.0} of {:.0} road-track frames fused, {} wrong self-matches)",
+                w.rmse_m, w.rmse_long_m, w.rmse_lat_m, w.road_fixes, c.road_frames, w.wrong_matches
             );
         }
         println!("  fused / better of the two: {:.2} (target <= 0.7)", c.fused_over_best);

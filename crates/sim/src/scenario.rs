@@ -22,6 +22,7 @@ static EMBEDDED: &[(&str, &str)] = &[
     ("active-lane-change", include_str!("../scenarios/active-lane-change.toml")),
     ("active-traffic", include_str!("../scenarios/active-traffic.toml")),
     ("combined", include_str!("../scenarios/combined.toml")),
+    ("combined-realistic", include_str!("../scenarios/combined-realistic.toml")),
 ];
 
 /// Embedded bases: scenarios that others extend, not complete on their own (not listed by

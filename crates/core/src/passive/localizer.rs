@@ -277,6 +277,11 @@ impl Localizer {
         CalibrationEstimate::of(&self.fusion.est, &self.fusion.calibrated)
     }
 
+    /// How the vehicle found itself among the road's tracks so far (which tracks it matched).
+    pub fn self_matcher(&self) -> &SelfMatcher {
+        &self.self_match
+    }
+
     /// What the localizer counted so far.
     pub fn stats(&self) -> &LocalizerStats {
         &self.fusion.stats
@@ -437,7 +442,7 @@ impl Localizer {
                 self.fusion.stats.road_frames += 1;
                 self.fusion.stats.road_too_uncertain += 1;
             }
-            FrameData::RoadTracks(tracks) => self.on_road_tracks(tracks),
+            FrameData::RoadTracks(tracks) => self.on_road_tracks(ts, tracks),
             _ => {}
         }
         if (self.fusion.stats.radar_fixes, self.fusion.stats.road_fixes) != fixes_before {
@@ -794,13 +799,13 @@ impl Localizer {
         self.events.record(LocalizerEvent::Reinitialised { stamp: ts, position: z });
     }
 
-    fn on_road_tracks(&mut self, tracks: &[RoadTrack]) {
+    fn on_road_tracks(&mut self, ts: Timestamp, tracks: &[RoadTrack]) {
         let Some(cfg) = self.fusion.cfg.road_tracks.clone() else {
             self.fusion.stats.road_ignored += 1;
             return;
         };
         self.fusion.stats.road_frames += 1;
-        match self.self_match.select(&self.fusion.est, tracks, &cfg) {
+        match self.self_match.select(ts, &self.fusion.est, tracks, &cfg) {
             SelfMatch::Matched { index, .. } => {
                 if fuse_road_track(&mut self.fusion, &tracks[index], &cfg) {
                     self.fusion.stats.road_fixes += 1;

@@ -23,6 +23,7 @@ use crate::passive::config::{RoadFusion, RoadTrackConfig};
 use crate::passive::fusion::Fusion;
 use crate::passive::state::{PSI, STATE_DIM, V, X, Y, position_sd};
 use crate::stream::{RoadTrack, TrackStatus};
+use crate::time::Timestamp;
 
 /// Golden-section iterations of the covariance-intersection weight: the bracket shrinks by
 /// 0.618 per iteration, so 30 iterations locate omega to 1e-6 of (0, 1).
@@ -100,7 +101,8 @@ pub enum SelfMatch {
     /// The frame held no confirmed track to match.
     NoTracks,
     /// The vehicle's own position is too uncertain (`max_match_sigma_m`) to tell it from
-    /// another road user, and no track carries its announced id.
+    /// another road user, no track carries its announced id, and it moves too slowly for a
+    /// kinematic signature ([`MIN_SIGNATURE_SPEED_MPS`]).
     TooUncertain,
     /// No track is within the gate of the vehicle's prediction.
     NoneInGate,
@@ -122,76 +124,330 @@ pub enum SelfMatch {
     },
 }
 
+/// Length of the kinematic signature, s: the speed and the heading change over this window are
+/// compared. 2 s at 15 Hz is 30 pack frames; a heading rate differing by 2 deg/s (a car turning
+/// into a side road, a lane change) accumulates 4 deg, several times a road track's heading sigma
+/// at 5 m/s (0.3 m/s across: 3.4 deg), while a track of the vehicle itself keeps up with it.
+pub const KINEMATIC_WINDOW_S: f64 = 2.0;
+/// 1-sigma error of the vehicle's own heading change per second, rad/s: what remains of a MEMS
+/// gyro's bias after the filter's estimate (active-base.toml draws biases of 2-3 mrad/s), plus
+/// the steering model's error when the heading comes from the bicycle.
+pub const OWN_HEADING_RATE_SIGMA_RADPS: f64 = 5e-3;
+/// Below this own speed, m/s, the kinematic signature is no signature: a parked car, the base
+/// station and the vehicle at rest all look alike.
+pub const MIN_SIGNATURE_SPEED_MPS: f64 = MIN_SPEED_FOR_VELOCITY_MPS;
+/// Two samples closer than this, s, are taken as the same pack frame.
+const SAME_FRAME_S: f64 = 1e-6;
+
+/// The motion of one road user at one pack frame: speed and heading with their variances.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Motion {
+    /// Time, s.
+    pub t_s: f64,
+    /// Speed, m/s.
+    pub speed_mps: f64,
+    /// Its variance, (m/s)^2.
+    pub speed_var: f64,
+    /// Heading (course over ground), rad, CCW from East.
+    pub heading_rad: f64,
+    /// Its variance, rad^2 (infinite below [`MIN_SPEED_FOR_VELOCITY_MPS`]).
+    pub heading_var: f64,
+}
+
+impl Motion {
+    /// A road track's motion: the speed is the velocity's norm, its variance the velocity
+    /// covariance along the velocity; the heading's variance the covariance across it over the
+    /// speed squared.
+    pub fn of_track(t_s: f64, t: &RoadTrack) -> Self {
+        let (vx, vy) = (t.velocity.x(), t.velocity.y());
+        let speed = vx.hypot(vy);
+        let c = t.cov.fixed_view::<2, 2>(2, 2);
+        let (ux, uy) = if speed > 0.0 { (vx / speed, vy / speed) } else { (1.0, 0.0) };
+        let along = ux * ux * c[(0, 0)] + 2.0 * ux * uy * c[(0, 1)] + uy * uy * c[(1, 1)];
+        let across = uy * uy * c[(0, 0)] - 2.0 * ux * uy * c[(0, 1)] + ux * ux * c[(1, 1)];
+        let heading_var =
+            if speed >= MIN_SPEED_FOR_VELOCITY_MPS { across / (speed * speed) } else { f64::INFINITY };
+        Motion { t_s, speed_mps: speed, speed_var: along, heading_rad: vy.atan2(vx), heading_var }
+    }
+
+    /// The vehicle's own motion from its estimate (speed from CAN, heading integrated from the
+    /// gyro or the steering): only its heading *change* is used, whose error is
+    /// [`OWN_HEADING_RATE_SIGMA_RADPS`] per second, not the absolute heading's variance.
+    pub fn of_estimate(t_s: f64, est: &Gaussian<STATE_DIM>) -> Self {
+        Motion {
+            t_s,
+            speed_mps: est.mean[V],
+            speed_var: est.cov[(V, V)].max(0.0),
+            heading_rad: est.mean[PSI],
+            heading_var: 0.0,
+        }
+    }
+}
+
+/// A road user's motion history over the last [`KINEMATIC_WINDOW_S`] (and the one sample just
+/// before it).
+#[derive(Debug, Clone, Default)]
+pub struct MotionHistory {
+    samples: std::collections::VecDeque<Motion>,
+}
+
+impl MotionHistory {
+    /// Appends a sample (time order) and forgets what the window no longer needs.
+    pub fn push(&mut self, m: Motion) {
+        self.samples.push_back(m);
+        while self.samples.get(1).is_some_and(|s| s.t_s <= m.t_s - KINEMATIC_WINDOW_S) {
+            self.samples.pop_front();
+        }
+    }
+
+    /// The latest sample.
+    pub fn last(&self) -> Option<&Motion> {
+        self.samples.back()
+    }
+
+    /// The sample starting the window that ends at the latest one: the latest at or before
+    /// `now - KINEMATIC_WINDOW_S`; `None` while the history is shorter than the window.
+    pub fn window_start(&self) -> Option<&Motion> {
+        let now = self.samples.back()?.t_s;
+        self.samples.iter().rev().find(|s| s.t_s <= now - KINEMATIC_WINDOW_S + SAME_FRAME_S)
+    }
+
+    /// The sample at `t_s` (the same pack frame), if recorded.
+    pub fn at(&self, t_s: f64) -> Option<&Motion> {
+        self.samples.iter().find(|s| (s.t_s - t_s).abs() < SAME_FRAME_S)
+    }
+}
+
+/// The kinematic signature test of a road user's history against another's (the vehicle's own,
+/// or a V2X announcement's) over the same window: speed now, and heading change over the window
+/// (when both move). `(nis, ln det, dof)`; `None` while either history is shorter than the window
+/// or the two do not share its frames.
+///
+/// Same test on both sides of the V2X link: the vehicle finding itself among the tracks
+/// ([`SelfMatcher`]) and the pack tagging a track with an announced id
+/// ([`associate_announcement`]).
+pub fn kinematic_distance(
+    track: &MotionHistory,
+    own: &MotionHistory,
+) -> Option<(f64, f64, usize)> {
+    let (t_now, t_then) = (track.last()?, track.window_start()?);
+    let (o_now, o_then) = (own.at(t_now.t_s)?, own.at(t_then.t_s)?);
+    let dv = t_now.speed_mps - o_now.speed_mps;
+    let var_v = t_now.speed_var + o_now.speed_var;
+    let mut nis = dv * dv / var_v;
+    let mut ln_det = var_v.ln();
+    let mut dof = 1;
+    let moving = [t_now, t_then, o_now, o_then].iter().all(|m| m.speed_mps.abs() >= MIN_SPEED_FOR_VELOCITY_MPS);
+    if moving {
+        let dt = t_now.t_s - t_then.t_s;
+        let dh = crate::angle::wrap_angle(
+            (t_now.heading_rad - t_then.heading_rad) - (o_now.heading_rad - o_then.heading_rad),
+        );
+        let var_h = t_now.heading_var
+            + t_then.heading_var
+            + o_now.heading_var
+            + o_then.heading_var
+            + (OWN_HEADING_RATE_SIGMA_RADPS * dt).powi(2);
+        nis += dh * dh / var_h;
+        ln_det += var_h.ln();
+        dof = 2;
+    }
+    (var_v > 0.0 && nis.is_finite()).then_some((nis, ln_det, dof))
+}
+
+/// The pack's side of V2X: which of a frame's tracks (their histories, by track id) carries the
+/// announcement whose motion history is `announced` (the broadcast speed and the heading
+/// integrated from the broadcast yaw rate). The one track passing the kinematic gate and at
+/// least `min_likelihood_ratio` times as likely as the runner-up; `None` when none passes, two
+/// are about equally likely, or a track's history is still shorter than the window.
+pub fn associate_announcement<'a>(
+    tracks: impl IntoIterator<Item = (u64, &'a MotionHistory)>,
+    announced: &MotionHistory,
+    gate_probability: f64,
+    min_likelihood_ratio: f64,
+) -> Option<u64> {
+    let mut scored: Vec<(u64, f64)> = Vec::new();
+    for (id, h) in tracks {
+        let Some((nis, ln_det, dof)) = kinematic_distance(h, announced) else {
+            if h.last().is_some_and(|m| m.speed_mps >= MIN_SIGNATURE_SPEED_MPS) {
+                return None; // a moving track not yet assessed could be the one
+            }
+            continue;
+        };
+        if nis <= chi2_quantile(gate_probability, dof).unwrap_or(f64::INFINITY) {
+            scored.push((id, nis + ln_det));
+        }
+    }
+    scored.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let &(best, cost) = scored.first()?;
+    match scored.get(1) {
+        Some(&(_, cost2)) if 0.5 * (cost2 - cost) < min_likelihood_ratio.ln() => None,
+        _ => Some(best),
+    }
+}
+
 /// Finds the vehicle among a pack's tracks, with hysteresis over consecutive frames.
+///
+/// While the vehicle's own position sigma is below `max_match_sigma_m`, the gate on its
+/// predicted position and velocity tells it from its neighbours. Above it (no signs for a while,
+/// no prior), a track is matched by its *kinematic signature* as well ([`kinematic_distance`]:
+/// the vehicle's CAN speed and heading change over [`KINEMATIC_WINDOW_S`] against the track's),
+/// still within the (wide) position gate; it is fused only after having been the one plausible
+/// match for the whole window, never while another track in the gate is about as likely or has
+/// not been observed for a window yet. Two road users with the same motion side by side are
+/// ambiguous: nothing is fused until one of them changes speed or heading, or a V2X id tells
+/// them apart. (The vehicle cannot know whether the pack sees it at all: if the pack misses it
+/// while another road user with the same motion is within the wide gate, that one is matched.
+/// An announced id, tagged by the pack, is the safeguard against it.)
 #[derive(Debug, Clone, Default)]
 pub struct SelfMatcher {
-    candidate: Option<(u64, u32)>,
+    /// (track id, consecutive frames, time of the first of them, s).
+    candidate: Option<(u64, u32, f64)>,
+    own: MotionHistory,
+    tracks: std::collections::HashMap<u64, MotionHistory>,
+    matched: std::collections::BTreeMap<u64, u64>,
 }
 
 impl SelfMatcher {
-    /// Decides which track of `tracks` (one pack frame) is the vehicle whose estimate is `est`.
+    /// A frame without a match: the candidate is kept (neither advanced nor reset) while its
+    /// track is in the frame but not accepted — coasting in this frame's scan because the
+    /// sensor that scanned does not see it (a multi-sensor pack reports every track at every
+    /// sensor's scan); otherwise it is dropped.
+    fn hold_or_reset(&mut self, tracks: &[RoadTrack], cfg: &RoadTrackConfig) {
+        let held = self.candidate.is_some_and(|(c, _, _)| {
+            tracks.iter().any(|t| t.track_id == c && !accepts(t, cfg))
+        });
+        if !held {
+            self.candidate = None;
+        }
+    }
+
+    /// How many frames each track id was matched as the vehicle (what the evaluation checks
+    /// against the truth: a match to another road user is a wrong self-match).
+    pub fn matches(&self) -> &std::collections::BTreeMap<u64, u64> {
+        &self.matched
+    }
+
+    fn record(&mut self, t_s: f64, est: &Gaussian<STATE_DIM>, tracks: &[RoadTrack]) {
+        self.own.push(Motion::of_estimate(t_s, est));
+        for t in tracks {
+            self.tracks.entry(t.track_id).or_default().push(Motion::of_track(t_s, t));
+        }
+        // Forget the tracks the pack no longer reports.
+        self.tracks.retain(|_, h| h.last().is_some_and(|m| m.t_s > t_s - KINEMATIC_WINDOW_S));
+    }
+
+    /// Decides which track of `tracks` (one pack frame, stamped `stamp`) is the vehicle whose
+    /// estimate is `est`.
     pub fn select(
         &mut self,
+        stamp: Timestamp,
         est: &Gaussian<STATE_DIM>,
         tracks: &[RoadTrack],
         cfg: &RoadTrackConfig,
     ) -> SelfMatch {
-        let dof = if cfg.use_velocity { 4 } else { 2 };
+        let t_s = stamp.as_secs_f64();
+        self.record(t_s, est, tracks);
+        let vague = position_sd(est) > cfg.max_match_sigma_m;
+        // While vague the velocity is left to the kinematic signature (the speed would count
+        // twice, and the absolute heading may be as vague as the position).
+        let with_velocity = cfg.use_velocity && !vague;
+        let dof = if with_velocity { 4 } else { 2 };
         let gate = chi2_quantile(cfg.gate_probability, dof).unwrap_or(f64::INFINITY);
-        // (index, nis, ln det S) of every gated track.
+        let signature = vague && est.mean[V].abs() >= MIN_SIGNATURE_SPEED_MPS;
+        // (index, cost = nis + ln det S) of every gated track; announced ones apart.
         let mut gated: Vec<(usize, f64, f64)> = Vec::new();
+        let mut announced: Vec<(usize, f64, f64)> = Vec::new();
         let mut any = false;
         let mut skipped_vague = false;
-        let vague = position_sd(est) > cfg.max_match_sigma_m;
+        let mut unassessed: Vec<usize> = Vec::new();
         for (i, t) in tracks.iter().enumerate() {
             if !accepts(t, cfg) {
                 continue;
             }
-            let announced = match (&t.announced_id, &cfg.own_id) {
-                (Some(theirs), Some(ours)) if theirs == ours => true,
+            let ours = match (&t.announced_id, &cfg.own_id) {
+                (Some(theirs), Some(own)) if theirs == own => true,
                 (Some(_), _) => continue, // another connected road user
                 (None, _) => false,
             };
-            if vague && !announced {
+            if vague && !ours && !signature {
                 skipped_vague = true;
                 continue;
             }
             any = true;
-            let Ok((nis, ln_det)) = track_distance(est, t, cfg) else { continue };
-            if nis <= gate {
-                gated.push((i, nis, ln_det));
+            let Ok((nis, ln_det)) = track_distance(est, t, cfg, with_velocity) else { continue };
+            if nis > gate {
+                continue;
+            }
+            if ours {
+                announced.push((i, nis, nis + ln_det));
+            } else if !vague {
+                gated.push((i, nis, nis + ln_det));
+            } else {
+                let kd = self.tracks.get(&t.track_id).and_then(|h| kinematic_distance(h, &self.own));
+                match kd {
+                    None => unassessed.push(i),
+                    Some((k, k_ln_det, k_dof)) => {
+                        let k_gate =
+                            chi2_quantile(cfg.gate_probability, k_dof).unwrap_or(f64::INFINITY);
+                        if k <= k_gate {
+                            gated.push((i, nis, nis + ln_det + k + k_ln_det));
+                        }
+                    }
+                }
             }
         }
         if !any {
-            self.candidate = None;
+            self.hold_or_reset(tracks, cfg);
             return if skipped_vague { SelfMatch::TooUncertain } else { SelfMatch::NoTracks };
         }
-        // The most likely first (Gaussian log-likelihood -0.5 (nis + ln det S)).
-        gated.sort_by(|a, b| (a.1 + a.2).total_cmp(&(b.1 + b.2)));
-        let Some(&(best, nis, ln_det)) = gated.first() else {
-            self.candidate = None;
-            return SelfMatch::NoneInGate;
+        // An announced track of ours decides; otherwise the most likely first (Gaussian
+        // log-likelihood -0.5 cost).
+        let from_id = !announced.is_empty();
+        let mut pool = if from_id { announced } else { gated };
+        pool.sort_by(|a, b| a.2.total_cmp(&b.2));
+        let Some(&(best, nis, cost)) = pool.first() else {
+            self.hold_or_reset(tracks, cfg);
+            return if unassessed.is_empty() { SelfMatch::NoneInGate } else { SelfMatch::Ambiguous };
         };
-        if let Some(&(_, nis2, ln_det2)) = gated.get(1) {
-            // Log-likelihood ratio of the best to the runner-up.
-            let llr = 0.5 * ((nis2 + ln_det2) - (nis + ln_det));
-            if llr < cfg.min_likelihood_ratio.ln() {
-                self.candidate = None;
-                return SelfMatch::Ambiguous;
-            }
+        // Tracks compatible with the best one are the same road user seen twice (a pack's
+        // duplicate tracks, one per camera): they neither compete with it nor break the
+        // hysteresis. Another road user is a lane (3.66 m) away, far outside this gate.
+        let same = |j: usize| j == best || duplicates(&tracks[best], &tracks[j], cfg);
+        let runner_up = pool.iter().find(|r| !same(r.0)).map(|r| r.2);
+        let close = runner_up.is_some_and(|c2| 0.5 * (c2 - cost) < cfg.min_likelihood_ratio.ln());
+        let unknown_rival = !from_id && unassessed.iter().any(|&j| !same(j));
+        if close || unknown_rival {
+            self.candidate = None;
+            return SelfMatch::Ambiguous;
         }
         let id = tracks[best].track_id;
-        let frames = match self.candidate {
-            Some((c, n)) if c == id => n.saturating_add(1),
-            _ => 1,
+        let continues = |c: u64| {
+            c == id || tracks.iter().enumerate().any(|(j, t)| t.track_id == c && same(j))
         };
-        self.candidate = Some((id, frames));
-        if frames < cfg.confirm_frames {
+        let (frames, since) = match self.candidate {
+            Some((c, n, since)) if continues(c) => (n.saturating_add(1), since),
+            _ => (1, t_s),
+        };
+        self.candidate = Some((id, frames, since));
+        // A kinematic match must have held over a whole window of its own.
+        let held = from_id || !vague || t_s - since >= KINEMATIC_WINDOW_S - SAME_FRAME_S;
+        if frames < cfg.confirm_frames || !held {
             SelfMatch::Confirming { track_id: id, frames }
         } else {
+            *self.matched.entry(id).or_default() += 1;
             SelfMatch::Matched { index: best, nis }
         }
     }
+}
+
+/// Whether two tracks of one frame are the same road user: their positions agree within the
+/// self-match gate (2 degrees of freedom) of their summed covariances.
+fn duplicates(a: &RoadTrack, b: &RoadTrack, cfg: &RoadTrackConfig) -> bool {
+    let d = Vector::<2>::new(a.position.x() - b.position.x(), a.position.y() - b.position.y());
+    let s = a.cov.fixed_view::<2, 2>(0, 0) + b.cov.fixed_view::<2, 2>(0, 0);
+    let gate = chi2_quantile(cfg.gate_probability, 2).unwrap_or(f64::INFINITY);
+    s.cholesky().is_some_and(|c| (d.transpose() * c.inverse() * d)[(0, 0)] <= gate)
 }
 
 fn accepts(t: &RoadTrack, cfg: &RoadTrackConfig) -> bool {
@@ -207,8 +463,9 @@ fn track_distance(
     est: &Gaussian<STATE_DIM>,
     t: &RoadTrack,
     cfg: &RoadTrackConfig,
+    with_velocity: bool,
 ) -> Result<(f64, f64), Error> {
-    let (nis, s) = if cfg.use_velocity {
+    let (nis, s) = if with_velocity {
         let (sensor, z) = measurement4(t, cfg);
         let inn = ekf::innovation(&sensor, est, &z)?;
         (inn.nis, inn.cov.determinant())
@@ -402,6 +659,11 @@ mod tests {
         }
     }
 
+    /// Pack frame `k` at 10 Hz.
+    fn at(k: u32) -> Timestamp {
+        Timestamp::from_secs_f64(0.1 * f64::from(k))
+    }
+
     #[test]
     fn the_vehicle_is_matched_after_confirmation_and_a_neighbour_is_not() {
         let c = cfg();
@@ -410,28 +672,110 @@ mod tests {
         let tracks = vec![track(7, 0.3, 3.7, 5.0), track(9, 0.2, 0.1, 5.0)];
         let e = est(0.0, 0.0, 0.5);
         for k in 1..c.confirm_frames {
-            assert_eq!(m.select(&e, &tracks, &c), SelfMatch::Confirming { track_id: 9, frames: k });
+            assert_eq!(
+                m.select(at(k), &e, &tracks, &c),
+                SelfMatch::Confirming { track_id: 9, frames: k }
+            );
         }
-        assert!(matches!(m.select(&e, &tracks, &c), SelfMatch::Matched { index: 1, .. }));
-        // With a vague prediction both lanes are plausible: nothing is fused.
+        assert!(matches!(m.select(at(9), &e, &tracks, &c), SelfMatch::Matched { index: 1, .. }));
+        // With a vague prediction both lanes are plausible: nothing is fused (their kinematic
+        // signatures are not known yet, then equal).
         let mut m = SelfMatcher::default();
-        assert_eq!(m.select(&est(0.0, 1.85, 3.0), &tracks, &c), SelfMatch::TooUncertain);
+        assert_eq!(m.select(at(0), &est(0.0, 1.85, 3.0), &tracks, &c), SelfMatch::Ambiguous);
         let loose = RoadTrackConfig { max_match_sigma_m: 10.0, ..cfg() };
-        assert_eq!(m.select(&est(0.0, 1.85, 3.0), &tracks, &loose), SelfMatch::Ambiguous);
+        assert_eq!(m.select(at(1), &est(0.0, 1.85, 3.0), &tracks, &loose), SelfMatch::Ambiguous);
+        // At a standstill there is no kinematic signature.
+        let mut still = est(0.0, 1.85, 3.0);
+        still.mean[V] = 0.0;
+        assert_eq!(m.select(at(2), &still, &tracks, &c), SelfMatch::TooUncertain);
         // The vehicle's announced id matches whatever the sigma; another's id never does.
         let own = RoadTrackConfig { own_id: Some("ego".into()), confirm_frames: 1, ..cfg() };
         let mut tagged = tracks.clone();
         tagged[0].announced_id = Some("ego".into());
         tagged[1].announced_id = Some("bus-12".into());
         assert!(matches!(
-            m.select(&est(0.0, 1.85, 3.0), &tagged, &own),
+            m.select(at(3), &est(0.0, 1.85, 3.0), &tagged, &own),
             SelfMatch::Matched { index: 0, .. }
         ));
         // Tentative tracks are never the vehicle.
         let mut t = track(9, 0.0, 0.0, 5.0);
         t.status = TrackStatus::Tentative;
-        assert_eq!(m.select(&e, &[t], &c), SelfMatch::NoTracks);
-        assert_eq!(m.select(&e, &[track(3, 30.0, 0.0, 5.0)], &c), SelfMatch::NoneInGate);
+        assert_eq!(m.select(at(4), &e, &[t], &c), SelfMatch::NoTracks);
+        assert_eq!(
+            m.select(at(5), &e, &[track(3, 30.0, 0.0, 5.0)], &c),
+            SelfMatch::NoneInGate
+        );
+    }
+
+    /// The vehicle at 5 m/s with a vague position (3 m) between two cars in the gate: the one
+    /// at `other_mps` and its own track. Returns each frame's decision over `frames` frames.
+    fn vague_run(other_mps: f64, frames: u32) -> Vec<SelfMatch> {
+        let c = cfg();
+        let mut m = SelfMatcher::default();
+        let mut e = est(0.0, 1.0, 3.0);
+        e.cov[(V, V)] = 0.02f64.powi(2); // CAN speed
+        (0..frames)
+            .map(|k| {
+                let t = 0.1 * f64::from(k);
+                let tracks = vec![
+                    track(4, other_mps * t, 3.66, other_mps),
+                    track(8, 5.0 * t, 0.0, 5.0),
+                ];
+                e.mean[X] = 5.0 * t;
+                m.select(at(k), &e, &tracks, &c)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_kinematic_signature_finds_the_vehicle_without_a_position() {
+        // 1 m/s slower than the vehicle: 3.3 track speed sigmas (0.3 m/s), within the gate but
+        // 250 times less likely.
+        let got = vague_run(4.0, 60);
+        let window = (KINEMATIC_WINDOW_S * 10.0).round() as usize;
+        // Nothing while the signatures are shorter than the window, nor while the match has not
+        // held for a window.
+        assert!(got[..window].iter().all(|d| *d == SelfMatch::Ambiguous), "{got:?}");
+        assert!(got[window..2 * window].iter().all(|d| matches!(d, SelfMatch::Confirming { track_id: 8, .. })));
+        assert!(got[2 * window + 1..].iter().all(|d| matches!(d, SelfMatch::Matched { index: 1, .. })), "{got:?}");
+    }
+
+    #[test]
+    fn two_road_users_with_the_same_motion_are_never_matched_without_a_position() {
+        let got = vague_run(5.0, 80);
+        assert!(got.iter().all(|d| *d == SelfMatch::Ambiguous), "{got:?}");
+    }
+
+    #[test]
+    fn the_pack_associates_an_announcement_by_its_motion() {
+        let history = |speed: f64, yaw_rate: f64, speed_var: f64, heading_var: f64| {
+            let mut h = MotionHistory::default();
+            for k in 0..30 {
+                let t_s = 0.1 * f64::from(k);
+                h.push(Motion {
+                    t_s,
+                    speed_mps: speed,
+                    speed_var,
+                    heading_rad: yaw_rate * t_s,
+                    heading_var,
+                });
+            }
+            h
+        };
+        let tv = (0.3f64.powi(2), (0.3f64 / 5.0).powi(2));
+        let announced = history(5.0, 0.0, 0.02f64.powi(2), 0.0);
+        // A car turning at 6 deg/s and one going straight, both at 5 m/s: the straight one.
+        let (turning, straight) = (history(5.0, 0.1, tv.0, tv.1), history(5.0, 0.0, tv.0, tv.1));
+        let pair = [(1, &turning), (2, &straight)];
+        assert_eq!(associate_announcement(pair, &announced, 0.999, 100.0), Some(2));
+        // Two going straight at the same speed: no tag.
+        let twins = [(1, &straight), (2, &straight)];
+        assert_eq!(associate_announcement(twins, &announced, 0.999, 100.0), None);
+        // A moving track too young to assess holds the tag back.
+        let mut young = MotionHistory::default();
+        young.push(*straight.last().unwrap());
+        let with_young = [(1, &turning), (2, &straight), (3, &young)];
+        assert_eq!(associate_announcement(with_young, &announced, 0.999, 100.0), None);
     }
 
     #[test]

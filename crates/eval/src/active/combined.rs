@@ -18,7 +18,9 @@ use infraloc_core::method::Method;
 use infraloc_core::metrics::ErrorStats;
 use infraloc_core::passive::config::RoadTrackConfig;
 use infraloc_core::passive::{Localizer, LocalizerConfig, LocalizerStats, SignMap};
-use infraloc_core::stream::{FrameData, SensorFrame, SensorId};
+use std::collections::{BTreeMap, BTreeSet};
+
+use infraloc_core::stream::{FrameData, SensorFrame, SensorId, TruthState};
 use infraloc_core::time::Timestamp;
 use infraloc_core::track::TrackerConfig;
 use infraloc_io::tracks::TrackRow;
@@ -34,7 +36,12 @@ use crate::score::score_estimates;
 pub const ROAD_TRACKS_SENSOR: &str = "road_tracks";
 
 /// The embedded scenarios with signs and packs on one road.
-pub const COMBINED_SCENARIOS: [&str; 1] = ["combined"];
+pub const COMBINED_SCENARIOS: [&str; 2] = ["combined", "combined-realistic"];
+
+/// Half a lane (the active base's 3.66 m lanes): a track whose rows lie (median) farther than
+/// this from the ego's true box centre is another road user's (or a spurious one), and a match
+/// to it a wrong self-match. Evaluation only: the localizer never sees it.
+pub const EGO_TRACK_MAX_M: f64 = 0.5 * 3.66;
 
 /// Where the road-side cameras' point (the box centre on the ground) lies ahead of the centre of
 /// mass of the ego vehicle, m: a Lincoln MKZ's box centre is 0.32 m behind it (2017 MKZ
@@ -100,6 +107,8 @@ pub struct FusionFigures {
     pub errors: ErrorStats,
     /// What the localizer counted (road frames fused, gated, ambiguous ...).
     pub stats: LocalizerStats,
+    /// Frames matched to a track that is not the ego's ([`EGO_TRACK_MAX_M`] from the truth).
+    pub wrong_matches: u64,
 }
 
 /// The three ways on one log.
@@ -124,6 +133,7 @@ fn localize(
     sim: &SimOutput,
     cfg: LocalizerConfig,
     frames: impl IntoIterator<Item = SensorFrame>,
+    ego_tracks: &BTreeSet<u64>,
 ) -> Result<FusionFigures, EvalError> {
     let ltp = LocalTangentPlane::new(sim.origin);
     let map = SignMap::new(sim.signs.clone()).map_err(|id| EvalError::DuplicateSign { id })?;
@@ -131,7 +141,38 @@ fn localize(
     let estimates = loc.run(frames);
     let start = evaluation_start(&sim.truth, &sim.signs);
     let errors = score_estimates(&estimates, &sim.truth, start).stats;
-    Ok(FusionFigures { errors, stats: loc.stats().clone() })
+    let wrong_matches = loc
+        .self_matcher()
+        .matches()
+        .iter()
+        .filter(|(id, _)| !ego_tracks.contains(id))
+        .map(|(_, n)| n)
+        .sum();
+    Ok(FusionFigures { errors, stats: loc.stats().clone(), wrong_matches })
+}
+
+/// The track ids whose rows lie (median) within [`EGO_TRACK_MAX_M`] of the ego's true box
+/// centre ([`MKZ_TRACK_POINT_X_M`] ahead of the true centre of mass at the nearest truth
+/// sample). Evaluation only.
+pub fn ego_track_ids(rows: &[TrackRow], truth: &[TruthState]) -> BTreeSet<u64> {
+    let mut dist: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+    for r in rows {
+        let stamp = Timestamp::from_secs_f64(r.t);
+        let i = truth.partition_point(|s| s.stamp < stamp);
+        let near = [i.checked_sub(1), Some(i)]
+            .into_iter()
+            .flatten()
+            .filter_map(|k| truth.get(k))
+            .min_by_key(|s| (s.stamp.as_nanos() - stamp.as_nanos()).abs());
+        let Some(s) = near else { continue };
+        let (sin, cos) = s.yaw_rad.sin_cos();
+        let (x, y) = (s.x_m + cos * MKZ_TRACK_POINT_X_M, s.y_m + sin * MKZ_TRACK_POINT_X_M);
+        dist.entry(r.track_id).or_default().push((r.state[0] - x).hypot(r.state[1] - y));
+    }
+    dist.into_iter()
+        .filter(|(_, d)| crate::passive::median(&mut d.clone()) <= EGO_TRACK_MAX_M)
+        .map(|(id, _)| id)
+        .collect()
 }
 
 /// The three ways on `scenario` with `seed`; `base` is the passive configuration (its prior is
@@ -153,21 +194,22 @@ pub fn run_combined(
         run_calibrated(&scenario, &sim, &calibrations, tracker, &TrackEvalOptions::default())?;
     let road = road_track_frames(&active.tracks);
     let road_frames = road.len();
+    let ego = ego_track_ids(&active.tracks, &sim.truth);
     let first = sim.truth.first().ok_or_else(|| {
         EvalError::Experiment(format!("{}: the simulation produced no truth", scenario.name()))
     })?;
     let mut cfg = base.clone();
     draw_prior(&mut cfg, &LocalTangentPlane::new(sim.origin), first, seed)?;
     cfg.road_tracks = None;
-    let passive_only = localize(&sim, cfg.clone(), sim.frames.iter().cloned())?;
+    let passive_only = localize(&sim, cfg.clone(), sim.frames.iter().cloned(), &ego)?;
     cfg.road_tracks = Some(RoadTrackConfig {
         track_point_x_m: MKZ_TRACK_POINT_X_M,
         ..cfg.road_tracks.clone().unwrap_or_default()
     });
-    let fused = localize(&sim, cfg.clone(), with_road(&sim.frames, road.clone()))?;
+    let fused = localize(&sim, cfg.clone(), with_road(&sim.frames, road.clone()), &ego)?;
     cfg.sign_camera = None;
     cfg.radar = None;
-    let road_only = localize(&sim, cfg, with_road(&sim.frames, road))?;
+    let road_only = localize(&sim, cfg, with_road(&sim.frames, road), &ego)?;
     Ok(CombinedRun {
         scenario: scenario.name().to_string(),
         seed,
@@ -189,6 +231,8 @@ pub struct WayFigures {
     pub rmse_lat_m: f64,
     /// Median count of road-track frames fused.
     pub road_fixes: f64,
+    /// Frames matched to another road user's track, summed over the seeds.
+    pub wrong_matches: u64,
 }
 
 /// The three ways over seeds.
@@ -229,6 +273,7 @@ impl CombinedSummary {
             rmse_long_m: med(&|r| w(r).errors.rmse_long_m),
             rmse_lat_m: med(&|r| w(r).errors.rmse_lat_m),
             road_fixes: med(&|r| w(r).stats.road_fixes as f64),
+            wrong_matches: ok.iter().map(|r| w(r).wrong_matches).sum(),
         };
         let (passive_only, road_only, fused) =
             (way(|r| &r.passive_only), way(|r| &r.road_only), way(|r| &r.fused));
@@ -322,12 +367,16 @@ mod tests {
         {
             let e = &w.errors;
             eprintln!(
-                "{way}: long {:.3} lat {:.3} m; road fixes {} of {}, too uncertain {}",
+                "{way}: long {:.3} lat {:.3} m; road fixes {} of {}, too uncertain {}, \
+                 ambiguous {}, unmatched {}, wrong matches {}",
                 e.rmse_long_m,
                 e.rmse_lat_m,
                 w.stats.road_fixes,
                 r.road_frames,
-                w.stats.road_too_uncertain
+                w.stats.road_too_uncertain,
+                w.stats.road_ambiguous,
+                w.stats.road_unmatched,
+                w.wrong_matches
             );
         }
         assert!(r.road_frames > 100, "{}", r.road_frames);
@@ -339,5 +388,23 @@ mod tests {
             assert!(w.errors.samples > 100, "{:?}", w.errors);
             assert!(w.errors.rmse_long_m.is_finite() && w.errors.rmse_lat_m.is_finite());
         }
+    }
+}
+
+#[cfg(test)]
+mod medians {
+    use super::*;
+
+    /// The medians of issue 9 item 5 (not a test: a measurement, seconds per seed in the dev
+    /// profile): `cargo test -p infraloc-eval --lib combined_medians -- --ignored --nocapture`,
+    /// seeds `1..=INFRALOC_COMBINED_SEEDS` (default 20).
+    #[test]
+    #[ignore]
+    fn combined_medians() {
+        let seeds = std::env::var("INFRALOC_COMBINED_SEEDS").ok().and_then(|s| s.parse().ok());
+        let threads = std::env::var("INFRALOC_COMBINED_THREADS").ok().and_then(|s| s.parse().ok());
+        let summaries =
+            combined_monte_carlo(seeds.unwrap_or(20), threads.unwrap_or(1), &|_, _| {}).unwrap();
+        println!("{}", serde_json::to_string_pretty(&summaries).unwrap());
     }
 }
