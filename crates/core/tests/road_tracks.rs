@@ -25,6 +25,7 @@ struct Run {
     estimates: Vec<PoseEstimate>,
     fixes: u64,
     too_uncertain: u64,
+    ambiguous: u64,
 }
 
 /// The ego drives east along y = 0 at 5 m/s for `duration_s`; the pack reports the ego (unless
@@ -40,13 +41,27 @@ fn run_with(
     seed: u64,
     fusion: RoadFusion,
 ) -> Run {
+    run_full(prior_offset_m, prior_sigma_m, own_track, seed, fusion, SPEED_MPS, false)
+}
+
+/// As [`run_with`], the car in the next lane at `other_mps`.
+fn run_full(
+    prior_offset_m: (f64, f64),
+    prior_sigma_m: f64,
+    own_track: bool,
+    seed: u64,
+    fusion: RoadFusion,
+    other_mps: f64,
+    kinematic_match: bool,
+) -> Run {
     let mut cfg = LocalizerConfig::example();
     cfg.sign_camera = None;
     cfg.radar = None;
     cfg.imu = None;
     cfg.prior.position_sigma_m = prior_sigma_m;
     cfg.prior.speed_mps = SPEED_MPS;
-    cfg.road_tracks = Some(RoadTrackConfig { fusion, ..RoadTrackConfig::default() });
+    cfg.road_tracks =
+        Some(RoadTrackConfig { fusion, kinematic_match, ..RoadTrackConfig::default() });
     let origin =
         Geodetic::from_degrees(cfg.prior.lat_deg.unwrap(), cfg.prior.lon_deg.unwrap(), 100.0)
             .unwrap();
@@ -82,18 +97,19 @@ fn run_with(
         if k % 10 == 0 {
             let x_true = -ox + SPEED_MPS * t;
             let y_true = -oy;
-            let mut track = |id: u64, y: f64| RoadTrack {
+            let mut track = |id: u64, x: f64, y: f64, speed: f64| RoadTrack {
                 track_id: id,
                 class: "car".into(),
                 status: TrackStatus::Confirmed,
-                position: Point2::new(x_true + along.sample(&mut rng), y + across.sample(&mut rng)),
-                velocity: Vector2F::new(SPEED_MPS + vel.sample(&mut rng), vel.sample(&mut rng)),
+                position: Point2::new(x + along.sample(&mut rng), y + across.sample(&mut rng)),
+                velocity: Vector2F::new(speed + vel.sample(&mut rng), vel.sample(&mut rng)),
                 cov,
                 announced_id: None,
             };
-            let mut tracks = vec![track(2, y_true + NEXT_LANE_M)];
+            let x_other = -ox + other_mps * t;
+            let mut tracks = vec![track(2, x_other, y_true + NEXT_LANE_M, other_mps)];
             if own_track {
-                tracks.push(track(1, y_true));
+                tracks.push(track(1, x_true, y_true, SPEED_MPS));
             }
             if rng.random_bool(0.5) {
                 tracks.reverse();
@@ -103,7 +119,12 @@ fn run_with(
     }
     estimates.extend(loc.finish());
     let stats = loc.stats();
-    Run { estimates, fixes: stats.road_fixes, too_uncertain: stats.road_too_uncertain }
+    Run {
+        estimates,
+        fixes: stats.road_fixes,
+        too_uncertain: stats.road_too_uncertain,
+        ambiguous: stats.road_ambiguous,
+    }
 }
 
 /// Horizontal error of the last estimates against the truth of `run`.
@@ -146,9 +167,50 @@ fn a_good_prior_recovers_from_the_road_track_without_joining_the_next_lane() {
 fn a_vague_prior_between_two_lanes_fuses_nothing() {
     // Half-way between the lanes with 3 m of sigma: the two tracks are about equally likely.
     let offset = (0.0, -0.5 * NEXT_LANE_M);
-    let r = run(offset, 3.0, true, 1);
+    // Both at the same speed, straight ahead: their kinematic signatures are alike too.
+    let r = run_full(offset, 3.0, true, 1, RoadFusion::CovarianceIntersection, SPEED_MPS, true);
     assert_eq!(r.fixes, 0);
-    assert!(r.too_uncertain > 150, "{}", r.too_uncertain);
+    assert!(r.too_uncertain + r.ambiguous > 150, "{} {}", r.too_uncertain, r.ambiguous);
+}
+
+#[test]
+fn without_a_position_the_vehicle_finds_itself_by_its_motion() {
+    // Road-only, no signs: a prior 3 m off with 3 m of sigma, the car in the next lane 1 m/s
+    // slower (3.3 track speed sigmas). The vehicle's CAN speed tells its own track apart within
+    // a few seconds, and it then localizes from the road; never from the other car.
+    let one_fix_rms = (TRACK_SIGMA_M.0.powi(2) + TRACK_SIGMA_M.1.powi(2)).sqrt();
+    for seed in 0..4 {
+        for offset in [(2.0, 2.0), (-2.5, -1.5)] {
+            let fusion = RoadFusion::CovarianceIntersection;
+            let r = run_full(offset, 3.0, true, seed, fusion, SPEED_MPS - 1.0, true);
+            assert!(r.fixes > 20, "seed {seed} {offset:?}: {} fixes", r.fixes);
+            let e = final_error(&r, offset);
+            assert!(e < 3.0 * one_fix_rms, "seed {seed} {offset:?}: final error {e} m");
+        }
+    }
+}
+
+#[test]
+fn without_a_position_a_missed_vehicle_is_not_pulled_onto_a_slower_car() {
+    // The pack misses the ego; the only track is a car 1 m/s slower in the next lane: its
+    // kinematic signature excludes it once it has been seen for a window, so nothing is fused.
+    let offset = (1.0, 1.0);
+    let fusion = RoadFusion::CovarianceIntersection;
+    let r = run_full(offset, 3.0, false, 2, fusion, SPEED_MPS - 1.5, true);
+    assert_eq!(r.fixes, 0, "{} fixes", r.fixes);
+}
+
+#[test]
+fn the_kinematic_match_takes_a_same_speed_neighbour_when_the_pack_misses_the_vehicle() {
+    // Why `kinematic_match` is off by default: the pack misses the ego, the car in the next
+    // lane has the same motion, and once dead reckoning has made the own position vague the
+    // neighbour's track is the one plausible match. Without the option nothing is fused.
+    let offset = (0.2, 0.1);
+    let fusion = RoadFusion::CovarianceIntersection;
+    let on = run_full(offset, 0.3, false, 3, fusion, SPEED_MPS, true);
+    assert!(on.fixes > 0 && final_error(&on, offset) > 0.5 * NEXT_LANE_M);
+    let off = run_full(offset, 0.3, false, 3, fusion, SPEED_MPS, false);
+    assert_eq!(off.fixes, 0);
 }
 
 #[test]

@@ -419,6 +419,11 @@ pub struct RoadTrackConfig {
     /// vehicle whatever the position sigma (still gated), a track tagged with another id never
     /// is. Absent: the vehicle announces nothing.
     pub own_id: Option<String>,
+    /// Above `max_match_sigma_m`, match a track by its kinematic signature (speed and heading
+    /// change over a window, [`crate::passive::road::SelfMatcher`]). Off by default: the
+    /// vehicle cannot know whether the pack sees it, and a missed vehicle beside another road
+    /// user with the same motion would take that one's track.
+    pub kinematic_match: bool,
 }
 
 impl Default for RoadTrackConfig {
@@ -433,6 +438,7 @@ impl Default for RoadTrackConfig {
             track_point_x_m: 0.0,
             max_match_sigma_m: 1.0,
             own_id: None,
+            kinematic_match: false,
         }
     }
 }

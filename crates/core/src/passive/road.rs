@@ -165,8 +165,11 @@ impl Motion {
         let (ux, uy) = if speed > 0.0 { (vx / speed, vy / speed) } else { (1.0, 0.0) };
         let along = ux * ux * c[(0, 0)] + 2.0 * ux * uy * c[(0, 1)] + uy * uy * c[(1, 1)];
         let across = uy * uy * c[(0, 0)] - 2.0 * ux * uy * c[(0, 1)] + ux * ux * c[(1, 1)];
-        let heading_var =
-            if speed >= MIN_SPEED_FOR_VELOCITY_MPS { across / (speed * speed) } else { f64::INFINITY };
+        let heading_var = if speed >= MIN_SPEED_FOR_VELOCITY_MPS {
+            across / (speed * speed)
+        } else {
+            f64::INFINITY
+        };
         Motion { t_s, speed_mps: speed, speed_var: along, heading_rad: vy.atan2(vx), heading_var }
     }
 
@@ -226,10 +229,7 @@ impl MotionHistory {
 /// Same test on both sides of the V2X link: the vehicle finding itself among the tracks
 /// ([`SelfMatcher`]) and the pack tagging a track with an announced id
 /// ([`associate_announcement`]).
-pub fn kinematic_distance(
-    track: &MotionHistory,
-    own: &MotionHistory,
-) -> Option<(f64, f64, usize)> {
+pub fn kinematic_distance(track: &MotionHistory, own: &MotionHistory) -> Option<(f64, f64, usize)> {
     let (t_now, t_then) = (track.last()?, track.window_start()?);
     let (o_now, o_then) = (own.at(t_now.t_s)?, own.at(t_then.t_s)?);
     let dv = t_now.speed_mps - o_now.speed_mps;
@@ -237,7 +237,9 @@ pub fn kinematic_distance(
     let mut nis = dv * dv / var_v;
     let mut ln_det = var_v.ln();
     let mut dof = 1;
-    let moving = [t_now, t_then, o_now, o_then].iter().all(|m| m.speed_mps.abs() >= MIN_SPEED_FOR_VELOCITY_MPS);
+    let moving = [t_now, t_then, o_now, o_then]
+        .iter()
+        .all(|m| m.speed_mps.abs() >= MIN_SPEED_FOR_VELOCITY_MPS);
     if moving {
         let dt = t_now.t_s - t_then.t_s;
         let dh = crate::angle::wrap_angle(
@@ -314,9 +316,9 @@ impl SelfMatcher {
     /// sensor that scanned does not see it (a multi-sensor pack reports every track at every
     /// sensor's scan); otherwise it is dropped.
     fn hold_or_reset(&mut self, tracks: &[RoadTrack], cfg: &RoadTrackConfig) {
-        let held = self.candidate.is_some_and(|(c, _, _)| {
-            tracks.iter().any(|t| t.track_id == c && !accepts(t, cfg))
-        });
+        let held = self
+            .candidate
+            .is_some_and(|(c, _, _)| tracks.iter().any(|t| t.track_id == c && !accepts(t, cfg)));
         if !held {
             self.candidate = None;
         }
@@ -354,7 +356,8 @@ impl SelfMatcher {
         let with_velocity = cfg.use_velocity && !vague;
         let dof = if with_velocity { 4 } else { 2 };
         let gate = chi2_quantile(cfg.gate_probability, dof).unwrap_or(f64::INFINITY);
-        let signature = vague && est.mean[V].abs() >= MIN_SIGNATURE_SPEED_MPS;
+        let signature =
+            cfg.kinematic_match && vague && est.mean[V].abs() >= MIN_SIGNATURE_SPEED_MPS;
         // (index, cost = nis + ln det S) of every gated track; announced ones apart.
         let mut gated: Vec<(usize, f64, f64)> = Vec::new();
         let mut announced: Vec<(usize, f64, f64)> = Vec::new();
@@ -384,7 +387,8 @@ impl SelfMatcher {
             } else if !vague {
                 gated.push((i, nis, nis + ln_det));
             } else {
-                let kd = self.tracks.get(&t.track_id).and_then(|h| kinematic_distance(h, &self.own));
+                let kd =
+                    self.tracks.get(&t.track_id).and_then(|h| kinematic_distance(h, &self.own));
                 match kd {
                     None => unassessed.push(i),
                     Some((k, k_ln_det, k_dof)) => {
@@ -408,7 +412,11 @@ impl SelfMatcher {
         pool.sort_by(|a, b| a.2.total_cmp(&b.2));
         let Some(&(best, nis, cost)) = pool.first() else {
             self.hold_or_reset(tracks, cfg);
-            return if unassessed.is_empty() { SelfMatch::NoneInGate } else { SelfMatch::Ambiguous };
+            return if unassessed.is_empty() {
+                SelfMatch::NoneInGate
+            } else {
+                SelfMatch::Ambiguous
+            };
         };
         // Tracks compatible with the best one are the same road user seen twice (a pack's
         // duplicate tracks, one per camera): they neither compete with it nor break the
@@ -422,9 +430,8 @@ impl SelfMatcher {
             return SelfMatch::Ambiguous;
         }
         let id = tracks[best].track_id;
-        let continues = |c: u64| {
-            c == id || tracks.iter().enumerate().any(|(j, t)| t.track_id == c && same(j))
-        };
+        let continues =
+            |c: u64| c == id || tracks.iter().enumerate().any(|(j, t)| t.track_id == c && same(j));
         let (frames, since) = match self.candidate {
             Some((c, n, since)) if continues(c) => (n.saturating_add(1), since),
             _ => (1, t_s),
@@ -609,7 +616,7 @@ mod tests {
     use crate::frames::{Point2, Vector2F};
 
     fn cfg() -> RoadTrackConfig {
-        RoadTrackConfig::default()
+        RoadTrackConfig { kinematic_match: true, ..RoadTrackConfig::default() }
     }
 
     fn est(x: f64, y: f64, sigma: f64) -> Gaussian<STATE_DIM> {
@@ -701,10 +708,7 @@ mod tests {
         let mut t = track(9, 0.0, 0.0, 5.0);
         t.status = TrackStatus::Tentative;
         assert_eq!(m.select(at(4), &e, &[t], &c), SelfMatch::NoTracks);
-        assert_eq!(
-            m.select(at(5), &e, &[track(3, 30.0, 0.0, 5.0)], &c),
-            SelfMatch::NoneInGate
-        );
+        assert_eq!(m.select(at(5), &e, &[track(3, 30.0, 0.0, 5.0)], &c), SelfMatch::NoneInGate);
     }
 
     /// The vehicle at 5 m/s with a vague position (3 m) between two cars in the gate: the one
@@ -717,10 +721,8 @@ mod tests {
         (0..frames)
             .map(|k| {
                 let t = 0.1 * f64::from(k);
-                let tracks = vec![
-                    track(4, other_mps * t, 3.66, other_mps),
-                    track(8, 5.0 * t, 0.0, 5.0),
-                ];
+                let tracks =
+                    vec![track(4, other_mps * t, 3.66, other_mps), track(8, 5.0 * t, 0.0, 5.0)];
                 e.mean[X] = 5.0 * t;
                 m.select(at(k), &e, &tracks, &c)
             })
@@ -736,8 +738,15 @@ mod tests {
         // Nothing while the signatures are shorter than the window, nor while the match has not
         // held for a window.
         assert!(got[..window].iter().all(|d| *d == SelfMatch::Ambiguous), "{got:?}");
-        assert!(got[window..2 * window].iter().all(|d| matches!(d, SelfMatch::Confirming { track_id: 8, .. })));
-        assert!(got[2 * window + 1..].iter().all(|d| matches!(d, SelfMatch::Matched { index: 1, .. })), "{got:?}");
+        assert!(
+            got[window..2 * window]
+                .iter()
+                .all(|d| matches!(d, SelfMatch::Confirming { track_id: 8, .. }))
+        );
+        assert!(
+            got[2 * window + 1..].iter().all(|d| matches!(d, SelfMatch::Matched { index: 1, .. })),
+            "{got:?}"
+        );
     }
 
     #[test]

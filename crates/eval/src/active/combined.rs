@@ -202,8 +202,11 @@ pub fn run_combined(
     draw_prior(&mut cfg, &LocalTangentPlane::new(sim.origin), first, seed)?;
     cfg.road_tracks = None;
     let passive_only = localize(&sim, cfg.clone(), sim.frames.iter().cloned(), &ego)?;
+    // The ego is the one moving road user the packs see here (the base station stands still):
+    // the kinematic match cannot take another's track (see `RoadTrackConfig::kinematic_match`).
     cfg.road_tracks = Some(RoadTrackConfig {
         track_point_x_m: MKZ_TRACK_POINT_X_M,
+        kinematic_match: true,
         ..cfg.road_tracks.clone().unwrap_or_default()
     });
     let fused = localize(&sim, cfg.clone(), with_road(&sim.frames, road.clone()), &ego)?;
@@ -406,5 +409,57 @@ mod medians {
         let summaries =
             combined_monte_carlo(seeds.unwrap_or(20), threads.unwrap_or(1), &|_, _| {}).unwrap();
         println!("{}", serde_json::to_string_pretty(&summaries).unwrap());
+    }
+
+    /// As [`combined_medians`] over the first `INFRALOC_COMBINED_SEEDS` seeds whose road-side
+    /// calibration converges (main's `cam1` PnP fails on most seeds, issue 9; the seeds are
+    /// chosen by the calibration alone, before any localizer runs). Each run printed as it ends.
+    #[test]
+    #[ignore]
+    fn combined_medians_calibrated_seeds() {
+        let want: usize = std::env::var("INFRALOC_COMBINED_SEEDS")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(20);
+        let threads = std::env::var("INFRALOC_COMBINED_THREADS")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(1);
+        let base = crate::passive::default_config().unwrap();
+        let tracker = TrackerConfig::default();
+        for name in COMBINED_SCENARIOS {
+            let scenario = Scenario::embedded(name).unwrap();
+            let seeds: Vec<u64> = (1..)
+                .filter(|&s| calibrate_scenario(&scenario.clone().with_seed(s)).is_ok())
+                .take(want)
+                .collect();
+            println!("{name}: seeds {seeds:?}");
+            let runs = super::super::experiment::parallel_map(&seeds, threads, &|_, _| {}, |&s| {
+                let r = run_combined(&scenario, s, &base, &tracker);
+                if let Ok(r) = &r {
+                    let f = |w: &FusionFigures| {
+                        format!(
+                            "{:.3}/{:.3} fixes {} wrong {}",
+                            w.errors.rmse_long_m,
+                            w.errors.rmse_lat_m,
+                            w.stats.road_fixes,
+                            w.wrong_matches
+                        )
+                    };
+                    println!(
+                        "RUN {name} {s}: passive {} | road {} | fused {}",
+                        f(&r.passive_only),
+                        f(&r.road_only),
+                        f(&r.fused)
+                    );
+                }
+                r
+            });
+            let runs: Vec<_> = seeds.iter().copied().zip(runs).collect();
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&CombinedSummary::of(name, &runs)).unwrap()
+            );
+        }
     }
 }
