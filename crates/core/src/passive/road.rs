@@ -773,8 +773,9 @@ mod tests {
         };
         let tv = (0.3f64.powi(2), (0.3f64 / 5.0).powi(2));
         let announced = history(5.0, 0.0, 0.02f64.powi(2), 0.0);
-        // A car turning at 6 deg/s and one going straight, both at 5 m/s: the straight one.
-        let (turning, straight) = (history(5.0, 0.1, tv.0, tv.1), history(5.0, 0.0, tv.0, tv.1));
+        // A car turning into a side road (0.3 rad/s, 17 deg/s) and one going straight, both at
+        // 5 m/s: the straight one.
+        let (turning, straight) = (history(5.0, 0.3, tv.0, tv.1), history(5.0, 0.0, tv.0, tv.1));
         let pair = [(1, &turning), (2, &straight)];
         assert_eq!(associate_announcement(pair, &announced, 0.999, 100.0), Some(2));
         // Two going straight at the same speed: no tag.

@@ -387,7 +387,11 @@ mod tests {
         assert!(p.samples > 100 && p.rmse_long_m < 0.5 && p.rmse_lat_m < 0.5, "{p:?}");
         assert_eq!(r.passive_only.stats.road_frames, 0);
         assert_eq!(r.fused.stats.road_frames as usize, r.road_frames);
+        // Without signs the vehicle finds itself on the road (kinematic signature) and fuses it,
+        // never another road user's track.
+        assert!(r.road_only.stats.road_fixes > 100, "{:?}", r.road_only.stats);
         for w in [&r.road_only, &r.fused] {
+            assert_eq!(w.wrong_matches, 0);
             assert!(w.errors.samples > 100, "{:?}", w.errors);
             assert!(w.errors.rmse_long_m.is_finite() && w.errors.rmse_lat_m.is_finite());
         }
