@@ -1,0 +1,279 @@
+//! `infraloc node mssp`: a road-side pack live. It subscribes to its sensors' keys, runs the same
+//! core code as `infraloc track` (the pack's front-ends [`Pack`] and the multi-target
+//! [`Tracker`], frame by frame behind a reorder window) and publishes a signed
+//! [`TrackBatch`] of every live track after every scan at `infraloc/<region>/<pack_id>/tracks`.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use infraloc_core::pack::{FrameOutcome, Pack, PackStats};
+use infraloc_core::reorder::ReorderBuffer;
+use infraloc_core::stream::{SensorFrame, SensorId};
+use infraloc_core::time::{Duration, Timestamp};
+use infraloc_core::track::{Tracker, TrackerConfig};
+use infraloc_io::tracks::TrackRow;
+use serde::{Deserialize, Serialize};
+
+use crate::config::{positive_s, read_toml, resolve};
+use crate::error::NodeError;
+use crate::keyexpr;
+use crate::net::NetConfig;
+use crate::queue::DropOldest;
+use crate::wire::{PackKey, Payload, TrackBatch, WireTrack, seal};
+use crate::{Sequence, Shutdown};
+
+/// Default reorder window of a pack node, s: the same as `infraloc track` offline (road-side
+/// sensors stamp at sample time and arrive after their latency and clock offsets, tens of ms,
+/// docs/design.md 6), so that a live pack tracks exactly what the offline command tracks.
+pub const DEFAULT_PACK_REORDER_WINDOW_S: f64 = 0.5;
+/// Default capacity of a node's receive queue, messages: 10 s of a pack's four sensors at
+/// 20 Hz; beyond it the oldest are dropped (counted).
+pub const DEFAULT_QUEUE_CAPACITY: usize = 800;
+
+/// A pack node's configuration (`infraloc node mssp --config MSSP-NODE.toml`; every key in
+/// `examples/config/mssp-node.toml`). Paths are relative to the file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PackNodeConfig {
+    /// The region (one key chunk): the pack publishes at `infraloc/<region>/<pack_id>/tracks`
+    /// and reads `infraloc/<region>/sensors/<sensor_id>`.
+    pub region: String,
+    /// The pack id in its key (default: the `id` of the pack configuration).
+    #[serde(default)]
+    pub pack_id: Option<String>,
+    /// The pack configuration (`examples/config/mssp.toml`: units, cameras, radars).
+    pub mssp: PathBuf,
+    /// The tracker configuration (`examples/config/tracker.toml`); absent: its defaults.
+    #[serde(default)]
+    pub tracker: Option<PathBuf>,
+    /// The pack's signing key (`infraloc keys new`).
+    pub key: PathBuf,
+    /// The reorder window before the tracker, s.
+    #[serde(default = "default_reorder")]
+    pub reorder_window_s: f64,
+    /// Receive queue capacity, messages (drop-oldest beyond, counted).
+    #[serde(default = "default_queue")]
+    pub queue_capacity: usize,
+    /// Endpoints.
+    pub net: NetConfig,
+}
+
+fn default_reorder() -> f64 {
+    DEFAULT_PACK_REORDER_WINDOW_S
+}
+fn default_queue() -> usize {
+    DEFAULT_QUEUE_CAPACITY
+}
+
+impl PackNodeConfig {
+    /// Reads and checks the file.
+    pub fn load(path: &Path) -> Result<Self, NodeError> {
+        let mut c: PackNodeConfig = read_toml(path)?;
+        keyexpr::check_chunk("`region`", &c.region).map_err(|e| NodeError::config(path, e.to_string()))?;
+        if let Some(id) = &c.pack_id {
+            keyexpr::check_pack_id(id).map_err(|e| NodeError::config(path, e.to_string()))?;
+        }
+        positive_s(path, "reorder_window_s", c.reorder_window_s)?;
+        c.net.validate().map_err(|e| NodeError::config(path, e.to_string()))?;
+        c.mssp = resolve(path, &c.mssp);
+        c.key = resolve(path, &c.key);
+        c.tracker = c.tracker.map(|t| resolve(path, &t));
+        Ok(c)
+    }
+}
+
+/// What a pack node counted.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct PackNodeStats {
+    /// Sensor frames received and decoded.
+    pub frames: u64,
+    /// Received samples that did not decode (garbage, another version): dropped.
+    pub bad_frames: u64,
+    /// Frames older than the reorder window: dropped.
+    pub late_frames: u64,
+    /// Frames dropped by a full receive queue.
+    pub queue_dropped: u64,
+    /// Scans given to the tracker.
+    pub scans: u64,
+    /// Batches published.
+    pub batches: u64,
+    /// Distinct tracks ever confirmed.
+    pub confirmed_tracks: u64,
+    /// The front-ends' counts.
+    #[serde(skip)]
+    pub pack: PackStats,
+}
+
+/// The pack's processing, without the network: frames in (arrival order), batches out.
+pub struct PackRunner {
+    pack: Pack,
+    tracker: Tracker,
+    reorder: ReorderBuffer<SensorFrame>,
+    region: String,
+    pack_id: String,
+    newest: Option<Timestamp>,
+    confirmed: BTreeSet<u64>,
+    stats: PackNodeStats,
+}
+
+impl PackRunner {
+    /// A runner for `pack` with a tracker of `tracker` (validated here).
+    pub fn new(
+        pack: Pack,
+        tracker: TrackerConfig,
+        region: &str,
+        pack_id: &str,
+        reorder_window_s: f64,
+    ) -> Result<Self, NodeError> {
+        keyexpr::check_chunk("a region", region)?;
+        keyexpr::check_pack_id(pack_id)?;
+        Ok(PackRunner {
+            pack,
+            tracker: Tracker::new(tracker)?,
+            reorder: ReorderBuffer::new(Duration::from_secs_f64(reorder_window_s)),
+            region: region.to_string(),
+            pack_id: pack_id.to_string(),
+            newest: None,
+            confirmed: BTreeSet::new(),
+            stats: PackNodeStats::default(),
+        })
+    }
+
+    /// The sensors the pack reads (its cameras and radars).
+    pub fn sensors(&self) -> Vec<SensorId> {
+        self.pack.cameras().keys().chain(self.pack.radars().keys()).cloned().collect()
+    }
+
+    /// The pack id.
+    pub fn pack_id(&self) -> &str {
+        &self.pack_id
+    }
+
+    /// The newest sensor stamp seen: the pack's clock (the sensors' synchronised time).
+    pub fn now(&self) -> Option<Timestamp> {
+        self.newest
+    }
+
+    /// What was counted so far.
+    pub fn stats(&self) -> &PackNodeStats {
+        &self.stats
+    }
+
+    /// Counts a sample that did not decode.
+    pub fn record_bad_frame(&mut self) {
+        self.stats.bad_frames += 1;
+    }
+
+    /// Adds a frame (arrival order); returns the batches of the scans that became due.
+    pub fn push(&mut self, frame: SensorFrame) -> Result<Vec<TrackBatch>, NodeError> {
+        self.stats.frames += 1;
+        self.newest = Some(self.newest.map_or(frame.stamp, |n| n.max(frame.stamp)));
+        if self.reorder.push(frame.stamp, frame).is_err() {
+            self.stats.late_frames += 1;
+        }
+        let mut out = Vec::new();
+        while let Some((_, f)) = self.reorder.pop_ready() {
+            out.extend(self.step(&f)?);
+        }
+        Ok(out)
+    }
+
+    /// Processes everything still held (end of the stream).
+    pub fn finish(&mut self) -> Result<Vec<TrackBatch>, NodeError> {
+        let mut out = Vec::new();
+        while let Some((_, f)) = self.reorder.pop() {
+            out.extend(self.step(&f)?);
+        }
+        Ok(out)
+    }
+
+    fn step(&mut self, f: &SensorFrame) -> Result<Option<TrackBatch>, NodeError> {
+        let outcome = self.pack.scan(f);
+        self.stats.pack.record(&outcome);
+        let FrameOutcome::Scan(o) = outcome else {
+            return Ok(None);
+        };
+        let report = self.tracker.step(&o.scan)?;
+        self.stats.scans += 1;
+        let t_s = report.stamp.as_secs_f64();
+        let mut tracks = Vec::with_capacity(report.tracks.len());
+        for t in report.tracks {
+            if t.status.is_confirmed() && self.confirmed.insert(t.id) {
+                self.stats.confirmed_tracks += 1;
+            }
+            // The tracks CSV's row is the one conversion of a track to what is published.
+            tracks.push(WireTrack::from(&TrackRow::from_track(t_s, t).to_road_track()));
+        }
+        Ok(Some(TrackBatch {
+            pack_id: self.pack_id.clone(),
+            region: self.region.clone(),
+            stamp: report.stamp,
+            tracks,
+        }))
+    }
+}
+
+/// Loads a pack node from its configuration: the pack, its tracker and its key.
+pub fn load(cfg: &PackNodeConfig) -> Result<(PackRunner, PackKey), NodeError> {
+    let tracker = match &cfg.tracker {
+        None => TrackerConfig::default(),
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|source| NodeError::Read { path: p.clone(), source })?;
+            infraloc_core::config::load::<TrackerConfig>(&text)
+                .map_err(|e| NodeError::config(p, e.to_string()))?
+        }
+    };
+    let pack = Pack::with_method(infraloc_io::pack::load(&cfg.mssp)?, tracker.method);
+    let pack_id = cfg.pack_id.clone().unwrap_or_else(|| pack.id().to_string());
+    let runner = PackRunner::new(pack, tracker, &cfg.region, &pack_id, cfg.reorder_window_s)?;
+    let key = crate::wire::load_key(&cfg.key)?;
+    Ok((runner, key))
+}
+
+/// Runs a pack node on `session` until `shutdown` fires; returns its counts.
+pub async fn run(
+    session: &zenoh::Session,
+    mut runner: PackRunner,
+    key: PackKey,
+    queue_capacity: usize,
+    shutdown: Shutdown,
+) -> Result<PackNodeStats, NodeError> {
+    let queue: Arc<DropOldest<Vec<u8>>> = Arc::new(DropOldest::new(queue_capacity));
+    let mut subscribers = Vec::new();
+    for s in runner.sensors() {
+        let k = keyexpr::sensor_key(&runner.region, s.as_str())?;
+        let q = queue.clone();
+        let sub = session
+            .declare_subscriber(k)
+            .callback(move |sample| q.push(sample.payload().to_bytes().into_owned()))
+            .await?;
+        subscribers.push(sub);
+    }
+    let publisher =
+        session.declare_publisher(keyexpr::tracks_key(&runner.region, &runner.pack_id)?).await?;
+    let mut seq = Sequence::new();
+    loop {
+        let bytes = tokio::select! {
+            b = queue.pop() => b,
+            _ = shutdown.wait() => break,
+        };
+        let frame = match crate::codec::decode(&bytes) {
+            Ok(f) => f,
+            Err(e) => {
+                runner.record_bad_frame();
+                tracing::warn!("pack {}: dropped a sensor sample: {e}", runner.pack_id);
+                continue;
+            }
+        };
+        for batch in runner.push(frame)? {
+            let sent = runner.now().unwrap_or(batch.stamp);
+            let msg = seal(&Payload::Tracks(batch), &key, seq.next(), sent);
+            publisher.put(msg).await?;
+            runner.stats.batches += 1;
+        }
+    }
+    runner.stats.queue_dropped = queue.dropped();
+    Ok(runner.stats.clone())
+}
