@@ -192,6 +192,31 @@ pub struct EstimateRow {
 }
 
 impl EstimateRow {
+    /// The row of an estimate (ENU about `ltp`).
+    pub fn from_estimate(e: &infraloc_core::passive::PoseEstimate, ltp: &LocalTangentPlane) -> Self {
+        let m = &e.state.mean;
+        let c = &e.state.cov;
+        let g = ltp.geodetic_from_enu(&Point3::new(m[X], m[Y], 0.0));
+        EstimateRow {
+            t_ns: e.stamp.as_nanos(),
+            x_m: m[X],
+            y_m: m[Y],
+            lat_deg: g.lat_deg(),
+            lon_deg: g.lon_deg(),
+            yaw_deg: m[PSI].to_degrees(),
+            heading_deg: heading_deg_from_yaw(m[PSI]),
+            speed_mps: m[V],
+            var_x_m2: c[(X, X)],
+            cov_xy_m2: c[(X, Y)],
+            var_y_m2: c[(Y, Y)],
+            var_speed: c[(V, V)],
+            var_yaw_rad2: c[(PSI, PSI)],
+            wheel_speed_scale: e.wheel_speed_scale,
+            status: Some(e.status),
+            hpl_m: Some(e.hpl_m),
+        }
+    }
+
     /// The row's time, position and position covariance, to score
     /// ([`infraloc_eval::score::score`]).
     pub fn position_sample(&self) -> PositionSample {
@@ -264,27 +289,7 @@ pub fn locate_with_road_tracks(
     let mut loc = Localizer::new(cfg, map, &ltp, method)?;
     let mut w = csv::Writer::from_writer(AtomicFile::create(out)?);
     let mut write = |e: &infraloc_core::passive::PoseEstimate| -> Result<()> {
-        let m = &e.state.mean;
-        let c = &e.state.cov;
-        let g = ltp.geodetic_from_enu(&Point3::new(m[X], m[Y], 0.0));
-        w.serialize(EstimateRow {
-            t_ns: e.stamp.as_nanos(),
-            x_m: m[X],
-            y_m: m[Y],
-            lat_deg: g.lat_deg(),
-            lon_deg: g.lon_deg(),
-            yaw_deg: m[PSI].to_degrees(),
-            heading_deg: heading_deg_from_yaw(m[PSI]),
-            speed_mps: m[V],
-            var_x_m2: c[(X, X)],
-            cov_xy_m2: c[(X, Y)],
-            var_y_m2: c[(Y, Y)],
-            var_speed: c[(V, V)],
-            var_yaw_rad2: c[(PSI, PSI)],
-            wheel_speed_scale: e.wheel_speed_scale,
-            status: Some(e.status),
-            hpl_m: Some(e.hpl_m),
-        })?;
+        w.serialize(EstimateRow::from_estimate(e, &ltp))?;
         Ok(())
     };
     for frame in merge_by_time(reader.frames(), road) {

@@ -11,6 +11,8 @@ pub mod demo;
 pub mod demo_active;
 pub mod eval_tracks;
 pub mod import;
+#[cfg(feature = "live")]
+pub mod node;
 pub mod plot;
 pub mod sim_outputs;
 pub mod track;

@@ -148,6 +148,15 @@ enum Command {
         #[arg(long)]
         quick: bool,
     },
+    /// Publish a sensor log's frames live over Zenoh with their timing (feature `live`).
+    #[cfg(feature = "live")]
+    Replay(infraloc::node::ReplayArgs),
+    /// Run a live node over Zenoh: a road-side pack or a vehicle (feature `live`).
+    #[cfg(feature = "live")]
+    Node {
+        #[command(subcommand)]
+        command: infraloc::node::NodeCommand,
+    },
 }
 
 #[derive(Subcommand)]
@@ -373,6 +382,10 @@ fn main() -> Result<()> {
             }
             Ok(())
         }
+        #[cfg(feature = "live")]
+        Command::Replay(a) => infraloc::node::replay(&a),
+        #[cfg(feature = "live")]
+        Command::Node { command } => infraloc::node::node(&command),
     }
 }
 

@@ -371,3 +371,111 @@ pub fn decode(bytes: &[u8]) -> Result<SensorFrame, CodecError> {
     }
     Ok(SensorFrame { stamp, sensor, data })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frames() -> Vec<SensorFrame> {
+        let bbox = PixelBox { u_min: 1.0, v_min: 2.0, u_max: 30.5, v_max: 40.25 };
+        let point = RadarPoint { range_m: 12.5, azimuth_rad: -0.1, range_rate_mps: -4.0, snr_db: 20.0 };
+        let mut cov = Matrix::<4, 4>::identity();
+        cov[(0, 1)] = 0.25;
+        cov[(1, 0)] = 0.25;
+        let data = vec![
+            FrameData::WheelSpeed(WheelSpeed { speed_mps: 4.47 }),
+            FrameData::Steering(Steering { steering_wheel_angle_rad: -0.3 }),
+            FrameData::Imu(Imu { accel_mps2: [0.1, 0.2, 9.8], gyro_radps: [0.0, 0.01, -0.02] }),
+            FrameData::SignDetections(vec![SignDetection { code_id: "5c01".into(), bbox }]),
+            FrameData::RadarPoints(vec![point, point]),
+            FrameData::RadarObjects(vec![RadarObject { id: 4, point }]),
+            FrameData::Gnss(GnssFix {
+                position: Geodetic::from_degrees(30.6, -96.4, 53.0).unwrap(),
+                horizontal_sigma_m: 0.015,
+            }),
+            FrameData::CameraDetections(vec![BoxDetection { class: "car".into(), score: 0.9, bbox }]),
+            FrameData::RoadTracks(vec![RoadTrack {
+                track_id: 3,
+                class: "car".into(),
+                status: TrackStatus::Coasting,
+                position: Point2::new(10.0, -1.5),
+                velocity: Vector2F::new(4.4, 0.1),
+                cov,
+                announced_id: Some("ego".into()),
+            }]),
+            FrameData::RadarPoints(vec![]),
+        ];
+        data.into_iter()
+            .enumerate()
+            .map(|(i, data)| SensorFrame {
+                stamp: Timestamp::from_nanos(1_000_000_007 * i as i64 - 5),
+                sensor: SensorId::new(format!("s{i}")),
+                data,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn every_kind_round_trips_exactly() {
+        for f in frames() {
+            let b = encode(&f).unwrap();
+            assert_eq!(decode(&b).unwrap(), f, "{}", f.data.kind());
+        }
+    }
+
+    #[test]
+    fn damaged_messages_are_refused_naming_the_field() {
+        let f = &frames()[4];
+        let b = encode(f).unwrap();
+        // Every truncation is an error, never a panic or a shorter frame.
+        for n in 0..b.len() {
+            assert!(decode(&b[..n]).is_err(), "truncated at {n}");
+        }
+        let mut extra = b.clone();
+        extra.push(0);
+        assert!(decode(&extra).unwrap_err().field.contains("payload"));
+        let mut magic = b.clone();
+        magic[0] = b'X';
+        assert_eq!(decode(&magic).unwrap_err().field, "magic");
+        let mut version = b.clone();
+        version[4] = 9;
+        assert_eq!(decode(&version).unwrap_err().field, "version");
+        let mut kind = b.clone();
+        kind[6] = 99;
+        assert_eq!(decode(&kind).unwrap_err().field, "kind");
+        // A NaN range in the second point.
+        let mut nan = f.clone();
+        if let FrameData::RadarPoints(p) = &mut nan.data {
+            p[1].range_m = f64::NAN;
+        }
+        let e = decode(&encode(&nan).unwrap()).unwrap_err();
+        assert_eq!(e.field, "points[1].range_m");
+        // A count that cannot fit is refused before allocating.
+        let mut huge = encode(&SensorFrame { data: FrameData::RadarPoints(vec![]), ..f.clone() }).unwrap();
+        let n = huge.len();
+        huge[n - 4..].copy_from_slice(&u32::MAX.to_le_bytes());
+        assert!(decode(&huge).unwrap_err().message.contains("cannot fit"));
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn garbage_never_panics(bytes in proptest::collection::vec(proptest::num::u8::ANY, 0..256)) {
+            let _ = decode(&bytes);
+        }
+
+        #[test]
+        fn any_radar_frame_round_trips(
+            stamp in proptest::num::i64::ANY,
+            pts in proptest::collection::vec((0.0..300.0f64, -3.0..3.0f64, -50.0..50.0f64, -10.0..60.0f64), 0..20),
+        ) {
+            let f = SensorFrame {
+                stamp: Timestamp::from_nanos(stamp),
+                sensor: SensorId::new("radar"),
+                data: FrameData::RadarPoints(pts.into_iter().map(|(r, a, d, s)| RadarPoint {
+                    range_m: r, azimuth_rad: a, range_rate_mps: d, snr_db: s,
+                }).collect()),
+            };
+            proptest::prop_assert_eq!(decode(&encode(&f).unwrap()).unwrap(), f);
+        }
+    }
+}

@@ -60,27 +60,3 @@ impl Shutdown {
         }
     }
 }
-
-/// The sequence numbers a node puts on its messages: strictly increasing, and across restarts
-/// too (each is at least the wall clock in ns since the UNIX epoch), so that a restarted pack is
-/// not taken for a replay of its former self.
-#[derive(Debug, Clone, Default)]
-pub struct Sequence {
-    last: u64,
-}
-
-impl Sequence {
-    /// A new counter.
-    pub fn new() -> Self {
-        Self::default()
-    }
-    /// The next number.
-    #[allow(clippy::should_implement_trait)]
-    pub fn next(&mut self) -> u64 {
-        let wall = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX));
-        self.last = wall.max(self.last.saturating_add(1));
-        self.last
-    }
-}

@@ -21,7 +21,7 @@ use crate::keyexpr;
 use crate::net::NetConfig;
 use crate::queue::DropOldest;
 use crate::wire::{PackKey, Payload, TrackBatch, WireTrack, seal};
-use crate::{Sequence, Shutdown};
+use crate::Shutdown;
 
 /// Default reorder window of a pack node, s: the same as `infraloc track` offline (road-side
 /// sensors stamp at sample time and arrive after their latency and clock offsets, tens of ms,
@@ -98,6 +98,9 @@ pub struct PackNodeStats {
     pub scans: u64,
     /// Batches published.
     pub batches: u64,
+    /// Batches the envelope refused (a track the schema rejects, a key of another pack):
+    /// not published, counted.
+    pub unsealable: u64,
     /// Distinct tracks ever confirmed.
     pub confirmed_tracks: u64,
     /// The front-ends' counts.
@@ -253,7 +256,7 @@ pub async fn run(
     }
     let publisher =
         session.declare_publisher(keyexpr::tracks_key(&runner.region, &runner.pack_id)?).await?;
-    let mut seq = Sequence::new();
+    let mut seq = crate::wire::sequence_from_now();
     loop {
         let bytes = tokio::select! {
             b = queue.pop() => b,
@@ -269,11 +272,55 @@ pub async fn run(
         };
         for batch in runner.push(frame)? {
             let sent = runner.now().unwrap_or(batch.stamp);
-            let msg = seal(&Payload::Tracks(batch), &key, seq.next(), sent);
-            publisher.put(msg).await?;
-            runner.stats.batches += 1;
+            match seal(&Payload::Tracks(batch), &key, seq.next_seq(), sent) {
+                Ok(msg) => {
+                    publisher.put(msg).await?;
+                    runner.stats.batches += 1;
+                }
+                Err(e) => {
+                    runner.stats.unsealable += 1;
+                    tracing::warn!("pack {}: a batch was not published: {e}", runner.pack_id);
+                }
+            }
         }
     }
     runner.stats.queue_dropped = queue.dropped();
     Ok(runner.stats.clone())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn example() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/config/mssp-node.toml")
+    }
+
+    #[test]
+    fn the_example_config_loads_with_its_documented_values() {
+        let c = PackNodeConfig::load(&example()).unwrap();
+        assert_eq!(c.region, "local");
+        assert_eq!(c.reorder_window_s, DEFAULT_PACK_REORDER_WINDOW_S);
+        assert_eq!(c.queue_capacity, DEFAULT_QUEUE_CAPACITY);
+        assert!(c.mssp.ends_with("mssp.toml") && c.mssp.is_absolute());
+    }
+
+    #[test]
+    fn bad_configs_name_the_key() {
+        let dir = std::env::temp_dir().join(format!("infraloc-node-cfg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let text = std::fs::read_to_string(example()).unwrap();
+        for (from, to, key) in [
+            ("region = \"local\"", "region = \"a/b\"", "region"),
+            ("reorder_window_s = 0.5", "reorder_window_s = -1.0", "reorder_window_s"),
+            ("queue_capacity", "queue_capacit", "queue_capacit"),
+            ("tcp/127.0.0.1:7448", "tcp/0.0.0.0:7448", "0.0.0.0"),
+        ] {
+            let p = dir.join("bad.toml");
+            std::fs::write(&p, text.replace(from, to)).unwrap();
+            let e = PackNodeConfig::load(&p).unwrap_err().to_string();
+            assert!(e.contains("bad.toml") && e.contains(key), "{e}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

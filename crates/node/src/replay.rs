@@ -48,7 +48,7 @@ pub async fn replay(
     opts: &ReplayOptions,
     shutdown: Shutdown,
 ) -> Result<ReplayStats, NodeError> {
-    if !(opts.rate > 0.0) {
+    if opts.rate.is_nan() || opts.rate <= 0.0 {
         return Err(NodeError::Zenoh(format!("replay rate {} must be positive", opts.rate)));
     }
     let mut publishers = BTreeMap::new();

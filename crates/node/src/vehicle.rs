@@ -13,7 +13,6 @@
 //! synchronised wall clock; in a replay, on the log's clock; either way a pack's batch is
 //! judged fresh or stale against what the vehicle itself last sensed.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -33,17 +32,24 @@ use crate::net::NetConfig;
 use crate::pack::DEFAULT_QUEUE_CAPACITY;
 use crate::queue::DropOldest;
 use crate::wire::{
-    PackKey, Payload, Rejection, TrustStore, VehicleEstimate, Verifier, VerifyConfig, seal,
+    PackKey, Payload, Rejection, RejectionCounts, VehicleEstimate, Verifier, VerifyConfig, seal,
 };
-use crate::{Sequence, Shutdown};
+use crate::Shutdown;
 
-/// Default oldest batch a vehicle accepts, s (its send stamp behind the vehicle's own newest
-/// sensor stamp): a batch older than the localizer's reorder window cannot be fused in order
-/// anyway; the example configuration's window is 0.8 s.
-pub const DEFAULT_MAX_AGE_S: f64 = 1.0;
-/// Default furthest a batch's send stamp may be ahead of the vehicle's clock, s: the vehicle's
-/// own sensors arrive after their latency (tens of ms), a pack's batch after the network's.
-pub const DEFAULT_MAX_FUTURE_S: f64 = 0.5;
+/// Default latest a pack's batch arrives behind the vehicle's own frames of the same instant,
+/// s: the pack's reorder window ([`crate::pack::DEFAULT_PACK_REORDER_WINDOW_S`]) plus 0.3 s
+/// for the network, the pack's processing and the spread of sensor latencies.
+pub const DEFAULT_ROAD_LATENCY_S: f64 = crate::pack::DEFAULT_PACK_REORDER_WINDOW_S + 0.3;
+
+/// Widens the localizer's reorder window to `road_latency_s` when it is shorter (a road frame
+/// older than the window would be dropped as late); returns whether it did.
+pub fn widen_for_road(cfg: &mut LocalizerConfig, road_latency_s: f64) -> bool {
+    if cfg.filter.reorder_window_s < road_latency_s {
+        cfg.filter.reorder_window_s = road_latency_s;
+        return true;
+    }
+    false
+}
 
 /// The region's ENU origin (`[origin]`): every pack and vehicle of a region works in the one
 /// local tangent plane about it, the one the packs' tracks are in.
@@ -87,12 +93,15 @@ pub struct VehicleNodeConfig {
     pub trust: PathBuf,
     /// The vehicle's own signing key (its estimates are signed too).
     pub key: PathBuf,
-    /// Oldest batch accepted, s.
-    #[serde(default = "default_max_age")]
-    pub max_age_s: f64,
-    /// Furthest ahead a batch may be, s.
-    #[serde(default = "default_max_future")]
-    pub max_future_s: f64,
+    /// Latest a pack's batch arrives behind the vehicle's own frames of its instant, s: the
+    /// localizer's `filter.reorder_window_s` is widened to it when shorter (estimates come out
+    /// that much later; a later batch is dropped as late, counted).
+    #[serde(default = "default_road_latency")]
+    pub road_latency_s: f64,
+    /// Freshness limits of the packs' batches (`[verify]`: `max_age_s`, `max_future_s`, by the
+    /// vehicle's clock; `infraloc_wire`'s defaults when absent).
+    #[serde(default)]
+    pub verify: VerifyConfig,
     /// Receive queue capacity, messages (drop-oldest beyond, counted).
     #[serde(default = "default_queue")]
     pub queue_capacity: usize,
@@ -100,11 +109,8 @@ pub struct VehicleNodeConfig {
     pub net: NetConfig,
 }
 
-fn default_max_age() -> f64 {
-    DEFAULT_MAX_AGE_S
-}
-fn default_max_future() -> f64 {
-    DEFAULT_MAX_FUTURE_S
+fn default_road_latency() -> f64 {
+    DEFAULT_ROAD_LATENCY_S
 }
 fn default_queue() -> usize {
     DEFAULT_QUEUE_CAPACITY
@@ -131,8 +137,11 @@ impl VehicleNodeConfig {
         for s in &c.sensors {
             chunk("`sensors`", s)?;
         }
-        positive_s(path, "max_age_s", c.max_age_s)?;
-        positive_s(path, "max_future_s", c.max_future_s)?;
+        positive_s(path, "road_latency_s", c.road_latency_s)?;
+        positive_s(path, "verify.max_age_s", c.verify.max_age_s)?;
+        if !(c.verify.max_future_s.is_finite() && c.verify.max_future_s >= 0.0) {
+            return Err(NodeError::config(path, "`verify.max_future_s` must be a number >= 0"));
+        }
         Geodetic::from_degrees(c.origin.lat_deg, c.origin.lon_deg, c.origin.height_m)
             .map_err(|e| NodeError::config(path, format!("[origin]: {e}")))?;
         c.net.validate().map_err(|e| NodeError::config(path, e.to_string()))?;
@@ -157,28 +166,14 @@ pub struct VehicleStats {
     pub batches_before_clock: u64,
     /// Verified messages that were not a track batch: dropped.
     pub batches_not_tracks: u64,
-    /// Rejected messages by reason (`malformed`, `unknown_version`, `unknown_key`,
-    /// `bad_signature`, `replayed`, `stale`, `from_future`).
-    pub rejected: BTreeMap<String, u64>,
+    /// The verifier's counts: accepted, and rejected by reason.
+    pub verify: RejectionCounts,
     /// Messages dropped by a full receive queue.
     pub queue_dropped: u64,
     /// Estimates published.
     pub estimates: u64,
-}
-
-/// The short name of a rejection, as counted.
-pub fn rejection_name(r: &Rejection) -> &'static str {
-    match r {
-        Rejection::Malformed(..) => "malformed",
-        Rejection::UnknownVersion(..) => "unknown_version",
-        Rejection::UnknownKey(..) => "unknown_key",
-        Rejection::BadSignature => "bad_signature",
-        Rejection::Replayed { .. } => "replayed",
-        Rejection::Stale { .. } => "stale",
-        Rejection::FromFuture { .. } => "from_future",
-        #[allow(unreachable_patterns)]
-        _ => "other",
-    }
+    /// Estimates the envelope refused (e.g. a key of another vehicle): not published, counted.
+    pub unsealable: u64,
 }
 
 /// The vehicle's processing, without the network.
@@ -250,7 +245,7 @@ impl VehicleRunner {
         let opened = match self.verifier.open(bytes, now) {
             Ok(o) => o,
             Err(r) => {
-                *self.stats.rejected.entry(rejection_name(&r).to_string()).or_default() += 1;
+                self.stats.verify = *self.verifier.counts();
                 return Err(r);
             }
         };
@@ -258,6 +253,7 @@ impl VehicleRunner {
             self.stats.batches_not_tracks += 1;
             return Ok(Vec::new());
         };
+        self.stats.verify = *self.verifier.counts();
         self.stats.batches_accepted += 1;
         let frame = SensorFrame {
             stamp: batch.stamp,
@@ -309,6 +305,13 @@ pub fn load(cfg: &VehicleNodeConfig) -> Result<(VehicleRunner, PackKey), NodeErr
     if lc.road_tracks.is_none() {
         lc.road_tracks = Some(RoadTrackConfig::default());
     }
+    if widen_for_road(&mut lc, cfg.road_latency_s) {
+        tracing::info!(
+            "{}: filter.reorder_window_s widened to road_latency_s = {} s",
+            cfg.localizer.display(),
+            cfg.road_latency_s
+        );
+    }
     let origin = Geodetic::from_degrees(cfg.origin.lat_deg, cfg.origin.lon_deg, cfg.origin.height_m)?;
     let ltp = LocalTangentPlane::new(origin);
     let db = infraloc_io::signs::SignDatabase::from_path(&cfg.signs)?;
@@ -320,10 +323,7 @@ pub fn load(cfg: &VehicleNodeConfig) -> Result<(VehicleRunner, PackKey), NodeErr
     let map = SignMap::new(landmarks)
         .map_err(|id| NodeError::config(&cfg.signs, format!("duplicate sign id {id}")))?;
     let trust = crate::wire::load_trust(&cfg.trust)?;
-    let verifier = Verifier::new(
-        trust,
-        VerifyConfig { max_age_s: cfg.max_age_s, max_future_s: cfg.max_future_s },
-    );
+    let verifier = Verifier::new(trust, cfg.verify);
     let runner = VehicleRunner::new(&cfg.vehicle_id, lc, map, &ltp, cfg.method, verifier)?;
     let key = crate::wire::load_key(&cfg.key)?;
     Ok((runner, key))
@@ -365,15 +365,16 @@ impl VehicleKeys {
     }
 }
 
-/// Runs a vehicle node on `session` until `shutdown` fires; returns its counts and the
-/// localizer's.
-pub async fn run(
+/// Runs a vehicle node on `session` until `shutdown` fires, handing each estimate to `sink` as
+/// it publishes it; returns its counts and the localizer's.
+pub async fn run<F: FnMut(&PoseEstimate) + Send>(
     session: &zenoh::Session,
     mut runner: VehicleRunner,
     key: PackKey,
     keys: &VehicleKeys,
     queue_capacity: usize,
     shutdown: Shutdown,
+    mut sink: F,
 ) -> Result<(VehicleStats, LocalizerStats), NodeError> {
     let queue: Arc<DropOldest<Incoming>> = Arc::new(DropOldest::new(queue_capacity));
     let mut subscribers = Vec::new();
@@ -394,7 +395,7 @@ pub async fn run(
         subscribers.push(sub);
     }
     let publisher = session.declare_publisher(keys.estimate.as_str()).await?;
-    let mut seq = Sequence::new();
+    let mut seq = crate::wire::sequence_from_now();
     loop {
         let item = tokio::select! {
             i = queue.pop() => i,
@@ -418,12 +419,49 @@ pub async fn run(
             },
         };
         for e in estimates {
+            sink(&e);
             let msg = runner.message(&e);
             let sent = runner.now().unwrap_or(e.stamp);
-            publisher.put(seal(&Payload::Vehicle(msg), &key, seq.next(), sent)).await?;
-            runner.stats.estimates += 1;
+            match seal(&Payload::Vehicle(msg), &key, seq.next_seq(), sent) {
+                Ok(m) => {
+                    publisher.put(m).await?;
+                    runner.stats.estimates += 1;
+                }
+                Err(err) => {
+                    runner.stats.unsealable += 1;
+                    tracing::warn!("vehicle {}: an estimate was not published: {err}", runner.vehicle_id);
+                }
+            }
         }
     }
     runner.stats.queue_dropped = queue.dropped();
     Ok((runner.stats.clone(), runner.loc.stats().clone()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_example_config_loads_with_its_documented_values() {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/config/vehicle-node.toml");
+        let c = VehicleNodeConfig::load(&p).unwrap();
+        assert_eq!(c.track_regions, vec!["local".to_string()]);
+        assert_eq!(c.road_latency_s, DEFAULT_ROAD_LATENCY_S);
+        assert_eq!(c.verify, VerifyConfig::default());
+        let k = VehicleKeys::of(&c).unwrap();
+        assert_eq!(k.estimate, "infraloc/local/vehicle/ego/estimate");
+        assert_eq!(k.tracks, vec!["infraloc/local/*/tracks".to_string()]);
+        assert_eq!(k.sensors.len(), 4);
+    }
+
+    #[test]
+    fn widening_only_ever_widens() {
+        let mut c = LocalizerConfig::example();
+        c.filter.reorder_window_s = 0.2;
+        assert!(widen_for_road(&mut c, 0.8));
+        assert_eq!(c.filter.reorder_window_s, 0.8);
+        assert!(!widen_for_road(&mut c, 0.5));
+        assert_eq!(c.filter.reorder_window_s, 0.8);
+    }
 }

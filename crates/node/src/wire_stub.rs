@@ -101,24 +101,63 @@ mod ts {
 #[derive(Debug, Clone)]
 pub struct PackKey {
     id: String,
+    pack: String,
 }
 #[derive(Debug, Clone)]
 pub struct PublicKeyEntry {
     pub key_id: String,
+    pub pack_id: String,
+}
+#[derive(Debug)]
+pub struct WireError(pub String);
+impl std::fmt::Display for WireError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for WireError {}
+#[derive(Debug, Clone)]
+pub struct Sequence {
+    next: u64,
+}
+impl Sequence {
+    pub fn starting_at(start: Timestamp) -> Self {
+        Sequence { next: u64::try_from(start.as_nanos()).unwrap_or(0) }
+    }
+    pub fn next_seq(&mut self) -> u64 {
+        let n = self.next;
+        self.next = self.next.saturating_add(1);
+        n
+    }
+}
+impl Payload {
+    pub fn publisher_id(&self) -> &str {
+        match self {
+            Payload::Tracks(b) => &b.pack_id,
+            Payload::Vehicle(v) => &v.vehicle_id,
+        }
+    }
 }
 impl PackKey {
-    pub fn from_seed(seed: [u8; 32]) -> Self {
-        PackKey { id: format!("{:02x}{:02x}{:02x}{:02x}", seed[0], seed[1], seed[2], seed[3]) }
+    pub fn from_seed(pack_id: impl Into<String>, seed: [u8; 32]) -> Result<Self, WireError> {
+        Ok(PackKey {
+            id: format!("{:02x}{:02x}{:02x}{:02x}", seed[0], seed[1], seed[2], seed[3]),
+            pack: pack_id.into(),
+        })
+    }
+    pub fn pack_id(&self) -> &str {
+        &self.pack
     }
     pub fn key_id(&self) -> String {
         self.id.clone()
     }
     pub fn public(&self) -> PublicKeyEntry {
-        PublicKeyEntry { key_id: self.id.clone() }
+        PublicKeyEntry { key_id: self.id.clone(), pack_id: self.pack.clone() }
     }
-    pub fn load(path: &Path) -> Result<Self, String> {
-        let t = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
-        Ok(PackKey { id: t.trim().to_string() })
+    pub fn load(path: &Path) -> Result<Self, WireError> {
+        let t = std::fs::read_to_string(path).map_err(|e| WireError(e.to_string()))?;
+        let (id, pack) = t.trim().split_once(' ').ok_or(WireError("bad key".into()))?;
+        Ok(PackKey { id: id.into(), pack: pack.into() })
     }
 }
 
@@ -129,14 +168,22 @@ struct Envelope {
     sent: i64,
     payload: Payload,
 }
-pub fn seal(payload: &Payload, key: &PackKey, seq: u64, sent: Timestamp) -> Vec<u8> {
+pub fn seal(
+    payload: &Payload,
+    key: &PackKey,
+    seq: u64,
+    sent: Timestamp,
+) -> Result<Vec<u8>, WireError> {
+    if payload.publisher_id() != key.pack {
+        return Err(WireError("identity mismatch".into()));
+    }
     serde_json::to_vec(&Envelope {
         key_id: key.id.clone(),
         seq,
         sent: sent.as_nanos(),
         payload: payload.clone(),
     })
-    .unwrap_or_default()
+    .map_err(|e| WireError(e.to_string()))
 }
 
 #[derive(Debug, Clone, Default)]
@@ -147,26 +194,41 @@ impl TrustStore {
     pub fn new() -> Self {
         Self::default()
     }
-    pub fn insert(&mut self, e: PublicKeyEntry) {
+    pub fn insert(&mut self, e: PublicKeyEntry) -> Result<(), WireError> {
         self.keys.insert(e.key_id.clone(), e);
+        Ok(())
     }
-    pub fn load(path: &Path) -> Result<Self, String> {
-        let t = std::fs::read_to_string(path).map_err(|e| e.to_string())?;
+    pub fn load(path: &Path) -> Result<Self, WireError> {
+        let t = std::fs::read_to_string(path).map_err(|e| WireError(e.to_string()))?;
         let mut s = Self::new();
         for l in t.lines().filter(|l| !l.trim().is_empty()) {
-            s.insert(PublicKeyEntry { key_id: l.trim().to_string() });
+            let (id, pack) = l.trim().split_once(' ').ok_or(WireError("bad".into()))?;
+            s.insert(PublicKeyEntry { key_id: id.into(), pack_id: pack.into() })?;
         }
         Ok(s)
     }
 }
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct VerifyConfig {
     pub max_age_s: f64,
     pub max_future_s: f64,
 }
-#[derive(Debug, Clone, Default)]
+impl Default for VerifyConfig {
+    fn default() -> Self {
+        VerifyConfig { max_age_s: 0.5, max_future_s: 0.1 }
+    }
+}
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
 pub struct RejectionCounts {
-    pub total: u64,
+    pub accepted: u64,
+    pub malformed: u64,
+    pub unknown_version: u64,
+    pub unknown_key: u64,
+    pub bad_signature: u64,
+    pub replayed: u64,
+    pub stale: u64,
+    pub from_future: u64,
+    pub identity_mismatch: u64,
 }
 #[derive(Debug, Clone, PartialEq)]
 pub enum Rejection {
@@ -177,6 +239,7 @@ pub enum Rejection {
     Replayed { seq: u64 },
     Stale { age_s: f64 },
     FromFuture { ahead_s: f64 },
+    IdentityMismatch { key_id: String, trusted: String, claimed: String },
 }
 pub struct Opened {
     pub key_id: String,
@@ -196,16 +259,32 @@ impl Verifier {
     }
     pub fn open(&mut self, bytes: &[u8], now: Timestamp) -> Result<Opened, Rejection> {
         let r = self.open_inner(bytes, now);
-        if r.is_err() {
-            self.counts.total += 1;
+        let c = &mut self.counts;
+        match &r {
+            Ok(_) => c.accepted += 1,
+            Err(Rejection::Malformed(_)) => c.malformed += 1,
+            Err(Rejection::UnknownVersion(_)) => c.unknown_version += 1,
+            Err(Rejection::UnknownKey(_)) => c.unknown_key += 1,
+            Err(Rejection::BadSignature) => c.bad_signature += 1,
+            Err(Rejection::Replayed { .. }) => c.replayed += 1,
+            Err(Rejection::Stale { .. }) => c.stale += 1,
+            Err(Rejection::FromFuture { .. }) => c.from_future += 1,
+            Err(Rejection::IdentityMismatch { .. }) => c.identity_mismatch += 1,
         }
         r
     }
     fn open_inner(&mut self, bytes: &[u8], now: Timestamp) -> Result<Opened, Rejection> {
         let e: Envelope =
             serde_json::from_slice(bytes).map_err(|e| Rejection::Malformed(e.to_string()))?;
-        if !self.trust.keys.contains_key(&e.key_id) {
+        let Some(entry) = self.trust.keys.get(&e.key_id) else {
             return Err(Rejection::UnknownKey(e.key_id));
+        };
+        if entry.pack_id != e.payload.publisher_id() {
+            return Err(Rejection::IdentityMismatch {
+                key_id: e.key_id.clone(),
+                trusted: entry.pack_id.clone(),
+                claimed: e.payload.publisher_id().into(),
+            });
         }
         if let Some(&l) = self.last.get(&e.key_id)
             && e.seq <= l
