@@ -418,24 +418,40 @@ pub async fn run<F: FnMut(&PoseEstimate) + Send>(
                 }
             },
         };
-        for e in estimates {
-            sink(&e);
-            let msg = runner.message(&e);
-            let sent = runner.now().unwrap_or(e.stamp);
-            match seal(&Payload::Vehicle(msg), &key, seq.next_seq(), sent) {
-                Ok(m) => {
-                    publisher.put(m).await?;
-                    runner.stats.estimates += 1;
-                }
-                Err(err) => {
-                    runner.stats.unsealable += 1;
-                    tracing::warn!("vehicle {}: an estimate was not published: {err}", runner.vehicle_id);
-                }
+        publish(&mut runner, &publisher, &key, &mut seq, &mut sink, estimates).await?;
+    }
+    // The end of the stream: what the localizer still holds.
+    let last = runner.finish();
+    publish(&mut runner, &publisher, &key, &mut seq, &mut sink, last).await?;
+    runner.stats.queue_dropped = queue.dropped();
+    Ok((runner.stats.clone(), runner.loc.stats().clone()))
+}
+
+/// Hands each estimate to `sink`, seals and publishes it.
+async fn publish<F: FnMut(&PoseEstimate)>(
+    runner: &mut VehicleRunner,
+    publisher: &zenoh::pubsub::Publisher<'_>,
+    key: &PackKey,
+    seq: &mut crate::wire::Sequence,
+    sink: &mut F,
+    estimates: Vec<PoseEstimate>,
+) -> Result<(), NodeError> {
+    for e in estimates {
+        sink(&e);
+        let msg = runner.message(&e);
+        let sent = runner.now().unwrap_or(e.stamp);
+        match seal(&Payload::Vehicle(msg), key, seq.next_seq(), sent) {
+            Ok(m) => {
+                publisher.put(m).await?;
+                runner.stats.estimates += 1;
+            }
+            Err(err) => {
+                runner.stats.unsealable += 1;
+                tracing::warn!("vehicle {}: an estimate was not published: {err}", runner.vehicle_id);
             }
         }
     }
-    runner.stats.queue_dropped = queue.dropped();
-    Ok((runner.stats.clone(), runner.loc.stats().clone()))
+    Ok(())
 }
 
 #[cfg(test)]
