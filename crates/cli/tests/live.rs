@@ -201,7 +201,7 @@ fn packs_and_vehicles_as_processes_with_a_pack_restart() {
     std::fs::write(
         &pack_cfg,
         format!(
-            "region = \"{region}\"\nmssp = \"{}\"\nkey = \"{}\"\n[net]\nlisten = [\"tcp/127.0.0.1:{p_pack}\"]\n\
+            "region = \"{region}\"\npack_id = \"mssp1\"\nmssp = \"{}\"\nkey = \"{}\"\n[net]\nlisten = [\"tcp/127.0.0.1:{p_pack}\"]\n\
              connect = {}\n",
             s(&mssp_path(&log)),
             s(&pack_key),

@@ -43,9 +43,9 @@ pub enum NodeError {
     /// A received sensor frame could not be decoded (see [`crate::codec`]).
     #[error(transparent)]
     Codec(#[from] crate::codec::CodecError),
-    /// A signing key or trust store could not be loaded.
-    #[error("{0}")]
-    Wire(String),
+    /// A signing key or trust store could not be loaded, or a message could not be sealed.
+    #[error(transparent)]
+    Wire(#[from] infraloc_wire::WireError),
 }
 
 impl NodeError {

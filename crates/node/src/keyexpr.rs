@@ -8,9 +8,11 @@
 //!
 //! A region is one chunk of the key space (a stretch of road, a district): a vehicle
 //! subscribes to `infraloc/<region>/*/tracks` for each region it is in, and a Zenoh router only
-//! forwards a region's keys to the sessions that subscribed to them. Every id is one key chunk:
-//! non-empty, without `/` or the wildcard and selector characters `* $ ? #`, and a pack id is
-//! neither `sensors` nor `vehicle` (the chunks the other keys use at its place).
+//! forwards a region's keys to the sessions that subscribed to them. Every id is one key chunk,
+//! an `infraloc_wire` id (1 to 64 ASCII letters, digits, `-`, `_`, `.`:
+//! `infraloc_wire::schema::check_id`), and a pack id is neither `sensors` nor `vehicle` (the
+//! chunks the other keys use at its place). The track and estimate keys are `infraloc_wire`'s
+//! ([`infraloc_wire::tracks_key_expr`], [`infraloc_wire::vehicle_key_expr`]).
 
 use crate::error::NodeError;
 
@@ -22,23 +24,11 @@ pub const SENSORS: &str = "sensors";
 pub const VEHICLE: &str = "vehicle";
 /// The last chunk of a pack's track key.
 pub const TRACKS: &str = "tracks";
-/// The last chunk of a vehicle's estimate key.
-pub const ESTIMATE: &str = "estimate";
 
-/// Checks that `id` can stand as one key chunk; `what` names it in the error.
+/// Checks that `id` can stand as one key chunk (an `infraloc_wire` id); `what` names it.
 pub fn check_chunk(what: &str, id: &str) -> Result<(), NodeError> {
-    let bad = id.is_empty()
-        || id.chars().any(|c| matches!(c, '/' | '*' | '$' | '?' | '#') || c.is_whitespace());
-    if bad {
-        return Err(NodeError::KeyExpr {
-            key: id.to_string(),
-            message: format!(
-                "{what} must be one non-empty key chunk without `/`, `*`, `$`, `?`, `#` or \
-                 whitespace"
-            ),
-        });
-    }
-    Ok(())
+    infraloc_wire::schema::check_id(what, id)
+        .map_err(|e| NodeError::KeyExpr { key: id.to_string(), message: e.to_string() })
 }
 
 /// `infraloc/<region>/sensors/<sensor_id>`.
@@ -56,9 +46,8 @@ pub fn all_sensors_key(region: &str) -> Result<String, NodeError> {
 
 /// `infraloc/<region>/<pack_id>/tracks`.
 pub fn tracks_key(region: &str, pack: &str) -> Result<String, NodeError> {
-    check_chunk("a region", region)?;
     check_pack_id(pack)?;
-    Ok(format!("{ROOT}/{region}/{pack}/{TRACKS}"))
+    Ok(infraloc_wire::tracks_key_expr(region, pack)?)
 }
 
 /// `infraloc/<region>/*/tracks`: every pack of a region.
@@ -69,9 +58,7 @@ pub fn all_tracks_key(region: &str) -> Result<String, NodeError> {
 
 /// `infraloc/<region>/vehicle/<vehicle_id>/estimate`.
 pub fn estimate_key(region: &str, vehicle: &str) -> Result<String, NodeError> {
-    check_chunk("a region", region)?;
-    check_chunk("a vehicle id", vehicle)?;
-    Ok(format!("{ROOT}/{region}/{VEHICLE}/{vehicle}/{ESTIMATE}"))
+    Ok(infraloc_wire::vehicle_key_expr(region, vehicle)?)
 }
 
 /// A pack id: one chunk, and not one of the chunks other keys use at its place.

@@ -24,7 +24,6 @@ pub mod queue;
 pub mod replay;
 pub mod vehicle;
 pub mod wire;
-mod wire_stub;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};

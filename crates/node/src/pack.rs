@@ -75,6 +75,9 @@ impl PackNodeConfig {
             keyexpr::check_pack_id(id).map_err(|e| NodeError::config(path, e.to_string()))?;
         }
         positive_s(path, "reorder_window_s", c.reorder_window_s)?;
+        if c.queue_capacity == 0 {
+            return Err(NodeError::config(path, "`queue_capacity` must be at least 1"));
+        }
         c.net.validate().map_err(|e| NodeError::config(path, e.to_string()))?;
         c.mssp = resolve(path, &c.mssp);
         c.key = resolve(path, &c.key);
@@ -232,6 +235,12 @@ pub fn load(cfg: &PackNodeConfig) -> Result<(PackRunner, PackKey), NodeError> {
     let pack_id = cfg.pack_id.clone().unwrap_or_else(|| pack.id().to_string());
     let runner = PackRunner::new(pack, tracker, &cfg.region, &pack_id, cfg.reorder_window_s)?;
     let key = crate::wire::load_key(&cfg.key)?;
+    if key.pack_id() != pack_id {
+        return Err(NodeError::config(
+            &cfg.key,
+            format!("the key signs for `{}`, but the pack is `{pack_id}`", key.pack_id()),
+        ));
+    }
     Ok((runner, key))
 }
 
@@ -243,7 +252,7 @@ pub async fn run(
     queue_capacity: usize,
     shutdown: Shutdown,
 ) -> Result<PackNodeStats, NodeError> {
-    let queue: Arc<DropOldest<Vec<u8>>> = Arc::new(DropOldest::new(queue_capacity));
+    let queue: Arc<DropOldest<Vec<u8>>> = Arc::new(DropOldest::new(queue_capacity)?);
     let mut subscribers = Vec::new();
     for s in runner.sensors() {
         let k = keyexpr::sensor_key(&runner.region, s.as_str())?;

@@ -1,50 +1,38 @@
 //! A bounded drop-oldest queue between Zenoh's receive callbacks and a node's loop: a node that
 //! falls behind loses its oldest messages (counted), never stalls the publishers or the network
 //! (Zenoh's own default for a put, `CongestionControl::Drop`, does the same on the sending side).
+//! The queue itself is `infraloc_wire::BoundedQueue`, shared between threads here.
 
-use std::collections::VecDeque;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicU64, Ordering};
 
+use infraloc_wire::BoundedQueue;
 use tokio::sync::Notify;
+
+use crate::error::NodeError;
 
 /// A bounded multi-producer queue that drops its oldest item when full.
 #[derive(Debug)]
 pub struct DropOldest<T> {
-    items: Mutex<VecDeque<T>>,
-    capacity: usize,
-    dropped: AtomicU64,
+    items: Mutex<BoundedQueue<T>>,
     notify: Notify,
 }
 
 impl<T> DropOldest<T> {
-    /// A queue holding at most `capacity` items (at least one).
-    pub fn new(capacity: usize) -> Self {
-        let capacity = capacity.max(1);
-        DropOldest {
-            items: Mutex::new(VecDeque::with_capacity(capacity)),
-            capacity,
-            dropped: AtomicU64::new(0),
-            notify: Notify::new(),
-        }
+    /// A queue holding at most `capacity` items (0 is refused).
+    pub fn new(capacity: usize) -> Result<Self, NodeError> {
+        Ok(DropOldest { items: Mutex::new(BoundedQueue::new(capacity)?), notify: Notify::new() })
     }
 
     /// Adds an item, dropping (and counting) the oldest when full.
     pub fn push(&self, item: T) {
-        {
-            let mut q = self.lock();
-            if q.len() >= self.capacity {
-                q.pop_front();
-                self.dropped.fetch_add(1, Ordering::Relaxed);
-            }
-            q.push_back(item);
-        }
+        // The dropped item (if any) is counted by the queue.
+        drop(self.lock().push(item));
         self.notify.notify_one();
     }
 
     /// The oldest item, if any, without waiting.
     pub fn try_pop(&self) -> Option<T> {
-        self.lock().pop_front()
+        self.lock().pop()
     }
 
     /// The oldest item, waiting for one.
@@ -59,7 +47,7 @@ impl<T> DropOldest<T> {
 
     /// Items dropped so far because the queue was full.
     pub fn dropped(&self) -> u64 {
-        self.dropped.load(Ordering::Relaxed)
+        self.lock().dropped()
     }
 
     /// Items waiting.
@@ -72,7 +60,7 @@ impl<T> DropOldest<T> {
         self.len() == 0
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, VecDeque<T>> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, BoundedQueue<T>> {
         // A panic while holding the lock cannot leave the deque inconsistent (push / pop are
         // single calls), so a poisoned lock is recovered rather than propagated.
         self.items.lock().unwrap_or_else(|p| p.into_inner())
@@ -85,7 +73,7 @@ mod tests {
 
     #[test]
     fn full_queue_drops_the_oldest_and_counts() {
-        let q = DropOldest::new(3);
+        let q = DropOldest::new(3).unwrap();
         for i in 0..5 {
             q.push(i);
         }
@@ -95,11 +83,12 @@ mod tests {
         assert_eq!(q.try_pop(), Some(3));
         assert_eq!(q.try_pop(), Some(4));
         assert_eq!(q.try_pop(), None);
+        assert!(DropOldest::<u8>::new(0).is_err());
     }
 
     #[tokio::test]
     async fn pop_waits_for_a_push() {
-        let q = std::sync::Arc::new(DropOldest::new(2));
+        let q = std::sync::Arc::new(DropOldest::new(2).unwrap());
         let q2 = q.clone();
         let h = tokio::spawn(async move { q2.pop().await });
         tokio::task::yield_now().await;

@@ -138,6 +138,9 @@ impl VehicleNodeConfig {
             chunk("`sensors`", s)?;
         }
         positive_s(path, "road_latency_s", c.road_latency_s)?;
+        if c.queue_capacity == 0 {
+            return Err(NodeError::config(path, "`queue_capacity` must be at least 1"));
+        }
         positive_s(path, "verify.max_age_s", c.verify.max_age_s)?;
         if !(c.verify.max_future_s.is_finite() && c.verify.max_future_s >= 0.0) {
             return Err(NodeError::config(path, "`verify.max_future_s` must be a number >= 0"));
@@ -281,7 +284,7 @@ impl VehicleRunner {
             stamp: e.stamp,
             x_m: m[X],
             y_m: m[Y],
-            yaw_rad: m[PSI],
+            yaw_rad: infraloc_core::angle::wrap_angle(m[PSI]),
             cov_xy: [[c[(X, X)], c[(X, Y)]], [c[(Y, X)], c[(Y, Y)]]],
             status: e.status.name().to_string(),
             hpl_m: e.hpl_m,
@@ -326,6 +329,12 @@ pub fn load(cfg: &VehicleNodeConfig) -> Result<(VehicleRunner, PackKey), NodeErr
     let verifier = Verifier::new(trust, cfg.verify);
     let runner = VehicleRunner::new(&cfg.vehicle_id, lc, map, &ltp, cfg.method, verifier)?;
     let key = crate::wire::load_key(&cfg.key)?;
+    if key.pack_id() != cfg.vehicle_id {
+        return Err(NodeError::config(
+            &cfg.key,
+            format!("the key signs for `{}`, but the vehicle is `{}`", key.pack_id(), cfg.vehicle_id),
+        ));
+    }
     Ok((runner, key))
 }
 
@@ -376,7 +385,7 @@ pub async fn run<F: FnMut(&PoseEstimate) + Send>(
     shutdown: Shutdown,
     mut sink: F,
 ) -> Result<(VehicleStats, LocalizerStats), NodeError> {
-    let queue: Arc<DropOldest<Incoming>> = Arc::new(DropOldest::new(queue_capacity));
+    let queue: Arc<DropOldest<Incoming>> = Arc::new(DropOldest::new(queue_capacity)?);
     let mut subscribers = Vec::new();
     for k in &keys.sensors {
         let q = queue.clone();

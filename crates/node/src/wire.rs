@@ -1,7 +1,7 @@
 //! The message API of `infraloc_wire` as the nodes use it, and the small adapters the nodes
 //! need on top of it (loading a key or a trust store into a [`crate::NodeError`]).
 
-pub use crate::wire_stub::{
+pub use infraloc_wire::{
     PackKey, Payload, Rejection, RejectionCounts, Sequence, TrackBatch, TrustStore,
     VehicleEstimate, Verifier, VerifyConfig, WireError, WireTrack, seal,
 };
@@ -10,14 +10,14 @@ use std::path::Path;
 
 use crate::error::NodeError;
 
-/// Loads a signing key file.
+/// Loads a signing key file (errors name the file).
 pub fn load_key(path: &Path) -> Result<PackKey, NodeError> {
-    PackKey::load(path).map_err(|e| NodeError::Wire(format!("{}: {e}", path.display())))
+    Ok(PackKey::load(path)?)
 }
 
-/// Loads a trust store file.
+/// Loads a trust store file (errors name the file and entry).
 pub fn load_trust(path: &Path) -> Result<TrustStore, NodeError> {
-    TrustStore::load(path).map_err(|e| NodeError::Wire(format!("{}: {e}", path.display())))
+    Ok(TrustStore::load(path)?)
 }
 
 /// A node's sequence numbers: from its start-up wall-clock reading in ns since the UNIX epoch,

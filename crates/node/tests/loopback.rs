@@ -145,31 +145,40 @@ fn rogue_batch(f: &Fixture, frame: &SensorFrame) -> TrackBatch {
 
 #[test]
 fn rogue_batches_do_not_move_the_vehicle() {
-    // Without the network: the same own frames, once alone and once with a rogue's signed
-    // batches interleaved (its own key, untrusted): identical estimates, every batch rejected.
+    // Without the network: the same own frames, once alone and once with a rogue's plausible
+    // batches interleaved, signed with its own key (untrusted) or with its own key under the
+    // pack's key id (a stolen-looking id): identical estimates, every batch rejected.
     let f = fixture();
     let pack_key = key("mssp1", 1);
-    // A rogue claiming to be the pack, under its own key.
     let rogue = key("mssp1", 9);
     let mut clean = vehicle_runner(f, "ego", &[&pack_key]);
     let mut attacked = vehicle_runner(f, "ego", &[&pack_key]);
     let (mut a, mut b) = (Vec::new(), Vec::new());
-    let mut sent = 0u64;
+    let (mut own_key, mut stolen_id) = (0u64, 0u64);
     for (i, fr) in f.sim.frames.iter().enumerate() {
         a.extend(clean.push_sensor(fr.clone()));
         b.extend(attacked.push_sensor(fr.clone()));
         if i % 10 == 0 {
-            let msg =
-                seal(&Payload::Tracks(rogue_batch(f, fr)), &rogue, i as u64 + 1, fr.stamp).unwrap();
+            let payload = Payload::Tracks(rogue_batch(f, fr));
+            let mut msg = seal(&payload, &rogue, i as u64 + 1, fr.stamp).unwrap();
+            if i % 20 == 0 {
+                // The envelope's key id (bytes 8..24, `infraloc_wire`'s layout) made the pack's.
+                msg[8..24].copy_from_slice(pack_key.key_id().as_bytes());
+                stolen_id += 1;
+            } else {
+                own_key += 1;
+            }
             assert!(attacked.push_tracks(&msg).is_err());
-            sent += 1;
         }
     }
     a.extend(clean.finish());
     b.extend(attacked.finish());
     assert!(!a.is_empty());
     assert_eq!(a, b, "the rogue moved the vehicle");
-    assert_eq!(attacked.stats().verify.unknown_key, sent);
+    let counts = attacked.stats().verify;
+    assert_eq!(counts.unknown_key, own_key);
+    assert_eq!(counts.bad_signature, stolen_id);
+    assert_eq!(counts.accepted, 0);
     assert_eq!(attacked.stats().batches_accepted, 0);
 }
 
