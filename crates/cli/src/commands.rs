@@ -193,7 +193,10 @@ pub struct EstimateRow {
 
 impl EstimateRow {
     /// The row of an estimate (ENU about `ltp`).
-    pub fn from_estimate(e: &infraloc_core::passive::PoseEstimate, ltp: &LocalTangentPlane) -> Self {
+    pub fn from_estimate(
+        e: &infraloc_core::passive::PoseEstimate,
+        ltp: &LocalTangentPlane,
+    ) -> Self {
         let m = &e.state.mean;
         let c = &e.state.cov;
         let g = ltp.geodetic_from_enu(&Point3::new(m[X], m[Y], 0.0));

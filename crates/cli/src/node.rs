@@ -127,8 +127,11 @@ pub fn node(c: &NodeCommand) -> Result<()> {
                 refuse_output_over_input(out, &[a.config.as_path()])?;
             }
             let cfg = vehicle::VehicleNodeConfig::load(&a.config)?;
-            let origin =
-                Geodetic::from_degrees(cfg.origin.lat_deg, cfg.origin.lon_deg, cfg.origin.height_m)?;
+            let origin = Geodetic::from_degrees(
+                cfg.origin.lat_deg,
+                cfg.origin.lon_deg,
+                cfg.origin.height_m,
+            )?;
             let ltp = LocalTangentPlane::new(origin);
             let mut writer = match out {
                 Some(p) => Some(csv::Writer::from_writer(AtomicFile::create(p)?)),
@@ -155,7 +158,10 @@ pub fn node(c: &NodeCommand) -> Result<()> {
                         .await?;
                 session.close().await.map_err(|e| anyhow::anyhow!("zenoh: {e}"))?;
                 if let Some(e) = write_error {
-                    return Err(anyhow::anyhow!("writing {}: {e}", out.as_deref().unwrap_or_else(|| std::path::Path::new("?")).display()));
+                    return Err(anyhow::anyhow!(
+                        "writing {}: {e}",
+                        out.as_deref().unwrap_or_else(|| std::path::Path::new("?")).display()
+                    ));
                 }
                 if let (Some(w), Some(p)) = (writer.take(), out) {
                     let file = w

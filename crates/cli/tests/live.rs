@@ -112,20 +112,44 @@ fn calibrate(log: &Path) {
     for cam in ["cam1", "cam2", "cam3", "cam4"] {
         let intr = calib.join(format!("{cam}.toml"));
         infraloc(&[
-            "calibrate", "intrinsics", "--corners", s(&calib.join(format!("corners_{cam}.csv"))),
-            "--rows", "6", "--cols", "9", "--square-m", "0.1", "--width", "1920", "--height",
-            "1080", "--out", s(&intr),
+            "calibrate",
+            "intrinsics",
+            "--corners",
+            s(&calib.join(format!("corners_{cam}.csv"))),
+            "--rows",
+            "6",
+            "--cols",
+            "9",
+            "--square-m",
+            "0.1",
+            "--width",
+            "1920",
+            "--height",
+            "1080",
+            "--out",
+            s(&intr),
         ]);
         // As active_pipeline.rs: cameras 1 and 4 have the thesis' poor control points.
         let threshold = if cam == "cam1" || cam == "cam4" { "15" } else { "8" };
         infraloc(&[
-            "calibrate", "camera", "--points", s(&calib.join(format!("points_{cam}.csv"))),
-            "--intrinsics", s(&intr), "--threshold-px", threshold, "--out",
+            "calibrate",
+            "camera",
+            "--points",
+            s(&calib.join(format!("points_{cam}.csv"))),
+            "--intrinsics",
+            s(&intr),
+            "--threshold-px",
+            threshold,
+            "--out",
             s(&calib.join(format!("pose_{cam}.toml"))),
         ]);
     }
     infraloc(&[
-        "calibrate", "radar", "--points", s(&calib.join("radar_radar1.csv")), "--out",
+        "calibrate",
+        "radar",
+        "--points",
+        s(&calib.join("radar_radar1.csv")),
+        "--out",
         s(&calib.join("radar_radar1.toml")),
     ]);
 }
@@ -159,8 +183,10 @@ fn packs_and_vehicles_as_processes_with_a_pack_restart() {
     // true state (the simulated last GNSS fix, as the combined experiment), the MKZ's track point.
     let mut cfg = default_config().unwrap();
     draw_prior(&mut cfg, &LocalTangentPlane::new(meta.origin), &truth[0], SEED).unwrap();
-    cfg.road_tracks =
-        Some(RoadTrackConfig { track_point_x_m: MKZ_TRACK_POINT_X_M, ..RoadTrackConfig::default() });
+    cfg.road_tracks = Some(RoadTrackConfig {
+        track_point_x_m: MKZ_TRACK_POINT_X_M,
+        ..RoadTrackConfig::default()
+    });
     std::fs::write(dir.join("passive.toml"), toml::to_string(&cfg).unwrap()).unwrap();
 
     let (pack_key, pack_pub) = key(&dir, "mssp1");
@@ -171,7 +197,8 @@ fn packs_and_vehicles_as_processes_with_a_pack_restart() {
 
     // Vehicles listen; the pack connects to them and to the replay; the replay listens and
     // connects to the vehicles (peers do not forward: every pair that talks is linked).
-    let (p_replay, p_fused, p_passive, p_pack) = (free_port(), free_port(), free_port(), free_port());
+    // The pack only connects (no listener), so its restart binds nothing.
+    let (p_replay, p_fused, p_passive) = (free_port(), free_port(), free_port());
     let region = "live";
     // The replay runs RATE times faster: the freshness limits and the road latency scale with it
     // (a lag of 0.1 s of wall time is RATE x 0.1 s of log time).
@@ -201,7 +228,7 @@ fn packs_and_vehicles_as_processes_with_a_pack_restart() {
     std::fs::write(
         &pack_cfg,
         format!(
-            "region = \"{region}\"\npack_id = \"mssp1\"\nmssp = \"{}\"\nkey = \"{}\"\n[net]\nlisten = [\"tcp/127.0.0.1:{p_pack}\"]\n\
+            "region = \"{region}\"\npack_id = \"mssp1\"\nmssp = \"{}\"\nkey = \"{}\"\n[net]\nlisten = []\n\
              connect = {}\n",
             s(&mssp_path(&log)),
             s(&pack_key),
@@ -217,21 +244,53 @@ fn packs_and_vehicles_as_processes_with_a_pack_restart() {
     let passive_est = dir.join("passive.csv");
     let fused = Node::start(
         "fused vehicle",
-        &["node", "vehicle", "--config", s(&fused_cfg), "--exit-after-s", &exit_after, "--out", s(&fused_est)],
+        &[
+            "node",
+            "vehicle",
+            "--config",
+            s(&fused_cfg),
+            "--exit-after-s",
+            &exit_after,
+            "--out",
+            s(&fused_est),
+        ],
     );
     let passive = Node::start(
         "passive vehicle",
-        &["node", "vehicle", "--config", s(&passive_cfg), "--exit-after-s", &exit_after, "--out", s(&passive_est)],
+        &[
+            "node",
+            "vehicle",
+            "--config",
+            s(&passive_cfg),
+            "--exit-after-s",
+            &exit_after,
+            "--out",
+            s(&passive_est),
+        ],
     );
-    let pack = Node::start("pack", &["node", "mssp", "--config", s(&pack_cfg), "--exit-after-s", &exit_after]);
+    let pack = Node::start(
+        "pack",
+        &["node", "mssp", "--config", s(&pack_cfg), "--exit-after-s", &exit_after],
+    );
     std::thread::sleep(Duration::from_secs(2));
     let rate = RATE.to_string();
     let replay = Node::start(
         "replay",
         &[
-            "replay", s(&log), "--region", region, "--rate", &rate, "--wait-s", "4", "--listen",
-            &format!("tcp/127.0.0.1:{p_replay}"), "--connect", &format!("tcp/127.0.0.1:{p_fused}"),
-            "--connect", &format!("tcp/127.0.0.1:{p_passive}"),
+            "replay",
+            s(&log),
+            "--region",
+            region,
+            "--rate",
+            &rate,
+            "--wait-s",
+            "4",
+            "--listen",
+            &format!("tcp/127.0.0.1:{p_replay}"),
+            "--connect",
+            &format!("tcp/127.0.0.1:{p_fused}"),
+            "--connect",
+            &format!("tcp/127.0.0.1:{p_passive}"),
         ],
     );
     // Kill the pack 40 % into the run, restart it 10 % later (a few seconds of log time).
@@ -239,13 +298,18 @@ fn packs_and_vehicles_as_processes_with_a_pack_restart() {
     pack.kill();
     std::thread::sleep(Duration::from_secs_f64(0.1 * run_s));
     let rest = format!("{:.1}", 0.5 * run_s + 6.0);
-    let pack2 = Node::start("restarted pack", &["node", "mssp", "--config", s(&pack_cfg), "--exit-after-s", &rest]);
+    let pack2 = Node::start(
+        "restarted pack",
+        &["node", "mssp", "--config", s(&pack_cfg), "--exit-after-s", &rest],
+    );
 
     let replay_out = replay.finish(Duration::from_secs_f64(run_s + 30.0));
     let pack2_out = pack2.finish(Duration::from_secs(60));
     let fused_out = fused.finish(Duration::from_secs(60));
     let passive_out = passive.finish(Duration::from_secs(60));
-    eprintln!("replay {replay_out}\npack (restarted) {pack2_out}\nfused {fused_out}\npassive {passive_out}");
+    eprintln!(
+        "replay {replay_out}\npack (restarted) {pack2_out}\nfused {fused_out}\npassive {passive_out}"
+    );
 
     let replay_json: serde_json::Value = serde_json::from_str(&replay_out).unwrap();
     let unmatched = replay_json["unmatched"].as_array().unwrap();

@@ -220,7 +220,11 @@ impl<'a> Reader<'a> {
         }
         Ok(v)
     }
-    fn f64s<const N: usize>(&mut self, prefix: &str, names: [&str; N]) -> Result<[f64; N], CodecError> {
+    fn f64s<const N: usize>(
+        &mut self,
+        prefix: &str,
+        names: [&str; N],
+    ) -> Result<[f64; N], CodecError> {
         let mut out = [0.0; N];
         for (o, n) in out.iter_mut().zip(names) {
             *o = self.f64(&format!("{prefix}{n}"))?;
@@ -378,7 +382,8 @@ mod tests {
 
     fn frames() -> Vec<SensorFrame> {
         let bbox = PixelBox { u_min: 1.0, v_min: 2.0, u_max: 30.5, v_max: 40.25 };
-        let point = RadarPoint { range_m: 12.5, azimuth_rad: -0.1, range_rate_mps: -4.0, snr_db: 20.0 };
+        let point =
+            RadarPoint { range_m: 12.5, azimuth_rad: -0.1, range_rate_mps: -4.0, snr_db: 20.0 };
         let mut cov = Matrix::<4, 4>::identity();
         cov[(0, 1)] = 0.25;
         cov[(1, 0)] = 0.25;
@@ -393,7 +398,11 @@ mod tests {
                 position: Geodetic::from_degrees(30.6, -96.4, 53.0).unwrap(),
                 horizontal_sigma_m: 0.015,
             }),
-            FrameData::CameraDetections(vec![BoxDetection { class: "car".into(), score: 0.9, bbox }]),
+            FrameData::CameraDetections(vec![BoxDetection {
+                class: "car".into(),
+                score: 0.9,
+                bbox,
+            }]),
             FrameData::RoadTracks(vec![RoadTrack {
                 track_id: 3,
                 class: "car".into(),
@@ -451,7 +460,8 @@ mod tests {
         let e = decode(&encode(&nan).unwrap()).unwrap_err();
         assert_eq!(e.field, "points[1].range_m");
         // A count that cannot fit is refused before allocating.
-        let mut huge = encode(&SensorFrame { data: FrameData::RadarPoints(vec![]), ..f.clone() }).unwrap();
+        let mut huge =
+            encode(&SensorFrame { data: FrameData::RadarPoints(vec![]), ..f.clone() }).unwrap();
         let n = huge.len();
         huge[n - 4..].copy_from_slice(&u32::MAX.to_le_bytes());
         assert!(decode(&huge).unwrap_err().message.contains("cannot fit"));

@@ -26,7 +26,10 @@ pub fn resolve(config: &Path, p: &Path) -> PathBuf {
 /// Checks that a duration key is finite and positive.
 pub fn positive_s(path: &Path, key: &str, v: f64) -> Result<(), NodeError> {
     if !(v.is_finite() && v > 0.0) {
-        return Err(NodeError::config(path, format!("`{key}` must be a positive number of seconds, got {v}")));
+        return Err(NodeError::config(
+            path,
+            format!("`{key}` must be a positive number of seconds, got {v}"),
+        ));
     }
     Ok(())
 }

@@ -15,13 +15,13 @@ use infraloc_core::track::{Tracker, TrackerConfig};
 use infraloc_io::tracks::TrackRow;
 use serde::{Deserialize, Serialize};
 
+use crate::Shutdown;
 use crate::config::{positive_s, read_toml, resolve};
 use crate::error::NodeError;
 use crate::keyexpr;
 use crate::net::NetConfig;
 use crate::queue::DropOldest;
 use crate::wire::{PackKey, Payload, TrackBatch, WireTrack, seal};
-use crate::Shutdown;
 
 /// Default reorder window of a pack node, s: the same as `infraloc track` offline (road-side
 /// sensors stamp at sample time and arrive after their latency and clock offsets, tens of ms,
@@ -70,7 +70,8 @@ impl PackNodeConfig {
     /// Reads and checks the file.
     pub fn load(path: &Path) -> Result<Self, NodeError> {
         let mut c: PackNodeConfig = read_toml(path)?;
-        keyexpr::check_chunk("`region`", &c.region).map_err(|e| NodeError::config(path, e.to_string()))?;
+        keyexpr::check_chunk("`region`", &c.region)
+            .map_err(|e| NodeError::config(path, e.to_string()))?;
         if let Some(id) = &c.pack_id {
             keyexpr::check_pack_id(id).map_err(|e| NodeError::config(path, e.to_string()))?;
         }

@@ -19,12 +19,15 @@ use std::sync::Arc;
 use infraloc_core::geo::{Geodetic, LocalTangentPlane};
 use infraloc_core::models::bicycle::{PSI, X, Y};
 use infraloc_core::passive::config::RoadTrackConfig;
-use infraloc_core::passive::{Localizer, LocalizerConfig, LocalizerStats, Method, PoseEstimate, SignMap};
+use infraloc_core::passive::{
+    Localizer, LocalizerConfig, LocalizerStats, Method, PoseEstimate, SignMap,
+};
 use infraloc_core::stream::{FrameData, SensorFrame, SensorId};
 use infraloc_core::time::Timestamp;
 use infraloc_eval::active::combined::ROAD_TRACKS_SENSOR;
 use serde::{Deserialize, Serialize};
 
+use crate::Shutdown;
 use crate::config::{positive_s, read_toml, resolve};
 use crate::error::NodeError;
 use crate::keyexpr;
@@ -34,7 +37,6 @@ use crate::queue::DropOldest;
 use crate::wire::{
     PackKey, Payload, Rejection, RejectionCounts, VehicleEstimate, Verifier, VerifyConfig, seal,
 };
-use crate::Shutdown;
 
 /// Default latest a pack's batch arrives behind the vehicle's own frames of the same instant,
 /// s: the pack's reorder window ([`crate::pack::DEFAULT_PACK_REORDER_WINDOW_S`]) plus 0.3 s
@@ -67,7 +69,7 @@ pub struct OriginConfig {
 
 /// A vehicle node's configuration (`infraloc node vehicle --config VEHICLE-NODE.toml`; every key
 /// in `examples/config/vehicle-node.toml`). Paths are relative to the file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleNodeConfig {
     /// The vehicle id (one key chunk).
@@ -132,7 +134,10 @@ impl VehicleNodeConfig {
             chunk("`track_regions`", r)?;
         }
         if c.sensors.is_empty() {
-            return Err(NodeError::config(path, "`sensors` is empty: name the vehicle's own sensors"));
+            return Err(NodeError::config(
+                path,
+                "`sensors` is empty: name the vehicle's own sensors",
+            ));
         }
         for s in &c.sensors {
             chunk("`sensors`", s)?;
@@ -141,10 +146,7 @@ impl VehicleNodeConfig {
         if c.queue_capacity == 0 {
             return Err(NodeError::config(path, "`queue_capacity` must be at least 1"));
         }
-        positive_s(path, "verify.max_age_s", c.verify.max_age_s)?;
-        if !(c.verify.max_future_s.is_finite() && c.verify.max_future_s >= 0.0) {
-            return Err(NodeError::config(path, "`verify.max_future_s` must be a number >= 0"));
-        }
+        c.verify.check().map_err(|e| NodeError::config(path, format!("[verify]: {e}")))?;
         Geodetic::from_degrees(c.origin.lat_deg, c.origin.lon_deg, c.origin.height_m)
             .map_err(|e| NodeError::config(path, format!("[origin]: {e}")))?;
         c.net.validate().map_err(|e| NodeError::config(path, e.to_string()))?;
@@ -315,7 +317,8 @@ pub fn load(cfg: &VehicleNodeConfig) -> Result<(VehicleRunner, PackKey), NodeErr
             cfg.road_latency_s
         );
     }
-    let origin = Geodetic::from_degrees(cfg.origin.lat_deg, cfg.origin.lon_deg, cfg.origin.height_m)?;
+    let origin =
+        Geodetic::from_degrees(cfg.origin.lat_deg, cfg.origin.lon_deg, cfg.origin.height_m)?;
     let ltp = LocalTangentPlane::new(origin);
     let db = infraloc_io::signs::SignDatabase::from_path(&cfg.signs)?;
     let landmarks = db
@@ -332,7 +335,11 @@ pub fn load(cfg: &VehicleNodeConfig) -> Result<(VehicleRunner, PackKey), NodeErr
     if key.pack_id() != cfg.vehicle_id {
         return Err(NodeError::config(
             &cfg.key,
-            format!("the key signs for `{}`, but the vehicle is `{}`", key.pack_id(), cfg.vehicle_id),
+            format!(
+                "the key signs for `{}`, but the vehicle is `{}`",
+                key.pack_id(),
+                cfg.vehicle_id
+            ),
         ));
     }
     Ok((runner, key))
@@ -422,7 +429,10 @@ pub async fn run<F: FnMut(&PoseEstimate) + Send>(
             Incoming::Tracks(b) => match runner.push_tracks(&b) {
                 Ok(e) => e,
                 Err(r) => {
-                    tracing::debug!("vehicle {}: rejected a track message: {r:?}", runner.vehicle_id);
+                    tracing::debug!(
+                        "vehicle {}: rejected a track message: {r:?}",
+                        runner.vehicle_id
+                    );
                     continue;
                 }
             },
@@ -456,7 +466,10 @@ async fn publish<F: FnMut(&PoseEstimate)>(
             }
             Err(err) => {
                 runner.stats.unsealable += 1;
-                tracing::warn!("vehicle {}: an estimate was not published: {err}", runner.vehicle_id);
+                tracing::warn!(
+                    "vehicle {}: an estimate was not published: {err}",
+                    runner.vehicle_id
+                );
             }
         }
     }
@@ -469,7 +482,8 @@ mod tests {
 
     #[test]
     fn the_example_config_loads_with_its_documented_values() {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/config/vehicle-node.toml");
+        let p =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/config/vehicle-node.toml");
         let c = VehicleNodeConfig::load(&p).unwrap();
         assert_eq!(c.track_regions, vec!["local".to_string()]);
         assert_eq!(c.road_latency_s, DEFAULT_ROAD_LATENCY_S);

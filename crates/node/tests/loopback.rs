@@ -9,10 +9,10 @@
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Duration;
 
+use infraloc_core::frames::Point2;
 use infraloc_core::geo::LocalTangentPlane;
 use infraloc_core::passive::config::RoadTrackConfig;
 use infraloc_core::passive::{LocalizerConfig, Method, SignMap};
-use infraloc_core::frames::Point2;
 use infraloc_core::stream::{SensorFrame, SensorId};
 use infraloc_core::track::TrackerConfig;
 use infraloc_eval::active::combined::MKZ_TRACK_POINT_X_M;
@@ -130,17 +130,30 @@ fn own_sensors(f: &Fixture, pack: &PackRunner) -> Vec<String> {
 
 /// A rogue's plausible batch: one confirmed, tight track 4 m beside the vehicle's true position.
 fn rogue_batch(f: &Fixture, frame: &SensorFrame) -> TrackBatch {
-    let truth = f.sim.truth.iter().min_by_key(|t| (t.stamp.as_nanos() - frame.stamp.as_nanos()).abs()).unwrap();
+    let truth = f
+        .sim
+        .truth
+        .iter()
+        .min_by_key(|t| (t.stamp.as_nanos() - frame.stamp.as_nanos()).abs())
+        .unwrap();
     let road = infraloc_core::stream::RoadTrack {
         track_id: 7,
         class: "car".into(),
         status: infraloc_core::stream::TrackStatus::Confirmed,
         position: Point2::new(truth.x_m, truth.y_m + 4.0),
-        velocity: infraloc_core::frames::Vector2F::new(truth.speed_mps * truth.yaw_rad.cos(), truth.speed_mps * truth.yaw_rad.sin()),
+        velocity: infraloc_core::frames::Vector2F::new(
+            truth.speed_mps * truth.yaw_rad.cos(),
+            truth.speed_mps * truth.yaw_rad.sin(),
+        ),
         cov: infraloc_core::linalg::Matrix::<4, 4>::identity() * 0.01,
         announced_id: None,
     };
-    TrackBatch { pack_id: "mssp1".into(), region: REGION.into(), stamp: frame.stamp, tracks: vec![WireTrack::from(&road)] }
+    TrackBatch {
+        pack_id: "mssp1".into(),
+        region: REGION.into(),
+        stamp: frame.stamp,
+        tracks: vec![WireTrack::from(&road)],
+    }
 }
 
 #[test]
@@ -271,7 +284,8 @@ async fn replay_pack_vehicle_over_loopback() {
         let batches: Vec<TrackBatch> = frames.iter().map(|fr| rogue_batch(f, fr)).collect();
         let s = rogue_s.clone();
         tokio::spawn(async move {
-            let p = s.declare_publisher(keyexpr::tracks_key(REGION, "rogue").unwrap()).await.unwrap();
+            let p =
+                s.declare_publisher(keyexpr::tracks_key(REGION, "rogue").unwrap()).await.unwrap();
             let start = tokio::time::Instant::now();
             let mut n = 0u64;
             for (fr, b) in frames.iter().zip(batches) {
@@ -294,7 +308,8 @@ async fn replay_pack_vehicle_over_loopback() {
     shutdown.trigger();
     let bounded = Duration::from_secs(10);
     let pack_stats = tokio::time::timeout(bounded, pack_task).await.unwrap().unwrap().unwrap();
-    let (fused, fused_loc) = tokio::time::timeout(bounded, fused_task).await.unwrap().unwrap().unwrap();
+    let (fused, fused_loc) =
+        tokio::time::timeout(bounded, fused_task).await.unwrap().unwrap().unwrap();
     let (passive, _) = tokio::time::timeout(bounded, passive_task).await.unwrap().unwrap().unwrap();
     let rogue_sent = tokio::time::timeout(bounded, rogue_task).await.unwrap().unwrap();
     for s in [collector, pack_s, fused_s, passive_s, rogue_s, replay_s] {
@@ -317,5 +332,8 @@ async fn replay_pack_vehicle_over_loopback() {
     // the rogue's (trusted by none).
     assert_eq!(fused.verify.unknown_key, rogue_sent);
     assert!(fused_rms.is_finite() && passive_rms.is_finite());
-    assert!(fused_rms < passive_rms, "fused {fused_rms} m does not beat passive-only {passive_rms} m");
+    assert!(
+        fused_rms < passive_rms,
+        "fused {fused_rms} m does not beat passive-only {passive_rms} m"
+    );
 }
