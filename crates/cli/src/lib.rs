@@ -13,6 +13,8 @@ pub mod eval_tracks;
 pub mod foxglove;
 pub mod import;
 pub mod keys;
+#[cfg(feature = "live")]
+pub mod node;
 pub mod plot;
 pub mod report;
 pub mod sim_outputs;
