@@ -9,13 +9,69 @@ use anyhow::{Context, Result};
 use infraloc_core::calib::RobustLoss;
 use infraloc_core::calib::collect::{CollectConfig, CollectStats, collect as collect_pairs};
 use infraloc_core::calib::files::{CameraIntrinsicsFile, CameraPoseFile, RadarExtrinsicsFile};
-use infraloc_core::calib::pnp::{PnpConfig, solve_planar_pnp};
+use infraloc_core::calib::pnp::{InlierScale, PnpConfig};
+use infraloc_eval::active::calibrate::{CalibrationVehicle, pose_file_of, solve_camera_pose};
 use infraloc_core::calib::radar::{RadarCalibConfig, RtkTrack, calibrate_radar};
 use infraloc_core::calib::zhang::{Board, ZhangConfig, calibrate_intrinsics};
 use infraloc_core::config::Config;
 use infraloc_core::geo::LocalTangentPlane;
 use infraloc_core::stream::SensorId;
 use infraloc_io::atomic::{refuse_output_over_input, write_atomic};
+
+/// `--vehicle-m L,W,H`: three sizes > 0, m.
+fn parse_size(s: &str) -> std::result::Result<(f64, f64, f64), String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("`{x}`: {e}")))
+        .collect::<std::result::Result<_, _>>()?;
+    match v[..] {
+        [l, w, h] if v.iter().all(|x| x.is_finite() && *x > 0.0) => Ok((l, w, h)),
+        _ => Err(format!("`{s}`: expected L,W,H, three sizes > 0 in metres")),
+    }
+}
+
+/// `calibrate camera --threshold-px`: a fixed threshold or `auto`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Threshold {
+    /// A fixed inlier threshold, px.
+    Px(f64),
+    /// Estimated from the data ([`InlierScale::Estimated`]), never below the default.
+    Auto,
+}
+
+impl std::fmt::Display for Threshold {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Threshold::Px(v) => write!(f, "{v}"),
+            Threshold::Auto => f.write_str("auto"),
+        }
+    }
+}
+
+impl std::str::FromStr for Threshold {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        if s.eq_ignore_ascii_case("auto") {
+            return Ok(Threshold::Auto);
+        }
+        match s.parse::<f64>() {
+            Ok(v) if v.is_finite() && v > 0.0 => Ok(Threshold::Px(v)),
+            _ => Err(format!("`{s}`: expected `auto` or a number of pixels > 0")),
+        }
+    }
+}
+
+impl Threshold {
+    /// The PnP settings of this threshold with RANSAC seed `seed`.
+    pub fn pnp_config(self, seed: u64) -> PnpConfig {
+        match self {
+            Threshold::Px(px) => PnpConfig { inlier_threshold_px: px, seed, ..PnpConfig::default() },
+            Threshold::Auto => {
+                PnpConfig { seed, scale: InlierScale::Estimated, ..PnpConfig::default() }
+            }
+        }
+    }
+}
 
 /// The `calibrate` subcommands.
 #[derive(Debug, clap::Subcommand)]
@@ -58,12 +114,31 @@ pub enum CalibrateCommand {
         /// The camera's CAM.toml (`calibrate intrinsics --out`).
         #[arg(long)]
         intrinsics: PathBuf,
-        /// RANSAC inlier threshold, px.
-        #[arg(long = "threshold-px", default_value_t = PnpConfig::default().inlier_threshold_px)]
-        threshold_px: f64,
+        /// RANSAC inlier threshold, px, or `auto`: estimated from the control points' own
+        /// error scale (least median of squares), never below the 8 px default. Use `auto` for
+        /// control points whose error is not known beforehand (box bottoms paired with a
+        /// rover's antenna).
+        #[arg(long = "threshold-px", default_value_t = Threshold::Px(PnpConfig::default().inlier_threshold_px))]
+        threshold_px: Threshold,
         /// RANSAC seed.
         #[arg(long, default_value_t = PnpConfig::default().seed)]
         seed: u64,
+        /// The a-priori sigma of a control point's pixel (the detector's box-edge sigma), px:
+        /// the pose covariance is scaled by the larger of it and the a-posteriori variance
+        /// factor (0: the a-posteriori factor alone).
+        #[arg(long = "pixel-sigma-px", default_value_t = 0.0)]
+        pixel_sigma_px: f64,
+        /// The calibration vehicle's cuboid `L,W,H` (m) when the pixels are its box's
+        /// bottom-centre and the world points its RTK positions (`calibrate collect`): each
+        /// world point is moved to the ground point under the box bottom (iterated with the
+        /// pose), so the pose is the camera's own; use it with `contact = "centre"` in the pack
+        /// config (without this option: `contact = "calibrated"`). Needs `--road-yaw-deg`.
+        #[arg(long = "vehicle-m", value_parser = parse_size, requires = "road_yaw_deg")]
+        vehicle_m: Option<(f64, f64, f64)>,
+        /// The road's direction at the camera (the calibration vehicle's heading, either way),
+        /// degrees counter-clockwise from East (the pack config's `road_yaw_deg`).
+        #[arg(long = "road-yaw-deg", requires = "vehicle_m", allow_hyphen_values = true)]
+        road_yaw_deg: Option<f64>,
         /// Write the pose (with its covariance) as POSE.toml.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -188,6 +263,8 @@ pub struct CameraReport {
     pub pose_sigma: PoseSigma,
     /// The 6x6 covariance, row-major (as POSE.toml).
     pub pose_covariance: Vec<f64>,
+    /// The RANSAC inlier threshold used, px (the one estimated with `--threshold-px auto`).
+    pub threshold_px: f64,
     /// RANSAC draws.
     pub ransac_iterations: usize,
     /// LM iterations of the last refinement.
@@ -297,8 +374,10 @@ pub fn intrinsics(
 pub fn camera(
     points: &Path,
     intrinsics: &Path,
-    threshold_px: f64,
+    threshold: Threshold,
     seed: u64,
+    pixel_sigma_px: f64,
+    vehicle: Option<CalibrationVehicle>,
     out: Option<&Path>,
 ) -> Result<CameraReport> {
     check_out(out, &[points, intrinsics])?;
@@ -307,14 +386,17 @@ pub fn camera(
     let cam: CameraIntrinsicsFile = infraloc_core::config::load(&text)
         .with_context(|| format!("in {}", intrinsics.display()))?;
     let cps = infraloc_io::calib::read_control_points(points)?;
-    let cfg = PnpConfig { inlier_threshold_px: threshold_px, seed, ..PnpConfig::default() };
-    let sol = solve_planar_pnp(&cps, &cam.model(), &cfg)
-        .with_context(|| format!("calibrating from the control points of {}", points.display()))?;
-    let covariance: Vec<f64> = (0..36).map(|k| sol.covariance[(k / 6, k % 6)]).collect();
+    let cfg = PnpConfig { prior_sigma_px: pixel_sigma_px, ..threshold.pnp_config(seed) };
+    let sol = solve_camera_pose(&cps, &cam.model(), &cfg, vehicle.as_ref()).with_context(|| {
+        let hint = match threshold {
+            Threshold::Px(_) => " (if the points' error scale is unknown, try --threshold-px auto)",
+            Threshold::Auto => "",
+        };
+        format!("calibrating from the control points of {}{hint}", points.display())
+    })?;
+    let file = pose_file_of(&sol);
+    let covariance = file.pose_covariance.clone().unwrap_or_default();
     if let Some(out) = out {
-        let mut file = CameraPoseFile::from_pose(&sol.enu_from_optical);
-        file.pose_covariance = Some(covariance.clone());
-        file.reprojection_rmse_px = Some(sol.reprojection_rmse_px);
         write_toml(out, &file)?;
     }
     let s = sol.sigmas();
@@ -327,6 +409,7 @@ pub fn camera(
         outliers: sol.outliers,
         pose_sigma: PoseSigma { rotation_rad: [s[0], s[1], s[2]], centre_m: [s[3], s[4], s[5]] },
         pose_covariance: covariance,
+        threshold_px: sol.threshold_px,
         ransac_iterations: sol.ransac_iterations,
         iterations: sol.report.iterations,
     })
@@ -488,8 +571,30 @@ pub fn run(command: CalibrateCommand) -> Result<()> {
             })?;
             wrote(out.as_deref());
         }
-        CalibrateCommand::Camera { points, intrinsics, threshold_px, seed, out, json } => {
-            let r = camera(&points, &intrinsics, threshold_px, seed, out.as_deref())?;
+        CalibrateCommand::Camera {
+            points,
+            intrinsics,
+            threshold_px,
+            seed,
+            pixel_sigma_px,
+            vehicle_m,
+            road_yaw_deg,
+            out,
+            json,
+        } => {
+            let vehicle = vehicle_m.zip(road_yaw_deg).map(|(size_m, yaw)| CalibrationVehicle {
+                size_m,
+                road_yaw_rad: yaw.to_radians(),
+            });
+            let r = camera(
+                &points,
+                &intrinsics,
+                threshold_px,
+                seed,
+                pixel_sigma_px,
+                vehicle,
+                out.as_deref(),
+            )?;
             print_report(json, &r, |r| {
                 let c = r.camera_centre_m;
                 let s = r.pose_sigma.centre_m;

@@ -112,11 +112,27 @@ pub fn print(demo: &ActiveDemo) {
             }
         }
     }
+    let uncalibrated: Vec<String> = rows
+        .iter()
+        .filter(|r| r.method == "infraloc")
+        .flat_map(|r| {
+            r.uncalibrated_sensors.iter().map(move |(seed, s)| format!("{} seed {seed}: {s}", r.scenario))
+        })
+        .collect();
+    if uncalibrated.is_empty() {
+        println!("Every road-side sensor calibrated on every seed.");
+    } else {
+        println!(
+            "{} sensors did not calibrate; those runs went on without them: {}",
+            uncalibrated.len(),
+            uncalibrated.join(", ")
+        );
+    }
     println!(
         "Cameras calibrated from the simulated drive-through (cameras 1 and 4 from poor control points, as in the"
     );
     println!(
-        "thesis); the radar at its site-plan mount. The thesis ran no traffic experiment ('-')."
+        "thesis); the radar from its drive-through pairs. The thesis ran no traffic experiment ('-')."
     );
     for c in &demo.combined {
         println!();

@@ -58,8 +58,9 @@ fn simulate_calibrate_track_and_score_the_single_lane_run() {
         let pose = calib.join(format!("pose_{cam}.toml"));
         // Cameras 1 and 4 have the thesis' poor control points: 8, clustered, a quarter wrong,
         // with the box bottom 10-25 px below the rover's antenna; the default 8 px RANSAC
-        // threshold finds no consensus among so few biased points, 15 px does.
-        let threshold = if cam == "cam1" || cam == "cam4" { "15" } else { "8" };
+        // threshold finds no consensus among so few biased points: the threshold is estimated
+        // from the points' own error scale (as `infraloc_eval::active` calibrates).
+        let threshold = "auto";
         infraloc(&[
             "calibrate",
             "camera",

@@ -52,7 +52,7 @@ fn simulate_writes_targets_calibration_sessions_and_a_pack_config_that_loads() {
     }
     let pack = infraloc_io::pack::load(mssp_path(&log)).unwrap();
     assert_eq!(pack.units.len(), 4);
-    assert_eq!(pack.units[0].camera.id.as_str(), "cam1");
+    assert_eq!(pack.units[0].camera.as_ref().unwrap().id.as_str(), "cam1");
     assert!(pack.units[0].radar.is_some() && pack.units[1].radar.is_none());
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -107,11 +107,11 @@ mod tests {
         assert_eq!(pack.units.len(), 4);
         // Cameras 50 m apart, 4.5 m from the road, 5.5 m up.
         for (i, u) in pack.units.iter().enumerate() {
-            let c = u.camera.enu_from_optical.origin();
+            let c = u.camera.as_ref().unwrap().enu_from_optical.origin();
             assert!((c.x() - 50.0 * i as f64).abs() < 0.05, "{c:?}");
             assert!((c.y() + 4.5).abs() < 0.05 && (c.z() - 5.5).abs() < 0.05, "{c:?}");
             assert!((u.position.x() - 50.0 * i as f64).abs() < 0.05, "{:?}", u.position);
-            assert_eq!(u.camera.model.intrinsics.width, 1920);
+            assert_eq!(u.camera.as_ref().unwrap().model.intrinsics.width, 1920);
         }
         assert!(pack.units[0].radar.is_some());
         assert!(pack.units[1..].iter().all(|u| u.radar.is_none()));
@@ -159,7 +159,7 @@ classes = ["car"]
     fn files_resolve_relative_to_the_pack_file() {
         let s = Scratch::new(PACK, &[("cal/CAM.toml", CAM), ("cal/POSE.toml", POSE)]);
         let pack = load(s.pack()).unwrap();
-        assert_eq!(pack.units[0].camera.model.intrinsics.fx, 1400.0);
+        assert_eq!(pack.units[0].camera.as_ref().unwrap().model.intrinsics.fx, 1400.0);
         // An absolute path is taken as it is.
         let abs = s.0.path().join("cal/CAM.toml");
         let text = PACK.replace("cal/CAM.toml", abs.to_str().unwrap());

@@ -117,7 +117,7 @@ impl SplitMix64 {
     }
 
     /// A uniform index below `n` (> 0), by rejection (no modulo bias).
-    fn below(&mut self, n: usize) -> usize {
+    pub(crate) fn below(&mut self, n: usize) -> usize {
         let n = n as u64;
         let zone = u64::MAX - u64::MAX % n;
         loop {

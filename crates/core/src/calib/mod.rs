@@ -29,7 +29,7 @@ pub mod zhang;
 pub use collect::{CollectConfig, CollectStats, Collected, collect};
 pub use homography::{Homography, fit_homography};
 pub use lm::{LeastSquaresProblem, LmConfig, LmReport, LmSolution, RobustLoss, Termination};
-pub use pnp::{ControlPoint, PnpConfig, PnpSolution, solve_planar_pnp};
+pub use pnp::{ControlPoint, InlierScale, PnpConfig, PnpSolution, solve_planar_pnp};
 pub use radar::{RadarCalibConfig, RadarCalibration, RadarPair, RtkTrack, calibrate_radar};
 pub use zhang::{
     Board, BoardCorner, IntrinsicsCalibration, ViewPose, ZhangConfig, calibrate_intrinsics,

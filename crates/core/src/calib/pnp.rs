@@ -8,12 +8,22 @@
 //!    into a pose (`[r1 r2 t] ~ H`, the rotation made orthonormal, the points put in front of the
 //!    camera) and scored (MSAC: the squared error truncated at the threshold) by the
 //!    reprojection error of every point through
-//!    [`CameraModel::project`];
+//!    [`CameraModel::project`]. With [`InlierScale::Estimated`] the threshold comes from the
+//!    data instead (the scale of the control points' errors is rarely known: a box bottom is
+//!    not the surveyed point, and how far it is depends on the vehicle and the view): each draw
+//!    is scored by the `h`-th smallest error, `h = floor((n + 4 + 1) / 2)` (least median of
+//!    squares, Rousseeuw 1984, with the order statistic of the highest breakdown point for
+//!    4-point samples), the best draw's scale is `sigma = (1 + 5 / (n - 4)) e_(h) /
+//!    sqrt(-2 ln(1 - h / n))` (the error's length is Rayleigh distributed for isotropic
+//!    Gaussian pixel noise; Rousseeuw & Leroy's small-sample factor), and the threshold is the
+//!    [`ESTIMATED_INLIER_PROBABILITY`] quantile of that length,
+//!    `sigma sqrt(-2 ln(1 - P))`, never below `inlier_threshold_px`;
 //! 3. Levenberg-Marquardt ([`super::lm`]) refines the rotation and the camera centre on the
 //!    reprojection error, first over all points with a Cauchy loss (scale half the threshold),
 //!    then over the inliers (distortion included), re-classifying the points
 //!    until the inlier set is stable;
-//! 4. the pose covariance is `(J^T J)^-1 s^2` over the inliers, 6x6 over (the rotation vector
+//! 4. the pose covariance is `(J^T J)^-1 max(s^2, prior^2)` over the inliers
+//!    ([`PnpConfig::prior_sigma_px`]), 6x6 over (the rotation vector
 //!    `w` of a camera-side perturbation `R = exp([w]x) R0`, the camera centre), as `POSE.toml`
 //!    stores it (the convention: [`super::files`]).
 //!
@@ -45,7 +55,7 @@ use crate::frames::{Enu, Optical, Point3, Pose3};
 use crate::models::camera::CameraModel;
 
 use super::geometry::{
-    SplitMix64, fit_plane, nearest_rotation, ransac_iterations, rotation_matrix, rotation_vector,
+    PlaneFit, SplitMix64, fit_plane, nearest_rotation, ransac_iterations, rotation_matrix, rotation_vector,
     skew,
 };
 use super::homography::{MIN_HOMOGRAPHY_POINTS, fit_homography};
@@ -63,6 +73,30 @@ const MAX_REFINE_ROUNDS: usize = 5;
 const ROBUST_SCALE_OF_THRESHOLD: f64 = 0.5;
 /// RANSAC's minimal sample.
 const SAMPLE_SIZE: usize = 4;
+/// With [`InlierScale::Estimated`], the probability that an inlier's reprojection error lies
+/// within the threshold (the chi-square quantile with 2 degrees of freedom of the scale the
+/// data give): 99 %, so that a point is rejected only when it is very unlikely under the
+/// inliers' own spread.
+pub const ESTIMATED_INLIER_PROBABILITY: f64 = 0.99;
+/// The outlier share the least-median-of-squares search is sized for (its breakdown point):
+/// the draws needed to find an all-inlier 4-point sample when half the points are wrong.
+const LMEDS_DESIGN_INLIER_RATIO: f64 = 0.5;
+/// Rousseeuw & Leroy's (1987, p. 202) small-sample correction of the LMedS scale,
+/// `1 + LMEDS_SMALL_SAMPLE / (n - p)`: the minimal sample fits its own points exactly, which
+/// shrinks the order statistic when few points remain beyond it.
+const LMEDS_SMALL_SAMPLE: f64 = 5.0;
+
+/// How RANSAC tells inliers from outliers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum InlierScale {
+    /// The threshold is [`PnpConfig::inlier_threshold_px`] (OpenCV's `solvePnPRansac` way).
+    #[default]
+    Fixed,
+    /// The threshold is estimated from the data's own error scale (least median of squares;
+    /// module docs), never below [`PnpConfig::inlier_threshold_px`]: for control points whose
+    /// error scale is not known beforehand.
+    Estimated,
+}
 
 /// A control point: a pixel and the surveyed world point it shows.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -86,11 +120,19 @@ pub struct PnpConfig {
     pub seed: u64,
     /// The Levenberg-Marquardt iteration limit per refinement.
     pub max_iterations: usize,
+    /// Fixed threshold or one estimated from the data.
+    pub scale: InlierScale,
+    /// The a-priori sigma of a control point's pixel, per coordinate, px (0: none). The pose
+    /// covariance is `(J^T J)^-1 max(s^2, prior^2)`: the a-posteriori variance factor `s^2`
+    /// (the inliers' reprojection chi-square per degree of freedom) when it exceeds the prior,
+    /// the prior otherwise (from few points, `s^2` is itself uncertain: with 6 degrees of freedom
+    /// it falls below a quarter of the true variance one time in twenty).
+    pub prior_sigma_px: f64,
 }
 
 impl Default for PnpConfig {
     /// 8 px threshold (OpenCV's `solvePnPRansac` default), 99.9 % confidence, at most 2000 draws,
-    /// seed 42, 100 LM iterations.
+    /// seed 42, 100 LM iterations, [`InlierScale::Fixed`], no prior pixel sigma.
     fn default() -> Self {
         PnpConfig {
             inlier_threshold_px: 8.0,
@@ -98,6 +140,8 @@ impl Default for PnpConfig {
             ransac_max_iterations: 2000,
             seed: 42,
             max_iterations: 100,
+            scale: InlierScale::Fixed,
+            prior_sigma_px: 0.0,
         }
     }
 }
@@ -121,6 +165,9 @@ pub struct PnpSolution {
     pub inliers: Vec<usize>,
     /// Indices of the others.
     pub outliers: Vec<usize>,
+    /// The inlier threshold used, px: [`PnpConfig::inlier_threshold_px`], or the one estimated
+    /// from the data ([`InlierScale::Estimated`]).
+    pub threshold_px: f64,
     /// RANSAC draws made.
     pub ransac_iterations: usize,
     /// The last refinement's report.
@@ -231,6 +278,13 @@ fn check_input(points: &[ControlPoint], cfg: &PnpConfig) -> Result<(), Error> {
             expected: "a finite number > 0",
         });
     }
+    if !(cfg.prior_sigma_px.is_finite() && cfg.prior_sigma_px >= 0.0) {
+        return Err(Error::InvalidParameter {
+            name: "prior_sigma_px",
+            value: cfg.prior_sigma_px,
+            expected: "a finite number >= 0",
+        });
+    }
     if !(cfg.confidence > 0.0 && cfg.confidence < 1.0) {
         return Err(Error::InvalidProbability {
             name: "confidence",
@@ -293,43 +347,19 @@ pub fn solve_planar_pnp(
         })
         .collect::<Result<Vec<_>, _>>()?;
 
-    // Seeded RANSAC over 4-point homographies, scored as MSAC (truncated squared error).
-    let t2 = cfg.inlier_threshold_px.powi(2);
-    let mut rng = SplitMix64::new(cfg.seed);
-    let mut best: Option<(usize, f64, Matrix3<f64>, Vector3<f64>)> = None;
-    let (mut needed, mut draws) = (cfg.ransac_max_iterations, 0);
-    while draws < needed {
-        draws += 1;
-        let sample: [usize; SAMPLE_SIZE] = rng.sample(n);
-        let src = sample.map(|i| ab[i]);
-        let dst = sample.map(|i| normalised[i]);
-        let Ok(h) = fit_homography(&src, &dst) else { continue };
-        let Some((r, c)) = pose_from_homography(&h.0, &plane.centroid, &plane.basis) else {
-            continue;
-        };
-        let errors = reprojection_errors(camera, points, &r, &c);
-        let count = errors.iter().filter(|&&e| e < cfg.inlier_threshold_px).count();
-        let score: f64 = errors.iter().map(|e| (e * e).min(t2)).sum();
-        if best.as_ref().is_none_or(|(_, bs, _, _)| score < *bs) {
-            needed = needed.min(ransac_iterations(
-                cfg.confidence,
-                count as f64 / n as f64,
-                SAMPLE_SIZE as i32,
-                cfg.ransac_max_iterations,
-            ));
-            best = Some((count, score, r, c));
+    let (count, threshold, mut r, mut c, draws) = match cfg.scale {
+        InlierScale::Fixed => {
+            let (count, r, c, draws) =
+                msac(points, camera, &plane, &ab, &normalised, cfg, cfg.inlier_threshold_px)?;
+            (count, cfg.inlier_threshold_px, r, c, draws)
         }
-    }
-    let (count, _, mut r, mut c) = best.ok_or_else(|| Error::CalibrationInput {
-        input: "control points",
-        message: "no 4-point sample gave a homography (degenerate point layout)".into(),
-    })?;
+        InlierScale::Estimated => lmeds(points, camera, &plane, &ab, &normalised, cfg)?,
+    };
     if count < MIN_PNP_POINTS {
         return Err(Error::NotConverged {
             what: "PnP RANSAC",
             message: format!(
-                "the best pose has {count} inliers within {} px of {n} points",
-                cfg.inlier_threshold_px
+                "the best pose has {count} inliers within {threshold:.1} px of {n} points"
             ),
         });
     }
@@ -339,7 +369,7 @@ pub fn solve_planar_pnp(
     let all: Vec<usize> = (0..n).collect();
     let robust = LmConfig {
         max_iterations: cfg.max_iterations,
-        loss: RobustLoss::Cauchy { f_scale: ROBUST_SCALE_OF_THRESHOLD * cfg.inlier_threshold_px },
+        loss: RobustLoss::Cauchy { f_scale: ROBUST_SCALE_OF_THRESHOLD * threshold },
         ..LmConfig::default()
     };
     let w = rotation_vector(&r);
@@ -351,7 +381,7 @@ pub fn solve_planar_pnp(
 
     // Refine on the inliers, re-classify, until the inlier set settles.
     let lm_cfg = LmConfig { max_iterations: cfg.max_iterations, ..LmConfig::default() };
-    let mut inliers: Vec<usize> = classify(camera, points, &r, &c, cfg.inlier_threshold_px);
+    let mut inliers: Vec<usize> = classify(camera, points, &r, &c, threshold);
     let mut solution = None;
     for _ in 0..MAX_REFINE_ROUNDS {
         if inliers.len() < MIN_PNP_POINTS {
@@ -371,7 +401,7 @@ pub fn solve_planar_pnp(
             });
         }
         (r, c) = ReprojectionProblem::pose(&sol.x);
-        let next = classify(camera, points, &r, &c, cfg.inlier_threshold_px);
+        let next = classify(camera, points, &r, &c, threshold);
         let settled = next == inliers;
         solution = Some((sol, inliers.clone()));
         if settled {
@@ -383,8 +413,10 @@ pub fn solve_planar_pnp(
         what: "PnP refinement",
         message: "no refinement ran".into(),
     })?;
-    let (cov, _) = lm::covariance(&sol.jacobian, &sol.residuals)?;
-    let covariance = Matrix6::from_fn(|i, j| cov[(i, j)]);
+    let (cov, s2) = lm::covariance(&sol.jacobian, &sol.residuals)?;
+    let prior2 = cfg.prior_sigma_px.powi(2);
+    let factor = if s2 > 0.0 && prior2 > s2 { prior2 / s2 } else { 1.0 };
+    let covariance = Matrix6::from_fn(|i, j| cov[(i, j)] * factor);
     let outliers: Vec<usize> = (0..n).filter(|i| !inliers.contains(i)).collect();
     let reprojection_rmse_px = (sol.residuals.norm_squared() / inliers.len() as f64).sqrt();
     let enu_from_optical = Pose3::new(
@@ -402,9 +434,116 @@ pub fn solve_planar_pnp(
         reprojection_rmse_px,
         inliers,
         outliers,
+        threshold_px: threshold,
         ransac_iterations: draws,
         report: sol.report,
     })
+}
+
+/// A pose drawn from a 4-point sample: the homography of the sample decomposed (`None` for a
+/// degenerate sample).
+fn draw_pose(
+    sample: &[usize; SAMPLE_SIZE],
+    plane: &PlaneFit,
+    ab: &[Vector2<f64>],
+    normalised: &[Vector2<f64>],
+) -> Option<(Matrix3<f64>, Vector3<f64>)> {
+    let src = sample.map(|i| ab[i]);
+    let dst = sample.map(|i| normalised[i]);
+    let h = fit_homography(&src, &dst).ok()?;
+    pose_from_homography(&h.0, &plane.centroid, &plane.basis)
+}
+
+/// No sample gave a pose.
+fn degenerate() -> Error {
+    Error::CalibrationInput {
+        input: "control points",
+        message: "no 4-point sample gave a homography (degenerate point layout)".into(),
+    }
+}
+
+/// Seeded RANSAC over 4-point homographies, scored as MSAC (truncated squared error) at
+/// `threshold`: the best pose's inlier count, pose and the draws made.
+fn msac(
+    points: &[ControlPoint],
+    camera: &CameraModel,
+    plane: &PlaneFit,
+    ab: &[Vector2<f64>],
+    normalised: &[Vector2<f64>],
+    cfg: &PnpConfig,
+    threshold: f64,
+) -> Result<(usize, Matrix3<f64>, Vector3<f64>, usize), Error> {
+    let n = points.len();
+    let t2 = threshold.powi(2);
+    let mut rng = SplitMix64::new(cfg.seed);
+    let mut best: Option<(usize, f64, Matrix3<f64>, Vector3<f64>)> = None;
+    let (mut needed, mut draws) = (cfg.ransac_max_iterations, 0);
+    while draws < needed {
+        draws += 1;
+        let Some((r, c)) = draw_pose(&rng.sample(n), plane, ab, normalised) else { continue };
+        let errors = reprojection_errors(camera, points, &r, &c);
+        let count = errors.iter().filter(|&&e| e < threshold).count();
+        let score: f64 = errors.iter().map(|e| (e * e).min(t2)).sum();
+        if best.as_ref().is_none_or(|(_, bs, _, _)| score < *bs) {
+            needed = needed.min(ransac_iterations(
+                cfg.confidence,
+                count as f64 / n as f64,
+                SAMPLE_SIZE as i32,
+                cfg.ransac_max_iterations,
+            ));
+            best = Some((count, score, r, c));
+        }
+    }
+    let (count, _, r, c) = best.ok_or_else(degenerate)?;
+    Ok((count, r, c, draws))
+}
+
+/// The inlier threshold of an error scale estimated from `n` points' `h`-th smallest
+/// reprojection error `e_h` (module docs), never below `floor`.
+pub fn estimated_threshold_px(e_h: f64, h: usize, n: usize, floor: f64) -> f64 {
+    let q = h as f64 / n as f64;
+    // The Rayleigh quantile of q in sigmas; at q = 1 (every point kept) the order statistic is
+    // the largest error: take it as the 1 - 1 / (2 n) quantile.
+    let q = q.min(1.0 - 0.5 / n as f64);
+    let sigmas = (-2.0 * (1.0 - q).ln()).sqrt();
+    let small_sample = 1.0 + LMEDS_SMALL_SAMPLE / (n - SAMPLE_SIZE).max(1) as f64;
+    let sigma = small_sample * e_h / sigmas;
+    (sigma * (-2.0 * (1.0 - ESTIMATED_INLIER_PROBABILITY).ln()).sqrt()).max(floor)
+}
+
+/// Seeded least-median-of-squares search (module docs): the best draw's inlier count at the
+/// threshold its scale gives, that threshold, the pose and the draws made.
+fn lmeds(
+    points: &[ControlPoint],
+    camera: &CameraModel,
+    plane: &PlaneFit,
+    ab: &[Vector2<f64>],
+    normalised: &[Vector2<f64>],
+    cfg: &PnpConfig,
+) -> Result<(usize, f64, Matrix3<f64>, Vector3<f64>, usize), Error> {
+    let n = points.len();
+    let h = ((n + SAMPLE_SIZE + 1) / 2).min(n);
+    let mut rng = SplitMix64::new(cfg.seed);
+    let mut best: Option<(f64, Matrix3<f64>, Vector3<f64>)> = None;
+    let needed = ransac_iterations(
+        cfg.confidence,
+        LMEDS_DESIGN_INLIER_RATIO,
+        SAMPLE_SIZE as i32,
+        cfg.ransac_max_iterations,
+    );
+    for _ in 0..needed {
+        let Some((r, c)) = draw_pose(&rng.sample(n), plane, ab, normalised) else { continue };
+        let mut errors = reprojection_errors(camera, points, &r, &c);
+        errors.sort_unstable_by(f64::total_cmp);
+        let e_h = errors[h - 1];
+        if e_h.is_finite() && best.as_ref().is_none_or(|(b, _, _)| e_h < *b) {
+            best = Some((e_h, r, c));
+        }
+    }
+    let (e_h, r, c) = best.ok_or_else(degenerate)?;
+    let threshold = estimated_threshold_px(e_h, h, n, cfg.inlier_threshold_px);
+    let count = reprojection_errors(camera, points, &r, &c).iter().filter(|&&e| e < threshold).count();
+    Ok((count, threshold, r, c, needed))
 }
 
 fn classify(
@@ -470,6 +609,54 @@ mod tests {
                 / 2e-6;
             assert!((j.column(k) - &num).amax() < 1e-4 * (1.0 + num.amax()), "column {k}");
         }
+    }
+
+    /// Eight clustered points with 6 px noise and two wrong pairings: the fixed 8 px threshold
+    /// finds no consensus of the true pose's points, the estimated scale does, rejects the
+    /// wrong pairings and keeps the others, over seeds.
+    #[test]
+    fn an_estimated_scale_finds_the_consensus_a_fixed_one_misses() {
+        let (r, c) = truth();
+        let cam = camera();
+        let mut estimated_ok = 0;
+        for seed in 0..20u64 {
+            let mut rng = SplitMix64::new(seed + 100);
+            let mut gauss = || {
+                // Box-Muller from two uniforms.
+                let (a, b) = (rng.below(1 << 30) as f64 + 0.5, rng.below(1 << 30) as f64 + 0.5);
+                let (a, b) = (a / (1u64 << 30) as f64, b / (1u64 << 30) as f64);
+                (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+            };
+            let mut points: Vec<ControlPoint> = (0..8)
+                .map(|i| {
+                    let world =
+                        Point3::<Enu>::new(20.0 + 1.5 * i as f64, -2.0 + 1.2 * (i % 3) as f64, 0.0);
+                    let uv = cam.project(Point3::from_coords(r * (world.coords - c))).unwrap();
+                    ControlPoint { pixel: uv + Vector2::new(6.0 * gauss(), 6.0 * gauss()), world }
+                })
+                .collect();
+            points[2].pixel += Vector2::new(150.0, -90.0);
+            points[5].pixel += Vector2::new(-200.0, 60.0);
+            let cfg = PnpConfig { scale: InlierScale::Estimated, ..PnpConfig::default() };
+            let Ok(sol) = solve_planar_pnp(&points, &cam, &cfg) else { continue };
+            assert!(sol.threshold_px >= cfg.inlier_threshold_px, "{}", sol.threshold_px);
+            assert!(sol.outliers.contains(&2) && sol.outliers.contains(&5), "{:?}", sol.outliers);
+            estimated_ok += 1;
+        }
+        assert!(estimated_ok >= 18, "{estimated_ok} of 20 seeds");
+    }
+
+    /// The threshold of a scale: at least the floor, growing with the order statistic, and
+    /// the small-sample factor larger for fewer points.
+    #[test]
+    fn the_estimated_threshold_is_monotone_and_floored() {
+        assert_eq!(estimated_threshold_px(0.0, 6, 8, 8.0), 8.0);
+        let a = estimated_threshold_px(5.0, 6, 8, 1.0);
+        let b = estimated_threshold_px(10.0, 6, 8, 1.0);
+        assert!(b > a && (b - 2.0 * a).abs() < 1e-9);
+        // The same 75 % quantile from 40 points: a smaller small-sample factor.
+        assert!(estimated_threshold_px(5.0, 30, 40, 1.0) < a);
+        assert!(estimated_threshold_px(5.0, 8, 8, 1.0).is_finite());
     }
 
     #[test]

@@ -1,5 +1,5 @@
-//! The pack config (`MSSP.toml`): a multi smart sensor pack's road-side units, each a camera
-//! and optionally a radar, with their calibration and the front-ends' noise and policies.
+//! The pack config (`MSSP.toml`): a multi smart sensor pack's road-side units, each a camera, a
+//! radar or both, with their calibration and the front-ends' noise and policies.
 //!
 //! [`PackConfig`] is the file as written (plain serde, unknown keys refused, validated once by
 //! [`crate::config::load`], every error naming its dotted key, e.g. `unit[1].radar.fov_deg`).
@@ -33,7 +33,7 @@
 //! "#;
 //! let cfg: PackConfig = config::load(text).unwrap();
 //! let pack = cfg.resolve_inline().unwrap();
-//! assert_eq!(pack.units[0].camera.id.as_str(), "rsu1_camera");
+//! assert_eq!(pack.units[0].camera.as_ref().unwrap().id.as_str(), "rsu1_camera");
 //! let bad = config::load::<PackConfig>(&text.replace("edge_sigma_px = 2.0", "edge_sigma_px = -2.0"));
 //! assert!(bad.unwrap_err().to_string().contains("unit[0].camera.edge_sigma_px"));
 //! ```
@@ -148,8 +148,10 @@ pub struct UnitConfig {
     /// Ellipsoidal height of the pole's foot, m.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub height_m: Option<f64>,
-    /// The unit's camera.
-    pub camera: CameraConfig,
+    /// The unit's camera (a unit may have only a radar: a pole whose camera is not calibrated,
+    /// or has none; it needs at least one of the two).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera: Option<CameraConfig>,
     /// The unit's radar, if it has one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub radar: Option<RadarConfig>,
@@ -345,12 +347,17 @@ impl Config for PackConfig {
                 return Err(c.fail("id", format!("`{}` is used by another unit", u.id)));
             }
             u.validate_position(&c)?;
-            let cam = c.child("camera");
-            non_empty(&cam, "id", &u.camera.id)?;
-            if !sensor_ids.insert(u.camera.id.as_str()) {
-                return Err(cam.fail("id", format!("`{}` is used by another sensor", u.camera.id)));
+            if u.camera.is_none() && u.radar.is_none() {
+                return Err(c.fail("camera", "a unit needs a [unit.camera] or a [unit.radar]"));
             }
-            u.camera.validate(&cam, &self.objects)?;
+            if let Some(camera) = &u.camera {
+                let cam = c.child("camera");
+                non_empty(&cam, "id", &camera.id)?;
+                if !sensor_ids.insert(camera.id.as_str()) {
+                    return Err(cam.fail("id", format!("`{}` is used by another sensor", camera.id)));
+                }
+                camera.validate(&cam, &self.objects)?;
+            }
             if let Some(r) = &u.radar {
                 let rc = c.child("radar");
                 non_empty(&rc, "id", &r.id)?;
@@ -653,10 +660,10 @@ impl PackConfig {
         let mut out = Vec::new();
         for (i, u) in self.unit.iter().enumerate() {
             let c = Check::at(format!("unit[{i}]")).child("camera");
-            if let Some(path) = &u.camera.intrinsics_file {
+            if let Some(path) = u.camera.as_ref().and_then(|k| k.intrinsics_file.as_ref()) {
                 out.push(FileRef { key: c.key("intrinsics_file"), path });
             }
-            if let Some(path) = &u.camera.pose_file {
+            if let Some(path) = u.camera.as_ref().and_then(|k| k.pose_file.as_ref()) {
                 out.push(FileRef { key: c.key("pose_file"), path });
             }
             if let Some(path) = u.radar.as_ref().and_then(|r| r.extrinsics_file.as_ref()) {
@@ -677,22 +684,10 @@ impl PackConfig {
         for (i, u) in self.unit.iter().enumerate() {
             let c = Check::at(format!("unit[{i}]"));
             let position = u.position(&ltp, &c)?;
-            let cam = c.child("camera");
-            let camera = u.camera.resolve(&cam, files, &self.objects)?;
-            let off = (camera.enu_from_optical.origin().xy() - position.xy()).norm();
-            if off > MAX_CAMERA_FROM_UNIT_M {
-                let k = if u.camera.pose.is_some() { "pose.camera_centre_m" } else { "pose_file" };
-                return Err(cam
-                    .fail(
-                        k,
-                        format!(
-                            "the camera centre is {off:.1} m from unit `{}` (at most \
-                             {MAX_CAMERA_FROM_UNIT_M} m): a pose of another unit or origin?",
-                            u.id
-                        ),
-                    )
-                    .into());
-            }
+            let camera = match &u.camera {
+                Some(k) => Some(resolve_camera(k, &c, u, position, files, &self.objects)?),
+                None => None,
+            };
             units.push(ResolvedUnit {
                 id: u.id.clone(),
                 position,
@@ -710,6 +705,35 @@ impl PackConfig {
     pub fn resolve_inline(&self) -> Result<ResolvedPack, Error> {
         self.resolve(&mut InlineOnly)
     }
+}
+
+/// Resolves unit `u`'s camera `k` (under key `c`), its calibrated centre checked to be within
+/// [`MAX_CAMERA_FROM_UNIT_M`] of the unit's `position`.
+fn resolve_camera<F: PackFiles>(
+    k: &CameraConfig,
+    c: &Check,
+    u: &UnitConfig,
+    position: Point3<Enu>,
+    files: &mut F,
+    objects: &BTreeMap<String, ObjectClass>,
+) -> Result<CameraSpec, F::Error> {
+    let cam = c.child("camera");
+    let camera = k.resolve(&cam, files, objects)?;
+    let off = (camera.enu_from_optical.origin().xy() - position.xy()).norm();
+    if off > MAX_CAMERA_FROM_UNIT_M {
+        let key = if k.pose.is_some() { "pose.camera_centre_m" } else { "pose_file" };
+        return Err(cam
+            .fail(
+                key,
+                format!(
+                    "the camera centre is {off:.1} m from unit `{}` (at most \
+                     {MAX_CAMERA_FROM_UNIT_M} m): a pose of another unit or origin?",
+                    u.id
+                ),
+            )
+            .into());
+    }
+    Ok(camera)
 }
 
 #[cfg(test)]

@@ -25,7 +25,7 @@ fn the_shared_text_loads_and_resolves() {
     // The second unit's WGS84 foot is 50 m east and 4.5 m south of the origin.
     let p = pack.units[1].position;
     assert!((p.x() - 50.0).abs() < 0.01 && (p.y() + 4.5).abs() < 0.01, "{p:?}");
-    let cam = &pack.units[0].camera;
+    let cam = pack.units[0].camera.as_ref().unwrap();
     assert_eq!(cam.model.distortion.k1, -0.12);
     assert!((cam.enu_from_optical.origin().z() - 5.5).abs() < 1e-12);
     assert_eq!(cam.classes.len(), 2);
@@ -33,7 +33,7 @@ fn the_shared_text_loads_and_resolves() {
     assert!((radar.half_fov_rad - 60f64.to_radians()).abs() < 1e-15);
     assert!(pack.units[1].radar.is_none());
     // Defaults of the second camera.
-    let c2 = &pack.units[1].camera;
+    let c2 = pack.units[1].camera.as_ref().unwrap();
     assert_eq!(
         (c2.border, c2.border_margin_px, c2.border_inflation),
         (BorderPolicy::Inflate, 2.0, 3.0)
@@ -272,8 +272,8 @@ fn file_references_resolve_through_the_loader() {
         ),
     ]));
     let pack = cfg.resolve(&mut files).unwrap();
-    assert_eq!(pack.units[1].camera.model.intrinsics.width, 1280);
-    assert!((pack.units[1].camera.enu_from_optical.origin().y() + 4.0).abs() < 1e-12);
+    assert_eq!(pack.units[1].camera.as_ref().unwrap().model.intrinsics.width, 1280);
+    assert!((pack.units[1].camera.as_ref().unwrap().enu_from_optical.origin().y() + 4.0).abs() < 1e-12);
     // A pose file of another unit is caught at resolution, naming the key.
     files.0.insert("pose.toml", "rotation = [0.0, -1.0, 0.0, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0]\ncamera_centre_m = [0.0, -4.0, 5.0]\n");
     let e = cfg.resolve(&mut files).unwrap_err();

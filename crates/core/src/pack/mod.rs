@@ -88,7 +88,9 @@ impl Pack {
         let mut cameras = BTreeMap::new();
         let mut radars = BTreeMap::new();
         for u in resolved.units {
-            cameras.insert(u.camera.id.clone(), CameraFrontEnd::with_method(u.camera, method));
+            if let Some(c) = u.camera {
+                cameras.insert(c.id.clone(), CameraFrontEnd::with_method(c, method));
+            }
             if let Some(r) = u.radar {
                 radars.insert(r.id.clone(), RadarFrontEnd::new(r));
             }

@@ -89,8 +89,8 @@ pub struct ResolvedUnit {
     pub id: String,
     /// The pole's foot, ENU.
     pub position: Point3<Enu>,
-    /// Its camera.
-    pub camera: CameraSpec,
+    /// Its camera, if any.
+    pub camera: Option<CameraSpec>,
     /// Its radar, if any.
     pub radar: Option<RadarSpec>,
 }

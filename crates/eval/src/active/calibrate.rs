@@ -12,11 +12,15 @@
 use std::collections::BTreeMap;
 
 use infraloc_core::calib::files::{CameraIntrinsicsFile, CameraPoseFile, RadarExtrinsicsFile};
-use infraloc_core::calib::pnp::{ControlPoint, PnpConfig, PnpSolution, solve_planar_pnp};
+use infraloc_core::calib::pnp::{
+    ControlPoint, InlierScale, PnpConfig, PnpSolution, solve_planar_pnp,
+};
 use infraloc_core::calib::radar::{RadarCalibConfig, RadarPair, calibrate_radar};
 use infraloc_core::calib::zhang::{Board, BoardCorner, ZhangConfig, calibrate_intrinsics};
 use infraloc_core::config::Config;
-use infraloc_core::frames::{Enu, Point2, Point3, Radar};
+use infraloc_core::frames::{Enu, Optical, Point2, Point3, Pose3, Radar};
+use infraloc_core::models::camera::CameraModel;
+use infraloc_core::pack::contact::cuboid_box;
 use infraloc_core::pack::PackFiles;
 use infraloc_core::pack::config::FileRef;
 use infraloc_sim::calib_data::{CalibrationData, CameraSession, RadarSession};
@@ -25,13 +29,96 @@ use nalgebra::Vector2;
 use super::site::{intrinsics_file, pose_file, radar_file};
 use crate::error::EvalError;
 
-/// The RANSAC inlier thresholds tried in turn, px: OpenCV's `solvePnPRansac` default (the
-/// `calibrate camera` default), then the looser one a user falls back to when the default finds
-/// no consensus. A handful of clustered control points whose box bottom sits 10-25 px below the
-/// rover's antenna (the thesis' poorly calibrated cameras 1 and 4, section 4.5) have no 8 px
-/// consensus but a 15 px one (the threshold `crates/cli/tests/active_pipeline.rs` gives those
-/// cameras).
-pub const PNP_THRESHOLDS_PX: [f64; 2] = [8.0, 15.0];
+/// The RANSAC settings of the camera calibrations: `calibrate camera --threshold-px auto`, the
+/// inlier threshold estimated from the control points' own error scale (least median of
+/// squares, [`InlierScale::Estimated`]), never below OpenCV's 8 px default. The error scale of a
+/// drive-through's control points is not known beforehand: a box bottom is not the rover's
+/// antenna, by 10-25 px for the thesis' poorly surveyed cameras 1 and 4 (section 4.5), where a
+/// fixed 8 px finds no consensus.
+/// The prior pixel sigma is the detector's box-edge sigma of the pack config's datasheet.
+pub fn pnp_config() -> PnpConfig {
+    PnpConfig {
+        scale: InlierScale::Estimated,
+        prior_sigma_px: super::site::DATASHEET_EDGE_SIGMA_PX,
+        ..PnpConfig::default()
+    }
+}
+
+/// Rounds of the box-bottom correction of the control points ([`contact_corrected`]): the
+/// predicted box bottom moves by centimetres when the pose moves by decimetres, so the second
+/// round changes the pose by millimetres; the third is a margin.
+pub const CONTACT_ROUNDS: usize = 3;
+
+/// The drive-through's calibration vehicle as the integrator states it (the pack config's
+/// calibration class): its cuboid and its heading, along the road at the camera.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CalibrationVehicle {
+    /// Cuboid length, width, height, m.
+    pub size_m: (f64, f64, f64),
+    /// The road's direction at the camera, rad counter-clockwise from East (the vehicle drives
+    /// along it, either way: a cuboid's box is the same turned by pi).
+    pub road_yaw_rad: f64,
+}
+
+/// The control points with their world point moved from the rover's RTK position to the
+/// ground point under its box's bottom-centre pixel, as the camera `pose` sees the vehicle's
+/// cuboid there (the box's bottom is the image of the footprint corner nearest the camera, about
+/// half a car length short of the antenna along the line of sight: thesis 4.5, the "box bottom
+/// 10-25 px below the antenna"). Fitted to the uncorrected points, a pose absorbs that offset
+/// near its points and extrapolates it wrongly far away (the offset is rigid on the ground, a
+/// pose error is not); fitted to the corrected points, it is the camera's pose, and the pack's
+/// contact model (`contact = "centre"`) places each object. A point whose cuboid cannot be
+/// projected keeps its RTK position.
+pub fn contact_corrected(
+    points: &[ControlPoint],
+    model: &CameraModel,
+    pose: &Pose3<Enu, Optical>,
+    vehicle: &CalibrationVehicle,
+) -> Vec<ControlPoint> {
+    let optical_from_enu = pose.inverse();
+    points
+        .iter()
+        .map(|p| {
+            let z = p.world.z();
+            let c = Vector2::new(p.world.x(), p.world.y());
+            let bottom = cuboid_box(model, &optical_from_enu, c, vehicle.road_yaw_rad, vehicle.size_m, z)
+                .ok()
+                .and_then(|b| {
+                    let px = Vector2::new(0.5 * (b.u_min + b.u_max), b.v_max);
+                    model.ground_intersection(pose, px, z).ok()
+                });
+            match bottom {
+                Some(g) => ControlPoint { world: Point3::new(g.point.x(), g.point.y(), z), ..*p },
+                None => *p,
+            }
+        })
+        .collect()
+}
+
+/// Planar PnP on `points` with `cfg`, then, for a calibration `vehicle`, [`CONTACT_ROUNDS`]
+/// rounds of PnP on the points [`contact_corrected`] through the previous pose (what
+/// `calibrate camera --vehicle-m L,W,H --road-yaw-deg Y` does).
+///
+/// # Errors
+/// The first PnP's error; a later round that fails keeps the previous round's pose.
+pub fn solve_camera_pose(
+    points: &[ControlPoint],
+    model: &CameraModel,
+    cfg: &PnpConfig,
+    vehicle: Option<&CalibrationVehicle>,
+) -> Result<PnpSolution, infraloc_core::Error> {
+    let mut sol = solve_planar_pnp(points, model, cfg)?;
+    if let Some(v) = vehicle {
+        for _ in 0..CONTACT_ROUNDS {
+            let corrected = contact_corrected(points, model, &sol.enu_from_optical, v);
+            match solve_planar_pnp(&corrected, model, cfg) {
+                Ok(next) => sol = next,
+                Err(_) => break,
+            }
+        }
+    }
+    Ok(sol)
+}
 
 /// One camera's calibration: the files the commands write and how the pose was found.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,12 +131,15 @@ pub struct CameraCalibration {
     pub pose: CameraPoseFile,
     /// The chessboard's reprojection RMSE, px.
     pub intrinsics_rmse_px: f64,
-    /// The RANSAC threshold that found the pose, px (one of [`PNP_THRESHOLDS_PX`]).
+    /// The RANSAC inlier threshold the control points' error scale gave, px ([`pnp_config`]).
     pub threshold_px: f64,
     /// Control points kept as inliers.
     pub inliers: usize,
     /// Control points rejected as outliers.
     pub outliers: usize,
+    /// Whether the control points were corrected for the calibration vehicle's box bottom
+    /// ([`contact_corrected`]): the pose is then the camera's own, for `contact = "centre"`.
+    pub contact_corrected: bool,
 }
 
 /// One radar's calibration: the file `calibrate radar --out` writes and its inlier counts.
@@ -65,13 +155,38 @@ pub struct RadarCalibration {
     pub outliers: usize,
 }
 
+/// A road-side sensor that could not be calibrated, and why.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Uncalibrated {
+    /// The sensor's name.
+    pub sensor: String,
+    /// Why (the calibration's error).
+    pub reason: String,
+}
+
 /// Every road-side sensor's calibration of one scenario.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Calibrations {
-    /// One per pole camera.
+    /// One per pole camera that calibrated.
     pub cameras: Vec<CameraCalibration>,
-    /// One per pole radar.
+    /// One per pole radar that calibrated.
     pub radars: Vec<RadarCalibration>,
+    /// The sensors that did not calibrate (documented recovery: the pack runs without them,
+    /// their frames counted as unconfigured; [`super::calibrated_pack`]).
+    pub uncalibrated: Vec<Uncalibrated>,
+}
+
+impl Calibrations {
+    /// Whether `sensor` (a camera or radar name) was calibrated.
+    pub fn is_calibrated(&self, sensor: &str) -> bool {
+        self.cameras.iter().any(|c| c.camera == sensor)
+            || self.radars.iter().any(|r| r.radar == sensor)
+    }
+
+    /// The names of the sensors that did not calibrate.
+    pub fn uncalibrated_sensors(&self) -> Vec<String> {
+        self.uncalibrated.iter().map(|u| u.sensor.clone()).collect()
+    }
 }
 
 /// The calibrated files of every sensor, by the paths the pack config of
@@ -135,11 +250,12 @@ pub fn pose_file_of(sol: &PnpSolution) -> CameraPoseFile {
 /// Calibrates one camera from its sessions; `image_size` is the camera's (width, height), px.
 ///
 /// # Errors
-/// [`EvalError::Experiment`] naming the camera when Zhang's method or every PnP threshold
-/// fails, or the intrinsics do not fit the image.
+/// [`EvalError::Experiment`] naming the camera when Zhang's method or the PnP fails, or the
+/// intrinsics do not fit the image.
 pub fn calibrate_camera(
     session: &CameraSession,
     image_size: (u32, u32),
+    vehicle: Option<&CalibrationVehicle>,
 ) -> Result<CameraCalibration, EvalError> {
     let fail = |what: &str, e: &dyn std::fmt::Display| {
         EvalError::Experiment(format!("camera `{}`: {what}: {e}", session.camera))
@@ -167,47 +283,35 @@ pub fn calibrate_camera(
             world: Point3::<Enu>::new(p.x, p.y, p.z),
         })
         .collect();
-    let model = intrinsics.model();
-    let mut last = None;
-    for threshold_px in PNP_THRESHOLDS_PX {
-        let cfg = PnpConfig { inlier_threshold_px: threshold_px, ..PnpConfig::default() };
-        match solve_planar_pnp(&points, &model, &cfg) {
-            Ok(sol) => {
-                let pose = pose_file_of(&sol);
-                pose.validate().map_err(|e| fail("pose", &e))?;
-                return Ok(CameraCalibration {
-                    camera: session.camera.clone(),
-                    intrinsics,
-                    pose,
-                    intrinsics_rmse_px: cal.reprojection_rmse_px,
-                    threshold_px,
-                    inliers: sol.inliers.len(),
-                    outliers: sol.outliers.len(),
-                });
-            }
-            Err(e) => last = Some(e),
-        }
-    }
-    let e = last.map_or_else(|| "no threshold".to_string(), |e| e.to_string());
-    Err(fail("pose from the control points", &e))
+    let sol = solve_camera_pose(&points, &intrinsics.model(), &pnp_config(), vehicle)
+        .map_err(|e| fail("pose from the control points", &e))?;
+    let pose = pose_file_of(&sol);
+    pose.validate().map_err(|e| fail("pose", &e))?;
+    Ok(CameraCalibration {
+        camera: session.camera.clone(),
+        intrinsics,
+        pose,
+        intrinsics_rmse_px: cal.reprojection_rmse_px,
+        threshold_px: sol.threshold_px,
+        inliers: sol.inliers.len(),
+        outliers: sol.outliers.len(),
+        contact_corrected: vehicle.is_some(),
+    })
 }
 
-/// Calibrates every camera of `data`; `image_size(camera)` gives each one's image size.
-///
-/// # Errors
-/// As [`calibrate_camera`], for the first camera that fails; [`EvalError::Experiment`] for a
-/// camera whose image size is unknown.
+/// Calibrates every camera of `data`; `camera(name)` gives each one's image size and its
+/// calibration vehicle (for the box-bottom correction). Each camera's result, in session order.
 pub fn calibrate_cameras(
     data: &CalibrationData,
-    image_size: impl Fn(&str) -> Option<(u32, u32)>,
-) -> Result<Vec<CameraCalibration>, EvalError> {
+    camera: impl Fn(&str) -> Option<((u32, u32), Option<CalibrationVehicle>)>,
+) -> Vec<Result<CameraCalibration, EvalError>> {
     data.cameras
         .iter()
         .map(|s| {
-            let size = image_size(&s.camera).ok_or_else(|| {
+            let (size, vehicle) = camera(&s.camera).ok_or_else(|| {
                 EvalError::Experiment(format!("camera `{}`: image size unknown", s.camera))
             })?;
-            calibrate_camera(s, size)
+            calibrate_camera(s, size, vehicle.as_ref())
         })
         .collect()
 }

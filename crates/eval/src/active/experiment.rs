@@ -172,8 +172,11 @@ pub struct ActiveSummary {
     pub method: String,
     /// Seeds that ran through the chain.
     pub seeds: usize,
-    /// Seeds that failed (a camera that did not calibrate, ...), with the reason.
+    /// Seeds that failed (no sensor calibrated, a tracker error, ...), with the reason.
     pub failed_seeds: Vec<(u64, String)>,
+    /// The sensors that did not calibrate, as (seed, sensor): those runs went on without them
+    /// (documented recovery), and are counted in the medians.
+    pub uncalibrated_sensors: Vec<(u64, String)>,
     /// Median over seeds of the ego track's RMSE along its true heading, m (seeds whose ego
     /// vehicle was never matched are left out and counted in `ego_unmatched_seeds`).
     pub rmse_long_m: Option<f64>,
@@ -224,10 +227,18 @@ impl ActiveSummary {
     /// The summary of `method`'s runs among each seed's runs.
     pub fn of(scenario: &str, method: Method, seeds: &[(u64, SeedRuns)]) -> Self {
         let mut failed_seeds = Vec::new();
+        let mut uncalibrated_sensors = Vec::new();
         let mut runs: Vec<&ActiveRun> = Vec::new();
         for (seed, r) in seeds {
             match r {
-                Ok(rs) => runs.extend(rs.iter().filter(|r| r.method == method)),
+                Ok(rs) => {
+                    let mine: Vec<&ActiveRun> = rs.iter().filter(|r| r.method == method).collect();
+                    if let Some(first) = mine.first() {
+                        let names = first.calibrations.uncalibrated_sensors();
+                        uncalibrated_sensors.extend(names.into_iter().map(|n| (*seed, n)));
+                    }
+                    runs.extend(mine);
+                }
                 Err(e) => failed_seeds.push((*seed, e.to_string())),
             }
         }
@@ -248,6 +259,7 @@ impl ActiveSummary {
             method: method.name().to_string(),
             seeds: runs.len(),
             failed_seeds,
+            uncalibrated_sensors,
             rmse_long_m: col(&|r| r.score.ego.rmse_long_m),
             rmse_lat_m: col(&|r| r.score.ego.rmse_lat_m),
             ego_coverage: zero(col(&|r| {

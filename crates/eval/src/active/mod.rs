@@ -4,12 +4,14 @@
 //!
 //! 1. simulate (`infraloc_sim::simulate`): the sensor frames, the multi-target truth and the
 //!    calibration sessions;
-//! 2. calibrate every road-side camera from its sessions ([`calibrate`]: Zhang's intrinsics from
-//!    the chessboard, planar PnP in RANSAC from the drive-through's control points; never the
-//!    simulator's true poses); the radars stay at their site-plan mounts, as the pack config of
-//!    [`site::mssp_text`] states them;
-//! 3. resolve the pack config of [`site::mssp_text`] with those calibrations
-//!    ([`calibrate::CalibratedFiles`]) and build the pack (`core::pack`);
+//! 2. calibrate every road-side camera and radar from its sessions ([`calibrate`]: Zhang's
+//!    intrinsics from the chessboard, planar PnP in RANSAC from the drive-through's control
+//!    points, the radar's extrinsics from its pairs; never the simulator's true poses). A
+//!    sensor that does not calibrate is a documented recovery, not a lost run: it is left out of
+//!    the pack (its frames counted as unconfigured) and reported in
+//!    [`Calibrations::uncalibrated`];
+//! 3. resolve the pack config of [`site::mssp_text_of`] (the calibrated sensors) with those
+//!    calibrations ([`calibrate::CalibratedFiles`]) and build the pack (`core::pack`);
 //! 4. run the front-ends and the tracker over the frames in time order ([`chain`]);
 //! 5. score the tracks against the multi-target truth ([`score`]).
 //!
@@ -38,8 +40,8 @@ use infraloc_io::tracks::TrackRow;
 use infraloc_sim::{Scenario, SimOutput, simulate};
 
 pub use calibrate::{
-    CalibratedFiles, Calibrations, CameraCalibration, RadarCalibration, calibrate_cameras,
-    calibrate_radar_session,
+    CalibratedFiles, Calibrations, CalibrationVehicle, CameraCalibration, RadarCalibration,
+    Uncalibrated, calibrate_cameras, calibrate_radar_session,
 };
 pub use chain::{ChainStats, TrackChain, track_frames};
 pub use combined::{CombinedRun, run_combined};
@@ -101,41 +103,78 @@ pub struct ActiveRun {
     pub tracks: Vec<TrackRow>,
 }
 
-/// The pack a user builds for `scenario` from the calibrations of its cameras and radars.
+/// The pack a user builds for `scenario` from the calibrations of its cameras and radars: the
+/// sensors of [`Calibrations::uncalibrated`] are left out of the pack config.
 ///
 /// # Errors
 /// [`EvalError::Core`] for a pack config that does not resolve (a camera without
-/// calibration, a calibrated centre far from its pole).
+/// calibration that is not listed as uncalibrated, a calibrated centre far from its pole, no
+/// sensor left).
 pub fn calibrated_pack(
     scenario: &Scenario,
     calibrations: &Calibrations,
     method: Method,
 ) -> Result<Pack, EvalError> {
-    let cfg: PackConfig = load(&site::mssp_text(scenario, CALIB_DIR))?;
+    let skipped = |name: &str| calibrations.uncalibrated.iter().any(|u| u.sensor == name);
+    let corrected = |name: &str| {
+        calibrations.cameras.iter().any(|c| c.camera == name && c.contact_corrected)
+    };
+    let text = site::mssp_text_of(scenario, CALIB_DIR, &site::SiteSensors {
+        calibrated: &|name| !skipped(name),
+        contact_corrected: &corrected,
+    });
+    let cfg: PackConfig = load(&text)?;
     let resolved = cfg.resolve(&mut CalibratedFiles::new(CALIB_DIR, calibrations))?;
     Ok(Pack::with_method(resolved, method))
 }
 
 /// Calibrates `scenario`'s cameras and radars from its simulated sessions (the image sizes of
-/// the cameras' datasheets, as the scenario's poles state them).
+/// the cameras' datasheets, as the scenario's poles state them). A sensor that does not
+/// calibrate goes to [`Calibrations::uncalibrated`] with its error.
 ///
 /// # Errors
-/// [`EvalError::Experiment`] for a scenario without a `[calibration]` or a sensor that does not
-/// calibrate.
+/// [`EvalError::Experiment`] for a scenario without a `[calibration]`, or when no sensor
+/// calibrates.
 pub fn calibrate_scenario(scenario: &Scenario) -> Result<Calibrations, EvalError> {
     let data = infraloc_sim::calibration_data(scenario).ok_or_else(|| {
         EvalError::Experiment(format!("scenario `{}` has no [calibration]", scenario.name()))
     })?;
     let cfg = scenario.config();
     let cameras = calibrate_cameras(&data, |name| {
-        cfg.poles
+        let size = cfg
+            .poles
             .iter()
             .filter_map(|p| p.camera.as_ref())
             .find(|c| c.name == name)
-            .map(|c| (c.image_width_px, c.image_height_px))
-    })?;
-    let radars = data.radars.iter().map(calibrate_radar_session).collect::<Result<_, _>>()?;
-    Ok(Calibrations { cameras, radars })
+            .map(|c| (c.image_width_px, c.image_height_px))?;
+        Some((size, site::calibration_vehicle(scenario, name)))
+    });
+    let mut out = Calibrations::default();
+    for (session, r) in data.cameras.iter().zip(cameras) {
+        match r {
+            Ok(c) => out.cameras.push(c),
+            Err(e) => out
+                .uncalibrated
+                .push(Uncalibrated { sensor: session.camera.clone(), reason: e.to_string() }),
+        }
+    }
+    for session in &data.radars {
+        match calibrate_radar_session(session) {
+            Ok(r) => out.radars.push(r),
+            Err(e) => out
+                .uncalibrated
+                .push(Uncalibrated { sensor: session.radar.clone(), reason: e.to_string() }),
+        }
+    }
+    if out.cameras.is_empty() && out.radars.is_empty() {
+        let why: Vec<String> = out.uncalibrated.iter().map(|u| u.reason.clone()).collect();
+        return Err(EvalError::Experiment(format!(
+            "scenario `{}`: no road-side sensor calibrated: {}",
+            scenario.name(),
+            why.join("; ")
+        )));
+    }
+    Ok(out)
 }
 
 /// One (scenario, seed, method) through simulation, calibration, tracking and scoring.

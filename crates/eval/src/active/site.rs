@@ -4,7 +4,7 @@
 
 /// Datasheet figures the pack config states for the road-side sensors (never the simulator's
 /// own noise): a YOLO-class detector's box-edge noise, px, and its score threshold.
-const DATASHEET_EDGE_SIGMA_PX: f64 = 2.0;
+pub(crate) const DATASHEET_EDGE_SIGMA_PX: f64 = 2.0;
 const DETECTOR_MIN_SCORE: f64 = 0.3;
 /// TI AWR1843 floors (docs/design.md 5): range m, azimuth degrees, range rate m/s.
 const DATASHEET_RADAR_SIGMAS: (f64, f64, f64) = (0.10, 1.0, 0.10);
@@ -18,6 +18,9 @@ const CLASSES: [(&str, [f64; 5], &str); 5] = [
     ("cyclist", [1.8, 0.6, 1.7, 0.0, 0.0], "road"),
     ("base_station", [0.4, 0.4, 1.8, 0.0, 0.0], "any"),
 ];
+
+/// The class of the drive-through's calibration vehicle (the rover: a car).
+const CALIBRATION_CLASS: &str = "car";
 
 /// Where the pack config of [`mssp_text`] finds a camera's intrinsics (`calibrate intrinsics
 /// --out`), relative to the pack file.
@@ -46,6 +49,49 @@ pub fn radar_file(calib_rel: &str, radar: &str) -> String {
 /// `<calib>/radar_<radar>.toml` (`calibrate radar --out`), and datasheet noise figures. The simulator's as-built mounts and noise
 /// are not in it.
 pub fn mssp_text(scenario: &infraloc_sim::Scenario, calib_rel: &str) -> String {
+    mssp_text_of(
+        scenario,
+        calib_rel,
+        &SiteSensors { calibrated: &|_| true, contact_corrected: &|_| false },
+    )
+}
+
+/// Which sensors the pack config of [`mssp_text_of`] lists, and how their poses were made.
+pub struct SiteSensors<'a> {
+    /// Whether a sensor (camera or radar name) was calibrated: the others are left out.
+    pub calibrated: &'a dyn Fn(&str) -> bool,
+    /// Whether a camera's pose was fitted to box-bottom corrected control points
+    /// ([`super::calibrate::contact_corrected`]): its camera gets `contact = "centre"` (the
+    /// pose is the camera's own), the others `contact = "calibrated"` (the pose maps the
+    /// calibration car's box bottom to its antenna).
+    pub contact_corrected: &'a dyn Fn(&str) -> bool,
+}
+
+/// The calibration vehicle of `camera`'s drive-through as the pack config of [`mssp_text`]
+/// states it: its `calibration_class` (`car`)'s cuboid, heading along the road at the pole.
+pub fn calibration_vehicle(
+    scenario: &infraloc_sim::Scenario,
+    camera: &str,
+) -> Option<super::calibrate::CalibrationVehicle> {
+    let pole = scenario
+        .config()
+        .poles
+        .iter()
+        .find(|p| p.camera.as_ref().is_some_and(|c| c.name == camera))?;
+    let (_, [l, w, h, _, _], _) = CLASSES.iter().find(|(c, _, _)| *c == CALIBRATION_CLASS)?;
+    let (_, road_yaw_rad) = infraloc_sim::road_at(scenario)(pole.s_m, pole.offset_m);
+    Some(super::calibrate::CalibrationVehicle { size_m: (*l, *w, *h), road_yaw_rad })
+}
+
+/// [`mssp_text`] for the sensors of `sensors`: what an integrator writes when a sensor could not
+/// be calibrated (a pole without its camera keeps its radar; a pole left with neither is left
+/// out).
+pub fn mssp_text_of(
+    scenario: &infraloc_sim::Scenario,
+    calib_rel: &str,
+    sensors: &SiteSensors<'_>,
+) -> String {
+    let calibrated = sensors.calibrated;
     let cfg = scenario.config();
     let o = &cfg.origin;
     let mut t = Vec::new();
@@ -83,12 +129,17 @@ pub fn mssp_text(scenario: &infraloc_sim::Scenario, calib_rel: &str) -> String {
     let classes: Vec<String> = CLASSES.iter().map(|(c, _, _)| format!("{c:?}")).collect();
     let road = infraloc_sim::road_at(scenario);
     for p in &cfg.poles {
+        let camera = p.camera.as_ref().filter(|c| calibrated(&c.name));
+        let radar = p.radar.as_ref().filter(|r| calibrated(&r.name));
+        if camera.is_none() && radar.is_none() {
+            continue;
+        }
         let ([x, y], road_yaw) = road(p.s_m, p.offset_m);
         t.push(String::new());
         t.push("[[unit]]".into());
         t.push(format!("id = {:?}", p.id));
         t.push(format!("position_m = [{x:?}, {y:?}, 0.0]"));
-        if let Some(c) = &p.camera {
+        if let Some(c) = camera {
             t.push("[unit.camera]".into());
             t.push(format!("id = {:?}", c.name));
             t.push(format!("intrinsics_file = {:?}", intrinsics_file(calib_rel, &c.name)));
@@ -97,11 +148,17 @@ pub fn mssp_text(scenario: &infraloc_sim::Scenario, calib_rel: &str) -> String {
             t.push(format!("classes = [{}]", classes.join(", ")));
             t.push(format!("min_score = {DETECTOR_MIN_SCORE:?}"));
             t.push(format!("road_yaw_deg = {:?}", road_yaw.to_degrees()));
-            // The pose comes from the drive-through's box bottoms paired with the ego's RTK.
-            t.push("contact = \"calibrated\"".into());
-            t.push("calibration_class = \"car\"".into());
+            if (sensors.contact_corrected)(&c.name) {
+                // The pose is the camera's own: the contact model places every object.
+                t.push("contact = \"centre\"".into());
+            } else {
+                // The pose comes from the drive-through's box bottoms paired with the ego's
+                // RTK.
+                t.push("contact = \"calibrated\"".into());
+                t.push(format!("calibration_class = {CALIBRATION_CLASS:?}"));
+            }
         }
-        if let Some(r) = &p.radar {
+        if let Some(r) = radar {
             let (rs, az, rr) = DATASHEET_RADAR_SIGMAS;
             t.push("[unit.radar]".into());
             t.push(format!("id = {:?}", r.name));
