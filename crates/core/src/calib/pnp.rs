@@ -11,11 +11,13 @@
 //!    [`CameraModel::project`]. With [`InlierScale::Estimated`] the threshold comes from the
 //!    data instead (the scale of the control points' errors is rarely known: a box bottom is
 //!    not the surveyed point, and how far it is depends on the vehicle and the view): each draw
-//!    is scored by the `h`-th smallest error, `h = floor((n + 4 + 1) / 2)` (least median of
-//!    squares, Rousseeuw 1984, with the order statistic of the highest breakdown point for
-//!    4-point samples), the best draw's scale is `sigma = (1 + 5 / (n - 4)) e_(h) /
-//!    sqrt(-2 ln(1 - h / n))` (the error's length is Rayleigh distributed for isotropic
-//!    Gaussian pixel noise; Rousseeuw & Leroy's small-sample factor), and the threshold is the
+//!    is refined by LM on the `h` points it fits best (locally optimised RANSAC, Chum et al.
+//!    2003: a pose from 4 clustered points extrapolates badly) and scored by its `h`-th
+//!    smallest error, `h = max(floor(n / 2) + 1, 5)` (least median of squares, Rousseeuw 1984:
+//!    up to just under half the points may be wrong); the best draw's scale is
+//!    `sigma = sqrt(2h / (2h - 6)) e_(h) / sqrt(-2 ln(1 - h / n))` (the error's length is
+//!    Rayleigh distributed for isotropic Gaussian pixel noise; the fit to the `h` points used 6
+//!    of their `2h` degrees of freedom), and the threshold is the
 //!    [`ESTIMATED_INLIER_PROBABILITY`] quantile of that length,
 //!    `sigma sqrt(-2 ln(1 - P))`, never below `inlier_threshold_px`;
 //! 3. Levenberg-Marquardt ([`super::lm`]) refines the rotation and the camera centre on the
@@ -81,10 +83,8 @@ pub const ESTIMATED_INLIER_PROBABILITY: f64 = 0.99;
 /// The outlier share the least-median-of-squares search is sized for (its breakdown point):
 /// the draws needed to find an all-inlier 4-point sample when half the points are wrong.
 const LMEDS_DESIGN_INLIER_RATIO: f64 = 0.5;
-/// Rousseeuw & Leroy's (1987, p. 202) small-sample correction of the LMedS scale,
-/// `1 + LMEDS_SMALL_SAMPLE / (n - p)`: the minimal sample fits its own points exactly, which
-/// shrinks the order statistic when few points remain beyond it.
-const LMEDS_SMALL_SAMPLE: f64 = 5.0;
+/// The pose's parameters (rotation vector, centre).
+const POSE_PARAMETERS: usize = 6;
 
 /// How RANSAC tells inliers from outliers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -498,21 +498,32 @@ fn msac(
     Ok((count, r, c, draws))
 }
 
-/// The inlier threshold of an error scale estimated from `n` points' `h`-th smallest
-/// reprojection error `e_h` (module docs), never below `floor`.
+/// The inlier threshold of an error scale estimated from the `h`-th smallest of `n` points'
+/// reprojection errors, `e_h`, of a pose fitted (6 parameters) to those `h` points (module
+/// docs), never below `floor`.
 pub fn estimated_threshold_px(e_h: f64, h: usize, n: usize, floor: f64) -> f64 {
-    let q = h as f64 / n as f64;
-    // The Rayleigh quantile of q in sigmas; at q = 1 (every point kept) the order statistic is
-    // the largest error: take it as the 1 - 1 / (2 n) quantile.
-    let q = q.min(1.0 - 0.5 / n as f64);
+    // The Rayleigh quantile of h / n in sigmas; at h = n (every point kept) the order
+    // statistic is the largest error: taken as the 1 - 1 / (2 n) quantile.
+    let q = (h as f64 / n as f64).min(1.0 - 0.5 / n as f64);
     let sigmas = (-2.0 * (1.0 - q).ln()).sqrt();
-    let small_sample = 1.0 + LMEDS_SMALL_SAMPLE / (n - SAMPLE_SIZE).max(1) as f64;
+    // The fit to the h points shrinks their residuals by the degrees of freedom it used.
+    let residuals = 2 * h;
+    let dof = residuals.saturating_sub(POSE_PARAMETERS).max(1);
+    let small_sample = (residuals as f64 / dof as f64).sqrt();
     let sigma = small_sample * e_h / sigmas;
     (sigma * (-2.0 * (1.0 - ESTIMATED_INLIER_PROBABILITY).ln()).sqrt()).max(floor)
 }
 
-/// Seeded least-median-of-squares search (module docs): the best draw's inlier count at the
-/// threshold its scale gives, that threshold, the pose and the draws made.
+/// The order statistic the least-median-of-squares search scores: the median point, but at
+/// least one beyond the minimal sample (so that a draw is scored by a point it did not fit).
+fn lmeds_order(n: usize) -> usize {
+    (n / 2 + 1).max(SAMPLE_SIZE + 1).min(n)
+}
+
+/// Seeded least-median-of-squares search, locally optimised (module docs): each draw's pose is
+/// refined (LM) on the `h` points it fits best, then scored by its `h`-th smallest error. The
+/// best draw's inlier count at the threshold its scale gives, that threshold, the pose and the
+/// draws made.
 fn lmeds(
     points: &[ControlPoint],
     camera: &CameraModel,
@@ -522,7 +533,7 @@ fn lmeds(
     cfg: &PnpConfig,
 ) -> Result<(usize, f64, Matrix3<f64>, Vector3<f64>, usize), Error> {
     let n = points.len();
-    let h = ((n + SAMPLE_SIZE + 1) / 2).min(n);
+    let h = lmeds_order(n);
     let mut rng = SplitMix64::new(cfg.seed);
     let mut best: Option<(f64, Matrix3<f64>, Vector3<f64>)> = None;
     let needed = ransac_iterations(
@@ -531,18 +542,38 @@ fn lmeds(
         SAMPLE_SIZE as i32,
         cfg.ransac_max_iterations,
     );
+    let lm_cfg = LmConfig { max_iterations: cfg.max_iterations, ..LmConfig::default() };
+    let h_th = |r: &Matrix3<f64>, c: &Vector3<f64>| {
+        let mut e: Vec<(f64, usize)> =
+            reprojection_errors(camera, points, r, c).into_iter().zip(0..).collect();
+        e.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        e.truncate(h);
+        e
+    };
     for _ in 0..needed {
         let Some((r, c)) = draw_pose(&rng.sample(n), plane, ab, normalised) else { continue };
-        let mut errors = reprojection_errors(camera, points, &r, &c);
-        errors.sort_unstable_by(f64::total_cmp);
-        let e_h = errors[h - 1];
+        // Local optimisation: the minimal sample's pose refined on the h points it fits best
+        // (a pose from 4 clustered points extrapolates badly to the others).
+        let rows: Vec<usize> = h_th(&r, &c).into_iter().map(|(_, i)| i).collect();
+        let w = rotation_vector(&r);
+        let x0 = DVector::from_vec(vec![w.x, w.y, w.z, c.x, c.y, c.z]);
+        let (r, c) = match lm::minimise(
+            &ReprojectionProblem { camera, points, rows: &rows },
+            x0,
+            &lm_cfg,
+        ) {
+            Ok(sol) => ReprojectionProblem::pose(&sol.x),
+            Err(_) => (r, c),
+        };
+        let Some(&(e_h, _)) = h_th(&r, &c).last() else { continue };
         if e_h.is_finite() && best.as_ref().is_none_or(|(b, _, _)| e_h < *b) {
             best = Some((e_h, r, c));
         }
     }
     let (e_h, r, c) = best.ok_or_else(degenerate)?;
     let threshold = estimated_threshold_px(e_h, h, n, cfg.inlier_threshold_px);
-    let count = reprojection_errors(camera, points, &r, &c).iter().filter(|&&e| e < threshold).count();
+    let count =
+        reprojection_errors(camera, points, &r, &c).iter().filter(|&&e| e < threshold).count();
     Ok((count, threshold, r, c, needed))
 }
 
@@ -656,6 +687,7 @@ mod tests {
         assert!(b > a && (b - 2.0 * a).abs() < 1e-9);
         // The same 75 % quantile from 40 points: a smaller small-sample factor.
         assert!(estimated_threshold_px(5.0, 30, 40, 1.0) < a);
+        assert_eq!((lmeds_order(8), lmeds_order(40), lmeds_order(4)), (5, 21, 4));
         assert!(estimated_threshold_px(5.0, 8, 8, 1.0).is_finite());
     }
 

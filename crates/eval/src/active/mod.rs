@@ -34,6 +34,7 @@ pub mod site;
 
 use infraloc_core::config::load;
 use infraloc_core::method::Method;
+use infraloc_core::pack::config::MAX_CAMERA_FROM_UNIT_M;
 use infraloc_core::pack::{Pack, PackConfig};
 use infraloc_core::track::{Tracker, TrackerConfig};
 use infraloc_io::tracks::TrackRow;
@@ -149,8 +150,29 @@ pub fn calibrate_scenario(scenario: &Scenario) -> Result<Calibrations, EvalError
             .map(|c| (c.image_width_px, c.image_height_px))?;
         Some((size, site::calibration_vehicle(scenario, name)))
     });
+    let road = infraloc_sim::road_at(scenario);
+    // The site plan's pole foot of a camera: a calibrated centre farther than the pack config
+    // accepts (`MAX_CAMERA_FROM_UNIT_M`) is a calibration that failed (a wrong consensus), not
+    // a pose to run on.
+    let off_pole = |c: &CameraCalibration| {
+        let pole = cfg.poles.iter().find(|p| p.camera.as_ref().is_some_and(|k| k.name == c.camera))?;
+        let ([x, y], _) = road(pole.s_m, pole.offset_m);
+        let o = c.pose.enu_from_optical().origin();
+        let off = (o.x() - x).hypot(o.y() - y);
+        (off > MAX_CAMERA_FROM_UNIT_M).then(|| {
+            format!(
+                "camera `{}`: the calibrated centre is {off:.1} m from its pole (at most \
+                 {MAX_CAMERA_FROM_UNIT_M} m): a wrong consensus of the control points",
+                c.camera
+            )
+        })
+    };
     let mut out = Calibrations::default();
     for (session, r) in data.cameras.iter().zip(cameras) {
+        let r = r.and_then(|c| match off_pole(&c) {
+            Some(why) => Err(EvalError::Experiment(why)),
+            None => Ok(c),
+        });
         match r {
             Ok(c) => out.cameras.push(c),
             Err(e) => out

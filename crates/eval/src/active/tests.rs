@@ -225,3 +225,32 @@ fn the_box_bottom_correction_recovers_the_pose() {
     assert!(err(&plain.enu_from_optical) > 0.5, "plain {}", err(&plain.enu_from_optical));
     assert!(err(&fixed.enu_from_optical) < 0.02, "corrected {}", err(&fixed.enu_from_optical));
 }
+
+#[test]
+#[ignore]
+fn debug_calibrations() {
+    use infraloc_sim::RoadsideTruth;
+    let sc0 = Scenario::embedded("active-single-lane").unwrap();
+    for seed in 1..=8 {
+        let sc = sc0.clone().with_seed(seed);
+        let data = infraloc_sim::calibration_data(&sc).unwrap();
+        let truth = infraloc_sim::roadside_truth(&sc);
+        for s in &data.cameras {
+            let t = truth.iter().find_map(|t| match t {
+                RoadsideTruth::Camera { name, enu_from_optical, .. } if *name == s.camera => Some(*enu_from_optical),
+                _ => None,
+            }).unwrap();
+            let v = site::calibration_vehicle(&sc, &s.camera);
+            for veh in [None, v] {
+                match calibrate::calibrate_camera(s, (1920, 1080), veh.as_ref()) {
+                    Ok(c) => {
+                        let e = c.pose.enu_from_optical().origin().coords - t.origin().coords;
+                        let sig = c.pose.pose_covariance_matrix().unwrap();
+                        println!("seed {seed} {} corr {} thr {:.1} in {} out {} rmse {:.2} err [{:.2} {:.2} {:.2}] sig [{:.2} {:.2} {:.2}]", s.camera, veh.is_some(), c.threshold_px, c.inliers, c.outliers, c.pose.reprojection_rmse_px.unwrap(), e.x, e.y, e.z, sig[(3,3)].sqrt(), sig[(4,4)].sqrt(), sig[(5,5)].sqrt());
+                    }
+                    Err(e) => println!("seed {seed} {} corr {} ERR {e}", s.camera, veh.is_some()),
+                }
+            }
+        }
+    }
+}
