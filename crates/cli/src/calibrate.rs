@@ -10,12 +10,12 @@ use infraloc_core::calib::RobustLoss;
 use infraloc_core::calib::collect::{CollectConfig, CollectStats, collect as collect_pairs};
 use infraloc_core::calib::files::{CameraIntrinsicsFile, CameraPoseFile, RadarExtrinsicsFile};
 use infraloc_core::calib::pnp::{InlierScale, PnpConfig};
-use infraloc_eval::active::calibrate::{CalibrationVehicle, pose_file_of, solve_camera_pose};
 use infraloc_core::calib::radar::{RadarCalibConfig, RtkTrack, calibrate_radar};
 use infraloc_core::calib::zhang::{Board, ZhangConfig, calibrate_intrinsics};
 use infraloc_core::config::Config;
 use infraloc_core::geo::LocalTangentPlane;
 use infraloc_core::stream::SensorId;
+use infraloc_eval::active::calibrate::{CalibrationVehicle, pose_file_of, solve_camera_pose};
 use infraloc_io::atomic::{refuse_output_over_input, write_atomic};
 
 /// `--vehicle-m L,W,H`: three sizes > 0, m.
@@ -65,7 +65,9 @@ impl Threshold {
     /// The PnP settings of this threshold with RANSAC seed `seed`.
     pub fn pnp_config(self, seed: u64) -> PnpConfig {
         match self {
-            Threshold::Px(px) => PnpConfig { inlier_threshold_px: px, seed, ..PnpConfig::default() },
+            Threshold::Px(px) => {
+                PnpConfig { inlier_threshold_px: px, seed, ..PnpConfig::default() }
+            }
             Threshold::Auto => {
                 PnpConfig { seed, scale: InlierScale::Estimated, ..PnpConfig::default() }
             }
@@ -582,10 +584,9 @@ pub fn run(command: CalibrateCommand) -> Result<()> {
             out,
             json,
         } => {
-            let vehicle = vehicle_m.zip(road_yaw_deg).map(|(size_m, yaw)| CalibrationVehicle {
-                size_m,
-                road_yaw_rad: yaw.to_radians(),
-            });
+            let vehicle = vehicle_m
+                .zip(road_yaw_deg)
+                .map(|(size_m, yaw)| CalibrationVehicle { size_m, road_yaw_rad: yaw.to_radians() });
             let r = camera(
                 &points,
                 &intrinsics,

@@ -116,7 +116,9 @@ pub fn print(demo: &ActiveDemo) {
         .iter()
         .filter(|r| r.method == "infraloc")
         .flat_map(|r| {
-            r.uncalibrated_sensors.iter().map(move |(seed, s)| format!("{} seed {seed}: {s}", r.scenario))
+            r.uncalibrated_sensors
+                .iter()
+                .map(move |(seed, s)| format!("{} seed {seed}: {s}", r.scenario))
         })
         .collect();
     if uncalibrated.is_empty() {

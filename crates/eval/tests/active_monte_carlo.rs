@@ -18,8 +18,7 @@ fn active_monte_carlo_medians() {
     let threads = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
     let mut mc = MonteCarlo::embedded(seeds, threads).unwrap();
     if let Ok(names) = std::env::var("INFRALOC_MC_SCENARIOS") {
-        mc.scenarios =
-            names.split(',').map(|n| Scenario::embedded(n.trim()).unwrap()).collect();
+        mc.scenarios = names.split(',').map(|n| Scenario::embedded(n.trim()).unwrap()).collect();
     }
     let rows = mc.summarise(&|done, total| eprintln!("{done}/{total}"));
     println!("{}", serde_json::to_string_pretty(&rows).unwrap());

@@ -57,8 +57,8 @@ use crate::frames::{Enu, Optical, Point3, Pose3};
 use crate::models::camera::CameraModel;
 
 use super::geometry::{
-    PlaneFit, SplitMix64, fit_plane, nearest_rotation, ransac_iterations, rotation_matrix, rotation_vector,
-    skew,
+    PlaneFit, SplitMix64, fit_plane, nearest_rotation, ransac_iterations, rotation_matrix,
+    rotation_vector, skew,
 };
 use super::homography::{MIN_HOMOGRAPHY_POINTS, fit_homography};
 use super::lm::{self, LeastSquaresProblem, LmConfig, LmReport, RobustLoss};
@@ -128,11 +128,17 @@ pub struct PnpConfig {
     /// the prior otherwise (from few points, `s^2` is itself uncertain: with 6 degrees of freedom
     /// it falls below a quarter of the true variance one time in twenty).
     pub prior_sigma_px: f64,
+    /// Where the camera is known to be, horizontally (the site plan's pole: ENU x, y, m) and
+    /// how far from it its centre may be, m: RANSAC draws whose pose puts the camera farther
+    /// away are not scored. A few clustered, distant points fit two mirror poses about equally
+    /// well (the planar pose ambiguity); the site plan tells them apart. `None`: no prior.
+    pub centre_near: Option<([f64; 2], f64)>,
 }
 
 impl Default for PnpConfig {
     /// 8 px threshold (OpenCV's `solvePnPRansac` default), 99.9 % confidence, at most 2000 draws,
-    /// seed 42, 100 LM iterations, [`InlierScale::Fixed`], no prior pixel sigma.
+    /// seed 42, 100 LM iterations, [`InlierScale::Fixed`], no prior pixel sigma, no centre
+    /// prior.
     fn default() -> Self {
         PnpConfig {
             inlier_threshold_px: 8.0,
@@ -142,6 +148,7 @@ impl Default for PnpConfig {
             max_iterations: 100,
             scale: InlierScale::Fixed,
             prior_sigma_px: 0.0,
+            centre_near: None,
         }
     }
 }
@@ -283,6 +290,15 @@ fn check_input(points: &[ControlPoint], cfg: &PnpConfig) -> Result<(), Error> {
             name: "prior_sigma_px",
             value: cfg.prior_sigma_px,
             expected: "a finite number >= 0",
+        });
+    }
+    if let Some(([x, y], r)) = cfg.centre_near
+        && !(x.is_finite() && y.is_finite() && r.is_finite() && r > 0.0)
+    {
+        return Err(Error::InvalidParameter {
+            name: "centre_near",
+            value: r,
+            expected: "a finite position and a radius > 0",
         });
     }
     if !(cfg.confidence > 0.0 && cfg.confidence < 1.0) {
@@ -454,11 +470,18 @@ fn draw_pose(
     pose_from_homography(&h.0, &plane.centroid, &plane.basis)
 }
 
+/// Whether a pose's centre `c` is where `cfg.centre_near` allows.
+fn centre_allowed(cfg: &PnpConfig, c: &Vector3<f64>) -> bool {
+    cfg.centre_near.is_none_or(|([x, y], r)| (c.x - x).hypot(c.y - y) <= r)
+}
+
 /// No sample gave a pose.
 fn degenerate() -> Error {
     Error::CalibrationInput {
         input: "control points",
-        message: "no 4-point sample gave a homography (degenerate point layout)".into(),
+        message: "no 4-point sample gave a homography (degenerate point layout) with the camera \
+                  where the centre prior allows"
+            .into(),
     }
 }
 
@@ -481,6 +504,9 @@ fn msac(
     while draws < needed {
         draws += 1;
         let Some((r, c)) = draw_pose(&rng.sample(n), plane, ab, normalised) else { continue };
+        if !centre_allowed(cfg, &c) {
+            continue;
+        }
         let errors = reprojection_errors(camera, points, &r, &c);
         let count = errors.iter().filter(|&&e| e < threshold).count();
         let score: f64 = errors.iter().map(|e| (e * e).min(t2)).sum();
@@ -557,14 +583,14 @@ fn lmeds(
         let rows: Vec<usize> = h_th(&r, &c).into_iter().map(|(_, i)| i).collect();
         let w = rotation_vector(&r);
         let x0 = DVector::from_vec(vec![w.x, w.y, w.z, c.x, c.y, c.z]);
-        let (r, c) = match lm::minimise(
-            &ReprojectionProblem { camera, points, rows: &rows },
-            x0,
-            &lm_cfg,
-        ) {
-            Ok(sol) => ReprojectionProblem::pose(&sol.x),
-            Err(_) => (r, c),
-        };
+        let (r, c) =
+            match lm::minimise(&ReprojectionProblem { camera, points, rows: &rows }, x0, &lm_cfg) {
+                Ok(sol) => ReprojectionProblem::pose(&sol.x),
+                Err(_) => (r, c),
+            };
+        if !centre_allowed(cfg, &c) {
+            continue;
+        }
         let Some(&(e_h, _)) = h_th(&r, &c).last() else { continue };
         if e_h.is_finite() && best.as_ref().is_none_or(|(b, _, _)| e_h < *b) {
             best = Some((e_h, r, c));

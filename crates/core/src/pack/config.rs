@@ -354,7 +354,9 @@ impl Config for PackConfig {
                 let cam = c.child("camera");
                 non_empty(&cam, "id", &camera.id)?;
                 if !sensor_ids.insert(camera.id.as_str()) {
-                    return Err(cam.fail("id", format!("`{}` is used by another sensor", camera.id)));
+                    return Err(
+                        cam.fail("id", format!("`{}` is used by another sensor", camera.id))
+                    );
                 }
                 camera.validate(&cam, &self.objects)?;
             }

@@ -273,7 +273,9 @@ fn file_references_resolve_through_the_loader() {
     ]));
     let pack = cfg.resolve(&mut files).unwrap();
     assert_eq!(pack.units[1].camera.as_ref().unwrap().model.intrinsics.width, 1280);
-    assert!((pack.units[1].camera.as_ref().unwrap().enu_from_optical.origin().y() + 4.0).abs() < 1e-12);
+    assert!(
+        (pack.units[1].camera.as_ref().unwrap().enu_from_optical.origin().y() + 4.0).abs() < 1e-12
+    );
     // A pose file of another unit is caught at resolution, naming the key.
     files.0.insert("pose.toml", "rotation = [0.0, -1.0, 0.0, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0]\ncamera_centre_m = [0.0, -4.0, 5.0]\n");
     let e = cfg.resolve(&mut files).unwrap_err();

@@ -20,9 +20,9 @@ use infraloc_core::calib::zhang::{Board, BoardCorner, ZhangConfig, calibrate_int
 use infraloc_core::config::Config;
 use infraloc_core::frames::{Enu, Optical, Point2, Point3, Pose3, Radar};
 use infraloc_core::models::camera::CameraModel;
-use infraloc_core::pack::contact::cuboid_box;
 use infraloc_core::pack::PackFiles;
 use infraloc_core::pack::config::FileRef;
+use infraloc_core::pack::contact::cuboid_box;
 use infraloc_sim::calib_data::{CalibrationData, CameraSession, RadarSession};
 use nalgebra::Vector2;
 
@@ -81,12 +81,13 @@ pub fn contact_corrected(
         .map(|p| {
             let z = p.world.z();
             let c = Vector2::new(p.world.x(), p.world.y());
-            let bottom = cuboid_box(model, &optical_from_enu, c, vehicle.road_yaw_rad, vehicle.size_m, z)
-                .ok()
-                .and_then(|b| {
-                    let px = Vector2::new(0.5 * (b.u_min + b.u_max), b.v_max);
-                    model.ground_intersection(pose, px, z).ok()
-                });
+            let bottom =
+                cuboid_box(model, &optical_from_enu, c, vehicle.road_yaw_rad, vehicle.size_m, z)
+                    .ok()
+                    .and_then(|b| {
+                        let px = Vector2::new(0.5 * (b.u_min + b.u_max), b.v_max);
+                        model.ground_intersection(pose, px, z).ok()
+                    });
             match bottom {
                 Some(g) => ControlPoint { world: Point3::new(g.point.x(), g.point.y(), z), ..*p },
                 None => *p,
@@ -256,6 +257,7 @@ pub fn calibrate_camera(
     session: &CameraSession,
     image_size: (u32, u32),
     vehicle: Option<&CalibrationVehicle>,
+    pole: Option<([f64; 2], f64)>,
 ) -> Result<CameraCalibration, EvalError> {
     let fail = |what: &str, e: &dyn std::fmt::Display| {
         EvalError::Experiment(format!("camera `{}`: {what}: {e}", session.camera))
@@ -283,7 +285,8 @@ pub fn calibrate_camera(
             world: Point3::<Enu>::new(p.x, p.y, p.z),
         })
         .collect();
-    let sol = solve_camera_pose(&points, &intrinsics.model(), &pnp_config(), vehicle)
+    let cfg = PnpConfig { centre_near: pole, ..pnp_config() };
+    let sol = solve_camera_pose(&points, &intrinsics.model(), &cfg, vehicle)
         .map_err(|e| fail("pose from the control points", &e))?;
     let pose = pose_file_of(&sol);
     pose.validate().map_err(|e| fail("pose", &e))?;
@@ -299,19 +302,31 @@ pub fn calibrate_camera(
     })
 }
 
-/// Calibrates every camera of `data`; `camera(name)` gives each one's image size and its
-/// calibration vehicle (for the box-bottom correction). Each camera's result, in session order.
+/// What the site plan says of a camera for its calibration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SiteCamera {
+    /// Image width, height, px (the datasheet).
+    pub image_size: (u32, u32),
+    /// The calibration vehicle (for the box-bottom correction), if known.
+    pub vehicle: Option<CalibrationVehicle>,
+    /// The pole's foot (ENU x, y, m) and how far the camera centre may be from it, m
+    /// ([`PnpConfig::centre_near`]).
+    pub pole: Option<([f64; 2], f64)>,
+}
+
+/// Calibrates every camera of `data`; `camera(name)` gives what the site plan says of each.
+/// Each camera's result, in session order.
 pub fn calibrate_cameras(
     data: &CalibrationData,
-    camera: impl Fn(&str) -> Option<((u32, u32), Option<CalibrationVehicle>)>,
+    camera: impl Fn(&str) -> Option<SiteCamera>,
 ) -> Vec<Result<CameraCalibration, EvalError>> {
     data.cameras
         .iter()
         .map(|s| {
-            let (size, vehicle) = camera(&s.camera).ok_or_else(|| {
+            let site = camera(&s.camera).ok_or_else(|| {
                 EvalError::Experiment(format!("camera `{}`: image size unknown", s.camera))
             })?;
-            calibrate_camera(s, size, vehicle.as_ref())
+            calibrate_camera(s, site.image_size, site.vehicle.as_ref(), site.pole)
         })
         .collect()
 }

@@ -41,8 +41,8 @@ use infraloc_io::tracks::TrackRow;
 use infraloc_sim::{Scenario, SimOutput, simulate};
 
 pub use calibrate::{
-    CalibratedFiles, Calibrations, CalibrationVehicle, CameraCalibration, RadarCalibration,
-    Uncalibrated, calibrate_cameras, calibrate_radar_session,
+    CalibratedFiles, CalibrationVehicle, Calibrations, CameraCalibration, RadarCalibration,
+    SiteCamera, Uncalibrated, calibrate_cameras, calibrate_radar_session,
 };
 pub use chain::{ChainStats, TrackChain, track_frames};
 pub use combined::{CombinedRun, run_combined};
@@ -117,13 +117,13 @@ pub fn calibrated_pack(
     method: Method,
 ) -> Result<Pack, EvalError> {
     let skipped = |name: &str| calibrations.uncalibrated.iter().any(|u| u.sensor == name);
-    let corrected = |name: &str| {
-        calibrations.cameras.iter().any(|c| c.camera == name && c.contact_corrected)
-    };
-    let text = site::mssp_text_of(scenario, CALIB_DIR, &site::SiteSensors {
-        calibrated: &|name| !skipped(name),
-        contact_corrected: &corrected,
-    });
+    let corrected =
+        |name: &str| calibrations.cameras.iter().any(|c| c.camera == name && c.contact_corrected);
+    let text = site::mssp_text_of(
+        scenario,
+        CALIB_DIR,
+        &site::SiteSensors { calibrated: &|name| !skipped(name), contact_corrected: &corrected },
+    );
     let cfg: PackConfig = load(&text)?;
     let resolved = cfg.resolve(&mut CalibratedFiles::new(CALIB_DIR, calibrations))?;
     Ok(Pack::with_method(resolved, method))
@@ -141,21 +141,23 @@ pub fn calibrate_scenario(scenario: &Scenario) -> Result<Calibrations, EvalError
         EvalError::Experiment(format!("scenario `{}` has no [calibration]", scenario.name()))
     })?;
     let cfg = scenario.config();
-    let cameras = calibrate_cameras(&data, |name| {
-        let size = cfg
-            .poles
-            .iter()
-            .filter_map(|p| p.camera.as_ref())
-            .find(|c| c.name == name)
-            .map(|c| (c.image_width_px, c.image_height_px))?;
-        Some((size, site::calibration_vehicle(scenario, name)))
-    });
     let road = infraloc_sim::road_at(scenario);
+    let cameras = calibrate_cameras(&data, |name| {
+        let pole = cfg.poles.iter().find(|p| p.camera.as_ref().is_some_and(|c| c.name == name))?;
+        let c = pole.camera.as_ref()?;
+        let (foot, _) = road(pole.s_m, pole.offset_m);
+        Some(SiteCamera {
+            image_size: (c.image_width_px, c.image_height_px),
+            vehicle: site::calibration_vehicle(scenario, name),
+            pole: Some((foot, MAX_CAMERA_FROM_UNIT_M)),
+        })
+    });
     // The site plan's pole foot of a camera: a calibrated centre farther than the pack config
     // accepts (`MAX_CAMERA_FROM_UNIT_M`) is a calibration that failed (a wrong consensus), not
     // a pose to run on.
     let off_pole = |c: &CameraCalibration| {
-        let pole = cfg.poles.iter().find(|p| p.camera.as_ref().is_some_and(|k| k.name == c.camera))?;
+        let pole =
+            cfg.poles.iter().find(|p| p.camera.as_ref().is_some_and(|k| k.name == c.camera))?;
         let ([x, y], _) = road(pole.s_m, pole.offset_m);
         let o = c.pose.enu_from_optical().origin();
         let off = (o.x() - x).hypot(o.y() - y);

@@ -57,7 +57,10 @@ fn a_camera_without_calibration_is_named() {
 /// covariance holds the pixel noise, the contact spread and the pose covariance) against the
 /// car's true centre, its box made through the simulator's true camera. The truth is used only
 /// here, to score.
-fn calibration_consistency(scenario: &Scenario, seed: u64) -> Vec<(String, f64, f64, Vec<(f64, f64, f64)>)> {
+fn calibration_consistency(
+    scenario: &Scenario,
+    seed: u64,
+) -> Vec<(String, f64, f64, Vec<(f64, f64, f64)>)> {
     use infraloc_core::frames::Point3;
     use infraloc_core::pack::{FrameOutcome, contact::cuboid_box};
     use infraloc_core::stream::{BoxDetection, FrameData, SensorFrame, SensorId};
@@ -89,12 +92,23 @@ fn calibration_consistency(scenario: &Scenario, seed: u64) -> Vec<(String, f64, 
         let centre_nees = pc.try_inverse().map_or(f64::NAN, |i| (e.transpose() * i * e)[0]);
         let optical_from_enu = pose.inverse();
         let mut far = Vec::new();
-        for d in [-250.0, -200.0, -150.0, -100.0, -60.0, -30.0, 30.0, 60.0, 100.0, 150.0, 200.0, 250.0] {
+        for d in
+            [-250.0, -200.0, -150.0, -100.0, -60.0, -30.0, 30.0, 60.0, 100.0, 150.0, 200.0, 250.0]
+        {
             let ([x, y], yaw) = road(pole.s_m + d, 0.0);
-            let Ok(b) = cuboid_box(&model, &optical_from_enu, Vector2::new(x, y), yaw, (4.5, 1.8, 1.5), 0.0) else {
+            let Ok(b) = cuboid_box(
+                &model,
+                &optical_from_enu,
+                Vector2::new(x, y),
+                yaw,
+                (4.5, 1.8, 1.5),
+                0.0,
+            ) else {
                 continue;
             };
-            if !(model.contains(Vector2::new(b.u_min, b.v_min)) && model.contains(Vector2::new(b.u_max, b.v_max))) {
+            if !(model.contains(Vector2::new(b.u_min, b.v_min))
+                && model.contains(Vector2::new(b.u_max, b.v_max)))
+            {
                 continue;
             }
             let det = BoxDetection { class: "car".into(), score: 0.9, bbox: b };
@@ -105,10 +119,13 @@ fn calibration_consistency(scenario: &Scenario, seed: u64) -> Vec<(String, f64, 
             };
             let FrameOutcome::Scan(o) = pack.scan(&frame) else { continue };
             let Some(det) = o.scan.detections.first() else { continue };
-            let DetectionMeasurement::Position { position, cov } = &det.measurement else { continue };
+            let DetectionMeasurement::Position { position, cov } = &det.measurement else {
+                continue;
+            };
             let r = Vector2::new(position.x() - x, position.y() - y);
             let nees = cov.try_inverse().map_or(f64::NAN, |i| (r.transpose() * i * r)[0]);
-            let range = (Point3::<infraloc_core::frames::Enu>::new(x, y, 0.0) - pose.origin()).norm();
+            let range =
+                (Point3::<infraloc_core::frames::Enu>::new(x, y, 0.0) - pose.origin()).norm();
             far.push((range, r.norm(), nees));
         }
         out.push((cam.name.clone(), e.norm(), centre_nees, far));
@@ -122,7 +139,8 @@ fn calibration_consistency(scenario: &Scenario, seed: u64) -> Vec<(String, f64, 
 #[test]
 #[ignore]
 fn calibration_consistency_over_seeds() {
-    let seeds: u64 = std::env::var("INFRALOC_MC_SEEDS").ok().and_then(|s| s.parse().ok()).unwrap_or(10);
+    let seeds: u64 =
+        std::env::var("INFRALOC_MC_SEEDS").ok().and_then(|s| s.parse().ok()).unwrap_or(10);
     let scenario = Scenario::embedded("active-single-lane").unwrap();
     let mut by_cam: std::collections::BTreeMap<String, (Vec<f64>, Vec<f64>, Vec<(f64, f64, f64)>)> =
         Default::default();
@@ -144,7 +162,8 @@ fn calibration_consistency_over_seeds() {
             nees.iter().sum::<f64>() / n
         );
         for (lo, hi) in [(0.0, 50.0), (50.0, 120.0), (120.0, 180.0), (180.0, 300.0)] {
-            let band: Vec<&(f64, f64, f64)> = far.iter().filter(|f| f.0 >= lo && f.0 < hi).collect();
+            let band: Vec<&(f64, f64, f64)> =
+                far.iter().filter(|f| f.0 >= lo && f.0 < hi).collect();
             if band.is_empty() {
                 continue;
             }
@@ -195,14 +214,8 @@ fn the_box_bottom_correction_recovers_the_pose() {
         width: 1920,
         height: 1080,
     });
-    let enu_from_camera = Pose3::<Enu, _>::from_xyz_rpy(
-        0.0,
-        -4.5,
-        5.5,
-        0.0,
-        10f64.to_radians(),
-        5f64.to_radians(),
-    );
+    let enu_from_camera =
+        Pose3::<Enu, _>::from_xyz_rpy(0.0, -4.5, 5.5, 0.0, 10f64.to_radians(), 5f64.to_radians());
     let truth: Pose3<Enu, Optical> = enu_from_camera * camera_from_optical();
     let optical_from_enu = truth.inverse();
     let size = (4.5, 1.8, 1.5);
@@ -231,22 +244,49 @@ fn the_box_bottom_correction_recovers_the_pose() {
 fn debug_calibrations() {
     use infraloc_sim::RoadsideTruth;
     let sc0 = Scenario::embedded("active-single-lane").unwrap();
-    for seed in 1..=8 {
+    for seed in 3..=8 {
         let sc = sc0.clone().with_seed(seed);
         let data = infraloc_sim::calibration_data(&sc).unwrap();
         let truth = infraloc_sim::roadside_truth(&sc);
         for s in &data.cameras {
-            let t = truth.iter().find_map(|t| match t {
-                RoadsideTruth::Camera { name, enu_from_optical, .. } if *name == s.camera => Some(*enu_from_optical),
-                _ => None,
-            }).unwrap();
+            let t = truth
+                .iter()
+                .find_map(|t| match t {
+                    RoadsideTruth::Camera { name, enu_from_optical, .. } if *name == s.camera => {
+                        Some(*enu_from_optical)
+                    }
+                    _ => None,
+                })
+                .unwrap();
             let v = site::calibration_vehicle(&sc, &s.camera);
-            for veh in [None, v] {
-                match calibrate::calibrate_camera(s, (1920, 1080), veh.as_ref()) {
+            for veh in [v] {
+                let pole = sc
+                    .config()
+                    .poles
+                    .iter()
+                    .find(|p| p.camera.as_ref().is_some_and(|c| c.name == s.camera))
+                    .unwrap();
+                let (foot, _) = infraloc_sim::road_at(&sc)(pole.s_m, pole.offset_m);
+                match calibrate::calibrate_camera(s, (1920, 1080), veh.as_ref(), Some((foot, 10.0)))
+                {
                     Ok(c) => {
                         let e = c.pose.enu_from_optical().origin().coords - t.origin().coords;
                         let sig = c.pose.pose_covariance_matrix().unwrap();
-                        println!("seed {seed} {} corr {} thr {:.1} in {} out {} rmse {:.2} err [{:.2} {:.2} {:.2}] sig [{:.2} {:.2} {:.2}]", s.camera, veh.is_some(), c.threshold_px, c.inliers, c.outliers, c.pose.reprojection_rmse_px.unwrap(), e.x, e.y, e.z, sig[(3,3)].sqrt(), sig[(4,4)].sqrt(), sig[(5,5)].sqrt());
+                        println!(
+                            "seed {seed} {} corr {} thr {:.1} in {} out {} rmse {:.2} err [{:.2} {:.2} {:.2}] sig [{:.2} {:.2} {:.2}]",
+                            s.camera,
+                            veh.is_some(),
+                            c.threshold_px,
+                            c.inliers,
+                            c.outliers,
+                            c.pose.reprojection_rmse_px.unwrap(),
+                            e.x,
+                            e.y,
+                            e.z,
+                            sig[(3, 3)].sqrt(),
+                            sig[(4, 4)].sqrt(),
+                            sig[(5, 5)].sqrt()
+                        );
                     }
                     Err(e) => println!("seed {seed} {} corr {} ERR {e}", s.camera, veh.is_some()),
                 }
