@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use infraloc_core::calib::RobustLoss;
 use infraloc_core::calib::collect::{CollectConfig, CollectStats, collect as collect_pairs};
-use infraloc_core::calib::files::{CameraIntrinsicsFile, CameraPoseFile, RadarExtrinsicsFile};
+use infraloc_core::calib::files::{CameraIntrinsicsFile, RadarExtrinsicsFile};
 use infraloc_core::calib::pnp::{InlierScale, PnpConfig};
 use infraloc_core::calib::radar::{RadarCalibConfig, RtkTrack, calibrate_radar};
 use infraloc_core::calib::zhang::{Board, ZhangConfig, calibrate_intrinsics};

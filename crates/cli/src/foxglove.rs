@@ -61,8 +61,8 @@ const TEXT: Color = Color { r: 1.0, g: 1.0, b: 1.0, a: 1.0 };
 /// name (the first camera that names a class gives its size).
 pub fn class_sizes(pack: &ResolvedPack) -> BTreeMap<String, [f64; 3]> {
     let mut sizes = BTreeMap::new();
-    for unit in &pack.units {
-        for (name, c) in &unit.camera.classes {
+    for camera in pack.units.iter().filter_map(|unit| unit.camera.as_ref()) {
+        for (name, c) in &camera.classes {
             sizes.entry(name.clone()).or_insert([c.length_m, c.width_m, c.height_m]);
         }
     }

@@ -129,8 +129,9 @@ fn calibrate(log: &Path) {
             "--out",
             s(&intr),
         ]);
-        // As active_pipeline.rs: cameras 1 and 4 have the thesis' poor control points.
-        let threshold = if cam == "cam1" || cam == "cam4" { "15" } else { "8" };
+        // As active_pipeline.rs: cameras 1 and 4 have the thesis' poor control points, so their
+        // inlier threshold is estimated from the points.
+        let threshold = if cam == "cam1" || cam == "cam4" { "auto" } else { "8" };
         infraloc(&[
             "calibrate",
             "camera",
@@ -187,7 +188,7 @@ fn packs_and_vehicles_as_processes_with_a_pack_restart() {
         track_point_x_m: MKZ_TRACK_POINT_X_M,
         ..RoadTrackConfig::default()
     });
-    std::fs::write(dir.join("passive.toml"), toml::to_string(&cfg).unwrap()).unwrap();
+    std::fs::write(dir.join("localizer.toml"), toml::to_string(&cfg).unwrap()).unwrap();
 
     let (pack_key, pack_pub) = key(&dir, "mssp1");
     let (fused_key, _) = key(&dir, "fused");
@@ -207,7 +208,7 @@ fn packs_and_vehicles_as_processes_with_a_pack_restart() {
         let text = format!(
             "vehicle_id = \"{id}\"\nregion = \"{region}\"\n\
              sensors = [\"sign_camera\", \"radar\", \"can\", \"imu\"]\n\
-             localizer = \"passive.toml\"\nsigns = \"{signs}\"\ntrust = \"{trust}\"\nkey = \"{key}\"\n\
+             localizer = \"localizer.toml\"\nsigns = \"{signs}\"\ntrust = \"{trust}\"\nkey = \"{key}\"\n\
              road_latency_s = {latency_s}\n\
              [verify]\nmax_age_s = {latency_s}\nmax_future_s = {latency_s}\n\
              [origin]\nlat_deg = {lat}\nlon_deg = {lon}\nheight_m = {h}\n\

@@ -34,6 +34,7 @@ fn true_calibrations(scenario: &infraloc_sim::Scenario) -> Calibrations {
                     threshold_px: 0.0,
                     inliers: 0,
                     outliers: 0,
+                    contact_corrected: true,
                 })
             }
             RoadsideTruth::Radar { name, px_m, py_m, theta_rad } => {

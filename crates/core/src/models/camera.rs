@@ -414,7 +414,11 @@ mod tests {
         ) {
             let cam = camera([k1, 0.02, 5e-4, -5e-4, 0.0]);
             let p = Point3::<Optical>::new(x, y, z);
-            let (_, j) = cam.project_with_jacobian(p).unwrap();
+            // A point beyond the lens model's fold is refused (tested above); the Jacobian is
+            // checked where the projection is defined.
+            let projected = cam.project_with_jacobian(p);
+            prop_assume!(projected.is_ok());
+            let (_, j) = projected.unwrap();
             let h = 1e-5;
             for c in 0..3 {
                 let mut e = Vector3::zeros();
