@@ -546,6 +546,10 @@ fn lmeds_order(n: usize) -> usize {
     (n / 2 + 1).max(SAMPLE_SIZE + 1).min(n)
 }
 
+/// What [`lmeds`] finds: the inlier count, the threshold its scale gives (px), the pose
+/// (rotation, centre) and the draws made.
+type LmedsOutcome = (usize, f64, Matrix3<f64>, Vector3<f64>, usize);
+
 /// Seeded least-median-of-squares search, locally optimised (module docs): each draw's pose is
 /// refined (LM) on the `h` points it fits best, then scored by its `h`-th smallest error. The
 /// best draw's inlier count at the threshold its scale gives, that threshold, the pose and the
@@ -557,7 +561,7 @@ fn lmeds(
     ab: &[Vector2<f64>],
     normalised: &[Vector2<f64>],
     cfg: &PnpConfig,
-) -> Result<(usize, f64, Matrix3<f64>, Vector3<f64>, usize), Error> {
+) -> Result<LmedsOutcome, Error> {
     let n = points.len();
     let h = lmeds_order(n);
     let mut rng = SplitMix64::new(cfg.seed);

@@ -20,12 +20,13 @@ use infraloc_core::passive::config::RoadTrackConfig;
 use infraloc_core::passive::{Localizer, LocalizerConfig, LocalizerStats, SignMap};
 use std::collections::{BTreeMap, BTreeSet};
 
-use infraloc_core::stream::{FrameData, SensorFrame, SensorId, TruthState};
+use infraloc_core::stream::{FrameData, SensorFrame, SensorId};
 use infraloc_core::time::Timestamp;
 use infraloc_core::track::TrackerConfig;
 use infraloc_io::tracks::TrackRow;
-use infraloc_sim::{Scenario, SimOutput, simulate};
+use infraloc_sim::{Scenario, SimOutput, TargetTruth, simulate};
 
+use super::score::EGO_TARGET_ID;
 use super::{calibrate_scenario, run_calibrated};
 use crate::error::EvalError;
 use crate::mot::TrackEvalOptions;
@@ -38,10 +39,11 @@ pub const ROAD_TRACKS_SENSOR: &str = "road_tracks";
 /// The embedded scenarios with signs and packs on one road.
 pub const COMBINED_SCENARIOS: [&str; 2] = ["combined", "combined-realistic"];
 
-/// Half a lane (the active base's 3.66 m lanes): a track whose rows lie (median) farther than
-/// this from the ego's true box centre is another road user's (or a spurious one), and a match
-/// to it a wrong self-match. Evaluation only: the localizer never sees it.
-pub const EGO_TRACK_MAX_M: f64 = 0.5 * 3.66;
+/// Farthest a track may lie (median over its rows) from its nearest true road user and still be
+/// that road user's track, m: the far-field bias of the thesis' poorly calibrated cameras reaches
+/// a few metres (up to 4.5 m measured beyond x = 200 m), a lane and a half more is no road
+/// user's. Evaluation only: the localizer never sees it.
+pub const TRACK_OF_NO_ONE_M: f64 = 10.0;
 
 /// Where the road-side cameras' point (the box centre on the ground) lies ahead of the centre of
 /// mass of the ego vehicle, m: a Lincoln MKZ's box centre is 0.32 m behind it (2017 MKZ
@@ -107,7 +109,7 @@ pub struct FusionFigures {
     pub errors: ErrorStats,
     /// What the localizer counted (road frames fused, gated, ambiguous ...).
     pub stats: LocalizerStats,
-    /// Frames matched to a track that is not the ego's ([`EGO_TRACK_MAX_M`] from the truth).
+    /// Frames matched to a track that is not the ego's (see [`ego_track_ids`]).
     pub wrong_matches: u64,
 }
 
@@ -151,26 +153,45 @@ fn localize(
     Ok(FusionFigures { errors, stats: loc.stats().clone(), wrong_matches })
 }
 
-/// The track ids whose rows lie (median) within [`EGO_TRACK_MAX_M`] of the ego's true box
-/// centre ([`MKZ_TRACK_POINT_X_M`] ahead of the true centre of mass at the nearest truth
-/// sample). Evaluation only.
-pub fn ego_track_ids(rows: &[TrackRow], truth: &[TruthState]) -> BTreeSet<u64> {
-    let mut dist: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+/// The track ids that are the ego's: the ego is the nearest true road user (box centre, the
+/// multi-target truth at the nearest instant) to most of the track's rows, and the median
+/// distance to it is within [`TRACK_OF_NO_ONE_M`]. A biased track of the ego (a poorly
+/// calibrated camera's far field) is still the ego's; a neighbour's or a spurious one is not.
+/// Evaluation only.
+pub fn ego_track_ids(rows: &[TrackRow], targets: &[TargetTruth]) -> BTreeSet<u64> {
+    // The truth instants, each with its road users.
+    let mut instants: Vec<(Timestamp, Vec<&TargetTruth>)> = Vec::new();
+    for t in targets {
+        match instants.last_mut() {
+            Some((stamp, users)) if *stamp == t.stamp => users.push(t),
+            _ => instants.push((t.stamp, vec![t])),
+        }
+    }
+    // Per track: rows nearest the ego, rows in all, distances to the ego.
+    let mut per_track: BTreeMap<u64, (usize, usize, Vec<f64>)> = BTreeMap::new();
     for r in rows {
         let stamp = Timestamp::from_secs_f64(r.t);
-        let i = truth.partition_point(|s| s.stamp < stamp);
+        let i = instants.partition_point(|(s, _)| *s < stamp);
         let near = [i.checked_sub(1), Some(i)]
             .into_iter()
             .flatten()
-            .filter_map(|k| truth.get(k))
-            .min_by_key(|s| (s.stamp.as_nanos() - stamp.as_nanos()).abs());
-        let Some(s) = near else { continue };
-        let (sin, cos) = s.yaw_rad.sin_cos();
-        let (x, y) = (s.x_m + cos * MKZ_TRACK_POINT_X_M, s.y_m + sin * MKZ_TRACK_POINT_X_M);
-        dist.entry(r.track_id).or_default().push((r.state[0] - x).hypot(r.state[1] - y));
+            .filter_map(|k| instants.get(k))
+            .min_by_key(|(s, _)| (s.as_nanos() - stamp.as_nanos()).abs());
+        let Some((_, users)) = near else { continue };
+        let d = |u: &TargetTruth| (r.state[0] - u.x_m).hypot(r.state[1] - u.y_m);
+        let nearest = users.iter().min_by(|a, b| d(a).total_cmp(&d(b)));
+        let entry = per_track.entry(r.track_id).or_default();
+        entry.1 += 1;
+        if let Some(u) = nearest.filter(|u| u.target_id == EGO_TARGET_ID) {
+            entry.0 += 1;
+            entry.2.push(d(u));
+        }
     }
-    dist.into_iter()
-        .filter(|(_, d)| crate::passive::median(&mut d.clone()) <= EGO_TRACK_MAX_M)
+    per_track
+        .into_iter()
+        .filter(|(_, (ego_nearest, all, d))| {
+            2 * ego_nearest > *all && crate::passive::median(&mut d.clone()) <= TRACK_OF_NO_ONE_M
+        })
         .map(|(id, _)| id)
         .collect()
 }
@@ -194,7 +215,7 @@ pub fn run_combined(
         run_calibrated(&scenario, &sim, &calibrations, tracker, &TrackEvalOptions::default())?;
     let road = road_track_frames(&active.tracks);
     let road_frames = road.len();
-    let ego = ego_track_ids(&active.tracks, &sim.truth);
+    let ego = ego_track_ids(&active.tracks, &sim.targets);
     let first = sim.truth.first().ok_or_else(|| {
         EvalError::Experiment(format!("{}: the simulation produced no truth", scenario.name()))
     })?;

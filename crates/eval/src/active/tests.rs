@@ -1,3 +1,5 @@
+// The consistency tallies below are (sensor, figures) tuples local to each test.
+#![allow(clippy::type_complexity)]
 use super::*;
 
 /// One seed of the single-lane run through the whole chain: every camera calibrates (the
