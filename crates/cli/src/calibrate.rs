@@ -9,7 +9,7 @@ use anyhow::{Context, Result};
 use infraloc_core::calib::RobustLoss;
 use infraloc_core::calib::collect::{CollectConfig, CollectStats, collect as collect_pairs};
 use infraloc_core::calib::files::{CameraIntrinsicsFile, RadarExtrinsicsFile};
-use infraloc_core::calib::pnp::{InlierScale, PnpConfig};
+use infraloc_core::calib::pnp::{CentrePrior, InlierScale, PnpConfig};
 use infraloc_core::calib::radar::{RadarCalibConfig, RtkTrack, calibrate_radar};
 use infraloc_core::calib::zhang::{Board, ZhangConfig, calibrate_intrinsics};
 use infraloc_core::config::Config;
@@ -29,6 +29,36 @@ fn parse_size(s: &str) -> std::result::Result<(f64, f64, f64), String> {
         _ => Err(format!("`{s}`: expected L,W,H, three sizes > 0 in metres")),
     }
 }
+
+/// `--centre-m X,Y,Z`: three finite coordinates, m.
+fn parse_point(s: &str) -> std::result::Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("`{x}`: {e}")))
+        .collect::<std::result::Result<_, _>>()?;
+    match v[..] {
+        [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([x, y, z]),
+        _ => Err(format!("`{s}`: expected X,Y,Z, three finite numbers in metres")),
+    }
+}
+
+/// `--centre-sigma-m S` or `SX,SY,SZ`: sigmas > 0, m (one for every axis, or one per axis).
+fn parse_sigmas(s: &str) -> std::result::Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("`{x}`: {e}")))
+        .collect::<std::result::Result<_, _>>()?;
+    let ok = v.iter().all(|x| x.is_finite() && *x > 0.0);
+    match v[..] {
+        [a] if ok => Ok([a; 3]),
+        [a, b, c] if ok => Ok([a, b, c]),
+        _ => Err(format!("`{s}`: expected S or SX,SY,SZ, sigmas > 0 in metres")),
+    }
+}
+
+/// The chi-square (3 degrees of freedom) above which a calibrated centre and the site plan's
+/// disagree: its 99.9 % quantile.
+const CENTRE_PRIOR_CHI2_999: f64 = 16.27;
 
 /// `calibrate camera --threshold-px`: a fixed threshold or `auto`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -141,6 +171,17 @@ pub enum CalibrateCommand {
         /// degrees counter-clockwise from East (the pack config's `road_yaw_deg`).
         #[arg(long = "road-yaw-deg", requires = "vehicle_m", allow_hyphen_values = true)]
         road_yaw_deg: Option<f64>,
+        /// The site plan's camera centre `X,Y,Z` (ENU m, the pack's origin): the pole's
+        /// surveyed foot, the camera's arm and mounting height. A prior of the pose: a few
+        /// clustered control points fix the rays to themselves but hardly the centre along
+        /// them, and a centre a decimetre off puts far points metres off. Needs
+        /// `--centre-sigma-m`.
+        #[arg(long = "centre-m", value_parser = parse_point, requires = "centre_sigma_m", allow_hyphen_values = true)]
+        centre_m: Option<[f64; 3]>,
+        /// How far the built camera may be from `--centre-m`, 1 sigma: `S` for every axis or
+        /// `SX,SY,SZ`, m.
+        #[arg(long = "centre-sigma-m", value_parser = parse_sigmas, requires = "centre_m")]
+        centre_sigma_m: Option<[f64; 3]>,
         /// Write the pose (with its covariance) as POSE.toml.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -271,6 +312,11 @@ pub struct CameraReport {
     pub ransac_iterations: usize,
     /// LM iterations of the last refinement.
     pub iterations: usize,
+    /// With `--centre-m`: the chi-square of the centre the control points give alone against
+    /// the site plan's, over both covariances (3 degrees of freedom; above 16.27, the 99.9 %
+    /// quantile, the two disagree and the text output warns). `null` without, or when the
+    /// points alone give no pose.
+    pub centre_prior_chi2: Option<f64>,
 }
 
 /// Pose sigmas.
@@ -380,6 +426,7 @@ pub fn camera(
     seed: u64,
     pixel_sigma_px: f64,
     vehicle: Option<CalibrationVehicle>,
+    centre_prior: Option<CentrePrior>,
     out: Option<&Path>,
 ) -> Result<CameraReport> {
     check_out(out, &[points, intrinsics])?;
@@ -388,7 +435,8 @@ pub fn camera(
     let cam: CameraIntrinsicsFile = infraloc_core::config::load(&text)
         .with_context(|| format!("in {}", intrinsics.display()))?;
     let cps = infraloc_io::calib::read_control_points(points)?;
-    let cfg = PnpConfig { prior_sigma_px: pixel_sigma_px, ..threshold.pnp_config(seed) };
+    let cfg =
+        PnpConfig { prior_sigma_px: pixel_sigma_px, centre_prior, ..threshold.pnp_config(seed) };
     let sol = solve_camera_pose(&cps, &cam.model(), &cfg, vehicle.as_ref()).with_context(|| {
         let hint = match threshold {
             Threshold::Px(_) => " (if the points' error scale is unknown, try --threshold-px auto)",
@@ -414,6 +462,7 @@ pub fn camera(
         threshold_px: sol.threshold_px,
         ransac_iterations: sol.ransac_iterations,
         iterations: sol.report.iterations,
+        centre_prior_chi2: sol.centre_prior_chi2,
     })
 }
 
@@ -581,12 +630,17 @@ pub fn run(command: CalibrateCommand) -> Result<()> {
             pixel_sigma_px,
             vehicle_m,
             road_yaw_deg,
+            centre_m,
+            centre_sigma_m,
             out,
             json,
         } => {
             let vehicle = vehicle_m
                 .zip(road_yaw_deg)
                 .map(|(size_m, yaw)| CalibrationVehicle { size_m, road_yaw_rad: yaw.to_radians() });
+            let centre_prior = centre_m
+                .zip(centre_sigma_m)
+                .map(|(centre_m, sigma_m)| CentrePrior { centre_m, sigma_m });
             let r = camera(
                 &points,
                 &intrinsics,
@@ -594,6 +648,7 @@ pub fn run(command: CalibrateCommand) -> Result<()> {
                 seed,
                 pixel_sigma_px,
                 vehicle,
+                centre_prior,
                 out.as_deref(),
             )?;
             print_report(json, &r, |r| {
@@ -612,6 +667,16 @@ pub fn run(command: CalibrateCommand) -> Result<()> {
                     r.ransac_iterations,
                     lm_line(r.iterations)
                 );
+                if let Some(chi2) = r.centre_prior_chi2 {
+                    let verdict = if chi2 > CENTRE_PRIOR_CHI2_999 {
+                        "WARNING: the control points and the site plan disagree (above 16.27, \
+                         the 99.9 % quantile): check the centre, the points' world frame and \
+                         the intrinsics"
+                    } else {
+                        "consistent"
+                    };
+                    println!("centre vs the site plan: chi-square {chi2:.2} (3 dof), {verdict}");
+                }
             })?;
             wrote(out.as_deref());
         }

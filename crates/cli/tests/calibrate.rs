@@ -106,6 +106,36 @@ fn intrinsics_on_the_opencv_fixture() {
     assert!((cam.fx - f(&j["fx"])).abs() < 1e-9 && cam.width == 1280 && cam.dist.is_some());
 }
 
+/// `--centre-m` / `--centre-sigma-m`: the true centre as the site plan keeps the fixture's
+/// solution within its sigma and reports a small chi-square; a plan 5 m off is flagged in the
+/// text output; one flag without the other, or a zero sigma, is refused by name.
+#[test]
+fn camera_with_the_site_plan_centre() {
+    let dir = tmp("cam-centre");
+    let (cp, cam, fx) = pnp_inputs(&dir);
+    let t = &fx["true_pose"]["camera_centre"];
+    let centre = format!("{},{},{}", f(&t[0]), f(&t[1]), f(&t[2]));
+    let j = json_of(&calibrate_camera(
+        &cp,
+        &cam,
+        &["--centre-m", &centre, "--centre-sigma-m", "0.1", "--json"],
+    ));
+    let c = &j["camera_centre_m"];
+    let err = (0..3).map(|k| (f(&c[k]) - f(&t[k])).powi(2)).sum::<f64>().sqrt();
+    assert!(err <= f(&fx["opencv_ransac"]["position_error_m"]), "centre error {err}");
+    assert!(f(&j["centre_prior_chi2"]) < 16.27, "{}", j["centre_prior_chi2"]);
+    let off = format!("{},{},{}", f(&t[0]) + 5.0, f(&t[1]), f(&t[2]));
+    let text = calibrate_camera(&cp, &cam, &["--centre-m", &off, "--centre-sigma-m", "0.1"]);
+    assert!(text.status.success(), "{}", String::from_utf8_lossy(&text.stderr));
+    let stdout = String::from_utf8_lossy(&text.stdout);
+    assert!(stdout.contains("disagree"), "{stdout}");
+    let e = failure(&calibrate_camera(&cp, &cam, &["--centre-m", &centre]));
+    assert!(e.contains("--centre-sigma-m"), "{e}");
+    let e =
+        failure(&calibrate_camera(&cp, &cam, &["--centre-m", &centre, "--centre-sigma-m", "0"]));
+    assert!(e.contains("--centre-sigma-m") && e.contains("sigmas > 0"), "{e}");
+}
+
 #[test]
 fn camera_on_the_opencv_fixture() {
     let dir = tmp("cam");

@@ -24,6 +24,12 @@
 //!    reprojection error, first over all points with a Cauchy loss (scale half the threshold),
 //!    then over the inliers (distortion included), re-classifying the points
 //!    until the inlier set is stable;
+//!    With a [`CentrePrior`] (the site plan's camera position: the pole's surveyed foot and
+//!    the mounting height), three more residuals `(C - C_plan) / sigma` (scaled to pixels by
+//!    the pixel sigma) join every refinement, RANSAC's local optimisation included: a few
+//!    clustered points fix the rays to themselves but hardly the centre along them, and a
+//!    centre a decimetre low, with its rotation compensating, puts a point 90 m away metres
+//!    off;
 //! 4. the pose covariance is `(J^T J)^-1 max(s^2, prior^2)` over the inliers
 //!    ([`PnpConfig::prior_sigma_px`]), 6x6 over (the rotation vector
 //!    `w` of a camera-side perturbation `R = exp([w]x) R0`, the camera centre), as `POSE.toml`
@@ -98,6 +104,17 @@ pub enum InlierScale {
     Estimated,
 }
 
+/// A prior on the camera centre: where the site plan puts the camera (the pole's foot surveyed
+/// with the rover, the mounting height and arm from the installation drawing) and how far the
+/// as-built camera may be from it, 1 sigma per ENU axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CentrePrior {
+    /// The planned centre, ENU m.
+    pub centre_m: [f64; 3],
+    /// Its standard deviation per axis (x, y, z), m; each > 0.
+    pub sigma_m: [f64; 3],
+}
+
 /// A control point: a pixel and the surveyed world point it shows.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ControlPoint {
@@ -133,6 +150,9 @@ pub struct PnpConfig {
     /// away are not scored. A few clustered, distant points fit two mirror poses about equally
     /// well (the planar pose ambiguity); the site plan tells them apart. `None`: no prior.
     pub centre_near: Option<([f64; 2], f64)>,
+    /// The site plan's camera centre as a prior of the refinements (module docs, step 3).
+    /// `None`: the control points alone.
+    pub centre_prior: Option<CentrePrior>,
 }
 
 impl Default for PnpConfig {
@@ -149,6 +169,7 @@ impl Default for PnpConfig {
             scale: InlierScale::Fixed,
             prior_sigma_px: 0.0,
             centre_near: None,
+            centre_prior: None,
         }
     }
 }
@@ -179,6 +200,12 @@ pub struct PnpSolution {
     pub ransac_iterations: usize,
     /// The last refinement's report.
     pub report: LmReport,
+    /// With [`PnpConfig::centre_prior`]: the chi-square of the centre the control points give
+    /// alone (solved without the prior) against the prior, over the sum of both covariances
+    /// (3 degrees of freedom): above about 16 (99.9 %), the points and the site plan disagree
+    /// (a wrong plan, points in another frame, or a wrong consensus of the points). `None`
+    /// without a prior, or when the points alone give no pose.
+    pub centre_prior_chi2: Option<f64>,
 }
 
 impl PnpSolution {
@@ -193,6 +220,15 @@ struct ReprojectionProblem<'a> {
     camera: &'a CameraModel,
     points: &'a [ControlPoint],
     rows: &'a [usize],
+    /// The centre prior's rows: the planned centre and each axis' weight (pixel sigma /
+    /// centre sigma, so that its residuals are pixels).
+    prior: Option<(Vector3<f64>, Vector3<f64>)>,
+}
+
+/// The prior rows of `cfg.centre_prior` for pixels of sigma `pixel_sigma_px`.
+fn prior_rows(cfg: &PnpConfig, pixel_sigma_px: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    cfg.centre_prior
+        .map(|p| (Vector3::from(p.centre_m), Vector3::from(p.sigma_m.map(|s| pixel_sigma_px / s))))
 }
 
 impl ReprojectionProblem<'_> {
@@ -208,19 +244,31 @@ impl LeastSquaresProblem for ReprojectionProblem<'_> {
 
     fn residuals(&self, x: &DVector<f64>) -> Result<DVector<f64>, Error> {
         let (r, c) = Self::pose(x);
-        let mut out = DVector::zeros(2 * self.rows.len());
+        let m = 2 * self.rows.len();
+        let mut out = DVector::zeros(m + if self.prior.is_some() { 3 } else { 0 });
         for (k, &i) in self.rows.iter().enumerate() {
             let p = self.points[i];
             let uv = self.camera.project(Point3::from_coords(r * (p.world.coords - c)))?;
             out[2 * k] = uv.x - p.pixel.x;
             out[2 * k + 1] = uv.y - p.pixel.y;
         }
+        if let Some((planned, weight)) = &self.prior {
+            for k in 0..3 {
+                out[m + k] = weight[k] * (c[k] - planned[k]);
+            }
+        }
         Ok(out)
     }
 
     fn jacobian(&self, x: &DVector<f64>) -> Result<DMatrix<f64>, Error> {
         let (r, c) = Self::pose(x);
-        let mut j = DMatrix::zeros(2 * self.rows.len(), 6);
+        let m = 2 * self.rows.len();
+        let mut j = DMatrix::zeros(m + if self.prior.is_some() { 3 } else { 0 }, 6);
+        if let Some((_, weight)) = &self.prior {
+            for k in 0..3 {
+                j[(m + k, 3 + k)] = weight[k];
+            }
+        }
         for (k, &i) in self.rows.iter().enumerate() {
             let q = r * (self.points[i].world.coords - c);
             let (_, duv_dq) = self.camera.project_with_jacobian(Point3::from_coords(q))?;
@@ -299,6 +347,16 @@ fn check_input(points: &[ControlPoint], cfg: &PnpConfig) -> Result<(), Error> {
             name: "centre_near",
             value: r,
             expected: "a finite position and a radius > 0",
+        });
+    }
+    if let Some(p) = cfg.centre_prior
+        && !(p.centre_m.iter().all(|v| v.is_finite())
+            && p.sigma_m.iter().all(|s| s.is_finite() && *s > 0.0))
+    {
+        return Err(Error::InvalidParameter {
+            name: "centre_prior",
+            value: p.sigma_m.iter().copied().fold(f64::INFINITY, f64::min),
+            expected: "a finite centre and sigmas > 0",
         });
     }
     if !(cfg.confidence > 0.0 && cfg.confidence < 1.0) {
@@ -383,6 +441,7 @@ pub fn solve_planar_pnp(
     // A robust refinement over every point first: a minimal sample's pose is noisy, and an
     // outlier near the threshold would otherwise hold the inlier set where that pose put it.
     let all: Vec<usize> = (0..n).collect();
+    let prior = prior_rows(cfg, cfg.prior_sigma_px.max(threshold / inlier_quantile_sigmas()));
     let robust = LmConfig {
         max_iterations: cfg.max_iterations,
         loss: RobustLoss::Cauchy { f_scale: ROBUST_SCALE_OF_THRESHOLD * threshold },
@@ -390,7 +449,8 @@ pub fn solve_planar_pnp(
     };
     let w = rotation_vector(&r);
     let x0 = DVector::from_vec(vec![w.x, w.y, w.z, c.x, c.y, c.z]);
-    if let Ok(sol) = lm::minimise(&ReprojectionProblem { camera, points, rows: &all }, x0, &robust)
+    if let Ok(sol) =
+        lm::minimise(&ReprojectionProblem { camera, points, rows: &all, prior }, x0, &robust)
     {
         (r, c) = ReprojectionProblem::pose(&sol.x);
     }
@@ -406,7 +466,7 @@ pub fn solve_planar_pnp(
                 message: format!("only {} inliers left after refinement", inliers.len()),
             });
         }
-        let problem = ReprojectionProblem { camera, points, rows: &inliers };
+        let problem = ReprojectionProblem { camera, points, rows: &inliers, prior };
         let w = rotation_vector(&r);
         let x0 = DVector::from_vec(vec![w.x, w.y, w.z, c.x, c.y, c.z]);
         let sol = lm::minimise(&problem, x0, &lm_cfg)?;
@@ -434,7 +494,8 @@ pub fn solve_planar_pnp(
     let factor = if s2 > 0.0 && prior2 > s2 { prior2 / s2 } else { 1.0 };
     let covariance = Matrix6::from_fn(|i, j| cov[(i, j)] * factor);
     let outliers: Vec<usize> = (0..n).filter(|i| !inliers.contains(i)).collect();
-    let reprojection_rmse_px = (sol.residuals.norm_squared() / inliers.len() as f64).sqrt();
+    let pixel_rows = sol.residuals.rows(0, 2 * inliers.len());
+    let reprojection_rmse_px = (pixel_rows.norm_squared() / inliers.len() as f64).sqrt();
     let enu_from_optical = Pose3::new(
         c,
         UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
@@ -453,7 +514,33 @@ pub fn solve_planar_pnp(
         threshold_px: threshold,
         ransac_iterations: draws,
         report: sol.report,
+        centre_prior_chi2: cfg
+            .centre_prior
+            .and_then(|p| prior_consistency(points, camera, cfg, &p)),
     })
+}
+
+/// The chi-square (3 degrees of freedom) of the control points' own centre (the pose solved
+/// without the prior) against the prior, over the sum of the two covariances: whether the data
+/// and the site plan agree. (The solution with the prior sits near the prior whatever the
+/// data say, so its own distance tells nothing.) `None` when the points alone give no pose.
+fn prior_consistency(
+    points: &[ControlPoint],
+    camera: &CameraModel,
+    cfg: &PnpConfig,
+    prior: &CentrePrior,
+) -> Option<f64> {
+    let own = solve_planar_pnp(points, camera, &PnpConfig { centre_prior: None, ..*cfg }).ok()?;
+    let d = own.camera_centre.coords - Vector3::from(prior.centre_m);
+    let s = own.covariance.fixed_view::<3, 3>(3, 3).into_owned()
+        + Matrix3::from_diagonal(&Vector3::from(prior.sigma_m.map(|v| v * v)));
+    s.try_inverse().map(|i| (d.transpose() * i * d)[0])
+}
+
+/// The [`ESTIMATED_INLIER_PROBABILITY`] quantile of a reprojection error's length in pixel
+/// sigmas (Rayleigh): a threshold divided by it is the pixel sigma it stands for.
+fn inlier_quantile_sigmas() -> f64 {
+    (-2.0 * (1.0 - ESTIMATED_INLIER_PROBABILITY).ln()).sqrt()
 }
 
 /// A pose drawn from a 4-point sample: the homography of the sample decomposed (`None` for a
@@ -573,6 +660,8 @@ fn lmeds(
         cfg.ransac_max_iterations,
     );
     let lm_cfg = LmConfig { max_iterations: cfg.max_iterations, ..LmConfig::default() };
+    let prior =
+        prior_rows(cfg, cfg.prior_sigma_px.max(cfg.inlier_threshold_px / inlier_quantile_sigmas()));
     let h_th = |r: &Matrix3<f64>, c: &Vector3<f64>| {
         let mut e: Vec<(f64, usize)> =
             reprojection_errors(camera, points, r, c).into_iter().zip(0..).collect();
@@ -587,11 +676,14 @@ fn lmeds(
         let rows: Vec<usize> = h_th(&r, &c).into_iter().map(|(_, i)| i).collect();
         let w = rotation_vector(&r);
         let x0 = DVector::from_vec(vec![w.x, w.y, w.z, c.x, c.y, c.z]);
-        let (r, c) =
-            match lm::minimise(&ReprojectionProblem { camera, points, rows: &rows }, x0, &lm_cfg) {
-                Ok(sol) => ReprojectionProblem::pose(&sol.x),
-                Err(_) => (r, c),
-            };
+        let (r, c) = match lm::minimise(
+            &ReprojectionProblem { camera, points, rows: &rows, prior },
+            x0,
+            &lm_cfg,
+        ) {
+            Ok(sol) => ReprojectionProblem::pose(&sol.x),
+            Err(_) => (r, c),
+        };
         if !centre_allowed(cfg, &c) {
             continue;
         }
@@ -658,7 +750,7 @@ mod tests {
             })
             .collect();
         let rows: Vec<usize> = (0..6).collect();
-        let p = ReprojectionProblem { camera: &cam, points: &points, rows: &rows };
+        let p = ReprojectionProblem { camera: &cam, points: &points, rows: &rows, prior: None };
         let w = rotation_vector(&r);
         let x = DVector::from_vec(vec![w.x, w.y, w.z, c.x, c.y, c.z]);
         let j = p.jacobian(&x).unwrap();
@@ -705,6 +797,80 @@ mod tests {
             estimated_ok += 1;
         }
         assert!(estimated_ok >= 18, "{estimated_ok} of 20 seeds");
+    }
+
+    /// Eight points clustered 20-30 m away with 2 px noise: they fix the rays to themselves but
+    /// hardly the centre along them. The site plan's centre (drawn within its sigma of the
+    /// true one) as a prior brings a ground point 90 m away closer to its true pixel, over
+    /// seeds; its chi-square is reported and stays near its 3 degrees of freedom; a bad prior
+    /// is an error naming it.
+    #[test]
+    fn a_centre_prior_steadies_the_far_field_of_clustered_points() {
+        let (r, c) = truth();
+        let cam = camera();
+        let far = Vector3::new(c.x + 90.0 * 0.95, c.y + 90.0 * 0.3, 0.0);
+        let far_px = |r: &Matrix3<f64>, c: &Vector3<f64>| {
+            cam.project(Point3::from_coords(r * (far - c))).unwrap()
+        };
+        let truth_px = far_px(&r, &c);
+        let sigma = 0.1;
+        let (mut with, mut without, mut chi2_sum, mut n) = (0.0, 0.0, 0.0, 0);
+        for seed in 0..20u64 {
+            let mut rng = SplitMix64::new(seed + 500);
+            let mut gauss = || {
+                let (a, b) = (rng.below(1 << 30) as f64 + 0.5, rng.below(1 << 30) as f64 + 0.5);
+                let (a, b) = (a / (1u64 << 30) as f64, b / (1u64 << 30) as f64);
+                (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+            };
+            let points: Vec<ControlPoint> = (0..8)
+                .map(|i| {
+                    let world =
+                        Point3::<Enu>::new(20.0 + 1.5 * i as f64, -2.0 + 1.2 * (i % 3) as f64, 0.0);
+                    let uv = cam.project(Point3::from_coords(r * (world.coords - c))).unwrap();
+                    ControlPoint { pixel: uv + Vector2::new(2.0 * gauss(), 2.0 * gauss()), world }
+                })
+                .collect();
+            let planned = [c.x + sigma * gauss(), c.y + sigma * gauss(), c.z + sigma * gauss()];
+            let prior = CentrePrior { centre_m: planned, sigma_m: [sigma; 3] };
+            let base = PnpConfig {
+                scale: InlierScale::Estimated,
+                prior_sigma_px: 2.0,
+                ..PnpConfig::default()
+            };
+            let (a, b) = (
+                solve_planar_pnp(&points, &cam, &PnpConfig { centre_prior: Some(prior), ..base }),
+                solve_planar_pnp(&points, &cam, &base),
+            );
+            let (Ok(a), Ok(b)) = (a.as_ref(), b.as_ref()) else { continue };
+            assert!(b.centre_prior_chi2.is_none());
+            chi2_sum += a.centre_prior_chi2.unwrap();
+            with += (far_px(&a.rotation, &a.camera_centre.coords) - truth_px).norm_squared();
+            without += (far_px(&b.rotation, &b.camera_centre.coords) - truth_px).norm_squared();
+            n += 1;
+        }
+        assert!(n >= 18, "{n} of 20 seeds solved");
+        let (with, without) = ((with / n as f64).sqrt(), (without / n as f64).sqrt());
+        // Measured: 4.9 px with, 7.7 px without.
+        assert!(
+            with < 0.75 * without,
+            "far point RMS {with:.2} px with the prior, {without:.2} without"
+        );
+        let chi2 = chi2_sum / n as f64;
+        assert!(chi2 < 9.0, "mean centre chi-square {chi2:.2}");
+        let bad = CentrePrior { centre_m: [0.0; 3], sigma_m: [0.1, 0.0, 0.1] };
+        let points: Vec<ControlPoint> = (0..6)
+            .map(|i| ControlPoint {
+                pixel: Vector2::new(900.0 + 10.0 * i as f64, 600.0 + (i % 2) as f64 * 20.0),
+                world: Point3::new(15.0 + 3.0 * i as f64, (i % 3) as f64, 0.0),
+            })
+            .collect();
+        let e = solve_planar_pnp(
+            &points,
+            &cam,
+            &PnpConfig { centre_prior: Some(bad), ..PnpConfig::default() },
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("centre_prior"), "{e}");
     }
 
     /// The threshold of a scale: at least the floor, growing with the order statistic, and

@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 
 use infraloc_core::calib::files::{CameraIntrinsicsFile, CameraPoseFile, RadarExtrinsicsFile};
 use infraloc_core::calib::pnp::{
-    ControlPoint, InlierScale, PnpConfig, PnpSolution, solve_planar_pnp,
+    CentrePrior, ControlPoint, InlierScale, PnpConfig, PnpSolution, solve_planar_pnp,
 };
 use infraloc_core::calib::radar::{RadarCalibConfig, RadarPair, calibrate_radar};
 use infraloc_core::calib::zhang::{Board, BoardCorner, ZhangConfig, calibrate_intrinsics};
@@ -258,6 +258,7 @@ pub fn calibrate_camera(
     image_size: (u32, u32),
     vehicle: Option<&CalibrationVehicle>,
     pole: Option<([f64; 2], f64)>,
+    centre_prior: Option<CentrePrior>,
 ) -> Result<CameraCalibration, EvalError> {
     let fail = |what: &str, e: &dyn std::fmt::Display| {
         EvalError::Experiment(format!("camera `{}`: {what}: {e}", session.camera))
@@ -285,7 +286,7 @@ pub fn calibrate_camera(
             world: Point3::<Enu>::new(p.x, p.y, p.z),
         })
         .collect();
-    let cfg = PnpConfig { centre_near: pole, ..pnp_config() };
+    let cfg = PnpConfig { centre_near: pole, centre_prior, ..pnp_config() };
     let sol = solve_camera_pose(&points, &intrinsics.model(), &cfg, vehicle)
         .map_err(|e| fail("pose from the control points", &e))?;
     let pose = pose_file_of(&sol);
@@ -312,6 +313,9 @@ pub struct SiteCamera {
     /// The pole's foot (ENU x, y, m) and how far the camera centre may be from it, m
     /// ([`PnpConfig::centre_near`]).
     pub pole: Option<([f64; 2], f64)>,
+    /// The site plan's camera centre and its sigma ([`PnpConfig::centre_prior`]), if the
+    /// plan states one.
+    pub centre: Option<CentrePrior>,
 }
 
 /// Calibrates every camera of `data`; `camera(name)` gives what the site plan says of each.
@@ -326,7 +330,7 @@ pub fn calibrate_cameras(
             let site = camera(&s.camera).ok_or_else(|| {
                 EvalError::Experiment(format!("camera `{}`: image size unknown", s.camera))
             })?;
-            calibrate_camera(s, site.image_size, site.vehicle.as_ref(), site.pole)
+            calibrate_camera(s, site.image_size, site.vehicle.as_ref(), site.pole, site.centre)
         })
         .collect()
 }

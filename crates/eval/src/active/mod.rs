@@ -150,6 +150,7 @@ pub fn calibrate_scenario(scenario: &Scenario) -> Result<Calibrations, EvalError
             image_size: (c.image_width_px, c.image_height_px),
             vehicle: site::calibration_vehicle(scenario, name),
             pole: Some((foot, MAX_CAMERA_FROM_UNIT_M)),
+            centre: Some(site::planned_centre(scenario, name)?),
         })
     });
     // The site plan's pole foot of a camera: a calibrated centre farther than the pack config

@@ -19,6 +19,13 @@ const CLASSES: [(&str, [f64; 5], &str); 5] = [
     ("base_station", [0.4, 0.4, 1.8, 0.0, 0.0], "any"),
 ];
 
+/// How far the as-built camera centre may be from the site plan's, 1 sigma per axis (x, y, z),
+/// m: the pole's foot surveyed with the RTK rover (about 2 cm, docs/design.md 5), the
+/// camera's arm and mounting height from the installation drawing, built centimetres off it
+/// (docs/design.md 6); 0.1 m per axis allows for a pole out of plumb and a bracket not drawn
+/// (assumed).
+pub const SITE_PLAN_CENTRE_SIGMA_M: [f64; 3] = [0.1, 0.1, 0.1];
+
 /// The class of the drive-through's calibration vehicle (the rover: a car).
 const CALIBRATION_CLASS: &str = "car";
 
@@ -67,8 +74,8 @@ pub struct SiteSensors<'a> {
     pub contact_corrected: &'a dyn Fn(&str) -> bool,
 }
 
-/// The calibration vehicle of `camera`'s drive-through as the pack config of [`mssp_text`]
-/// states it: its `calibration_class` (`car`)'s cuboid, heading along the road at the pole.
+/// The calibration vehicle of `camera`'s drive-through as the integrator states it: the
+/// rover's datasheet cuboid (the scenario's vehicle body), heading along the road at the pole.
 pub fn calibration_vehicle(
     scenario: &infraloc_sim::Scenario,
     camera: &str,
@@ -78,9 +85,36 @@ pub fn calibration_vehicle(
         .poles
         .iter()
         .find(|p| p.camera.as_ref().is_some_and(|c| c.name == camera))?;
-    let (_, [l, w, h, _, _], _) = CLASSES.iter().find(|(c, _, _)| *c == CALIBRATION_CLASS)?;
+    // The rover is the integrator's own car: its datasheet dimensions, not a class's typical
+    // ones (a car 0.4 m longer than the class puts every control point 0.2 m off along the
+    // line of sight, which a pose with a known centre absorbs as pitch).
+    let v = &scenario.config().vehicle;
     let (_, road_yaw_rad) = infraloc_sim::road_at(scenario)(pole.s_m, pole.offset_m);
-    Some(super::calibrate::CalibrationVehicle { size_m: (*l, *w, *h), road_yaw_rad })
+    Some(super::calibrate::CalibrationVehicle {
+        size_m: (v.body_length_m, v.body_width_m, v.body_height_m),
+        road_yaw_rad,
+    })
+}
+
+/// The site plan's centre of `camera` (its pole's foot on the road's plane, the nominal mount
+/// turned by the pole's yaw) with [`SITE_PLAN_CENTRE_SIGMA_M`]: the prior of its calibration
+/// ([`infraloc_core::calib::pnp::PnpConfig::centre_prior`]). `None` for an unknown camera.
+pub fn planned_centre(
+    scenario: &infraloc_sim::Scenario,
+    camera: &str,
+) -> Option<infraloc_core::calib::pnp::CentrePrior> {
+    let pole = scenario
+        .config()
+        .poles
+        .iter()
+        .find(|p| p.camera.as_ref().is_some_and(|c| c.name == camera))?;
+    let mount = pole.camera.as_ref()?.mount;
+    let ([x, y], _) = infraloc_sim::road_at(scenario)(pole.s_m, pole.offset_m);
+    let (s, c) = pole.yaw_deg.to_radians().sin_cos();
+    Some(infraloc_core::calib::pnp::CentrePrior {
+        centre_m: [x + c * mount.x_m - s * mount.y_m, y + s * mount.x_m + c * mount.y_m, mount.z_m],
+        sigma_m: SITE_PLAN_CENTRE_SIGMA_M,
+    })
 }
 
 /// [`mssp_text`] for the sensors of `sensors`: what an integrator writes when a sensor could not
