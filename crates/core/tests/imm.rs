@@ -132,6 +132,7 @@ fn run_on(truth: &Truth, mut cfg: TrackerConfig, seed: u64) -> RunScore {
         let mut detections = Vec::new();
         if rng.random::<f64>() < PD {
             detections.push(Detection {
+                systematic_cov: None,
                 stamp,
                 sensor: sensor.clone(),
                 class: "car".into(),

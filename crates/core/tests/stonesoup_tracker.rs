@@ -105,6 +105,7 @@ fn every_stone_soup_target_gets_a_confirmed_track() {
         let detections = dets[k]
             .iter()
             .map(|&(_, x, y)| Detection {
+                systematic_cov: None,
                 stamp,
                 sensor: sensor.clone(),
                 class: "unknown".into(),

@@ -104,6 +104,7 @@ impl World {
 
 fn position(stamp: Timestamp, sensor: &str, x: f64, y: f64, sigma: f64, class: &str) -> Detection {
     Detection {
+        systematic_cov: None,
         stamp,
         sensor: SensorId::new(sensor),
         class: class.to_string(),
@@ -409,6 +410,7 @@ fn a_radar_only_target_is_tracked_with_its_range_rate() {
         let (dx, dy) = (x - 0.0, y + 5.0);
         let r = f64::hypot(dx, dy);
         let det = Detection {
+            systematic_cov: None,
             stamp,
             sensor: SensorId::new("radar1"),
             class: "unknown".into(),
@@ -475,6 +477,7 @@ fn bad_detections_are_counted_never_a_panic() {
     };
     dets.push(bad_cov);
     let radar = |range: f64, rate: Option<f64>| Detection {
+        systematic_cov: None,
         stamp,
         sensor: SensorId::new("cam"),
         class: "unknown".into(),
@@ -672,4 +675,79 @@ fn two_cameras_disagreeing_give_one_track_with_the_merger() {
             "seed {seed}: without merging the duplicate should persist ({off:.2} s)"
         );
     }
+}
+
+/// A stationary object seen 300 times by one camera whose calibration puts every detection off
+/// by the same bias `b ~ N(0, F)` (redrawn per run) plus white noise: the filter's own
+/// covariance shrinks as if the bias averaged away (its NEES far above the band), while the
+/// covariance the track reports (`reported_xy_vxvy`, the detections' `systematic_cov` added)
+/// is never overconfident (NEES at most the Monte-Carlo band's top). Two such cameras with
+/// independent biases: the floor is their information sum (half of either alone).
+#[test]
+fn the_reported_covariance_keeps_a_shared_bias() {
+    let runs = 200;
+    let f = Matrix::<2, 2>::new(0.09, 0.02, 0.02, 0.04);
+    let chol = f.cholesky().unwrap().l();
+    let noise_sigma = 0.3;
+    let mut rng = ChaCha8Rng::seed_from_u64(77);
+    let normal = Normal::new(0.0, 1.0).unwrap();
+    let (mut nees_reported, mut nees_filter) = (0.0, 0.0);
+    for _ in 0..runs {
+        let b = chol * Vector::<2>::new(normal.sample(&mut rng), normal.sample(&mut rng));
+        let mut tracker = Tracker::new(TrackerConfig::default()).unwrap();
+        for k in 0..300u64 {
+            let stamp = Timestamp::from_nanos(k as i64 * 100_000_000);
+            let e =
+                Vector::<2>::new(normal.sample(&mut rng), normal.sample(&mut rng)) * noise_sigma;
+            let mut d = position(stamp, "cam", 5.0 + b.x + e.x, 5.0 + b.y + e.y, 0.0, "car");
+            d.measurement = DetectionMeasurement::Position {
+                position: Point2::new(5.0 + b.x + e.x, 5.0 + b.y + e.y),
+                cov: Matrix::<2, 2>::identity() * noise_sigma.powi(2) + f,
+            };
+            d.systematic_cov = Some(f);
+            let scan = Scan { stamp, sensor: SensorId::new("cam"), detections: vec![d] };
+            tracker.step(&scan).unwrap();
+        }
+        let t = tracker.tracks().iter().find(|t| t.status.is_confirmed()).unwrap();
+        let err = t.position() - Vector::<2>::new(5.0, 5.0);
+        let (_, reported) = t.reported_xy_vxvy();
+        let p = reported.fixed_view::<2, 2>(0, 0).into_owned();
+        nees_reported += (err.transpose() * p.try_inverse().unwrap() * err)[0];
+        nees_filter += (err.transpose() * t.position_cov().try_inverse().unwrap() * err)[0];
+    }
+    let (lo, hi) = nees_mean_band(2, runs, 0.99).unwrap();
+    let (reported, filter) = (nees_reported / runs as f64, nees_filter / runs as f64);
+    assert!(
+        reported >= lo && reported <= hi,
+        "reported NEES {reported:.2} not in [{lo:.2}, {hi:.2}]"
+    );
+    assert!(filter > hi, "the filter's own NEES {filter:.2} should be far above {hi:.2}");
+}
+
+/// The floor of two sensors with independent biases is their information sum, and a sensor
+/// whose last detection is older than `SYSTEMATIC_MEMORY_S` no longer counts.
+#[test]
+fn the_systematic_floor_fuses_sensors_and_forgets_old_ones() {
+    let f = Matrix::<2, 2>::identity() * 0.04;
+    let mut tracker = Tracker::new(TrackerConfig::default()).unwrap();
+    let step = |k: i64, sensor: &str, tracker: &mut Tracker| {
+        let stamp = Timestamp::from_nanos(k * 100_000_000);
+        let mut d = position(stamp, sensor, 5.0, 5.0, 0.3, "car");
+        d.systematic_cov = Some(f);
+        tracker.step(&Scan { stamp, sensor: SensorId::new(sensor), detections: vec![d] }).unwrap();
+    };
+    for k in 0..20 {
+        step(2 * k, "cam1", &mut tracker);
+        step(2 * k + 1, "cam2", &mut tracker);
+    }
+    let t = &tracker.tracks()[0];
+    let both = t.systematic_cov().unwrap();
+    assert!((both - f * 0.5).norm() < 1e-12, "{both}");
+    // cam1 goes on alone for more than the memory: cam2's bias no longer pins the track.
+    let gap = (SYSTEMATIC_MEMORY_S / 0.1).ceil() as i64 + 2;
+    for k in 40..40 + gap {
+        step(k, "cam1", &mut tracker);
+    }
+    let one = tracker.tracks()[0].systematic_cov().unwrap();
+    assert!((one - f).norm() < 1e-12, "{one}");
 }

@@ -68,7 +68,7 @@ pub struct TrackRow {
 impl TrackRow {
     /// The row of `track` at time `t_s` (seconds on the log clock).
     pub fn from_track(t_s: f64, track: &Track) -> Self {
-        let (mean, cov) = track.xy_vxvy();
+        let (mean, cov) = track.reported_xy_vxvy();
         Self {
             t: t_s,
             track_id: track.id,
@@ -347,6 +347,7 @@ mod tests {
         use infraloc_core::track::{Detection, DetectionMeasurement, Scan, Tracker};
         let stamp = Timestamp::ZERO;
         let det = Detection {
+            systematic_cov: None,
             stamp,
             sensor: SensorId::new("c"),
             class: "car".into(),

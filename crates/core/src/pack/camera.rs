@@ -142,7 +142,7 @@ impl CameraFrontEnd {
         });
         for b in boxes {
             match self.position(b) {
-                Ok((position, cov, cut)) => {
+                Ok(Ground { position, cov, systematic_cov, cut }) => {
                     out.inflated += usize::from(cut);
                     out.scan.detections.push(Detection {
                         stamp,
@@ -150,6 +150,7 @@ impl CameraFrontEnd {
                         class: b.class.clone(),
                         score: b.score,
                         measurement: DetectionMeasurement::Position { position, cov },
+                        systematic_cov,
                     });
                 }
                 Err(reason) => out.dropped.add(reason),
@@ -158,8 +159,9 @@ impl CameraFrontEnd {
         out
     }
 
-    /// One box's ground position, covariance and whether it was inflated as cut.
-    fn position(&self, b: &BoxDetection) -> Result<(Point2<Enu>, Matrix<2, 2>, bool), DropReason> {
+    /// One box's ground position, covariance, systematic part and whether it was inflated as
+    /// cut.
+    fn position(&self, b: &BoxDetection) -> Result<Ground, DropReason> {
         let s = &self.spec;
         if !b.bbox.is_valid() || !b.score.is_finite() {
             return Err(DropReason::InvalidBox);
@@ -189,15 +191,19 @@ impl CameraFrontEnd {
             })?;
         if thesis {
             let cov = Matrix2::identity() * s.thesis_sigma_m.powi(2);
-            return Ok((Point2::new(g.point.x(), g.point.y()), cov, false));
+            let position = Point2::new(g.point.x(), g.point.y());
+            return Ok(Ground { position, cov, systematic_cov: None, cut: false });
         }
         let (su, sv) = box_bottom_centre_sigma_px(s.edge_sigma_px);
         let j = g.jacobian;
-        let mut cov = j * Matrix2::new(su * su, 0.0, 0.0, sv * sv) * j.transpose();
+        let noise = j * Matrix2::new(su * su, 0.0, 0.0, sv * sv) * j.transpose();
+        // What one object's detections by this camera share: the pose's error and (below) the
+        // object's unknown size.
+        let mut systematic = Matrix2::zeros();
         if let Some(p) = &s.pose_covariance {
             let jp = ground_point_pose_jacobian(&s.enu_from_optical, &g.point)
                 .ok_or(DropReason::AboveHorizon)?;
-            cov += jp * p * jp.transpose();
+            systematic += jp * p * jp.transpose();
         }
         let mut position = Vector2::new(g.point.x(), g.point.y());
         let view = View {
@@ -216,28 +222,45 @@ impl CameraFrontEnd {
                 if !bottom {
                     position = centre;
                 }
-                cov += offset_cov;
+                systematic += offset_cov;
             }
             // The pose maps the calibration vehicle's box bottom to its reference already.
             (Some((centre, offset_cov)), Some((_, Some((reference, _))))) => {
                 position += centre - reference;
-                cov += offset_cov;
+                systematic += offset_cov;
             }
             (_, reference) => {
                 let shift = reference.map_or(0.0, |(r, _)| r.mean_m);
-                self.far_field_offset(&offset, shift, &mut position, &mut cov);
+                self.far_field_offset(&offset, shift, &mut position, &mut systematic);
             }
         }
+        let mut cov = noise + systematic;
         if cut {
             cov *= s.border_inflation.powi(2);
         }
         cov = 0.5 * (cov + cov.transpose());
-        let finite = cov.iter().chain(position.iter()).all(|v| v.is_finite());
+        let systematic = 0.5 * (systematic + systematic.transpose());
+        let finite =
+            cov.iter().chain(position.iter()).chain(systematic.iter()).all(|v| v.is_finite());
         if !(finite && cov[(0, 0)] > 0.0 && cov.determinant() > 0.0) {
             return Err(DropReason::Degenerate);
         }
-        Ok((Point2::from_coords(position), cov, cut))
+        Ok(Ground {
+            position: Point2::from_coords(position),
+            cov,
+            systematic_cov: Some(systematic),
+            cut,
+        })
     }
+}
+
+/// One box on the road plane.
+struct Ground {
+    position: Point2<Enu>,
+    cov: Matrix<2, 2>,
+    /// The part of `cov` one object's detections by this camera share.
+    systematic_cov: Option<Matrix<2, 2>>,
+    cut: bool,
 }
 
 /// `d(x, y) / d(w, C)` of the ground point `ground` (ENU) a fixed pixel maps to, for the pose

@@ -72,6 +72,7 @@ impl RadarFrontEnd {
                     class: RADAR_CLASS.to_string(),
                     score: 1.0,
                     measurement,
+                    systematic_cov: self.systematic_cov(p),
                 }),
                 Err(reason) => out.dropped.add(reason),
             }
@@ -111,6 +112,21 @@ impl RadarFrontEnd {
             range_rate_mps: s.use_range_rate.then_some(p.range_rate_mps),
             cov,
         })
+    }
+}
+
+impl RadarFrontEnd {
+    /// The ENU covariance its extrinsics' error gives a return (`J E J^T`, `J` the world
+    /// point's `d(x, y) / d(P_east, P_north, theta)` = `[I | perp(x - P)]`): common to every
+    /// return of an object, so not averaged away (`Detection::systematic_cov`). `None`
+    /// without an extrinsics covariance.
+    fn systematic_cov(&self, p: &RadarPoint) -> Option<Matrix<2, 2>> {
+        let e = self.spec.extrinsics_cov.as_ref()?;
+        let pose = &self.spec.enu_from_radar;
+        let bearing = pose.yaw + p.azimuth_rad;
+        let d = nalgebra::Vector2::new(p.range_m * bearing.cos(), p.range_m * bearing.sin());
+        let j = Matrix::<2, 3>::new(1.0, 0.0, -d.y, 0.0, 1.0, d.x);
+        Some(j * e * j.transpose())
     }
 }
 

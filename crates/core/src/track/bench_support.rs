@@ -81,6 +81,7 @@ impl Corridor {
         let sensor = SensorId::new("corridor");
         let cov = Matrix::<2, 2>::identity() * NOISE_SIGMA_M.powi(2);
         let det = |x: f64, y: f64| Detection {
+            systematic_cov: None,
             stamp,
             sensor: sensor.clone(),
             class: "car".to_string(),

@@ -48,6 +48,13 @@ pub struct Detection {
     pub score: f64,
     /// The measurement and its covariance.
     pub measurement: DetectionMeasurement,
+    /// The part of the detection's ENU position covariance (m^2) that does not average out
+    /// over one sensor's detections of one object: the sensor's calibration error, the
+    /// object's unknown size. It is already inside the measurement's covariance; the tracker
+    /// keeps a track it updates from falling below it (`TrackState::with_position_floor`),
+    /// since averaging many detections removes their noise but not a bias they share. `None`:
+    /// all noise.
+    pub systematic_cov: Option<Matrix<2, 2>>,
 }
 
 /// The detections one sensor produced at one instant (possibly none: a scan with nothing in it

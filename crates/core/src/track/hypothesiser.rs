@@ -300,6 +300,7 @@ mod tests {
                     };
                     let s = 0.1 + rng.next_f64();
                     let d = Detection {
+                        systematic_cov: None,
                         stamp: Timestamp::ZERO,
                         sensor: SensorId::new("c"),
                         class: "car".into(),

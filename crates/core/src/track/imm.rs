@@ -404,6 +404,7 @@ mod tests {
 
         fn position(x: f64, y: f64, sigma: f64) -> Measurement {
             let d = Detection {
+                systematic_cov: None,
                 stamp: Timestamp::ZERO,
                 sensor: SensorId::new("cam"),
                 class: "car".into(),

@@ -81,6 +81,7 @@ mod tests {
 
     fn radar(rate: Option<f64>) -> Measurement {
         let d = Detection {
+            systematic_cov: None,
             stamp: Timestamp::ZERO,
             sensor: SensorId::new("r"),
             class: "unknown".into(),

@@ -48,6 +48,9 @@ pub(crate) struct Measurement {
     /// road-side clocks, latency): each fit and update adds `var (dz/dt)(dz/dt)^T` at the
     /// prior's velocity to the measurement covariance ([`Measurement::with_stamp_sigma`]).
     pub stamp_var: f64,
+    /// The detection's systematic position covariance (`Detection::systematic_cov`), m^2: the
+    /// floor of the position covariance of a track it updates. `None` for the thesis method.
+    pub floor: Option<Matrix<2, 2>>,
 }
 
 /// The gate / innovation of a measurement against a prediction: squared Mahalanobis distance,
@@ -67,6 +70,27 @@ impl Measurement {
     /// covariance, non-negative range. `thesis_r` is the thesis method's constant position
     /// covariance (every detection becomes a position with it).
     pub(crate) fn new(
+        index: usize,
+        d: &Detection,
+        thesis_r: Option<Matrix<2, 2>>,
+    ) -> Result<Self, Rejection> {
+        let floor = match (thesis_r, d.systematic_cov) {
+            (None, Some(f)) => {
+                let ok = f.iter().all(|v| v.is_finite())
+                    && (f[(0, 1)] - f[(1, 0)]).abs() <= 1e-9 * (1.0 + f.amax())
+                    && f[(0, 0)] >= 0.0
+                    && f[(1, 1)] >= 0.0;
+                if !ok {
+                    return Err(Rejection::NotPositiveDefinite { what: "systematic covariance" });
+                }
+                Some(f)
+            }
+            _ => None,
+        };
+        Ok(Self { floor, ..Self::validated(index, d, thesis_r)? })
+    }
+
+    fn validated(
         index: usize,
         d: &Detection,
         thesis_r: Option<Matrix<2, 2>>,
@@ -114,7 +138,7 @@ impl Measurement {
                         cov: polar_cov,
                     },
                 };
-                Ok(Self { index, model, position, position_cov, stamp_var: 0.0 })
+                Ok(Self { index, model, position, position_cov, stamp_var: 0.0, floor: None })
             }
         }
     }
@@ -126,6 +150,7 @@ impl Measurement {
             position: z,
             position_cov: cov,
             stamp_var: 0.0,
+            floor: None,
         }
     }
 

@@ -32,5 +32,5 @@ pub use deleter::DeleteReason;
 pub use detection::{Detection, DetectionMeasurement, Scan};
 pub use measurement::Rejection;
 pub use state::{Motion, TrackState};
-pub use track::{Track, TrackStatus};
+pub use track::{SYSTEMATIC_MEMORY_S, Track, TrackStatus};
 pub use tracker::{StepReport, StepStats, TrackEvent, Tracker};

@@ -4,6 +4,8 @@
 use crate::frames::{Point2, Vector2F};
 use crate::linalg::{Matrix, Vector};
 use crate::stream::RoadTrack;
+use std::ops::AddAssign;
+
 use crate::time::Timestamp;
 use crate::track::state::TrackState;
 
@@ -80,7 +82,17 @@ pub struct Track {
     seen_by: Vec<u16>,
     /// Registry index of the sensor of its last detection.
     last_sensor: u16,
+    /// Per sensor that updated it: the systematic position covariance of its last detection
+    /// (`Detection::systematic_cov`) and that detection's stamp.
+    systematic: Vec<(u16, Matrix<2, 2>, Timestamp)>,
 }
+
+/// How long a sensor's systematic error stays in a track's reported covariance after its last
+/// detection of it, s: the bias a sensor's detections share pins the estimate while the sensor
+/// keeps updating it; once it stops, the motion noise the prediction adds dominates within a
+/// few scans of the slowest road-side sensor (a 10 Hz radar), and the filter's own covariance
+/// takes over.
+pub const SYSTEMATIC_MEMORY_S: f64 = 1.0;
 
 impl Track {
     /// A new tentative track born from one detection of sensor `sensor` at `stamp`.
@@ -98,6 +110,7 @@ impl Track {
             votes: Vec::new(),
             seen_by: vec![sensor],
             last_sensor: sensor,
+            systematic: Vec::new(),
         }
     }
 
@@ -172,9 +185,52 @@ impl Track {
         self.state.xy_vxvy()
     }
 
+    /// Records the systematic position covariance of sensor `sensor`'s detection at `stamp`
+    /// that updated this track.
+    pub(crate) fn record_systematic(&mut self, sensor: u16, cov: Matrix<2, 2>, stamp: Timestamp) {
+        match self.systematic.iter_mut().find(|e| e.0 == sensor) {
+            Some(e) => (e.1, e.2) = (cov, stamp),
+            None => self.systematic.push((sensor, cov, stamp)),
+        }
+    }
+
+    /// The systematic position covariance the sensors that updated it within
+    /// [`SYSTEMATIC_MEMORY_S`] of its stamp leave in its estimate, m^2: their biases are
+    /// independent, so the floor is their information sum `(sum F_s^-1)^-1` (one sensor: its
+    /// own; a singular `F_s` pins nothing along its null direction and is left out). `None`
+    /// when no such sensor.
+    pub fn systematic_cov(&self) -> Option<Matrix<2, 2>> {
+        let mut info = Matrix::<2, 2>::zeros();
+        let mut any = false;
+        for (_, f, at) in &self.systematic {
+            if self.stamp.secs_since(*at) <= SYSTEMATIC_MEMORY_S
+                && let Some(i) = f.try_inverse()
+            {
+                info += i;
+                any = true;
+            }
+        }
+        if any { info.try_inverse() } else { None }
+    }
+
+    /// [`Track::xy_vxvy`] with [`Track::systematic_cov`] added to the position covariance:
+    /// what the track reports (the tracks CSV, the road track a vehicle fuses). The filter's
+    /// own covariance, which sets its gains and gates, treats each detection's share of the
+    /// sensor's bias as noise that averages away; the reported one does not (a Schmidt
+    /// "consider" covariance in its simplest form). The error is the shared bias plus the
+    /// filter's noise-driven error, which the filter's covariance bounds from above (its
+    /// measurement covariance holds the bias too): the sum errs on the safe side.
+    pub fn reported_xy_vxvy(&self) -> (Vector<4>, Matrix<4, 4>) {
+        let (m, mut cov) = self.xy_vxvy();
+        if let Some(f) = self.systematic_cov() {
+            cov.fixed_view_mut::<2, 2>(0, 0).add_assign(&f);
+        }
+        (m, cov)
+    }
+
     /// The track as the stream carries road tracks (no announced identity).
     pub fn to_road_track(&self) -> RoadTrack {
-        let (m, cov) = self.xy_vxvy();
+        let (m, cov) = self.reported_xy_vxvy();
         RoadTrack {
             track_id: self.id,
             class: self.class().to_string(),

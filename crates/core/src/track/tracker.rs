@@ -129,6 +129,7 @@ pub struct StepReport<'a> {
 ///     let stamp = Timestamp::from_nanos(k * 100_000_000);
 ///     let at = Point2::new(2.0 * k as f64 * 0.1, 0.0); // 2 m/s east
 ///     let det = Detection {
+///         systematic_cov: None,
 ///         stamp, sensor: SensorId::new("cam1"), class: "car".into(), score: 0.9,
 ///         measurement: DetectionMeasurement::Position { position: at, cov: Matrix::<2, 2>::identity() * 0.01 },
 ///     };
@@ -314,6 +315,9 @@ impl Tracker {
                     track.last_update = stamp;
                     track.vote(&d.class, d.score);
                     track.mark_seen(sensor);
+                    if let Some(f) = self.measurements[j].floor {
+                        track.record_systematic(sensor, f, stamp);
+                    }
                     stats.updated += 1;
                 }
                 None if track.seen_by(sensor) => track.history.record(false),
