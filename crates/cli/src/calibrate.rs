@@ -418,17 +418,29 @@ pub fn intrinsics(
     })
 }
 
+/// How `calibrate camera` solves: its options besides the files.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraSolve {
+    /// `--threshold-px`.
+    pub threshold: Threshold,
+    /// `--seed`.
+    pub seed: u64,
+    /// `--pixel-sigma-px`.
+    pub pixel_sigma_px: f64,
+    /// `--vehicle-m` with `--road-yaw-deg`.
+    pub vehicle: Option<CalibrationVehicle>,
+    /// `--centre-m` with `--centre-sigma-m`.
+    pub centre_prior: Option<CentrePrior>,
+}
+
 /// `calibrate camera`.
 pub fn camera(
     points: &Path,
     intrinsics: &Path,
-    threshold: Threshold,
-    seed: u64,
-    pixel_sigma_px: f64,
-    vehicle: Option<CalibrationVehicle>,
-    centre_prior: Option<CentrePrior>,
+    solve: CameraSolve,
     out: Option<&Path>,
 ) -> Result<CameraReport> {
+    let CameraSolve { threshold, seed, pixel_sigma_px, vehicle, centre_prior } = solve;
     check_out(out, &[points, intrinsics])?;
     let text = std::fs::read_to_string(intrinsics)
         .with_context(|| format!("reading {}", intrinsics.display()))?;
@@ -641,16 +653,14 @@ pub fn run(command: CalibrateCommand) -> Result<()> {
             let centre_prior = centre_m
                 .zip(centre_sigma_m)
                 .map(|(centre_m, sigma_m)| CentrePrior { centre_m, sigma_m });
-            let r = camera(
-                &points,
-                &intrinsics,
-                threshold_px,
+            let solve = CameraSolve {
+                threshold: threshold_px,
                 seed,
                 pixel_sigma_px,
                 vehicle,
                 centre_prior,
-                out.as_deref(),
-            )?;
+            };
+            let r = camera(&points, &intrinsics, solve, out.as_deref())?;
             print_report(json, &r, |r| {
                 let c = r.camera_centre_m;
                 let s = r.pose_sigma.centre_m;
