@@ -9,11 +9,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use infraloc_eval::active::combined::{CombinedSummary, combined_monte_carlo};
 use infraloc_eval::active::{ActiveSummary, MonteCarlo};
 
-/// Seeds per active scenario in the demo by default. One active run (simulation, calibration
-/// of four cameras, two trackers, scoring) takes seconds where a passive run takes
-/// milliseconds, so the demo stays quick with fewer seeds; `--active-seeds 20` gives the
-/// issue's 20-seed medians.
-pub const ACTIVE_DEMO_SEEDS: u64 = 5;
+/// Seeds per active scenario in the demo by default: the 20 the targets' medians are stated
+/// over (issue 9): with five, a seed or two with a badly calibrated camera move the medians by
+/// decimetres. The 20 take about a minute on two cores.
+pub const ACTIVE_DEMO_SEEDS: u64 = 20;
 
 /// The active table and the combined rows.
 #[derive(Debug, Clone, serde::Serialize)]
