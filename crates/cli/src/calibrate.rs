@@ -18,12 +18,14 @@ use infraloc_core::stream::SensorId;
 use infraloc_eval::active::calibrate::{CalibrationVehicle, pose_file_of, solve_camera_pose};
 use infraloc_io::atomic::{refuse_output_over_input, write_atomic};
 
+/// A comma-separated list of numbers (an option's value).
+fn numbers(s: &str) -> std::result::Result<Vec<f64>, String> {
+    s.split(',').map(|x| x.trim().parse::<f64>().map_err(|e| format!("`{x}`: {e}"))).collect()
+}
+
 /// `--vehicle-m L,W,H`: three sizes > 0, m.
 fn parse_size(s: &str) -> std::result::Result<(f64, f64, f64), String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("`{x}`: {e}")))
-        .collect::<std::result::Result<_, _>>()?;
+    let v = numbers(s)?;
     match v[..] {
         [l, w, h] if v.iter().all(|x| x.is_finite() && *x > 0.0) => Ok((l, w, h)),
         _ => Err(format!("`{s}`: expected L,W,H, three sizes > 0 in metres")),
@@ -32,10 +34,7 @@ fn parse_size(s: &str) -> std::result::Result<(f64, f64, f64), String> {
 
 /// `--centre-m X,Y,Z`: three finite coordinates, m.
 fn parse_point(s: &str) -> std::result::Result<[f64; 3], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("`{x}`: {e}")))
-        .collect::<std::result::Result<_, _>>()?;
+    let v = numbers(s)?;
     match v[..] {
         [x, y, z] if v.iter().all(|c| c.is_finite()) => Ok([x, y, z]),
         _ => Err(format!("`{s}`: expected X,Y,Z, three finite numbers in metres")),
@@ -44,10 +43,7 @@ fn parse_point(s: &str) -> std::result::Result<[f64; 3], String> {
 
 /// `--centre-sigma-m S` or `SX,SY,SZ`: sigmas > 0, m (one for every axis, or one per axis).
 fn parse_sigmas(s: &str) -> std::result::Result<[f64; 3], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>().map_err(|e| format!("`{x}`: {e}")))
-        .collect::<std::result::Result<_, _>>()?;
+    let v = numbers(s)?;
     let ok = v.iter().all(|x| x.is_finite() && *x > 0.0);
     match v[..] {
         [a] if ok => Ok([a; 3]),

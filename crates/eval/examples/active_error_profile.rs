@@ -7,56 +7,13 @@
 //! `cargo run --release -p infraloc-eval --example active_error_profile -- SEEDS SCENARIO
 //! [truecal] [noradar]`: `truecal` gives the packs the simulator's true calibration (what the
 //! tracker does without calibration error), `noradar` leaves the radars out.
-use infraloc_core::calib::files::{CameraIntrinsicsFile, CameraPoseFile, RadarExtrinsicsFile};
 use infraloc_core::track::TrackerConfig;
 use infraloc_eval::active::experiment::parallel_map;
 use infraloc_eval::active::score::track_rows;
-use infraloc_eval::active::{
-    Calibrations, CameraCalibration, RadarCalibration, calibrate_scenario, run_calibrated,
-};
+use infraloc_eval::active::{calibrate_scenario, run_calibrated};
 use infraloc_eval::mot::TrackEvalOptions;
 use infraloc_eval::mot::resample::resample_tracks;
 use infraloc_sim::{RoadsideTruth, Scenario, simulate};
-
-/// The simulator's true calibration as the calibration files (no covariance).
-fn true_calibrations(scenario: &infraloc_sim::Scenario) -> Calibrations {
-    let mut c = Calibrations::default();
-    for t in infraloc_sim::roadside_truth(scenario) {
-        match t {
-            RoadsideTruth::Camera { name, model, enu_from_optical } => {
-                c.cameras.push(CameraCalibration {
-                    camera: name,
-                    intrinsics: CameraIntrinsicsFile::from_model(&model),
-                    pose: CameraPoseFile::from_pose(&enu_from_optical),
-                    intrinsics_rmse_px: 0.0,
-                    threshold_px: 0.0,
-                    inliers: 0,
-                    outliers: 0,
-                    contact_corrected: true,
-                })
-            }
-            RoadsideTruth::Radar { name, px_m, py_m, theta_rad } => {
-                c.radars.push(RadarCalibration {
-                    radar: name,
-                    extrinsics: RadarExtrinsicsFile {
-                        px_m,
-                        py_m,
-                        theta_deg: theta_rad.to_degrees(),
-                        sigma_px_m: None,
-                        sigma_py_m: None,
-                        sigma_theta_deg: None,
-                        time_offset_s: None,
-                        residual_rmse_m: None,
-                    },
-                    inliers: 0,
-                    outliers: 0,
-                })
-            }
-            _ => {}
-        }
-    }
-    c
-}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a: Vec<String> = std::env::args().collect();
@@ -71,7 +28,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let sc = scenario.clone().with_seed(seed);
         let sim = simulate(&sc);
         let cal = if truecal {
-            true_calibrations(&sc)
+            infraloc_eval::active::calibrate::true_calibrations(&sc)
         } else {
             calibrate_scenario(&sc).map_err(|e| e.to_string())?
         };

@@ -8,57 +8,12 @@
 //! `truecal`: the packs get the simulator's true calibration (evaluation only), the tracker's
 //! own behaviour without calibration error.
 
-use infraloc_core::calib::files::{CameraIntrinsicsFile, CameraPoseFile, RadarExtrinsicsFile};
 use infraloc_core::method::Method;
 use infraloc_core::track::TrackerConfig;
 use infraloc_eval::active::experiment::{ACTIVE_SCENARIOS, parallel_map};
-use infraloc_eval::active::{
-    ActiveRun, Calibrations, CameraCalibration, RadarCalibration, calibrate_scenario,
-    run_calibrated,
-};
+use infraloc_eval::active::{ActiveRun, calibrate_scenario, run_calibrated};
 use infraloc_eval::mot::TrackEvalOptions;
-use infraloc_sim::RoadsideTruth;
 use infraloc_sim::{Scenario, simulate};
-
-/// The simulator's true calibration as the calibration files (no covariance).
-fn true_calibrations(scenario: &infraloc_sim::Scenario) -> Calibrations {
-    let mut c = Calibrations::default();
-    for t in infraloc_sim::roadside_truth(scenario) {
-        match t {
-            RoadsideTruth::Camera { name, model, enu_from_optical } => {
-                c.cameras.push(CameraCalibration {
-                    camera: name,
-                    intrinsics: CameraIntrinsicsFile::from_model(&model),
-                    pose: CameraPoseFile::from_pose(&enu_from_optical),
-                    intrinsics_rmse_px: 0.0,
-                    threshold_px: 0.0,
-                    inliers: 0,
-                    outliers: 0,
-                    contact_corrected: true,
-                })
-            }
-            RoadsideTruth::Radar { name, px_m, py_m, theta_rad } => {
-                c.radars.push(RadarCalibration {
-                    radar: name,
-                    extrinsics: RadarExtrinsicsFile {
-                        px_m,
-                        py_m,
-                        theta_deg: theta_rad.to_degrees(),
-                        sigma_px_m: None,
-                        sigma_py_m: None,
-                        sigma_theta_deg: None,
-                        time_offset_s: None,
-                        residual_rmse_m: None,
-                    },
-                    inliers: 0,
-                    outliers: 0,
-                })
-            }
-            _ => {}
-        }
-    }
-    c
-}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.retain(|x| x.is_finite());
@@ -102,7 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let sc = scenario.clone().with_seed(seed);
             let sim = simulate(&sc);
             let cal = if truecal {
-                true_calibrations(&sc)
+                infraloc_eval::active::calibrate::true_calibrations(&sc)
             } else {
                 calibrate_scenario(&sc).map_err(|e| e.to_string())?
             };

@@ -23,6 +23,7 @@ use infraloc_core::models::camera::CameraModel;
 use infraloc_core::pack::PackFiles;
 use infraloc_core::pack::config::FileRef;
 use infraloc_core::pack::contact::cuboid_box;
+use infraloc_sim::RoadsideTruth;
 use infraloc_sim::calib_data::{CalibrationData, CameraSession, RadarSession};
 use nalgebra::Vector2;
 
@@ -360,4 +361,46 @@ pub fn calibrate_radar_session(session: &RadarSession) -> Result<RadarCalibratio
         inliers: cal.inliers.len(),
         outliers: cal.outliers.len(),
     })
+}
+
+/// The simulator's as-built calibration of `scenario`'s cameras and radars as the calibration
+/// files (no covariance): for evaluation only (what the tracker does without calibration
+/// error), never for an estimator.
+pub fn true_calibrations(scenario: &infraloc_sim::Scenario) -> Calibrations {
+    let mut c = Calibrations::default();
+    for t in infraloc_sim::roadside_truth(scenario) {
+        match t {
+            RoadsideTruth::Camera { name, model, enu_from_optical } => {
+                c.cameras.push(CameraCalibration {
+                    camera: name,
+                    intrinsics: CameraIntrinsicsFile::from_model(&model),
+                    pose: CameraPoseFile::from_pose(&enu_from_optical),
+                    intrinsics_rmse_px: 0.0,
+                    threshold_px: 0.0,
+                    inliers: 0,
+                    outliers: 0,
+                    contact_corrected: true,
+                })
+            }
+            RoadsideTruth::Radar { name, px_m, py_m, theta_rad } => {
+                c.radars.push(RadarCalibration {
+                    radar: name,
+                    extrinsics: RadarExtrinsicsFile {
+                        px_m,
+                        py_m,
+                        theta_deg: theta_rad.to_degrees(),
+                        sigma_px_m: None,
+                        sigma_py_m: None,
+                        sigma_theta_deg: None,
+                        time_offset_s: None,
+                        residual_rmse_m: None,
+                    },
+                    inliers: 0,
+                    outliers: 0,
+                })
+            }
+            _ => {}
+        }
+    }
+    c
 }
