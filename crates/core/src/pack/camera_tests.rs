@@ -434,3 +434,33 @@ fn a_drive_through_calibration_is_not_offset_twice() {
     assert!((ped.coords - expected).norm() < 1e-9, "{ped:?} vs {expected:?}");
     assert!((ped.coords - ground.xy().coords).norm() > 0.5, "a pedestrian is not a car");
 }
+
+/// The systematic part of a detection (`Detection::systematic_cov`): with a pose covariance it
+/// is the propagated pose term plus the contact spread, the rest of the covariance is the pixel
+/// noise (positive definite), and the thesis method states none.
+#[test]
+fn the_systematic_part_is_the_pose_and_the_contact_spread() {
+    let mut s = spec();
+    let uv = pixel(&s, Point3::new(30.0, -1.8, 0.0));
+    let b = boxed("car", 0.9, uv.x - 40.0, uv.y - 60.0, uv.x + 40.0, uv.y);
+    let first = |fe: &CameraFrontEnd| {
+        fe.convert(Timestamp::ZERO, std::slice::from_ref(&b)).scan.detections[0].clone()
+    };
+    let plain = first(&CameraFrontEnd::new(s.clone()));
+    let pose =
+        Matrix::<6, 6>::from_diagonal(&nalgebra::Vector6::new(1e-5, 1e-6, 1e-6, 0.01, 0.01, 0.02));
+    s.pose_covariance = Some(pose);
+    let with = first(&CameraFrontEnd::new(s.clone()));
+    let (sys0, sys1) = (plain.systematic_cov.unwrap(), with.systematic_cov.unwrap());
+    let cov = |d: &Detection| match d.measurement {
+        DetectionMeasurement::Position { cov, .. } => cov,
+        DetectionMeasurement::Radar { .. } => unreachable!(),
+    };
+    // The pose adds to the systematic part exactly what it adds to the covariance.
+    assert!(((sys1 - sys0) - (cov(&with) - cov(&plain))).norm() < 1e-9 * cov(&with).norm());
+    assert!(sys0.trace() > 0.0, "the car's unknown size is systematic");
+    // What is left is the pixel noise: positive definite.
+    assert!((cov(&with) - sys1).determinant() > 0.0 && (cov(&with) - sys1).trace() > 0.0);
+    let thesis = CameraFrontEnd::with_method(s, Method::Thesis);
+    assert!(first(&thesis).systematic_cov.is_none());
+}

@@ -328,6 +328,37 @@ mod tests {
         assert!((cov(0)[(2, 2)] / cov(1)[(2, 2)] - 2.0 / 1.001).abs() < 1e-9);
     }
 
+    /// A return's systematic covariance is its world point's sensitivity to the extrinsics
+    /// (finite differences of the point a fixed return maps to under a perturbed pose) through
+    /// the extrinsics covariance; none without one.
+    #[test]
+    fn the_extrinsics_error_is_each_return_s_systematic_part() {
+        let mut s = spec();
+        let p = RadarPoint { range_m: 25.0, azimuth_rad: 0.3, range_rate_mps: -3.0, snr_db: 20.0 };
+        assert!(RadarFrontEnd::new(s.clone()).systematic_cov(&p).is_none());
+        let e = Matrix::<3, 3>::from_diagonal(&nalgebra::Vector3::new(0.04, 0.01, 1e-4));
+        s.extrinsics_cov = Some(e);
+        let fe = RadarFrontEnd::new(s.clone());
+        let world = |px: f64, py: f64, yaw: f64| {
+            let b = yaw + p.azimuth_rad;
+            Vector2::new(px + p.range_m * b.cos(), py + p.range_m * b.sin())
+        };
+        let (px, py, yaw) = (2.0, -6.0, 30f64.to_radians());
+        let h = 1e-6;
+        let mut j = Matrix::<2, 3>::zeros();
+        for k in 0..3 {
+            let mut d = [0.0; 3];
+            d[k] = h;
+            let col = (world(px + d[0], py + d[1], yaw + d[2]) - world(px, py, yaw)) / h;
+            j.set_column(k, &col);
+        }
+        let got = fe.systematic_cov(&p).unwrap();
+        let expected = j * e * j.transpose();
+        assert!((got - expected).norm() < 1e-5 * expected.norm(), "{got} vs {expected}");
+        let out = fe.convert(Timestamp::ZERO, &[p]);
+        assert_eq!(out.scan.detections[0].systematic_cov, Some(got));
+    }
+
     /// The extrinsics Jacobian matches finite differences of `polar_of` under a perturbed pose,
     /// and the front-end adds exactly `J E J^T` to a return's range / azimuth covariance.
     #[test]
