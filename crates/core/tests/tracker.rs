@@ -751,3 +751,28 @@ fn the_systematic_floor_fuses_sensors_and_forgets_old_ones() {
     let one = tracker.tracks()[0].systematic_cov().unwrap();
     assert!((one - f).norm() < 1e-12, "{one}");
 }
+
+/// A moving object: the stamp's uncertainty (`stamp_sigma_s`, mostly a clock offset every
+/// detection of the sensor shares) joins the systematic covariance along the motion,
+/// `v v^T sigma_t^2`, and nothing across it.
+#[test]
+fn a_clock_offset_is_systematic_along_the_motion() {
+    let f = Matrix::<2, 2>::identity() * 0.01;
+    let cfg = TrackerConfig::default();
+    let sigma_t = cfg.stamp_sigma_s.0;
+    let mut tracker = Tracker::new(cfg).unwrap();
+    for k in 0..100i64 {
+        let stamp = Timestamp::from_nanos(k * 100_000_000);
+        let mut d = position(stamp, "cam", 10.0 * k as f64 * 0.1, 3.0, 0.1, "car");
+        d.systematic_cov = Some(f);
+        tracker.step(&Scan { stamp, sensor: SensorId::new("cam"), detections: vec![d] }).unwrap();
+    }
+    let t = &tracker.tracks()[0];
+    let v = t.velocity();
+    assert!((v.x - 10.0).abs() < 0.2 && v.y.abs() < 0.2, "{v:?}");
+    let s = t.systematic_cov().unwrap();
+    let along = s[(0, 0)] - f[(0, 0)];
+    let expected = v.x * v.x * sigma_t * sigma_t;
+    assert!((along - expected).abs() < 0.05 * expected, "along {along}, expected {expected}");
+    assert!((s[(1, 1)] - f[(1, 1)]).abs() < 0.05 * expected, "across {}", s[(1, 1)]);
+}

@@ -259,8 +259,9 @@ impl Default for GateProbability {
 /// lives in one place. Road-side poles without PTP keep their clocks to tens of milliseconds
 /// (docs/design.md 6) and their detectors' latency jitters by about 10 ms; what the calibration
 /// does not estimate (a camera's clock offset) is carried as noise along the motion: a stamp
-/// off by `dt` places a car at speed `v` off by `v dt` along its path. The thesis method
-/// ignores it.
+/// off by `dt` places a car at speed `v` off by `v dt` along its path. Since an offset is
+/// shared by all of a sensor's detections, a track reports it as systematic too
+/// (`v v^T sigma^2` in `Track::systematic_cov`). The thesis method ignores it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(transparent)]
 pub struct StampSigma(pub f64);

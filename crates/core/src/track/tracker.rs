@@ -315,8 +315,12 @@ impl Tracker {
                     track.last_update = stamp;
                     track.vote(&d.class, d.score);
                     track.mark_seen(sensor);
-                    if let Some(f) = self.measurements[j].floor {
-                        track.record_systematic(sensor, f, stamp);
+                    // The stamp's uncertainty is mostly the sensor's clock offset, which every
+                    // detection of the sensor shares: systematic along the motion.
+                    let m = &self.measurements[j];
+                    if let Some(f) = m.floor {
+                        let v = track.velocity();
+                        track.record_systematic(sensor, f + v * v.transpose() * m.stamp_var, stamp);
                     }
                     stats.updated += 1;
                 }
