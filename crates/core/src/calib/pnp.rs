@@ -624,7 +624,7 @@ pub fn estimated_threshold_px(e_h: f64, h: usize, n: usize, floor: f64) -> f64 {
     let dof = residuals.saturating_sub(POSE_PARAMETERS).max(1);
     let small_sample = (residuals as f64 / dof as f64).sqrt();
     let sigma = small_sample * e_h / sigmas;
-    (sigma * (-2.0 * (1.0 - ESTIMATED_INLIER_PROBABILITY).ln()).sqrt()).max(floor)
+    (sigma * inlier_quantile_sigmas()).max(floor)
 }
 
 /// The order statistic the least-median-of-squares search scores: the median point, but at
