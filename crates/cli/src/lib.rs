@@ -9,6 +9,8 @@ pub mod calibrate_vehicle;
 pub mod commands;
 pub mod demo;
 pub mod demo_active;
+#[cfg(feature = "detect")]
+pub mod detect;
 pub mod eval_tracks;
 pub mod foxglove;
 pub mod import;

@@ -180,6 +180,13 @@ enum Command {
         #[command(subcommand)]
         command: infraloc::import::ExportCommand,
     },
+    /// Read coded signs (AprilTag) in IR camera images as sign-code detections (feature
+    /// `detect`): `detect signs IMAGES... --out sign_detections.csv`.
+    #[cfg(feature = "detect")]
+    Detect {
+        #[command(subcommand)]
+        command: infraloc::detect::DetectCommand,
+    },
     /// Short benchmarks on this machine (medians measured now).
     Bench {
         /// Print one JSON object (the default output is a table).
@@ -453,6 +460,8 @@ fn main() -> Result<()> {
             eprint!("{report}");
             Ok(())
         }
+        #[cfg(feature = "detect")]
+        Command::Detect { command } => infraloc::detect::run(command),
         Command::Bench { json, quick } => {
             let bar = spinner("benchmarking");
             let report = infraloc::bench::run(quick);

@@ -266,7 +266,7 @@ fn write_dir_checked(
         num(origin.height_m),
     ];
     let path = dir.join(ORIGIN_FILE);
-    pending.push(write_file(&path, input, &ORIGIN_COLUMNS, std::iter::once(origin_row))?);
+    pending.push(write_file(&path, &[input], &ORIGIN_COLUMNS, std::iter::once(origin_row))?);
     after_each(&path)?;
     let mut stale = Vec::new();
     for kind in CsvKind::ALL {
@@ -279,15 +279,8 @@ fn write_dir_checked(
             }
             continue;
         }
-        let all = of_kind.iter().flat_map(|f| {
-            rows(&f.data).into_iter().map(move |r| {
-                [f.stamp.as_nanos().to_string(), f.sensor.as_str().to_string()]
-                    .into_iter()
-                    .chain(r)
-                    .collect::<Vec<_>>()
-            })
-        });
-        pending.push(write_file(&path, input, kind.columns(), all)?);
+        let all = frame_rows(of_kind.iter().copied());
+        pending.push(write_file(&path, &[input], kind.columns(), all)?);
         after_each(&path)?;
         report.mapped(kind.file(), of_kind.len() as u64);
         report.frames_written += of_kind.len() as u64;
@@ -307,14 +300,49 @@ fn write_dir_checked(
     Ok((written, report))
 }
 
+/// The rows of `frames` (all of one kind), `t_ns` and `sensor` first.
+fn frame_rows<'a>(
+    frames: impl Iterator<Item = &'a SensorFrame>,
+) -> impl Iterator<Item = Vec<String>> {
+    frames.flat_map(|f| {
+        rows(&f.data).into_iter().map(move |r| {
+            [f.stamp.as_nanos().to_string(), f.sensor.as_str().to_string()]
+                .into_iter()
+                .chain(r)
+                .collect::<Vec<_>>()
+        })
+    })
+}
+
+/// Writes the frames of one kind as the file `path` in that kind's layout (module docs), through
+/// a temporary file renamed on success; `inputs` are never overwritten. Frames of other kinds
+/// are an [`IoError::InvalidArgument`]. Returns the frames written.
+///
+/// `infraloc detect signs` writes its `sign_detections.csv` this way, for `import csv`.
+pub fn write_frames(
+    path: &Path,
+    inputs: &[&Path],
+    kind: CsvKind,
+    frames: &[SensorFrame],
+) -> Result<u64, IoError> {
+    if let Some(f) = frames.iter().find(|f| CsvKind::of(&f.data) != Some(kind)) {
+        return Err(IoError::InvalidArgument {
+            name: "frames".into(),
+            message: format!("a {} frame in a {} file", f.data.kind(), kind.file()),
+        });
+    }
+    write_file(path, inputs, kind.columns(), frame_rows(frames.iter()))?.commit()?;
+    Ok(frames.len() as u64)
+}
+
 /// Writes one CSV file to a temporary file beside `path`; the caller commits it.
 fn write_file(
     path: &Path,
-    input: &Path,
+    inputs: &[&Path],
     columns: &[&str],
     rows: impl Iterator<Item = Vec<String>>,
 ) -> Result<AtomicFile, IoError> {
-    refuse_output_over_input(path, &[input])?;
+    refuse_output_over_input(path, inputs)?;
     let file = AtomicFile::create(path)?;
     let csv_err = |source| IoError::Csv { path: path.to_path_buf(), source };
     let mut w = ::csv::Writer::from_path(file.temp_path()).map_err(csv_err)?;
