@@ -353,7 +353,7 @@ pub fn read_estimates(path: &Path) -> Result<Vec<EstimateRow>> {
     Ok(rows)
 }
 
-fn read_truth(path: &Path) -> Result<Vec<TruthState>> {
+pub(crate) fn read_truth(path: &Path) -> Result<Vec<TruthState>> {
     let mut tr = TruthReader::open(path)?;
     let states: Vec<TruthState> = tr.states().collect::<Result<_, _>>()?;
     if states.is_empty() {

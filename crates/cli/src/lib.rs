@@ -19,5 +19,6 @@ pub mod keys;
 pub mod node;
 pub mod plot;
 pub mod report;
+pub mod report_recording;
 pub mod sim_outputs;
 pub mod track;

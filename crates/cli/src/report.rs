@@ -64,7 +64,7 @@ pub struct Figure {
     pub caption: String,
 }
 
-fn fig(file: impl Into<String>, caption: impl Into<String>) -> Figure {
+pub(crate) fn fig(file: impl Into<String>, caption: impl Into<String>) -> Figure {
     Figure { file: file.into(), caption: caption.into() }
 }
 
@@ -153,7 +153,7 @@ pub fn base64(bytes: &[u8]) -> String {
     out
 }
 
-fn esc(s: &str) -> String {
+pub(crate) fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
@@ -167,7 +167,7 @@ fn text(v: &serde_json::Value, key: &str) -> String {
     v.get(key).and_then(serde_json::Value::as_str).unwrap_or("-").to_string()
 }
 
-fn table(out: &mut String, head: &[&str], rows: &[Vec<String>]) {
+pub(crate) fn table(out: &mut String, head: &[&str], rows: &[Vec<String>]) {
     out.push_str("<table><thead><tr>");
     for h in head {
         let _ = write!(out, "<th>{}</th>", esc(h));
@@ -323,7 +323,7 @@ fn combined_table(out: &mut String, demo: &serde_json::Value) {
     table(out, &["scenario", "passive-only", "road-only", "fused", "fused / best", "seeds"], &body);
 }
 
-const STYLE: &str = "body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}\
+pub(crate) const STYLE: &str = "body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}\
 table{border-collapse:collapse;margin:1em 0;font-size:13px}td,th{border:1px solid #ccc;\
 padding:3px 6px;text-align:right}th{background:#f0f0f0}td:first-child{text-align:left}\
 figure{margin:1.5em 0}img{max-width:100%;border:1px solid #ddd}figcaption{font-size:13px;\
@@ -364,41 +364,57 @@ pub fn render(dir: &Path) -> Result<String> {
     for (title, figures) in figure_sections() {
         let _ = write!(out, "<h2>{}</h2>", esc(title));
         for f in figures {
-            let path = dir.join(&f.file);
-            match std::fs::read(&path) {
-                Ok(bytes) if bytes.starts_with(b"\x89PNG") => {
-                    let _ = write!(
-                        out,
-                        "<figure><img alt=\"{}\" src=\"data:image/png;base64,{}\"><figcaption>{}</figcaption></figure>",
-                        esc(&f.file),
-                        base64(&bytes),
-                        esc(&f.caption)
-                    );
-                }
-                other => {
-                    let why = missing.get(&f.file).cloned().unwrap_or_else(|| match other {
-                        Ok(_) => "not a PNG file".into(),
-                        Err(e) => format!("not in this run ({e})"),
-                    });
-                    let _ = write!(
-                        out,
-                        "<p class=\"missing\">{}: {} — {}</p>",
-                        esc(&f.file),
-                        esc(&why),
-                        esc(&f.caption)
-                    );
-                }
-            }
+            embed_figure(&mut out, dir, &f, &missing);
         }
     }
     out.push_str("</body></html>\n");
     Ok(out)
 }
 
-/// `infraloc report RUN_DIR`: writes `RUN_DIR/report.html` ([`render`]) atomically; returns its
-/// path.
+/// Appends figure `f` of `dir` to the page, embedded as a `data:` URI, or, when it is not a PNG
+/// there, a line naming it with the reason (`missing`'s, else why it could not be read).
+pub(crate) fn embed_figure(
+    out: &mut String,
+    dir: &Path,
+    f: &Figure,
+    missing: &BTreeMap<String, String>,
+) {
+    match std::fs::read(dir.join(&f.file)) {
+        Ok(bytes) if bytes.starts_with(b"\x89PNG") => {
+            let _ = write!(
+                out,
+                "<figure><img alt=\"{}\" src=\"data:image/png;base64,{}\"><figcaption>{}</figcaption></figure>",
+                esc(&f.file),
+                base64(&bytes),
+                esc(&f.caption)
+            );
+        }
+        other => {
+            let why = missing.get(&f.file).cloned().unwrap_or_else(|| match other {
+                Ok(_) => "not a PNG file".into(),
+                Err(e) => format!("not in this run ({e})"),
+            });
+            let _ = write!(
+                out,
+                "<p class=\"missing\">{}: {} — {}</p>",
+                esc(&f.file),
+                esc(&why),
+                esc(&f.caption)
+            );
+        }
+    }
+}
+
+/// `infraloc report RUN_DIR`: writes `RUN_DIR/report.html` atomically and returns its path:
+/// the demo's page ([`render`]) when `RUN_DIR` holds `demo.json`, else the page of a recording
+/// and what was computed from it ([`crate::report_recording`]: a sensor log, estimates, tracks,
+/// truth).
 pub fn write_report(dir: &Path) -> Result<PathBuf> {
-    let html = render(dir)?;
+    let html = if dir.join(DEMO_JSON).is_file() {
+        render(dir)?
+    } else {
+        crate::report_recording::render(dir)?
+    };
     let path = dir.join(REPORT_HTML);
     infraloc_io::atomic::write_atomic(&path, html.as_bytes())?;
     Ok(path)
