@@ -261,7 +261,19 @@ fn read_frame(
     w: f64,
     h: f64,
 ) -> Result<Vec<BoxDetection>, IoError> {
-    let text = read_text(path)?;
+    parse_frame(&read_text(path)?, classes, w, h, path)
+}
+
+/// The boxes of one frame file's text (`class cx cy w h [conf]` per line, normalised to the
+/// `w x h` px image; blank lines skipped); a malformed line is an error naming `path` and the
+/// line. What [`read_dir`] does with each file, for in-memory input.
+pub fn parse_frame(
+    text: &str,
+    classes: &[String],
+    w: f64,
+    h: f64,
+    path: &Path,
+) -> Result<Vec<BoxDetection>, IoError> {
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
