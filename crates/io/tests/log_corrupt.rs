@@ -412,3 +412,49 @@ proptest! {
         }
     }
 }
+
+/// The flip proptest found in CI (session 8): a zstd log, the byte at 0.2327 of its length, bit
+/// 3 — a chunk's opcode (0x06) turned into a summary offset's (0x0e), which the reader skipped,
+/// dropping the chunk's frames until the data section's CRC failed at the end.
+#[test]
+fn the_bit_flip_ci_found_is_reported_and_yields_only_written_frames() {
+    let (mut bytes, frames) = reference_log(LogCompression::Zstd);
+    let at = ((bytes.len() as f64) * 0.23268394966302394) as usize;
+    bytes[at] ^= 1 << 3;
+    let file = temp_file("ciflip");
+    std::fs::write(&file.0, &bytes).unwrap();
+    let (got, err) = read_damaged(&file.0);
+    assert_prefix(&got, &frames);
+    let err = err.expect("the flip went unnoticed").to_string();
+    assert!(err.contains("opcode 0x0e") && err.contains(&format!("byte {at}")), "{err}");
+}
+
+/// Every bit of every record's opcode flipped, one at a time, in both compressions: an error
+/// every time, and never a frame that was not written in its place (a record of another kind
+/// in the data section is corruption, not something to skip).
+#[test]
+fn every_flipped_opcode_bit_is_an_error_before_any_wrong_frame() {
+    for compression in [LogCompression::None, LogCompression::Zstd] {
+        let (bytes, frames) = reference_log(compression);
+        // The top-level records after the 8-byte magic: opcode, u64 length, content.
+        let mut starts = Vec::new();
+        let mut pos = 8;
+        while pos + 9 <= bytes.len() - 8 {
+            starts.push(pos);
+            let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap()) as usize;
+            pos += 9 + len;
+        }
+        assert_eq!(pos, bytes.len() - 8, "the walk ends at the closing magic");
+        let file = temp_file("opflip");
+        for &at in &starts {
+            for bit in 0..8 {
+                let mut damaged = bytes.clone();
+                damaged[at] ^= 1 << bit;
+                std::fs::write(&file.0, &damaged).unwrap();
+                let (got, err) = read_damaged(&file.0);
+                assert_prefix(&got, &frames);
+                assert!(err.is_some(), "opcode at byte {at}, bit {bit}: unnoticed");
+            }
+        }
+    }
+}

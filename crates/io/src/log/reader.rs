@@ -166,6 +166,11 @@ struct McapSource {
     past_data_end: bool,
     done: bool,
     messages: u64,
+    /// The log times of the messages since the last message index: the chunk being read, whose
+    /// index records come right after its messages.
+    chunk_log_times: std::collections::BTreeSet<u64>,
+    /// A message index has been read since the last message (the next message starts a chunk).
+    indexed: bool,
     /// The payload of the last message event.
     payload: Vec<u8>,
     /// Messages dropped for a NaN or infinite field (sensor logs only).
@@ -216,6 +221,8 @@ impl McapSource {
             past_data_end: false,
             done: false,
             messages: 0,
+            chunk_log_times: std::collections::BTreeSet::new(),
+            indexed: false,
             payload: Vec::with_capacity(4096),
             skipped: SkippedFrames::default(),
         })
@@ -406,6 +413,11 @@ impl McapSource {
                             return Some(Ok(Event::Metadata(m.name, m.metadata)));
                         }
                         Record::Message { header, data } => {
+                            if self.indexed {
+                                self.chunk_log_times.clear();
+                                self.indexed = false;
+                            }
+                            self.chunk_log_times.insert(header.log_time);
                             self.messages += 1;
                             self.payload.clear();
                             self.payload.extend_from_slice(&data);
@@ -414,7 +426,50 @@ impl McapSource {
                                 log_time: header.log_time,
                             }));
                         }
-                        _ => {}
+                        Record::Header(_) => {}
+                        Record::MessageIndex(index) => {
+                            // The writer indexes each chunk's messages right after it, per
+                            // channel: an index of an unknown channel, or of messages the chunk
+                            // did not hold, is another record whose opcode was damaged (a chunk's
+                            // 0x06 reads as an index's 0x07), whose frames would be lost.
+                            let known = self.channels.contains_key(&index.channel_id);
+                            let held = !index.records.is_empty()
+                                && index
+                                    .records
+                                    .iter()
+                                    .all(|e| self.chunk_log_times.contains(&e.log_time));
+                            if !(known && held) {
+                                let e = self.error(
+                                    None,
+                                    Some(self.tracker.record_start),
+                                    format!(
+                                        "corrupt data section: a message index at byte {} that \
+                                         indexes no message of the chunk before it (a damaged \
+                                         opcode?)",
+                                        self.tracker.record_start
+                                    ),
+                                );
+                                return Some(Err(self.fail(e)));
+                            }
+                            self.indexed = true;
+                        }
+                        other => {
+                            let opcode = other.opcode();
+                            // The writer puts nothing else in the data section: a summary or
+                            // unknown record here is a damaged opcode (one bit turns a chunk into
+                            // a summary offset), and skipping it would drop a chunk's frames
+                            // before the data section's CRC says so at the end.
+                            let e = self.error(
+                                None,
+                                Some(self.tracker.record_start),
+                                format!(
+                                    "corrupt data section: a record of opcode {:#04x} at byte {},                                      which an infraloc log never holds there (a damaged opcode?)",
+                                    opcode,
+                                    self.tracker.record_start
+                                ),
+                            );
+                            return Some(Err(self.fail(e)));
+                        }
                     }
                 }
             }
