@@ -91,10 +91,11 @@ pub fn classify(dir: &Path) -> Result<RunFiles> {
                 Err(e) => files.other.push((p, format!("not an infraloc sensor log ({e})"))),
             }
         } else if name.ends_with(".csv") {
-            let head = std::fs::read_to_string(&p)
-                .ok()
-                .and_then(|t| t.lines().next().map(str::to_owned))
-                .unwrap_or_default();
+            // The header line only: the file itself is read once, by its reader below.
+            let mut head = String::new();
+            if let Ok(file) = std::fs::File::open(&p) {
+                let _ = std::io::BufRead::read_line(&mut std::io::BufReader::new(file), &mut head);
+            }
             let cols: BTreeSet<&str> = head.split(',').map(str::trim).collect();
             if ["t_ns", "x_m", "y_m", "var_x_m2"].iter().all(|c| cols.contains(c)) {
                 files.estimates.push(p);
@@ -504,7 +505,8 @@ pub fn render(dir: &Path) -> Result<String> {
                 f(100.0 * *count.get(s).unwrap_or(&0) as f64 / est.len().max(1) as f64, 1)
             };
             let mut hpl: Vec<f64> = est.iter().filter_map(|r| r.hpl_m).collect();
-            let mut vs_gnss: Vec<f64> = gnss_distance(est, t0, gnss).iter().map(|d| d.1).collect();
+            let to_gnss = gnss_distance(est, t0, gnss);
+            let mut vs_gnss: Vec<f64> = to_gnss.iter().map(|d| d.1).collect();
             let (gnss50, gnss95) = (quantile(&mut vs_gnss, 0.5), quantile(&mut vs_gnss, 0.95));
             let span = match (est.first(), est.last()) {
                 (Some(a), Some(b)) => (b.t_ns - a.t_ns) as f64 / 1e9,
@@ -578,14 +580,11 @@ pub fn render(dir: &Path) -> Result<String> {
                 Series { label: "1σ, major axis (m)".into(), points: thin(&sigma) },
                 Series { label: "protection level hpl_m (m)".into(), points: thin(&hpl_t) },
             ];
-            if files.truth.is_none() {
-                let d = gnss_distance(est, t0, gnss);
-                if !d.is_empty() {
-                    trust.push(Series {
-                        label: "distance to the log's GNSS fix (m; not a truth)".into(),
-                        points: thin(&d),
-                    });
-                }
+            if files.truth.is_none() && !to_gnss.is_empty() {
+                trust.push(Series {
+                    label: "distance to the log's GNSS fix (m; not a truth)".into(),
+                    points: thin(&to_gnss),
+                });
             }
             draw(
                 dir,

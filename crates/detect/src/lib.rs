@@ -127,6 +127,9 @@ pub const DEFAULT_MAX_HAMMING: u8 = 1;
 pub const DEFAULT_MIN_DECISION_MARGIN: f64 = 20.0;
 /// [`ReaderConfig::downscale`]'s default.
 pub const DEFAULT_DOWNSCALE: usize = 1;
+/// The decimation `DecodeTagsConfig::new` assumes when it sizes the smallest tag searched for
+/// (kornia-apriltag 0.2's private `DEFAULT_DOWNSCALE_FACTOR`).
+const KORNIA_DEFAULT_DOWNSCALE: usize = 2;
 /// Largest decimation accepted.
 const MAX_DOWNSCALE: usize = 8;
 /// kornia-apriltag's pixel convention puts a pixel's centre at `+0.5` of OpenCV's (the C
@@ -287,7 +290,8 @@ impl SignReader {
             .map_err(|e| DetectError::Detector(e.to_string()))?;
         decode.downscale_factor = config.downscale;
         // DecodeTagsConfig::new sizes its smallest tag for its own default decimation.
-        decode.min_tag_width = (decode.min_tag_width * 2 / config.downscale).max(3);
+        decode.min_tag_width =
+            (decode.min_tag_width * KORNIA_DEFAULT_DOWNSCALE / config.downscale).max(3);
         let size = ImageSize { width, height };
         let decoder =
             AprilTagDecoder::new(decode, size).map_err(|e| DetectError::Detector(e.to_string()))?;
