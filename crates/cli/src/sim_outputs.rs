@@ -10,6 +10,7 @@
 //! | `LOG.targets.csv` | the multi-target truth: `t,target_id,class,x,y,vx,vy,yaw` |
 //! | `LOG.calib/` | with a scenario `[calibration]`: `corners_<cam>.csv`, `points_<cam>.csv`, `radar_<radar>.csv`, `rover_track.csv` |
 //! | `LOG.mssp.toml` | with `[[poles]]`: the pack config an integrator writes from the datasheets and the site plan ([`mssp_text`]) |
+//! | `LOG.<pack>.mssp.toml` | with poles of several `pack`s (a corridor): each pack's own config, its poles only ([`pack_mssp_text`]) |
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -37,9 +38,15 @@ pub fn mssp_path(log: &Path) -> PathBuf {
     log.with_extension("mssp.toml")
 }
 
-pub use infraloc_eval::active::site::mssp_text;
+/// `LOG.<pack>.mssp.toml` of a log path: one pack of a corridor.
+pub fn pack_mssp_path(log: &Path, pack: &str) -> PathBuf {
+    log.with_extension(format!("{pack}.mssp.toml"))
+}
 
-/// Adds `LOG.mssp.toml` to the set (for a scenario with poles).
+pub use infraloc_eval::active::site::{mssp_text, pack_mssp_text};
+
+/// Adds `LOG.mssp.toml` to the set (for a scenario with poles), and for a corridor of several
+/// packs each pack's own `LOG.<pack>.mssp.toml` (its poles' units, its id).
 pub fn write_mssp(
     set: &mut PendingSet,
     log: &Path,
@@ -55,6 +62,16 @@ pub fn write_mssp(
     f.write_all(mssp_text(scenario, &rel).as_bytes())
         .with_context(|| format!("writing {}", path.display()))?;
     set.files.push(f);
+    let packs = scenario.packs();
+    if packs.len() > 1 {
+        for pack in &packs {
+            let path = pack_mssp_path(log, pack);
+            let mut f = AtomicFile::create(&path)?;
+            f.write_all(pack_mssp_text(scenario, &rel, pack).as_bytes())
+                .with_context(|| format!("writing {}", path.display()))?;
+            set.files.push(f);
+        }
+    }
     Ok(())
 }
 

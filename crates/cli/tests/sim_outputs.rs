@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use infraloc::commands::simulate_to;
-use infraloc::sim_outputs::{calib_dir, mssp_path, targets_path};
+use infraloc::sim_outputs::{calib_dir, mssp_path, pack_mssp_path, targets_path};
 use infraloc_core::calib::files::{CameraIntrinsicsFile, CameraPoseFile};
 use infraloc_sim::{RoadsideTruth, Scenario};
 
@@ -54,6 +54,33 @@ fn simulate_writes_targets_calibration_sessions_and_a_pack_config_that_loads() {
     assert_eq!(pack.units.len(), 4);
     assert_eq!(pack.units[0].camera.as_ref().unwrap().id.as_str(), "cam1");
     assert!(pack.units[0].radar.is_some() && pack.units[1].radar.is_none());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_corridor_gets_one_pack_config_per_pack_with_its_own_poles() {
+    let dir = tmp("corridor");
+    let log = dir.join("run.mcap");
+    simulate_to("corridor", Some(1), &log).unwrap();
+    let all: infraloc_core::pack::PackConfig =
+        infraloc_core::config::load(&std::fs::read_to_string(mssp_path(&log)).unwrap()).unwrap();
+    assert_eq!(all.unit.len(), 6);
+    for (pack, units) in
+        [("mssp1", ["rsu1", "rsu2"]), ("mssp2", ["rsu3", "rsu4"]), ("mssp3", ["rsu5", "rsu6"])]
+    {
+        let path = pack_mssp_path(&log, pack);
+        assert!(path.ends_with(format!("run.{pack}.mssp.toml")), "{}", path.display());
+        let cfg: infraloc_core::pack::PackConfig =
+            infraloc_core::config::load(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        assert_eq!(cfg.id, pack);
+        let ids: Vec<&str> = cfg.unit.iter().map(|u| u.id.as_str()).collect();
+        assert_eq!(ids, units);
+        assert!(cfg.unit[0].radar.is_some(), "{pack}: the radar under its first camera");
+    }
+    // A one-pack scenario writes no per-pack file.
+    let one = dir.join("one.mcap");
+    simulate_to("active-single-lane", Some(1), &one).unwrap();
+    assert!(!pack_mssp_path(&one, "active-single-lane").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -2,6 +2,11 @@
 //! core code as `infraloc track` (the pack's front-ends [`Pack`] and the multi-target
 //! [`Tracker`], frame by frame behind a reorder window) and publishes a signed
 //! [`TrackBatch`] of every live track after every scan at `infraloc/<region>/<pack_id>/tracks`.
+//!
+//! Along a corridor a pack also listens to its `neighbours`' batches (verified like a vehicle
+//! verifies them: trusted keys, good signature, fresh, not replayed) and publishes its tracks
+//! under corridor ids ([`HandOver`]): a road user a neighbour already tracks keeps the
+//! neighbour's id, so one car has one id from pack to pack.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -11,6 +16,7 @@ use infraloc_core::pack::{FrameOutcome, Pack, PackStats};
 use infraloc_core::reorder::ReorderBuffer;
 use infraloc_core::stream::{SensorFrame, SensorId};
 use infraloc_core::time::{Duration, Timestamp};
+use infraloc_core::track::handover::{HandOver, HandOverConfig, HandOverStats};
 use infraloc_core::track::{Tracker, TrackerConfig};
 use infraloc_io::tracks::TrackRow;
 use serde::{Deserialize, Serialize};
@@ -21,7 +27,10 @@ use crate::error::NodeError;
 use crate::keyexpr;
 use crate::net::NetConfig;
 use crate::queue::DropOldest;
-use crate::wire::{PackKey, Payload, TrackBatch, WireTrack, seal};
+use crate::wire::{
+    PackKey, Payload, Rejection, RejectionCounts, TrackBatch, Verifier, VerifyConfig, WireTrack,
+    seal,
+};
 
 /// Default reorder window of a pack node, s: the same as `infraloc track` offline (road-side
 /// sensors stamp at sample time and arrive after their latency and clock offsets, tens of ms,
@@ -33,7 +42,7 @@ pub const DEFAULT_QUEUE_CAPACITY: usize = 800;
 
 /// A pack node's configuration (`infraloc node mssp --config MSSP-NODE.toml`; every key in
 /// `examples/config/mssp-node.toml`). Paths are relative to the file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PackNodeConfig {
     /// The region (one key chunk): the pack publishes at `infraloc/<region>/<pack_id>/tracks`
@@ -55,6 +64,21 @@ pub struct PackNodeConfig {
     /// Receive queue capacity, messages (drop-oldest beyond, counted).
     #[serde(default = "default_queue")]
     pub queue_capacity: usize,
+    /// The packs (ids, of the same region) whose tracks this one takes over where their
+    /// stretches overlap: it reads their batches and keeps their ids for the road users they
+    /// already track. Default: none (ids of its own namespace only).
+    #[serde(default)]
+    pub neighbours: Vec<String>,
+    /// The pack keys it trusts (a trust store, `infraloc keys new --public`): required with
+    /// `neighbours`; a neighbour's batch is used only through the verifier.
+    #[serde(default)]
+    pub trust: Option<PathBuf>,
+    /// Freshness limits of the neighbours' batches (`[verify]`, by the pack's clock).
+    #[serde(default)]
+    pub verify: VerifyConfig,
+    /// The track-to-track test of the hand-over (`[handover]`).
+    #[serde(default)]
+    pub handover: HandOverConfig,
     /// Endpoints.
     pub net: NetConfig,
 }
@@ -80,9 +104,23 @@ impl PackNodeConfig {
             return Err(NodeError::config(path, "`queue_capacity` must be at least 1"));
         }
         c.net.validate().map_err(|e| NodeError::config(path, e.to_string()))?;
+        for n in &c.neighbours {
+            keyexpr::check_pack_id(n)
+                .map_err(|e| NodeError::config(path, format!("`neighbours`: {e}")))?;
+        }
+        if !c.neighbours.is_empty() && c.trust.is_none() {
+            return Err(NodeError::config(
+                path,
+                "`neighbours` needs `trust`: a neighbour's batch is used only when signed by a \
+                 trusted key",
+            ));
+        }
+        c.verify.check().map_err(|e| NodeError::config(path, format!("[verify]: {e}")))?;
+        c.handover.validate().map_err(|e| NodeError::config(path, e.to_string()))?;
         c.mssp = resolve(path, &c.mssp);
         c.key = resolve(path, &c.key);
         c.tracker = c.tracker.map(|t| resolve(path, &t));
+        c.trust = c.trust.map(|t| resolve(path, &t));
         Ok(c)
     }
 }
@@ -107,6 +145,14 @@ pub struct PackNodeStats {
     pub unsealable: u64,
     /// Distinct tracks ever confirmed.
     pub confirmed_tracks: u64,
+    /// Neighbours' batches accepted (verified, of a listed neighbour) for the hand-over.
+    pub neighbour_batches: u64,
+    /// Verified batches of a pack that is not a listed neighbour: dropped.
+    pub neighbour_unlisted: u64,
+    /// The verifier's counts of the neighbours' messages.
+    pub verify: RejectionCounts,
+    /// What the hand-over decided.
+    pub handover: HandOverStats,
     /// The front-ends' counts.
     #[serde(skip)]
     pub pack: PackStats,
@@ -121,11 +167,15 @@ pub struct PackRunner {
     pack_id: String,
     newest: Option<Timestamp>,
     confirmed: BTreeSet<u64>,
+    handover: HandOver,
+    neighbours: Vec<String>,
+    verifier: Option<Verifier>,
     stats: PackNodeStats,
 }
 
 impl PackRunner {
-    /// A runner for `pack` with a tracker of `tracker` (validated here).
+    /// A runner for `pack` with a tracker of `tracker` (validated here), publishing its own
+    /// tracks' ids in its namespace (no neighbours: [`PackRunner::with_neighbours`]).
     pub fn new(
         pack: Pack,
         tracker: TrackerConfig,
@@ -143,8 +193,52 @@ impl PackRunner {
             pack_id: pack_id.to_string(),
             newest: None,
             confirmed: BTreeSet::new(),
+            handover: HandOver::new(HandOverConfig::default(), pack_id)?,
+            neighbours: Vec::new(),
+            verifier: None,
             stats: PackNodeStats::default(),
         })
+    }
+
+    /// Takes over the tracks of `neighbours` (their batches through `verifier`) by the test of
+    /// `handover`.
+    pub fn with_neighbours(
+        mut self,
+        neighbours: Vec<String>,
+        verifier: Verifier,
+        handover: HandOverConfig,
+    ) -> Result<Self, NodeError> {
+        for n in &neighbours {
+            keyexpr::check_pack_id(n)?;
+        }
+        self.handover = HandOver::new(handover, &self.pack_id)?;
+        self.neighbours = neighbours;
+        self.verifier = Some(verifier);
+        Ok(self)
+    }
+
+    /// The neighbours it takes tracks over from.
+    pub fn neighbours(&self) -> &[String] {
+        &self.neighbours
+    }
+
+    /// A message from a neighbour's track key: verified at the pack's clock, then remembered for
+    /// the hand-over if it is a listed neighbour's batch. A rejection is counted and returned.
+    pub fn push_neighbour(&mut self, bytes: &[u8]) -> Result<(), Rejection> {
+        let (Some(now), Some(verifier)) = (self.newest, self.verifier.as_mut()) else {
+            return Ok(());
+        };
+        let opened = verifier.open(bytes, now);
+        self.stats.verify = *verifier.counts();
+        let Payload::Tracks(batch) = opened?.payload else { return Ok(()) };
+        if !self.neighbours.contains(&batch.pack_id) {
+            self.stats.neighbour_unlisted += 1;
+            return Ok(());
+        }
+        let tracks: Vec<_> = batch.tracks.iter().map(|t| t.to_road_track()).collect();
+        self.handover.observe(&batch.pack_id, batch.stamp, &tracks);
+        self.stats.neighbour_batches += 1;
+        Ok(())
     }
 
     /// The sensors the pack reads (its cameras and radars).
@@ -204,14 +298,19 @@ impl PackRunner {
         let report = self.tracker.step(&o.scan)?;
         self.stats.scans += 1;
         let t_s = report.stamp.as_secs_f64();
-        let mut tracks = Vec::with_capacity(report.tracks.len());
+        let mut road = Vec::with_capacity(report.tracks.len());
         for t in report.tracks {
             if t.status.is_confirmed() && self.confirmed.insert(t.id) {
                 self.stats.confirmed_tracks += 1;
             }
             // The tracks CSV's row is the one conversion of a track to what is published.
-            tracks.push(WireTrack::from(&TrackRow::from_track(t_s, t).to_road_track()));
+            road.push(TrackRow::from_track(t_s, t).to_road_track());
         }
+        for e in self.handover.label(report.stamp, &mut road) {
+            tracing::debug!("pack {}: {e:?}", self.pack_id);
+        }
+        self.stats.handover = *self.handover.stats();
+        let tracks = road.iter().map(WireTrack::from).collect();
         Ok(Some(TrackBatch {
             pack_id: self.pack_id.clone(),
             region: self.region.clone(),
@@ -234,7 +333,13 @@ pub fn load(cfg: &PackNodeConfig) -> Result<(PackRunner, PackKey), NodeError> {
     };
     let pack = Pack::with_method(infraloc_io::pack::load(&cfg.mssp)?, tracker.method);
     let pack_id = cfg.pack_id.clone().unwrap_or_else(|| pack.id().to_string());
-    let runner = PackRunner::new(pack, tracker, &cfg.region, &pack_id, cfg.reorder_window_s)?;
+    let mut runner = PackRunner::new(pack, tracker, &cfg.region, &pack_id, cfg.reorder_window_s)?;
+    if let Some(trust) = &cfg.trust {
+        let verifier = Verifier::new(crate::wire::load_trust(trust)?, cfg.verify);
+        runner = runner.with_neighbours(cfg.neighbours.clone(), verifier, cfg.handover)?;
+    } else {
+        runner.handover = HandOver::new(cfg.handover, &pack_id)?;
+    }
     let key = crate::wire::load_key(&cfg.key)?;
     if key.pack_id() != pack_id {
         return Err(NodeError::config(
@@ -245,6 +350,12 @@ pub fn load(cfg: &PackNodeConfig) -> Result<(PackRunner, PackKey), NodeError> {
     Ok((runner, key))
 }
 
+/// Which subscription a received sample came from.
+enum Incoming {
+    Sensor(Vec<u8>),
+    Neighbour(Vec<u8>),
+}
+
 /// Runs a pack node on `session` until `shutdown` fires; returns its counts.
 pub async fn run(
     session: &zenoh::Session,
@@ -253,14 +364,27 @@ pub async fn run(
     queue_capacity: usize,
     shutdown: Shutdown,
 ) -> Result<PackNodeStats, NodeError> {
-    let queue: Arc<DropOldest<Vec<u8>>> = Arc::new(DropOldest::new(queue_capacity)?);
+    let queue: Arc<DropOldest<Incoming>> = Arc::new(DropOldest::new(queue_capacity)?);
     let mut subscribers = Vec::new();
     for s in runner.sensors() {
         let k = keyexpr::sensor_key(&runner.region, s.as_str())?;
         let q = queue.clone();
         let sub = session
             .declare_subscriber(k)
-            .callback(move |sample| q.push(sample.payload().to_bytes().into_owned()))
+            .callback(move |sample| {
+                q.push(Incoming::Sensor(sample.payload().to_bytes().into_owned()))
+            })
+            .await?;
+        subscribers.push(sub);
+    }
+    for n in runner.neighbours().to_vec() {
+        let k = keyexpr::tracks_key(&runner.region, &n)?;
+        let q = queue.clone();
+        let sub = session
+            .declare_subscriber(k)
+            .callback(move |sample| {
+                q.push(Incoming::Neighbour(sample.payload().to_bytes().into_owned()))
+            })
             .await?;
         subscribers.push(sub);
     }
@@ -268,9 +392,21 @@ pub async fn run(
         session.declare_publisher(keyexpr::tracks_key(&runner.region, &runner.pack_id)?).await?;
     let mut seq = crate::wire::sequence_from_now();
     loop {
-        let bytes = tokio::select! {
+        let item = tokio::select! {
             b = queue.pop() => b,
             _ = shutdown.wait() => break,
+        };
+        let bytes = match item {
+            Incoming::Sensor(b) => b,
+            Incoming::Neighbour(b) => {
+                if let Err(r) = runner.push_neighbour(&b) {
+                    tracing::debug!(
+                        "pack {}: rejected a neighbour's message: {r:?}",
+                        runner.pack_id
+                    );
+                }
+                continue;
+            }
         };
         let frame = match crate::codec::decode(&bytes) {
             Ok(f) => f,

@@ -53,6 +53,14 @@ pub fn widen_for_road(cfg: &mut LocalizerConfig, road_latency_s: f64) -> bool {
     false
 }
 
+/// The road-track source of a pack's batches, `road_tracks/<pack_id>`: the localizer matches
+/// itself among each pack's tracks apart (one self-matcher per source), so two packs' batches
+/// interleaved where their stretches overlap neither reset each other's hysteresis nor mix
+/// their track ids.
+pub fn road_tracks_source(pack_id: &str) -> SensorId {
+    SensorId::new(format!("{ROAD_TRACKS_SENSOR}/{pack_id}"))
+}
+
 /// The region's ENU origin (`[origin]`): every pack and vehicle of a region works in the one
 /// local tangent plane about it, the one the packs' tracks are in.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -225,6 +233,13 @@ impl VehicleRunner {
         self.loc.stats()
     }
 
+    /// How it matched itself among each pack's tracks (by source, [`road_tracks_source`]).
+    pub fn self_matchers(
+        &self,
+    ) -> &std::collections::BTreeMap<SensorId, infraloc_core::passive::road::SelfMatcher> {
+        self.loc.self_matchers()
+    }
+
     /// Counts a sample of its own sensors that did not decode.
     pub fn record_bad_frame(&mut self) {
         self.stats.bad_frames += 1;
@@ -262,7 +277,7 @@ impl VehicleRunner {
         self.stats.batches_accepted += 1;
         let frame = SensorFrame {
             stamp: batch.stamp,
-            sensor: SensorId::new(ROAD_TRACKS_SENSOR),
+            sensor: road_tracks_source(&batch.pack_id),
             data: FrameData::RoadTracks(batch.tracks.iter().map(|t| t.to_road_track()).collect()),
         };
         let out = self.loc.push(frame);

@@ -23,6 +23,7 @@ static EMBEDDED: &[(&str, &str)] = &[
     ("active-traffic", include_str!("../scenarios/active-traffic.toml")),
     ("combined", include_str!("../scenarios/combined.toml")),
     ("combined-realistic", include_str!("../scenarios/combined-realistic.toml")),
+    ("corridor", include_str!("../scenarios/corridor.toml")),
 ];
 
 /// Embedded bases: scenarios that others extend, not complete on their own (not listed by
@@ -216,6 +217,23 @@ impl Scenario {
     /// The seed.
     pub fn seed(&self) -> u64 {
         self.config.seed
+    }
+
+    /// The pack a pole belongs to: its `pack`, else the scenario's one pack (its name).
+    pub fn pack_of<'a>(&'a self, pole: &'a crate::config::PoleConfig) -> &'a str {
+        pole.pack.as_deref().unwrap_or(&self.config.name)
+    }
+
+    /// The scenario's packs, in the order of their first pole (empty without poles).
+    pub fn packs(&self) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        for p in &self.config.poles {
+            let name = self.pack_of(p);
+            if !out.iter().any(|o| o == name) {
+                out.push(name.to_string());
+            }
+        }
+        out
     }
 }
 

@@ -310,3 +310,31 @@ fn unsynchronised_clocks_stamp_off_the_log_clock_and_latency_delays_arrival() {
     assert!(n > 1000);
     assert!(out.frames.iter().all(|f| f.stamp <= out.info.end));
 }
+
+#[test]
+fn the_corridor_has_three_packs_of_two_poles_each_seeing_the_ego() {
+    let sc = Scenario::embedded("corridor").unwrap();
+    assert_eq!(sc.packs(), vec!["mssp1", "mssp2", "mssp3"]);
+    for pack in sc.packs() {
+        let poles: Vec<_> = sc.config().poles.iter().filter(|p| sc.pack_of(p) == pack).collect();
+        assert_eq!(poles.len(), 2, "{pack}");
+        assert!(poles[0].radar.is_some(), "{pack}: a radar under its first camera");
+    }
+    // A scenario without `pack` keys is one pack named after it.
+    let one = Scenario::embedded("combined").unwrap();
+    assert_eq!(one.packs(), vec!["combined"]);
+    // A pack name that is no key-expression chunk is refused, naming the key.
+    let text =
+        include_str!("../scenarios/corridor.toml").replace("pack = \"mssp2\"", "pack = \"a/b\"");
+    let e = Scenario::from_toml_str(&text).unwrap_err().to_string();
+    assert!(e.contains("poles[2].pack"), "{e}");
+    // Every camera of the corridor sees the ego.
+    let out = simulate(&sc.with_seed(1));
+    for cam in ["cam1", "cam2", "cam3", "cam4", "cam5", "cam6"] {
+        let seen = out.frames.iter().any(|f| {
+            f.sensor.as_str() == cam
+                && matches!(&f.data, FrameData::CameraDetections(d) if !d.is_empty())
+        });
+        assert!(seen, "{cam} detects nothing");
+    }
+}

@@ -109,7 +109,10 @@ pub struct Localizer {
     /// Consecutive gated-out camera fixes.
     rejections: u32,
     /// Finds the vehicle among the road's tracks.
-    self_match: SelfMatcher,
+    /// One self-matcher per source of road tracks (the frame's sensor id: one per pack), so
+    /// two packs' batches interleaved in an overlap do not reset each other's hysteresis, and
+    /// two packs' unrelated track ids never meet.
+    self_match: std::collections::BTreeMap<SensorId, SelfMatcher>,
     /// Status, protection level, consistency.
     monitor: IntegrityMonitor,
     /// Rejects frames stamped far ahead of the log.
@@ -238,7 +241,7 @@ impl Localizer {
             next_output: None,
             last_seen: HashMap::new(),
             rejections: 0,
-            self_match: SelfMatcher::default(),
+            self_match: std::collections::BTreeMap::new(),
             events: EventQueue::default(),
             fusion,
         })
@@ -287,8 +290,9 @@ impl Localizer {
         CalibrationEstimate::of(&self.fusion.est, &self.fusion.calibrated)
     }
 
-    /// How the vehicle found itself among the road's tracks so far (which tracks it matched).
-    pub fn self_matcher(&self) -> &SelfMatcher {
+    /// How the vehicle found itself among the road's tracks so far, per source of road tracks
+    /// (a frame's sensor id: one per pack): which tracks it matched.
+    pub fn self_matchers(&self) -> &std::collections::BTreeMap<SensorId, SelfMatcher> {
         &self.self_match
     }
 
@@ -452,7 +456,7 @@ impl Localizer {
                 self.fusion.stats.road_frames += 1;
                 self.fusion.stats.road_too_uncertain += 1;
             }
-            FrameData::RoadTracks(tracks) => self.on_road_tracks(ts, tracks),
+            FrameData::RoadTracks(tracks) => self.on_road_tracks(ts, &f.sensor, tracks),
             _ => {}
         }
         if (self.fusion.stats.radar_fixes, self.fusion.stats.road_fixes) != fixes_before {
@@ -828,13 +832,14 @@ impl Localizer {
         self.events.record(LocalizerEvent::Reinitialised { stamp: ts, position: z });
     }
 
-    fn on_road_tracks(&mut self, ts: Timestamp, tracks: &[RoadTrack]) {
+    fn on_road_tracks(&mut self, ts: Timestamp, source: &SensorId, tracks: &[RoadTrack]) {
         let Some(cfg) = self.fusion.cfg.road_tracks.clone() else {
             self.fusion.stats.road_ignored += 1;
             return;
         };
         self.fusion.stats.road_frames += 1;
-        match self.self_match.select(ts, &self.fusion.est, tracks, &cfg) {
+        let matcher = self.self_match.entry(source.clone()).or_default();
+        match matcher.select(ts, &self.fusion.est, tracks, &cfg) {
             SelfMatch::Matched { index, .. } => {
                 if fuse_road_track(&mut self.fusion, &tracks[index], &cfg) {
                     self.fusion.stats.road_fixes += 1;

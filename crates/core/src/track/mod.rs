@@ -2,6 +2,7 @@
 //! detections it takes ([`detection`]), its named parts — [`predictor`], [`hypothesiser`]
 //! (gated costs with spatial gating, clusters), [`associator`] (GNN / NN / JPDA),
 //! [`initiator`] (new tracks, M-of-N confirmation), [`merger`] (track-to-track duplicates),
+//! [`handover`] (one track id per road user across a corridor of packs),
 //! [`deleter`] (coasting, deletion) — and the
 //! [`tracker`], a short loop over them that returns tracks and events (no logging).
 //!
@@ -16,6 +17,7 @@ pub mod config;
 pub mod config_motion;
 pub mod deleter;
 pub mod detection;
+pub mod handover;
 pub mod hypothesiser;
 pub mod imm;
 pub mod initiator;

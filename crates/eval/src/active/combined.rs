@@ -144,9 +144,9 @@ fn localize(
     let start = evaluation_start(&sim.truth, &sim.signs);
     let errors = score_estimates(&estimates, &sim.truth, start).stats;
     let wrong_matches = loc
-        .self_matcher()
-        .matches()
-        .iter()
+        .self_matchers()
+        .values()
+        .flat_map(|m| m.matches())
         .filter(|(id, _)| !ego_tracks.contains(id))
         .map(|(_, n)| n)
         .sum();

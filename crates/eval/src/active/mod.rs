@@ -116,13 +116,28 @@ pub fn calibrated_pack(
     calibrations: &Calibrations,
     method: Method,
 ) -> Result<Pack, EvalError> {
+    calibrated_pack_of(scenario, calibrations, method, None)
+}
+
+/// [`calibrated_pack`] of one pack of a corridor (`pack`: the poles whose `pack` it is), or of
+/// every pole (`None`).
+pub fn calibrated_pack_of(
+    scenario: &Scenario,
+    calibrations: &Calibrations,
+    method: Method,
+    pack: Option<&str>,
+) -> Result<Pack, EvalError> {
     let skipped = |name: &str| calibrations.uncalibrated.iter().any(|u| u.sensor == name);
     let corrected =
         |name: &str| calibrations.cameras.iter().any(|c| c.camera == name && c.contact_corrected);
     let text = site::mssp_text_of(
         scenario,
         CALIB_DIR,
-        &site::SiteSensors { calibrated: &|name| !skipped(name), contact_corrected: &corrected },
+        &site::SiteSensors {
+            calibrated: &|name| !skipped(name),
+            contact_corrected: &corrected,
+            pack,
+        },
     );
     let cfg: PackConfig = load(&text)?;
     let resolved = cfg.resolve(&mut CalibratedFiles::new(CALIB_DIR, calibrations))?;

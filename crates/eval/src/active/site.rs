@@ -59,7 +59,17 @@ pub fn mssp_text(scenario: &infraloc_sim::Scenario, calib_rel: &str) -> String {
     mssp_text_of(
         scenario,
         calib_rel,
-        &SiteSensors { calibrated: &|_| true, contact_corrected: &|_| false },
+        &SiteSensors { calibrated: &|_| true, contact_corrected: &|_| false, pack: None },
+    )
+}
+
+/// [`mssp_text`] of one pack of a corridor (`LOG.<pack>.mssp.toml`): the units of the poles
+/// whose `pack` is `pack`, under that id.
+pub fn pack_mssp_text(scenario: &infraloc_sim::Scenario, calib_rel: &str, pack: &str) -> String {
+    mssp_text_of(
+        scenario,
+        calib_rel,
+        &SiteSensors { calibrated: &|_| true, contact_corrected: &|_| false, pack: Some(pack) },
     )
 }
 
@@ -72,6 +82,8 @@ pub struct SiteSensors<'a> {
     /// pose is the camera's own), the others `contact = "calibrated"` (the pose maps the
     /// calibration car's box bottom to its antenna).
     pub contact_corrected: &'a dyn Fn(&str) -> bool,
+    /// Only the poles of this pack, and its id (`None`: every pole, under the scenario's name).
+    pub pack: Option<&'a str>,
 }
 
 /// The calibration vehicle of `camera`'s drive-through as the integrator states it: the
@@ -144,7 +156,7 @@ pub fn mssp_text_of(
         "# the radars' are the files `infraloc calibrate radar --out` writes (from radar_<radar>.csv)."
             .into(),
     );
-    t.push(format!("id = {:?}", cfg.name));
+    t.push(format!("id = {:?}", sensors.pack.unwrap_or(&cfg.name)));
     t.push(format!("region = {:?}", format!("simulated: {}", cfg.description)));
     t.push(String::new());
     t.push("[origin]".into());
@@ -163,6 +175,9 @@ pub fn mssp_text_of(
     let classes: Vec<String> = CLASSES.iter().map(|(c, _, _)| format!("{c:?}")).collect();
     let road = infraloc_sim::road_at(scenario);
     for p in &cfg.poles {
+        if sensors.pack.is_some_and(|k| scenario.pack_of(p) != k) {
+            continue;
+        }
         let camera = p.camera.as_ref().filter(|c| calibrated(&c.name));
         let radar = p.radar.as_ref().filter(|r| calibrated(&r.name));
         if camera.is_none() && radar.is_none() {

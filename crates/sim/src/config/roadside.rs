@@ -44,6 +44,17 @@ pub struct PoleConfig {
     /// of [`PoleCalibrationConfig`].
     #[serde(default)]
     pub calibration: PoleCalibrationConfig,
+    /// The pack (MSSP) the pole belongs to: a corridor's poles are grouped into packs, each
+    /// with its own pack config (`LOG.<pack>.mssp.toml`) and tracker. Letters, digits, `_` and
+    /// `-` only (a key-expression chunk of live mode). Default: the scenario's one pack, named
+    /// after the scenario.
+    #[serde(default)]
+    pub pack: Option<String>,
+}
+
+/// Whether `s` may name a pack: non-empty, letters, digits, `_` and `-` only.
+pub(crate) fn is_pack_name(s: &str) -> bool {
+    !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
 }
 
 sensor_config! {
@@ -201,6 +212,9 @@ impl PoleConfig {
         let v = Check::at(format!("poles[{i}]"));
         if self.id.trim().is_empty() {
             return Err(v.fail("id", "must not be empty").into());
+        }
+        if self.pack.as_deref().is_some_and(|p| !is_pack_name(p)) {
+            return Err(v.fail("pack", "letters, digits, `_` and `-` only").into());
         }
         v.finite("s_m", self.s_m)?;
         v.finite("offset_m", self.offset_m)?;
