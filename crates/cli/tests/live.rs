@@ -1,12 +1,15 @@
-//! Live mode across processes, loopback only (feature `live`): a simulated `combined` drive
-//! (`simulate`, the road-side cameras and radar calibrated with `calibrate`, as
-//! `active_pipeline.rs`), signing keys from `infraloc keys new`, then `infraloc node mssp`,
-//! two `infraloc node vehicle` (one trusting the pack, one trusting nobody: passive only) and
-//! `infraloc replay`, each its own process on 127.0.0.1. Mid-run the pack is killed and
-//! restarted. Checks: every process exits cleanly, the trusting vehicle fused the road (before
-//! and after the restart, the restarted pack not taken for a replay) and kept publishing through
-//! the outage; the passive-only vehicle's RMSE against the truth is what `infraloc locate` gives
-//! offline on the same log, and the fused vehicle's is no worse.
+//! Live mode across processes, loopback only (feature `live`): a simulated `corridor` drive
+//! (`simulate`, the six road-side cameras and three radars calibrated with `calibrate`, as
+//! `active_pipeline.rs`), signing keys from `infraloc keys new`, then three `infraloc node mssp`
+//! (one per pack of the corridor, each handing tracks over with its neighbours), two `infraloc
+//! node vehicle` (one trusting the packs, one trusting nobody: passive only) and `infraloc
+//! replay`, each its own process on 127.0.0.1. Mid-run the middle pack is killed and restarted.
+//! Checks: every process exits cleanly; the packs took tracks over from their neighbours (before
+//! and after the restart); the trusting vehicle fused the road, the restarted pack not taken
+//! for a replay, and kept publishing through the outage; the passive-only vehicle's RMSE against
+//! the truth is what `infraloc locate` gives offline on the same log, and the fused vehicle's is
+//! no worse. (That the ids stay one per road user across the packs is checked on the same code
+//! without processes: `crates/node/tests/corridor.rs`.)
 //!
 //! Bounded: every process has `--exit-after-s` and a guard that kills it if the test fails.
 #![cfg(feature = "live")]
@@ -17,15 +20,19 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use infraloc::commands::{eval, read_estimates, simulate_to};
-use infraloc::sim_outputs::{calib_dir, mssp_path};
+use infraloc::sim_outputs::{calib_dir, pack_mssp_path};
 use infraloc_core::geo::LocalTangentPlane;
 use infraloc_core::passive::config::RoadTrackConfig;
 use infraloc_eval::active::combined::MKZ_TRACK_POINT_X_M;
 use infraloc_eval::passive::{default_config, draw_prior};
 
-const SEED: u64 = 2;
-/// Replay speed-up over the log's timing.
-const RATE: f64 = 4.0;
+const SEED: u64 = 1;
+/// The corridor's packs, in road order.
+const PACKS: [&str; 3] = ["mssp1", "mssp2", "mssp3"];
+/// Replay speed-up over the log's timing. At 4x the debug-built nodes of three packs fell behind
+/// (each pack and the fused vehicle dropped 600-3800 queued messages, counted, and the packs'
+/// neighbour batches arrived stale, so nothing was handed over); at 2x nothing is dropped.
+const RATE: f64 = 2.0;
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("infraloc-live-{}-{name}", std::process::id()));
@@ -110,7 +117,7 @@ fn endpoints(ports: &[u16]) -> String {
 
 fn calibrate(log: &Path) {
     let calib = calib_dir(log);
-    for cam in ["cam1", "cam2", "cam3", "cam4"] {
+    for cam in ["cam1", "cam2", "cam3", "cam4", "cam5", "cam6"] {
         let intr = calib.join(format!("{cam}.toml"));
         infraloc(&[
             "calibrate",
@@ -130,9 +137,9 @@ fn calibrate(log: &Path) {
             "--out",
             s(&intr),
         ]);
-        // As active_pipeline.rs: cameras 1 and 4 have the thesis' poor control points, so their
-        // inlier threshold is estimated from the points.
-        let threshold = if cam == "cam1" || cam == "cam4" { "auto" } else { "8" };
+        // Every camera of the corridor has 40 control points with 5 % outliers (as
+        // active_pipeline.rs's cameras 2 and 3).
+        let threshold = "8";
         infraloc(&[
             "calibrate",
             "camera",
@@ -146,14 +153,16 @@ fn calibrate(log: &Path) {
             s(&calib.join(format!("pose_{cam}.toml"))),
         ]);
     }
-    infraloc(&[
-        "calibrate",
-        "radar",
-        "--points",
-        s(&calib.join("radar_radar1.csv")),
-        "--out",
-        s(&calib.join("radar_radar1.toml")),
-    ]);
+    for radar in ["radar1", "radar2", "radar3"] {
+        infraloc(&[
+            "calibrate",
+            "radar",
+            "--points",
+            s(&calib.join(format!("radar_{radar}.csv"))),
+            "--out",
+            s(&calib.join(format!("radar_{radar}.toml"))),
+        ]);
+    }
 }
 
 /// `infraloc keys new` for `id`: (private key file, public entry file).
@@ -174,7 +183,7 @@ fn rms(log: &Path, est: &Path) -> f64 {
 fn packs_and_vehicles_as_processes_with_a_pack_restart() {
     let dir = tmp("run");
     let log = dir.join("run.mcap");
-    let (_, _, signs) = simulate_to("combined", Some(SEED), &log).unwrap();
+    let (_, _, signs) = simulate_to("corridor", Some(SEED), &log).unwrap();
     calibrate(&log);
     let (meta, frames) = infraloc_io::log::read_all(&log).unwrap();
     let t0 = frames.first().unwrap().stamp;
@@ -191,16 +200,25 @@ fn packs_and_vehicles_as_processes_with_a_pack_restart() {
     });
     std::fs::write(dir.join("localizer.toml"), toml::to_string(&cfg).unwrap()).unwrap();
 
-    let (pack_key, pack_pub) = key(&dir, "mssp1");
+    // One key per pack; the vehicles and the packs trust all three.
+    let mut trust = String::new();
+    let mut pack_keys = Vec::new();
+    for p in PACKS {
+        let (k, public) = key(&dir, p);
+        trust.push_str(&std::fs::read_to_string(public).unwrap());
+        pack_keys.push(k);
+    }
+    std::fs::write(dir.join("trust-pack.toml"), trust).unwrap();
     let (fused_key, _) = key(&dir, "fused");
     let (passive_key, _) = key(&dir, "passive");
-    std::fs::copy(&pack_pub, dir.join("trust-pack.toml")).unwrap();
     std::fs::write(dir.join("trust-none.toml"), "").unwrap();
 
-    // Vehicles listen; the pack connects to them and to the replay; the replay listens and
-    // connects to the vehicles (peers do not forward: every pair that talks is linked).
-    // The pack only connects (no listener), so its restart binds nothing.
+    // Vehicles listen; the packs connect to them and to the replay; the replay listens and
+    // connects to the vehicles (peers do not forward: every pair that talks is linked). The
+    // outer packs listen too; the middle one, killed and restarted, only connects (to them
+    // among others), so its restart binds nothing.
     let (p_replay, p_fused, p_passive) = (free_port(), free_port(), free_port());
+    let (p_first, p_last) = (free_port(), free_port());
     let region = "live";
     // The replay runs RATE times faster: the freshness limits and the road latency scale with it
     // (a lag of 0.1 s of wall time is RATE x 0.1 s of log time).
@@ -226,18 +244,38 @@ fn packs_and_vehicles_as_processes_with_a_pack_restart() {
     };
     let fused_cfg = vehicle_cfg("fused", &fused_key, "trust-pack.toml", p_fused);
     let passive_cfg = vehicle_cfg("passive", &passive_key, "trust-none.toml", p_passive);
-    let pack_cfg = dir.join("mssp-node.toml");
-    std::fs::write(
-        &pack_cfg,
-        format!(
-            "region = \"{region}\"\npack_id = \"mssp1\"\nmssp = \"{}\"\nkey = \"{}\"\n[net]\nlisten = []\n\
-             connect = {}\n",
-            s(&mssp_path(&log)),
-            s(&pack_key),
-            endpoints(&[p_replay, p_fused, p_passive]),
-        ),
-    )
-    .unwrap();
+    let pack_cfg = |i: usize| {
+        let neighbours: Vec<String> = [i.checked_sub(1), Some(i + 1)]
+            .into_iter()
+            .flatten()
+            .filter_map(|j| PACKS.get(j).map(|p| format!("\"{p}\"")))
+            .collect();
+        let (listen, mut connect) = match i {
+            0 => (vec![p_first], vec![]),
+            1 => (vec![], vec![p_first, p_last]),
+            _ => (vec![p_last], vec![]),
+        };
+        connect.extend([p_replay, p_fused, p_passive]);
+        let p = dir.join(format!("{}-node.toml", PACKS[i]));
+        std::fs::write(
+            &p,
+            format!(
+                "region = \"{region}\"\npack_id = \"{id}\"\nmssp = \"{mssp}\"\nkey = \"{key}\"\n\
+                 neighbours = [{neighbours}]\ntrust = \"trust-pack.toml\"\n\
+                 [verify]\nmax_age_s = {latency_s}\nmax_future_s = {latency_s}\n\
+                 [net]\nlisten = {listen}\nconnect = {connect}\n",
+                id = PACKS[i],
+                mssp = s(&pack_mssp_path(&log, PACKS[i])),
+                key = s(&pack_keys[i]),
+                neighbours = neighbours.join(", "),
+                listen = endpoints(&listen),
+                connect = endpoints(&connect),
+            ),
+        )
+        .unwrap();
+        p
+    };
+    let pack_cfgs: Vec<PathBuf> = (0..PACKS.len()).map(pack_cfg).collect();
 
     let run_s = duration_s / RATE;
     // Each node stops on its own after the replay's wait, the run and a margin.
@@ -270,10 +308,16 @@ fn packs_and_vehicles_as_processes_with_a_pack_restart() {
             s(&passive_est),
         ],
     );
-    let pack = Node::start(
-        "pack",
-        &["node", "mssp", "--config", s(&pack_cfg), "--exit-after-s", &exit_after],
-    );
+    let mut packs: Vec<Option<Node>> = pack_cfgs
+        .iter()
+        .zip(PACKS)
+        .map(|(cfg, id)| {
+            Some(Node::start(
+                id,
+                &["node", "mssp", "--config", s(cfg), "--exit-after-s", &exit_after],
+            ))
+        })
+        .collect();
     std::thread::sleep(Duration::from_secs(2));
     let rate = RATE.to_string();
     let replay = Node::start(
@@ -295,33 +339,49 @@ fn packs_and_vehicles_as_processes_with_a_pack_restart() {
             &format!("tcp/127.0.0.1:{p_passive}"),
         ],
     );
-    // Kill the pack 40 % into the run, restart it 10 % later (a few seconds of log time).
+    // Kill the middle pack 40 % into the run, restart it 10 % later (a few seconds of log time:
+    // the ego is in the first pack's stretch then, the overtaking cars in the second's).
     std::thread::sleep(Duration::from_secs_f64(4.0 + 0.4 * run_s));
-    pack.kill();
+    packs[1].take().unwrap().kill();
     std::thread::sleep(Duration::from_secs_f64(0.1 * run_s));
     let rest = format!("{:.1}", 0.5 * run_s + 6.0);
-    let pack2 = Node::start(
-        "restarted pack",
-        &["node", "mssp", "--config", s(&pack_cfg), "--exit-after-s", &rest],
-    );
+    packs[1] = Some(Node::start(
+        "restarted mssp2",
+        &["node", "mssp", "--config", s(&pack_cfgs[1]), "--exit-after-s", &rest],
+    ));
 
     let replay_out = replay.finish(Duration::from_secs_f64(run_s + 30.0));
-    let pack2_out = pack2.finish(Duration::from_secs(60));
+    let pack_out: Vec<serde_json::Value> = packs
+        .into_iter()
+        .map(|p| serde_json::from_str(&p.unwrap().finish(Duration::from_secs(60))).unwrap())
+        .collect();
     let fused_out = fused.finish(Duration::from_secs(60));
     let passive_out = passive.finish(Duration::from_secs(60));
     eprintln!(
-        "replay {replay_out}\npack (restarted) {pack2_out}\nfused {fused_out}\npassive {passive_out}"
+        "replay {replay_out}\npacks (mssp2 restarted) {pack_out:?}\nfused {fused_out}\npassive \
+         {passive_out}"
     );
 
     let replay_json: serde_json::Value = serde_json::from_str(&replay_out).unwrap();
     let unmatched = replay_json["unmatched"].as_array().unwrap();
     assert!(unmatched.iter().all(|u| u == "rtk"), "sensors nobody subscribed to: {unmatched:?}");
-    let pack2: serde_json::Value = serde_json::from_str(&pack2_out).unwrap();
+    let pack2 = &pack_out[1];
     assert!(pack2["batches"].as_u64().unwrap() > 50, "the restarted pack published {pack2}");
+    // Hand-over: each pack heard its neighbours, and the downstream packs (the restarted one
+    // among them) took road users over from the pack before them.
+    for (p, out) in PACKS.iter().zip(&pack_out) {
+        assert!(out["neighbour_batches"].as_u64().unwrap() > 50, "{p}: {out}");
+        assert_eq!(out["verify"]["replayed"], 0, "{p}: {out}");
+    }
+    for k in [1, 2] {
+        let inherited = pack_out[k]["handover"]["inherited"].as_u64().unwrap();
+        assert!(inherited >= 1, "{}: {}", PACKS[k], pack_out[k]);
+    }
     let fused_json: serde_json::Value = serde_json::from_str(&fused_out).unwrap();
     let node = &fused_json["node"];
     assert_eq!(node["verify"]["replayed"], 0, "the restarted pack was taken for a replay");
-    assert!(node["batches_accepted"].as_u64().unwrap() > pack2["batches"].as_u64().unwrap());
+    let all: u64 = pack_out.iter().map(|p| p["batches"].as_u64().unwrap()).sum();
+    assert!(node["batches_accepted"].as_u64().unwrap() > all / 2, "{node}");
     let road_fixes = fused_json["localizer"]["road_fixes"].as_u64().unwrap();
     assert!(road_fixes > 20, "road fixes: {road_fixes}");
     let passive_json: serde_json::Value = serde_json::from_str(&passive_out).unwrap();
