@@ -80,7 +80,7 @@ fn run_seed(seed: u64) -> Run {
                     .flatten()
                     .filter_map(|j| PACKS.get(j).map(|p| p.to_string()))
                     .collect();
-                PackRunner::new(pack, tracker.clone(), REGION, id, DEFAULT_PACK_REORDER_WINDOW_S)
+                PackRunner::new(pack, tracker, REGION, id, DEFAULT_PACK_REORDER_WINDOW_S)
                     .unwrap()
                     .with_neighbours(neighbours, verifier(&keys), HandOverConfig::default())
                     .unwrap()
