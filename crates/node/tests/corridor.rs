@@ -29,6 +29,8 @@ use infraloc_sim::{Scenario, SimOutput, TargetTruth, simulate};
 const SEED: u64 = 1;
 const REGION: &str = "corridor";
 const PACKS: [&str; 3] = ["mssp1", "mssp2", "mssp3"];
+/// The ego's sensors of the signs (the scenario's `[sensors.sign_camera]` and `[sensors.radar]`).
+const SIGN_SENSORS: [&str; 2] = ["sign_camera", "radar"];
 
 fn key(id: &str, seed: u8) -> PackKey {
     PackKey::from_seed(id, [seed; 32]).unwrap()
@@ -50,6 +52,9 @@ struct Run {
     heard: Vec<Heard>,
     fused: Vec<PoseEstimate>,
     passive: Vec<PoseEstimate>,
+    /// The same two with only their CAN and IMU.
+    blind_fused: Vec<PoseEstimate>,
+    blind_passive: Vec<PoseEstimate>,
     /// Frames each pack's self-matcher matched the vehicle, by source.
     matched: BTreeMap<SensorId, u64>,
     inherited: Vec<u64>,
@@ -98,67 +103,89 @@ fn run_seed(seed: u64) -> Run {
             &mut cfg,
             infraloc_node::vehicle::DEFAULT_ROAD_LATENCY_S,
         );
-        let vehicle = |trusted: &[PackKey]| {
+        // A vehicle with only its CAN and IMU (no sign camera or radar of its own, or both
+        // failed) has only the road to go by: while its position is vague it finds itself by its
+        // kinematic signature.
+        let mut blind_cfg = cfg.clone();
+        if let Some(rt) = blind_cfg.road_tracks.as_mut() {
+            rt.kinematic_match = true;
+        }
+        let vehicle = |cfg: &infraloc_core::passive::LocalizerConfig, trusted: &[PackKey]| {
             let map = SignMap::new(sim.signs.clone()).unwrap();
             VehicleRunner::new("ego", cfg.clone(), map, &ltp, Method::Infraloc, verifier(trusted))
                 .unwrap()
         };
-        let mut fused_v = vehicle(&keys);
-        let mut passive_v = vehicle(&[]);
-        let (mut fused, mut passive, mut heard) = (Vec::new(), Vec::new(), Vec::new());
+        // (runner, estimates, senses the signs): fused, passive only, and the same two blind.
+        let mut vehicles: Vec<(VehicleRunner, Vec<PoseEstimate>, bool)> = vec![
+            (vehicle(&cfg, &keys), Vec::new(), true),
+            (vehicle(&cfg, &[]), Vec::new(), true),
+            (vehicle(&blind_cfg, &keys), Vec::new(), false),
+            (vehicle(&blind_cfg, &[]), Vec::new(), false),
+        ];
+        let mut heard = Vec::new();
         let mut seq = 0u64;
-        let mut deliver = |i: usize,
-                           batches: Vec<infraloc_node::wire::TrackBatch>,
-                           packs: &mut Vec<PackRunner>,
-                           fused_v: &mut VehicleRunner,
-                           fused: &mut Vec<PoseEstimate>| {
-            for b in batches {
-                for t in &b.tracks {
-                    heard.push((
-                        b.stamp.as_secs_f64(),
-                        i,
-                        t.track_id,
-                        t.position_m[0],
-                        t.position_m[1],
-                    ));
-                }
-                seq += 1;
-                let sent = packs[i].now().unwrap_or(b.stamp);
-                let msg = seal(&Payload::Tracks(b), &keys[i], seq, sent).unwrap();
-                for (j, p) in packs.iter_mut().enumerate() {
-                    if j != i {
-                        p.push_neighbour(&msg).unwrap();
+        let mut deliver =
+            |i: usize,
+             batches: Vec<infraloc_node::wire::TrackBatch>,
+             packs: &mut Vec<PackRunner>,
+             vehicles: &mut Vec<(VehicleRunner, Vec<PoseEstimate>, bool)>| {
+                for b in batches {
+                    for t in &b.tracks {
+                        heard.push((
+                            b.stamp.as_secs_f64(),
+                            i,
+                            t.track_id,
+                            t.position_m[0],
+                            t.position_m[1],
+                        ));
+                    }
+                    seq += 1;
+                    let sent = packs[i].now().unwrap_or(b.stamp);
+                    let msg = seal(&Payload::Tracks(b), &keys[i], seq, sent).unwrap();
+                    for (j, p) in packs.iter_mut().enumerate() {
+                        if j != i {
+                            p.push_neighbour(&msg).unwrap();
+                        }
+                    }
+                    for (v, est, _) in vehicles.iter_mut() {
+                        if let Ok(e) = v.push_tracks(&msg) {
+                            est.extend(e);
+                        }
                     }
                 }
-                if let Ok(e) = fused_v.push_tracks(&msg) {
-                    fused.extend(e);
-                }
-            }
-        };
+            };
         for f in &sim.frames {
             if pack_sensors.contains(&f.sensor) {
                 for i in 0..packs.len() {
                     let batches = packs[i].push(f.clone()).unwrap();
-                    deliver(i, batches, &mut packs, &mut fused_v, &mut fused);
+                    deliver(i, batches, &mut packs, &mut vehicles);
                 }
             } else {
-                fused.extend(fused_v.push_sensor(f.clone()));
-                passive.extend(passive_v.push_sensor(f.clone()));
+                for (v, est, signs) in vehicles.iter_mut() {
+                    if *signs || !SIGN_SENSORS.contains(&f.sensor.as_str()) {
+                        est.extend(v.push_sensor(f.clone()));
+                    }
+                }
             }
         }
         for i in 0..packs.len() {
             let batches = packs[i].finish().unwrap();
-            deliver(i, batches, &mut packs, &mut fused_v, &mut fused);
+            deliver(i, batches, &mut packs, &mut vehicles);
         }
-        fused.extend(fused_v.finish());
-        passive.extend(passive_v.finish());
-        let matched = fused_v
+        for (v, est, _) in vehicles.iter_mut() {
+            est.extend(v.finish());
+        }
+        let matched = vehicles[0]
+            .0
             .self_matchers()
             .iter()
             .map(|(s, m)| (s.clone(), m.matches().values().sum()))
             .collect();
         let inherited = packs.iter().map(|p| p.stats().handover.inherited).collect();
-        Run { sim, heard, fused, passive, matched, inherited }
+        let mut est = vehicles.into_iter().map(|v| v.1);
+        let (fused, passive) = (est.next().unwrap(), est.next().unwrap());
+        let (blind_fused, blind_passive) = (est.next().unwrap(), est.next().unwrap());
+        Run { sim, heard, fused, passive, blind_fused, blind_passive, matched, inherited }
     }
 }
 
@@ -278,6 +305,11 @@ fn corridor_over_seeds() {
             max_jump(&r, &r.passive),
             r.matched.values().collect::<Vec<_>>()
         );
+        eprintln!(
+            "   without signs: rms fused {:.3} passive {:.3} m",
+            rms(&r, &r.blind_fused),
+            rms(&r, &r.blind_passive)
+        );
     }
 }
 
@@ -325,6 +357,11 @@ fn the_vehicle_fuses_every_pack_and_switches_without_a_jump() {
         assert!(n > 0, "the vehicle never matched itself in {p}: {:?}", r.matched);
     }
     assert!(fused <= passive * 1.1, "fused {fused} m, passive-only {passive} m");
+    // With only CAN and IMU the passive vehicle dead-reckons from its prior; the road's tracks
+    // localize the fused one.
+    let (bf, bp) = (rms(r, &r.blind_fused), rms(r, &r.blind_passive));
+    eprintln!("without signs: fused rms {bf:.3} m, passive-only {bp:.3} m");
+    assert!(bf < 0.5 * bp, "without signs: fused {bf} m, passive-only {bp} m");
     // Switching packs moves the estimate no more than a sign fix of the passive run does.
     assert!(jf <= jp.max(0.05) * 1.5, "fused max step {jf} m, passive {jp} m");
 }
