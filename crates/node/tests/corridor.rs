@@ -1,10 +1,13 @@
 //! A corridor of three packs (the `corridor` scenario: `mssp1`, `mssp2`, `mssp3`, two poles
 //! each) without the network: each pack's runner on the log's frames, every batch sealed with
 //! its pack's key and handed to its neighbours (hand-over) and to two vehicles, one trusting the
-//! three packs and one trusting none (passive only). Checks: the ego keeps its corridor id from
-//! pack to pack (each pack's first track of the ego inherits the id the previous pack published),
-//! the overtaking cars too; the fused vehicle matched itself in every pack, is no worse than the
-//! passive-only one, and its estimate does not jump when it switches packs.
+//! three packs and one trusting none (passive only), and the same two with only their CAN and IMU
+//! (no sign camera, no radar). Checks: the ego keeps its corridor id from pack to pack (each
+//! pack's first track of the ego inherits the id the previous pack published), the overtaking
+//! cars too; the fused vehicle matched itself in every pack, is no worse than the passive-only
+//! one (the signs give about 1 cm, the road 1.5 m) and its estimate does not jump when it
+//! switches packs; with only CAN and IMU the fused vehicle is far better than the dead-reckoned
+//! one.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::OnceLock;
@@ -358,7 +361,8 @@ fn the_vehicle_fuses_every_pack_and_switches_without_a_jump() {
     }
     assert!(fused <= passive * 1.1, "fused {fused} m, passive-only {passive} m");
     // With only CAN and IMU the passive vehicle dead-reckons from its prior; the road's tracks
-    // localize the fused one.
+    // localize the fused one (10 seeds, `corridor_over_seeds`: fused better on every one,
+    // median 1.28 m against 7.17 m; 0.18 of it on this seed, 0.81 on the closest).
     let (bf, bp) = (rms(r, &r.blind_fused), rms(r, &r.blind_passive));
     eprintln!("without signs: fused rms {bf:.3} m, passive-only {bp:.3} m");
     assert!(bf < 0.5 * bp, "without signs: fused {bf} m, passive-only {bp} m");

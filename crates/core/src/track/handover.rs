@@ -68,10 +68,12 @@ use crate::time::Timestamp;
 const POSITION_DOF: usize = 2;
 /// Degrees of freedom of the test on position and velocity in the plane.
 const POSITION_VELOCITY_DOF: usize = 4;
-/// Bits of a corridor id below the pack's namespace: ids `namespace << COUNTER_BITS | n`.
-pub const COUNTER_BITS: u32 = 40;
-/// Bits of a pack's namespace (the top bits of a 64-bit id).
-pub const NAMESPACE_BITS: u32 = 64 - COUNTER_BITS;
+/// Bits of a corridor id below the pack's namespace: ids `namespace << COUNTER_BITS | n`
+/// (4.3 billion tracks per pack: 13 years at 10 new tracks a second).
+pub const COUNTER_BITS: u32 = 32;
+/// Bits of a pack's namespace. A corridor id has at most 53 bits, so it is exact as a double
+/// (JSON tools, JavaScript, Foxglove's panels).
+pub const NAMESPACE_BITS: u32 = 21;
 
 /// The hand-over's settings (the pack node's `[handover]`; every key in
 /// `examples/config/mssp-node.toml`).
@@ -96,6 +98,9 @@ pub struct HandOverConfig {
     /// A confirmed track still ambiguous this long after its first confirmed report gets a new
     /// id, s (>= 0).
     pub decision_s: f64,
+    /// The pack's namespace, 1 to 2^21 - 1: its ids are `namespace << 32 | n`. Give each pack
+    /// of a deployment its own; absent, a hash of the pack id ([`namespace_of`]).
+    pub namespace: Option<u64>,
 }
 
 impl Default for HandOverConfig {
@@ -117,6 +122,7 @@ impl Default for HandOverConfig {
             memory_s: 2.0,
             // Wait up to 1 s (a neighbour's batch every 50-70 ms) for an ambiguity to resolve.
             decision_s: 1.0,
+            namespace: None,
         }
     }
 }
@@ -144,6 +150,9 @@ impl HandOverConfig {
         }
         if !(self.decision_s >= 0.0 && self.decision_s.is_finite()) {
             return bad("decision_s", "must be finite and >= 0");
+        }
+        if self.namespace.is_some_and(|n| n == 0 || n >= 1 << NAMESPACE_BITS) {
+            return bad("namespace", "must be in 1 ..= 2^21 - 1 (2097151)");
         }
         Ok(())
     }
@@ -208,16 +217,25 @@ pub struct HandOver {
     stats: HandOverStats,
 }
 
-/// The namespace of a pack id: the top [`NAMESPACE_BITS`] bits of its 64-bit FNV-1a hash
-/// (never 0, so a corridor id is never a plain tracker id). Two packs collide with probability
-/// about `n^2 / 2^25` for `n` packs (3 % at 1 000 packs); only ids of tracks two colliding packs
-/// mint could then coincide, and a vehicle matches itself per pack
-/// ([`crate::passive::Localizer`]), so a collision changes nothing but the ids a consumer sees.
+/// The default namespace of a pack id: the top [`NAMESPACE_BITS`] bits of its 64-bit FNV-1a
+/// hash, mixed by MurmurHash3's 64-bit finaliser (FNV-1a alone leaves the top bits of ids that
+/// differ in their last character equal: `mssp1`, `mssp2`) (never 0, so a corridor id is never a plain tracker id). Some two of `n` packs share one
+/// with probability about `n^2 / 2^22` (21 % at 1 000 packs): a deployment of more than a few
+/// dozen packs sets `namespace` per pack. Two packs sharing one mint the same ids; a vehicle
+/// matches itself per pack ([`crate::passive::Localizer`]), so that changes nothing but the ids
+/// a consumer merging several packs sees.
 pub fn namespace_of(pack_id: &str) -> u64 {
     const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
     const FNV_PRIME: u64 = 0x0000_0100_0000_01b3;
-    let h = pack_id.bytes().fold(FNV_OFFSET, |h, b| (h ^ u64::from(b)).wrapping_mul(FNV_PRIME));
-    (h >> COUNTER_BITS).max(1)
+    const FMIX_1: u64 = 0xff51_afd7_ed55_8ccd;
+    const FMIX_2: u64 = 0xc4ce_b9fe_1a85_ec53;
+    let mut h = pack_id.bytes().fold(FNV_OFFSET, |h, b| (h ^ u64::from(b)).wrapping_mul(FNV_PRIME));
+    h ^= h >> 33;
+    h = h.wrapping_mul(FMIX_1);
+    h ^= h >> 33;
+    h = h.wrapping_mul(FMIX_2);
+    h ^= h >> 33;
+    (h >> (64 - NAMESPACE_BITS)).max(1)
 }
 
 impl HandOver {
@@ -230,7 +248,7 @@ impl HandOver {
                 cfg.gate_probability,
             )?,
             cfg,
-            namespace: namespace_of(pack_id),
+            namespace: cfg.namespace.unwrap_or_else(|| namespace_of(pack_id)),
             next: 1,
             heard: BTreeMap::new(),
             ids: HashMap::new(),
@@ -481,7 +499,11 @@ mod tests {
         b.label(at(1.05), &mut mine);
         assert_eq!(mine[0].track_id >> COUNTER_BITS, namespace_of("mssp2"));
         assert_eq!(mine[1].track_id, batch[0].track_id);
-        assert_ne!(namespace_of("mssp1"), namespace_of("mssp2"));
+        // Ids differing in one character get different namespaces (1 000 pack names: the
+        // collisions a uniform hash gives, about n^2 / 2^22 = 0.24 pairs).
+        let spaces: std::collections::BTreeSet<u64> =
+            (0..1000).map(|i| namespace_of(&format!("mssp{i}"))).collect();
+        assert!(spaces.len() >= 997, "{} distinct of 1000", spaces.len());
     }
 
     #[test]
@@ -540,5 +562,7 @@ mod tests {
         assert!(e.contains("handover.min_likelihood_ratio"), "{e}");
         let cfg = HandOverConfig { memory_s: f64::NAN, ..HandOverConfig::default() };
         assert!(HandOver::new(cfg, "p").unwrap_err().to_string().contains("memory_s"));
+        let cfg = HandOverConfig { namespace: Some(1 << 21), ..HandOverConfig::default() };
+        assert!(HandOver::new(cfg, "p").unwrap_err().to_string().contains("handover.namespace"));
     }
 }
