@@ -362,7 +362,9 @@ fn the_vehicle_fuses_every_pack_and_switches_without_a_jump() {
     assert!(fused <= passive * 1.1, "fused {fused} m, passive-only {passive} m");
     // With only CAN and IMU the passive vehicle dead-reckons from its prior; the road's tracks
     // localize the fused one (10 seeds, `corridor_over_seeds`: fused better on every one,
-    // median 1.28 m against 7.17 m; 0.18 of it on this seed, 0.81 on the closest).
+    // median 1.28 m against 7.17 m; 0.18 of it on this seed, 0.81 on the closest). The
+    // kinematic match holds here because the packs see three moving road users; among traffic
+    // in both directions it took other road users' tracks (17-50 m, 5 seeds; README).
     let (bf, bp) = (rms(r, &r.blind_fused), rms(r, &r.blind_passive));
     eprintln!("without signs: fused rms {bf:.3} m, passive-only {bp:.3} m");
     assert!(bf < 0.5 * bp, "without signs: fused {bf} m, passive-only {bp} m");
